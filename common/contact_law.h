@@ -1,0 +1,35 @@
+// Closed forms of the linear spring-dashpot contact (DESIGN.md §2), shared by the
+// DEM engine, the scene validation and the tests.
+#pragma once
+
+#include <cmath>
+
+namespace shearband {
+
+constexpr double pi = 3.14159265358979323846;
+
+inline double sphere_mass(double radius, double density) {
+  return density * 4.0 / 3.0 * pi * radius * radius * radius;
+}
+
+// t_c = pi / sqrt(k/m_r - (gamma/(2 m_r))^2); +inf for an overdamped contact.
+inline double contact_duration(double k, double gamma, double reduced_mass) {
+  const double w0sq = k / reduced_mass;
+  const double eta = gamma / (2.0 * reduced_mass);
+  const double wsq = w0sq - eta * eta;
+  return wsq > 0 ? pi / std::sqrt(wsq) : INFINITY;
+}
+
+// e = exp(-gamma t_c / (2 m_r))
+inline double restitution(double k, double gamma, double reduced_mass) {
+  return std::exp(-gamma * contact_duration(k, gamma, reduced_mass) / (2.0 * reduced_mass));
+}
+
+// The shortest contact duration of a scene: two spheres of the smallest radius.
+inline double shortest_contact_duration(double k, double gamma, double radius_min,
+                                        double density) {
+  const double m = sphere_mass(radius_min, density);
+  return contact_duration(k, gamma, 0.5 * m);
+}
+
+}  // namespace shearband

@@ -1,0 +1,162 @@
+#include "common/hdf5_file.h"
+
+#include <hdf5.h>
+
+#include "common/errors.h"
+
+namespace shearband {
+
+namespace {
+
+struct Handle {  // closes an HDF5 id with the right function
+  hid_t id;
+  herr_t (*close)(hid_t);
+  ~Handle() { if (id >= 0) close(id); }
+};
+
+[[noreturn]] void fail(const std::string& file, const std::string& what) {
+  throw RunError("HDF5 file " + file + ": " + what);
+}
+
+template <class T>
+void write_dataset(hid_t file, const std::string& name, const std::string& path, const T* data,
+                   std::size_t n, std::vector<std::uint64_t> dims, hid_t type) {
+  if (dims.empty()) dims = {n};
+  std::uint64_t total = 1;
+  for (auto d : dims) total *= d;
+  if (total != n) fail(name, "dataset " + path + ": shape does not match the data");
+  std::vector<hsize_t> hd(dims.begin(), dims.end());
+  Handle space{H5Screate_simple(int(hd.size()), hd.data(), nullptr), H5Sclose};
+  Handle lcpl{H5Pcreate(H5P_LINK_CREATE), H5Pclose};
+  H5Pset_create_intermediate_group(lcpl.id, 1);
+  Handle set{H5Dcreate2(file, path.c_str(), type, space.id, lcpl.id, H5P_DEFAULT, H5P_DEFAULT), H5Dclose};
+  if (set.id < 0) fail(name, "cannot create dataset " + path);
+  if (n > 0 && H5Dwrite(set.id, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
+    fail(name, "cannot write dataset " + path);
+}
+
+template <class T>
+std::vector<T> read_dataset(hid_t file, const std::string& name, const std::string& path, hid_t type) {
+  if (H5Lexists(file, path.c_str(), H5P_DEFAULT) <= 0)
+    throw InputError(name, "", "missing dataset " + path);
+  Handle set{H5Dopen2(file, path.c_str(), H5P_DEFAULT), H5Dclose};
+  if (set.id < 0) throw InputError(name, "", "cannot open dataset " + path);
+  Handle space{H5Dget_space(set.id), H5Sclose};
+  const hssize_t n = H5Sget_simple_extent_npoints(space.id);
+  std::vector<T> out(std::size_t(n > 0 ? n : 0));
+  if (n > 0 && H5Dread(set.id, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
+    throw InputError(name, "", "cannot read dataset " + path);
+  return out;
+}
+
+void write_attr(hid_t file, const std::string& name, const std::string& attr, hid_t type, const void* v) {
+  if (H5Aexists(file, attr.c_str()) > 0) H5Adelete(file, attr.c_str());
+  Handle space{H5Screate(H5S_SCALAR), H5Sclose};
+  Handle a{H5Acreate2(file, attr.c_str(), type, space.id, H5P_DEFAULT, H5P_DEFAULT), H5Aclose};
+  if (a.id < 0 || H5Awrite(a.id, type, v) < 0) fail(name, "cannot write attribute " + attr);
+}
+
+template <class T>
+T read_attr(hid_t file, const std::string& name, const std::string& attr, hid_t type) {
+  if (H5Aexists(file, attr.c_str()) <= 0) throw InputError(name, "", "missing attribute " + attr);
+  Handle a{H5Aopen(file, attr.c_str(), H5P_DEFAULT), H5Aclose};
+  T v{};
+  if (a.id < 0 || H5Aread(a.id, type, &v) < 0) throw InputError(name, "", "cannot read attribute " + attr);
+  return v;
+}
+
+}  // namespace
+
+Hdf5File::Hdf5File(const std::string& path, Mode mode) : path_(path) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // we report errors ourselves
+  if (mode == Mode::read) {
+    file_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    if (file_ < 0) throw InputError(path, "", "cannot open as an HDF5 file");
+  } else {
+    file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    if (file_ < 0) fail(path, "cannot create");
+  }
+}
+
+Hdf5File::~Hdf5File() {
+  if (file_ >= 0) H5Fclose(file_);
+}
+
+void Hdf5File::create_group(const std::string& path) {
+  Handle lcpl{H5Pcreate(H5P_LINK_CREATE), H5Pclose};
+  H5Pset_create_intermediate_group(lcpl.id, 1);
+  Handle g{H5Gcreate2(file_, path.c_str(), lcpl.id, H5P_DEFAULT, H5P_DEFAULT), H5Gclose};
+  if (g.id < 0) fail(path_, "cannot create group " + path);
+}
+
+void Hdf5File::write(const std::string& p, const std::vector<double>& d, std::vector<std::uint64_t> dims) {
+  write_dataset(file_, path_, p, d.data(), d.size(), std::move(dims), H5T_NATIVE_DOUBLE);
+}
+void Hdf5File::write(const std::string& p, const std::vector<std::int64_t>& d, std::vector<std::uint64_t> dims) {
+  write_dataset(file_, path_, p, d.data(), d.size(), std::move(dims), H5T_NATIVE_INT64);
+}
+void Hdf5File::write(const std::string& p, const std::vector<std::uint8_t>& d) {
+  write_dataset(file_, path_, p, d.data(), d.size(), {}, H5T_NATIVE_UINT8);
+}
+void Hdf5File::write(const std::string& p, const std::vector<std::uint32_t>& d) {
+  write_dataset(file_, path_, p, d.data(), d.size(), {}, H5T_NATIVE_UINT32);
+}
+void Hdf5File::write_attribute(const std::string& name, double v) {
+  write_attr(file_, path_, name, H5T_NATIVE_DOUBLE, &v);
+}
+void Hdf5File::write_attribute(const std::string& name, std::int64_t v) {
+  write_attr(file_, path_, name, H5T_NATIVE_INT64, &v);
+}
+void Hdf5File::write_attribute(const std::string& name, const std::string& v) {
+  Handle type{H5Tcopy(H5T_C_S1), H5Tclose};
+  H5Tset_size(type.id, v.size() + 1);
+  H5Tset_cset(type.id, H5T_CSET_UTF8);
+  write_attr(file_, path_, name, type.id, v.c_str());
+}
+
+bool Hdf5File::exists(const std::string& p) const { return H5Lexists(file_, p.c_str(), H5P_DEFAULT) > 0; }
+bool Hdf5File::has_attribute(const std::string& n) const { return H5Aexists(file_, n.c_str()) > 0; }
+
+std::vector<std::uint64_t> Hdf5File::dims(const std::string& p) const {
+  if (!exists(p)) throw InputError(path_, "", "missing dataset " + p);
+  Handle set{H5Dopen2(file_, p.c_str(), H5P_DEFAULT), H5Dclose};
+  Handle space{H5Dget_space(set.id), H5Sclose};
+  const int rank = H5Sget_simple_extent_ndims(space.id);
+  std::vector<hsize_t> d(rank > 0 ? rank : 0);
+  H5Sget_simple_extent_dims(space.id, d.data(), nullptr);
+  return {d.begin(), d.end()};
+}
+
+std::vector<double> Hdf5File::read_double(const std::string& p) const {
+  return read_dataset<double>(file_, path_, p, H5T_NATIVE_DOUBLE);
+}
+std::vector<std::int64_t> Hdf5File::read_int64(const std::string& p) const {
+  return read_dataset<std::int64_t>(file_, path_, p, H5T_NATIVE_INT64);
+}
+std::vector<std::uint8_t> Hdf5File::read_uint8(const std::string& p) const {
+  return read_dataset<std::uint8_t>(file_, path_, p, H5T_NATIVE_UINT8);
+}
+std::vector<std::uint32_t> Hdf5File::read_uint32(const std::string& p) const {
+  return read_dataset<std::uint32_t>(file_, path_, p, H5T_NATIVE_UINT32);
+}
+double Hdf5File::read_attribute_double(const std::string& n) const {
+  return read_attr<double>(file_, path_, n, H5T_NATIVE_DOUBLE);
+}
+std::int64_t Hdf5File::read_attribute_int64(const std::string& n) const {
+  return read_attr<std::int64_t>(file_, path_, n, H5T_NATIVE_INT64);
+}
+std::string Hdf5File::read_attribute_string(const std::string& n) const {
+  if (H5Aexists(file_, n.c_str()) <= 0) throw InputError(path_, "", "missing attribute " + n);
+  Handle a{H5Aopen(file_, n.c_str(), H5P_DEFAULT), H5Aclose};
+  Handle type{H5Aget_type(a.id), H5Tclose};
+  const std::size_t size = H5Tget_size(type.id);
+  std::string s(size, '\0');
+  Handle mem{H5Tcopy(H5T_C_S1), H5Tclose};
+  H5Tset_size(mem.id, size);
+  H5Tset_cset(mem.id, H5Tget_cset(type.id));
+  if (H5Aread(a.id, mem.id, s.data()) < 0) throw InputError(path_, "", "cannot read attribute " + n);
+  while (!s.empty() && s.back() == '\0') s.pop_back();
+  return s;
+}
+
+}  // namespace shearband

@@ -1,0 +1,94 @@
+// The scene: every parameter of a run as a plain value type.
+// Filled by common/parameters.cc from a deal.II ParameterHandler file; the DEM,
+// calibration and continuum stages read this struct and never see deal.II.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace shearband {
+
+enum class GeometryType { split_bottom, couette, box };
+enum class BottomType { split, rough, free };
+enum class AveragingKernel { bins, gaussian };
+enum class PressureModel { lithostatic, dem, constant };
+
+struct GeometryConfig {
+  GeometryType type = GeometryType::split_bottom;
+  double inner_radius = 0.0147;  // m
+  double split_radius = 0.085;   // m
+  double outer_radius = 0.110;   // m
+  double fill_height = 0.036;    // m
+  double sector_angle = 90.0;    // degrees
+  double box_lx = 0.044, box_ly = 0.044;  // m
+  BottomType bottom = BottomType::split;
+  double wall_coverage = 0.55;   // area fraction of walls covered by glued particles
+};
+
+struct ParticleConfig {
+  std::int64_t number = 0;       // mobile particles; 0 = derive from fill height
+  double mean_radius = 1.1e-3;   // m
+  double radius_min = 0.78e-3;   // m
+  double radius_max = 1.56e-3;   // m
+  double density = 2000.0;       // kg/m^3
+  std::string initial_file;      // LAMMPS text dump; empty = generate and settle
+  double settle_energy_fraction = 1e-4;  // stop settling when E_kin/N < this * m g d
+  double settle_max_time = 5.0;  // s
+};
+
+struct ContactConfig {
+  double normal_stiffness = 100.0;      // N/m
+  double normal_damping = 2e-3;         // kg/s
+  double friction = 0.0;
+  double tangential_stiffness = 0.0;    // N/m; 0 = 2/7 k_n
+  double tangential_damping = 0.5e-3;   // kg/s
+};
+
+struct DriveConfig {
+  double rotation_rate = 0.01;  // f_o in 1/s; Omega = 2 pi f_o
+};
+
+struct DemConfig {
+  double time_step = 0.0;       // s; 0 = t_c/50
+  double end_time = 1.0;        // s (shearing time after preparation)
+  double gravity = 9.81;        // m/s^2, along -z
+  double checkpoint_interval = 1.0;  // s of simulated time; 0 = only at the end
+  double snapshot_interval = 0.0;    // s; 0 = none
+  double vtu_interval = 0.0;         // s; 0 = none
+  std::uint64_t seed = 1;
+  int threads = 1;
+  double skin = 0.0;            // m; 0 = 0.1 d_mean
+  int sort_interval = 1000;     // steps between re-sorting particles by cell
+  double progress_interval = 5.0;  // s of wall time between progress lines
+};
+
+struct AveragingConfig {
+  bool enabled = true;
+  double start_time = 0.0;
+  AveragingKernel kernel = AveragingKernel::bins;
+  double dr = 0.0025, dz = 0.0028, width = 1.1e-3;
+};
+
+struct ContinuumConfig {
+  int degree = 2;
+  int refinements = 3;
+  PressureModel pressure = PressureModel::lithostatic;
+  double constant_pressure = 100.0;
+  double bulk_density = 0.0;  // 0 = from the DEM fields or phi*rho_p
+};
+
+struct Scene {
+  std::string name;            // file stem
+  std::string file;            // path as given
+  std::string text;            // the full parameter file text after overrides
+  GeometryConfig geometry;
+  ParticleConfig particles;
+  ContactConfig contact;
+  DriveConfig drive;
+  DemConfig dem;
+  AveragingConfig averaging;
+  ContinuumConfig continuum;
+  std::string output_directory;  // empty = runs/<name>
+};
+
+}  // namespace shearband

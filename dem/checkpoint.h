@@ -1,0 +1,30 @@
+// HDF5 checkpoints (the whole state: particles, springs, neighbour list, forces,
+// clock, RNG) and snapshots (what the averaging stage reads). Both are written
+// to PATH.tmp and renamed, so a crash never leaves a broken file behind.
+#pragma once
+
+#include <random>
+#include <string>
+
+#include "dem/system.h"
+
+namespace shearband::dem {
+
+enum class Phase : std::int64_t { settling = 0, shearing = 1, done = 2 };
+
+struct RunClock {
+  Phase phase = Phase::settling;
+  double settle_time = 0;  // simulated time spent settling
+};
+
+void write_checkpoint(const std::string& path, const System& system, const RunClock& clock,
+                      const std::mt19937_64& rng, const std::string& scene_text);
+// Restores into a System constructed from the same scene; throws InputError when
+// the file does not belong to this scene (particle count, time step, friction).
+void read_checkpoint(const std::string& path, System& system, RunClock& clock, std::mt19937_64& rng);
+
+// Positions, velocities, radii, ids, motion kinds and every contact with its
+// force and branch vector, at the system's current time.
+void write_snapshot(const std::string& path, const System& system, const std::string& scene_text);
+
+}  // namespace shearband::dem

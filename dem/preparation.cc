@@ -1,0 +1,256 @@
+#include "dem/preparation.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "common/contact_law.h"
+#include "common/errors.h"
+
+namespace shearband::dem {
+
+namespace {
+
+struct Glued { double x, y, z, a; Motion motion; };
+
+// Glued particles: random sequential adsorption of spheres centred on the wall
+// surfaces until `coverage` of the area is covered (or the surface jams).
+class WallRoughness {
+ public:
+  WallRoughness(const Geometry& geo, const RadiusDistribution& radii, std::mt19937_64& rng)
+      : geo_(geo), radii_(radii), rng_(rng) {}
+
+  template <class Sample>
+  void cover(double area, double coverage, Sample sample) {
+    double covered = 0;
+    long long misses = 0;
+    while (covered < coverage * area && misses < 20000) {
+      Glued g = sample();
+      if (fits(g)) { placed.push_back(g); covered += pi * g.a * g.a; misses = 0; }
+      else ++misses;
+    }
+  }
+  std::vector<Glued> placed;
+  double uniform(double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng_); }
+  double radius() { return radii_(rng_); }
+
+ private:
+  bool fits(const Glued& g) const {
+    for (const auto& o : placed) {
+      double ox = o.x, oy = o.y;
+      for (int image = 0; image < (geo_.periodic_sector ? 3 : 1); ++image) {
+        if (image > 0) {  // compare with the neighbour's images at +-Phi as well
+          const double ang = image == 1 ? geo_.sector : -geo_.sector;
+          ox = std::cos(ang) * o.x - std::sin(ang) * o.y;
+          oy = std::sin(ang) * o.x + std::cos(ang) * o.y;
+        }
+        const double dx = g.x - ox, dy = g.y - oy, dz = g.z - o.z, s = g.a + o.a;
+        if (dx * dx + dy * dy + dz * dz < s * s) return false;
+      }
+    }
+    return true;
+  }
+  const Geometry& geo_;
+  const RadiusDistribution& radii_;
+  std::mt19937_64& rng_;
+};
+
+std::vector<Glued> make_glued(const Scene& scene, const Geometry& geo, const RadiusDistribution& radii,
+                              std::mt19937_64& rng) {
+  WallRoughness wall(geo, radii, rng);
+  if (!geo.ring()) return {};
+  const double cover = scene.geometry.wall_coverage;
+  const double phi = geo.sector, h_wall = 1.25 * geo.fill_height;
+  const double rmax = scene.particles.radius_max;
+  // Bottom: uniform in area over the annulus sector; a split bottom keeps glued
+  // particles off the split so that none ever straddles it.
+  if (geo.bottom != BottomType::free) {
+    const double area = 0.5 * phi * (geo.r_out * geo.r_out - geo.r_in * geo.r_in);
+    wall.cover(area, cover, [&] {
+      Glued g{};
+      for (;;) {
+        g.a = wall.radius();
+        const double r = std::sqrt(wall.uniform(geo.r_in * geo.r_in, geo.r_out * geo.r_out));
+        const double ang = wall.uniform(0, phi);
+        g.x = r * std::cos(ang); g.y = r * std::sin(ang); g.z = 0;
+        if (r < geo.r_in + g.a || r > geo.r_out - g.a) continue;
+        const bool split = geo.type == GeometryType::split_bottom && geo.bottom == BottomType::split;
+        if (split && std::abs(r - geo.r_split) < g.a) continue;
+        g.motion = split && r > geo.r_split ? Motion::wall_rotating : Motion::wall_static;
+        return g;
+      }
+    });
+  }
+  auto cylinder = [&](double radius, Motion motion) {
+    wall.cover(phi * radius * h_wall, cover, [&] {
+      Glued g{};
+      g.a = wall.radius();
+      const double ang = wall.uniform(0, phi);
+      g.x = radius * std::cos(ang); g.y = radius * std::sin(ang);
+      g.z = wall.uniform(rmax, h_wall);
+      g.motion = motion;
+      return g;
+    });
+  };
+  cylinder(geo.r_in, Motion::wall_static);
+  cylinder(geo.r_out, Motion::wall_rotating);
+  return wall.placed;
+}
+
+// Candidate centres on a face-centred cubic lattice of nearest-neighbour
+// distance s (square layers of spacing s, each offset by (s/2, s/2), s/sqrt 2
+// apart): the densest simple insertion, so the settling fall is short.
+std::vector<std::array<double, 3>> lattice(const Geometry& geo, double s, double z0, long long count) {
+  std::vector<std::array<double, 3>> sites;
+  const double layer_height = s / std::sqrt(2.0);
+  if (geo.ring()) {
+    const double half = 0.5 * s;
+    const double lo = geo.periodic_sector && geo.sector <= 3.14159265358979 / 2 ? 0.0 : -geo.r_out;
+    for (int layer = 0; (long long)sites.size() < count; ++layer) {
+      const std::size_t before = sites.size();
+      const double z = z0 + layer * layer_height, offset = (layer % 2) * half;
+      for (double x = lo + half + offset; x < geo.r_out; x += s)
+        for (double y = -geo.r_out + half + offset; y < geo.r_out; y += s) {
+          const double r = std::hypot(x, y);
+          // One full spacing from the cylinders: their glued particles reach in by a_max.
+          if (r < geo.r_in + s || r > geo.r_out - s) continue;
+          double ang = std::atan2(y, x);
+          if (ang < 0) ang += 2 * 3.14159265358979323846;
+          if (ang >= geo.sector || geo.distance_to_periodic_planes(x, y) < half) continue;
+          sites.push_back({x, y, z});
+          if ((long long)sites.size() == count) return sites;
+        }
+      if (sites.size() == before) throw InputError("", "geometry/sector angle", "the sector is too narrow for one particle");
+    }
+  } else {
+    const int nx = std::max(1, int(geo.lx / s)), ny = std::max(1, int(geo.ly / s));
+    const double hx = geo.lx / nx, hy = geo.ly / ny;
+    for (int layer = 0; (long long)sites.size() < count; ++layer) {
+      const double offset = (layer % 2) * 0.5;
+      for (int i = 0; i < nx && (long long)sites.size() < count; ++i)
+        for (int j = 0; j < ny && (long long)sites.size() < count; ++j)
+          sites.push_back({(i + 0.5 + offset) * hx, (j + 0.5 + offset) * hy, z0 + layer * layer_height});
+    }
+  }
+  return sites;
+}
+
+}  // namespace
+
+double settling_speed_limit(const Scene& scene) {
+  const auto& pp = scene.particles;
+  const double m_max = sphere_mass(pp.radius_max, pp.density);
+  // An impact at v on a wall or a heavy neighbour overlaps by v sqrt(m/k): keep it
+  // at 2 % of the smallest radius, well inside the 5 % guard.
+  return 0.02 * pp.radius_min * std::sqrt(scene.contact.normal_stiffness / m_max);
+}
+
+long long mobile_count_for_fill_height(const Scene& scene) {
+  const auto& g = scene.geometry;
+  const auto& pp = scene.particles;
+  const RadiusDistribution radii(pp.radius_min, pp.radius_max, pp.mean_radius);
+  const double sector = g.sector_angle * pi / 180.0;
+  const double volume = g.type == GeometryType::box
+                            ? g.box_lx * g.box_ly * g.fill_height
+                            : 0.5 * sector * (g.outer_radius * g.outer_radius - g.inner_radius * g.inner_radius) * g.fill_height;
+  return (long long)std::llround(0.6 * volume / (4.0 / 3.0 * pi * radii.mean_cube()));
+}
+
+std::vector<DumpParticle> read_lammps_dump(const std::string& path) {
+  std::ifstream in(path);
+  const std::string entry = "particles/initial file";
+  if (!in) throw InputError(path, entry, "cannot read the file");
+  std::string line;
+  std::vector<DumpParticle> out;
+  long long expected = -1, lineno = 0;
+  bool any = false;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.rfind("ITEM: NUMBER OF ATOMS", 0) == 0) {
+      if (!std::getline(in, line)) break;
+      ++lineno;
+      expected = std::atoll(line.c_str());
+    } else if (line.rfind("ITEM: ATOMS", 0) == 0) {
+      any = true;
+      std::istringstream head(line.substr(11));
+      std::map<std::string, int> col;
+      std::string name;
+      for (int c = 0; head >> name; ++c) col[name] = c;
+      for (const char* need : {"id", "x", "y", "z", "radius"})
+        if (!col.count(need))
+          throw InputError(path, entry, std::string("line ") + std::to_string(lineno) + ": ITEM: ATOMS has no column '" + need + "'");
+      const bool has_v = col.count("vx") && col.count("vy") && col.count("vz");
+      if (expected < 0) throw InputError(path, entry, "no ITEM: NUMBER OF ATOMS before ITEM: ATOMS");
+      out.clear();
+      std::vector<double> v(col.size());
+      for (long long k = 0; k < expected; ++k) {
+        if (!std::getline(in, line))
+          throw InputError(path, entry, "truncated: " + std::to_string(k) + " of " + std::to_string(expected) + " atoms");
+        ++lineno;
+        std::istringstream row(line);
+        for (auto& x : v)
+          if (!(row >> x)) throw InputError(path, entry, "line " + std::to_string(lineno) + ": too few columns");
+        DumpParticle d{(long long)v[col["id"]], v[col["x"]], v[col["y"]], v[col["z"]], v[col["radius"]], 0, 0, 0};
+        if (has_v) { d.vx = v[col["vx"]]; d.vy = v[col["vy"]]; d.vz = v[col["vz"]]; }
+        if (!(d.radius > 0)) throw InputError(path, entry, "line " + std::to_string(lineno) + ": radius must be > 0");
+        out.push_back(d);
+      }
+    }
+  }
+  if (!any || out.empty()) throw InputError(path, entry, "no ITEM: ATOMS section (not a LAMMPS text dump)");
+  std::sort(out.begin(), out.end(), [](const DumpParticle& a, const DumpParticle& b) { return a.id < b.id; });
+  return out;
+}
+
+void populate(System& system, const Scene& scene, std::mt19937_64& rng) {
+  const auto& pp = scene.particles;
+  const Geometry& geo = system.geometry;
+  const RadiusDistribution radii(pp.radius_min, pp.radius_max, pp.mean_radius);
+  const std::vector<Glued> glued = make_glued(scene, geo, radii, rng);
+
+  struct Mobile { double x, y, z, a, vx, vy, vz; };
+  std::vector<Mobile> mobile;
+  if (!pp.initial_file.empty()) {
+    for (const auto& d : read_lammps_dump(pp.initial_file)) mobile.push_back({d.x, d.y, d.z, d.radius, d.vx, d.vy, d.vz});
+  } else {
+    const long long n = pp.number > 0 ? pp.number : mobile_count_for_fill_height(scene);
+    const double spacing = 2.0 * pp.radius_max * 1.05;
+    const double z0 = (geo.ring() && geo.bottom != BottomType::free ? 2.0 : 1.0) * pp.radius_max * 1.05;
+    for (const auto& s : lattice(geo, spacing, z0, n)) mobile.push_back({s[0], s[1], s[2], radii(rng), 0, 0, 0});
+  }
+  for (const auto& m : mobile)
+    if (geo.outside(m.x, m.y, m.z, m.a))
+      throw InputError(pp.initial_file, "particles/initial file", "a particle lies outside the scene's geometry");
+
+  auto& p = system.particles;
+  p.n_mobile = mobile.size();
+  p.n_real = mobile.size() + glued.size();
+  p.resize_total(p.n_real);
+  for (std::size_t i = 0; i < mobile.size(); ++i) {
+    const auto& m = mobile[i];
+    p.x[i] = m.x; p.y[i] = m.y; p.z[i] = m.z; p.radius[i] = m.a;
+    p.vx[i] = m.vx; p.vy[i] = m.vy; p.vz[i] = m.vz;
+    const double mass = sphere_mass(m.a, pp.density);
+    p.inv_mass[i] = 1.0 / mass;
+    p.inv_inertia[i] = 1.0 / (0.4 * mass * m.a * m.a);
+    p.id[i] = std::int64_t(i);
+    p.motion[i] = Motion::mobile;
+  }
+  p.glue_r.assign(glued.size(), 0.0);
+  p.glue_phi.assign(glued.size(), 0.0);
+  for (std::size_t g = 0; g < glued.size(); ++g) {
+    const std::size_t k = mobile.size() + g;
+    p.x[k] = glued[g].x; p.y[k] = glued[g].y; p.z[k] = glued[g].z; p.radius[k] = glued[g].a;
+    p.id[k] = std::int64_t(k);
+    p.motion[k] = glued[g].motion;
+    p.glue_r[g] = std::hypot(glued[g].x, glued[g].y);
+    p.glue_phi[g] = std::atan2(glued[g].y, glued[g].x);
+    if (p.glue_phi[g] < 0) p.glue_phi[g] += 2 * pi;
+  }
+  p.allocate_springs();
+}
+
+}  // namespace shearband::dem

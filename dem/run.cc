@@ -1,0 +1,191 @@
+#include "dem/run.h"
+
+#include <algorithm>
+#include <chrono>
+#include <limits>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <random>
+
+#include "common/contact_law.h"
+#include "common/errors.h"
+#include "dem/checkpoint.h"
+#include "dem/preparation.h"
+#include "dem/system.h"
+#include "dem/vtu_output.h"
+
+namespace shearband::dem {
+
+namespace fs = std::filesystem;
+
+void validate(const Scene& scene) {
+  const auto& c = scene.contact;
+  const auto& pp = scene.particles;
+  const double tc = shortest_contact_duration(c.normal_stiffness, c.normal_damping, pp.radius_min, pp.density);
+  if (!std::isfinite(tc))
+    throw InputError(scene.file, "contact/normal damping", "the contact is overdamped (no finite contact duration)");
+  if (scene.dem.time_step > tc / 10.0)
+    throw InputError(scene.file, "dem/time step",
+                     std::to_string(scene.dem.time_step) + " s exceeds t_c/10 = " + std::to_string(tc / 10) +
+                         " s (0 selects t_c/50)");
+  if (scene.geometry.type == GeometryType::box &&
+      (scene.geometry.box_lx < 4 * pp.radius_max || scene.geometry.box_ly < 4 * pp.radius_max))
+    throw InputError(scene.file, "geometry/box size", "each side must hold at least two of the largest particles");
+}
+
+namespace {
+
+class Progress {
+ public:
+  Progress(bool quiet, double interval) : quiet_(quiet), interval_(interval) {}
+  void report(const char* phase, const System& s, double t, double t_end, double extra_value,
+              const char* extra_name) {
+    const auto now = clock::now();
+    const double since = std::chrono::duration<double>(now - last_).count();
+    if (quiet_ || since < interval_) return;
+    const double rate = (s.step - last_step_) / since;  // steps per second
+    const double eta = rate > 0 && t_end > t ? (t_end - t) / s.dt / rate : 0;
+    std::fprintf(stderr, "[dem] %s t = %.4g / %.4g s  step %lld  %.3g particle-steps/s  %s%s%.3g  ETA %dm%02ds\n",
+                 phase, t, t_end, s.step, rate * s.particles.n_mobile, extra_name, *extra_name ? " " : "",
+                 extra_value, int(eta) / 60, int(eta) % 60);
+    last_ = now;
+    last_step_ = s.step;
+  }
+  void reset(long long step) { last_step_ = step; last_ = clock::now(); }
+
+ private:
+  using clock = std::chrono::steady_clock;
+  bool quiet_;
+  double interval_;
+  clock::time_point last_ = clock::now();
+  long long last_step_ = 0;
+};
+
+long long steps_for(double interval, double dt) {
+  return interval > 0 ? std::max(1LL, (long long)std::llround(interval / dt)) : 0;
+}
+
+void check(const Fault& f, const std::string& checkpoint) {
+  if (f)
+    throw RunError(f.message + "; the last good checkpoint is " +
+                   (fs::exists(checkpoint) ? checkpoint : std::string("(none yet)")));
+}
+
+}  // namespace
+
+RunSummary run(const Scene& scene, const RunOptions& options) {
+  validate(scene);
+  const std::string dir = options.output_directory;
+  fs::create_directories(dir);
+  const std::string checkpoint = dir + "/checkpoint.h5";
+
+  System sys(scene, Geometry::from_scene(scene));
+  std::mt19937_64 rng(scene.dem.seed);
+  RunClock clock;
+  if (options.resume) {
+    if (!fs::exists(checkpoint)) throw InputError(checkpoint, "", "--resume: no checkpoint to resume from");
+    read_checkpoint(checkpoint, sys, clock, rng);
+  } else {
+    populate(sys, scene, rng);
+    sys.initialise();
+    if (!scene.particles.initial_file.empty() || scene.dem.gravity == 0) clock.phase = Phase::shearing;
+    if (clock.phase == Phase::shearing) sys.start_shearing();
+    write_checkpoint(checkpoint, sys, clock, rng, scene.text);
+  }
+  auto& p = sys.particles;
+  if (!options.quiet)
+    std::fprintf(stderr, "[dem] %zu mobile + %zu glued particles, dt = %.3g s, %s kernel, %d thread(s)\n",
+                 p.n_mobile, p.n_glued(), sys.dt, p.rotations ? "frictional" : "frictionless", sys.threads);
+
+  Progress progress(options.quiet, scene.dem.progress_interval);
+  progress.reset(sys.step);
+  const auto wall_start = std::chrono::steady_clock::now();
+  const long long step_start = sys.step;
+  long long steps_done = 0;
+
+  if (clock.phase == Phase::settling) {
+    sys.speed_limit = settling_speed_limit(scene);
+    // Settle: at least the free-fall time of the highest particle, then until
+    // E_kin per particle < fraction * m g d.
+    double z_top = 0, mass = 0, diameter = 0;
+    for (std::size_t i = 0; i < p.n_mobile; ++i) {
+      z_top = std::max(z_top, p.z[i]);
+      mass += 1.0 / p.inv_mass[i];
+      diameter += 2 * p.radius[i];
+    }
+    mass /= p.n_mobile;
+    diameter /= p.n_mobile;
+    const double t_fall = std::sqrt(2 * z_top / scene.dem.gravity);
+    const double threshold = scene.particles.settle_energy_fraction * mass * scene.dem.gravity * diameter;
+    const long long chunk = std::max(1LL, steps_for(0.01, sys.dt));
+    const long long every = steps_for(scene.dem.checkpoint_interval, sys.dt);
+    for (;;) {
+      const double ke = sys.kinetic_energy() / p.n_mobile;
+      if (sys.time() >= t_fall && ke < threshold) break;
+      if (sys.time() > scene.particles.settle_max_time)
+        throw RunError("the packing did not settle within particles/settle max time = " +
+                       std::to_string(scene.particles.settle_max_time) + " s (E_kin per particle " +
+                       std::to_string(ke) + " J, target " + std::to_string(threshold) + " J)");
+      check(sys.advance(chunk), checkpoint);
+      steps_done += chunk;
+      if (every > 0 && sys.step % every < chunk) write_checkpoint(checkpoint, sys, clock, rng, scene.text);
+      progress.report("settling", sys, sys.time(), t_fall, ke / threshold, "E_kin/target");
+    }
+    clock.settle_time = sys.time();
+    clock.phase = Phase::shearing;
+    sys.speed_limit = 0;
+    sys.start_shearing();
+    write_checkpoint(checkpoint, sys, clock, rng, scene.text);
+    if (!options.quiet)
+      std::fprintf(stderr, "[dem] settled after %.3g s; shearing with Omega = %.4g rad/s\n", clock.settle_time,
+                   sys.geometry.omega);
+  }
+
+  // Shear. Events fall on fixed step multiples so that a resumed run meets the same ones.
+  const long long end_step = (long long)std::llround(scene.dem.end_time / sys.dt);
+  const long long every_checkpoint = steps_for(scene.dem.checkpoint_interval, sys.dt);
+  const long long every_snapshot = steps_for(scene.dem.snapshot_interval, sys.dt);
+  const long long every_vtu = steps_for(scene.dem.vtu_interval, sys.dt);
+  const long long every_report = std::max(1LL, steps_for(0.01, sys.dt));
+  VtuSeries vtu(dir + "/vtu");
+  if (every_snapshot > 0) fs::create_directories(dir + "/snapshots");
+  auto next_multiple = [](long long step, long long every) {
+    return every > 0 ? (step / every + 1) * every : std::numeric_limits<long long>::max();
+  };
+  while (sys.step < end_step) {
+    const long long target = std::min<long long>({end_step, next_multiple(sys.step, every_checkpoint),
+                                 next_multiple(sys.step, every_snapshot), next_multiple(sys.step, every_vtu),
+                                 next_multiple(sys.step, every_report)});
+    const long long n = target - sys.step;
+    check(sys.advance(n), checkpoint);
+    steps_done += n;
+    if (every_snapshot > 0 && sys.step % every_snapshot == 0) {
+      char name[64];
+      std::snprintf(name, sizeof name, "/snapshots/snapshot_%06lld.h5", sys.step / every_snapshot);
+      write_snapshot(dir + name, sys, scene.text);
+    }
+    if (every_vtu > 0 && sys.step % every_vtu == 0) vtu.write(sys, sys.step / every_vtu, scene.dem.vtu_interval);
+    if (every_checkpoint > 0 && sys.step % every_checkpoint == 0 && sys.step < end_step)
+      write_checkpoint(checkpoint, sys, clock, rng, scene.text);
+    progress.report("shear", sys, sys.time(), scene.dem.end_time, double(sys.list.builds), "list builds");
+  }
+  clock.phase = Phase::done;
+  write_checkpoint(checkpoint, sys, clock, rng, scene.text);
+
+  RunSummary summary;
+  summary.simulated_time = sys.time();
+  summary.steps = sys.step - step_start;
+  summary.mobile_particles = (long long)p.n_mobile;
+  summary.glued_particles = (long long)p.n_glued();
+  summary.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  summary.particle_steps_per_second =
+      summary.wall_seconds > 0 ? double(steps_done) * p.n_mobile / summary.wall_seconds : 0;
+  if (!options.quiet)
+    std::fprintf(stderr, "[dem] done: t = %.4g s, %lld steps in %.3g s, %.3g particle-steps/s\n",
+                 summary.simulated_time, steps_done, summary.wall_seconds, summary.particle_steps_per_second);
+  return summary;
+}
+
+}  // namespace shearband::dem

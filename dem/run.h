@@ -1,0 +1,33 @@
+// Entry point of the DEM stage: prepare (generate+settle or read a LAMMPS dump,
+// or resume from a checkpoint), then shear until dem/end time, writing
+// checkpoints, snapshots and VTU files into the output directory.
+#pragma once
+
+#include <string>
+
+#include "common/scene.h"
+
+namespace shearband::dem {
+
+struct RunOptions {
+  std::string output_directory;  // required
+  bool resume = false;           // continue from output_directory/checkpoint.h5
+  bool quiet = false;            // no progress lines
+};
+
+struct RunSummary {
+  double simulated_time = 0;
+  long long steps = 0;
+  long long mobile_particles = 0;
+  long long glued_particles = 0;
+  double wall_seconds = 0;
+  double particle_steps_per_second = 0;
+};
+
+// Checks what only the DEM can check (time step against t_c, geometry that
+// cannot hold the particles, ...); throws InputError naming the entry.
+void validate(const Scene& scene);
+
+RunSummary run(const Scene& scene, const RunOptions& options);
+
+}  // namespace shearband::dem

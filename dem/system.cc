@@ -1,0 +1,705 @@
+#include "dem/system.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <sstream>
+
+#include "common/contact_law.h"
+
+namespace shearband::dem {
+
+namespace {
+
+// Uniform cells of edge >= the largest interaction range, over a box that holds
+// the real particles plus one margin; positions outside are clamped to the edge
+// cells (only ghosts that can touch no real particle end up there).
+struct CellGrid {
+  double x0 = 0, y0 = 0, z0 = 0, inv_size = 1;
+  int nx = 1, ny = 1, nz = 1;
+
+  CellGrid(const Particles& p, double cell_size, double margin) {
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (std::size_t i = 0; i < p.n_real; ++i) {
+      lo[0] = std::min(lo[0], p.x[i]); hi[0] = std::max(hi[0], p.x[i]);
+      lo[1] = std::min(lo[1], p.y[i]); hi[1] = std::max(hi[1], p.y[i]);
+      lo[2] = std::min(lo[2], p.z[i]); hi[2] = std::max(hi[2], p.z[i]);
+    }
+    inv_size = 1.0 / cell_size;
+    x0 = lo[0] - margin; y0 = lo[1] - margin; z0 = lo[2] - margin;
+    nx = std::max(1, int((hi[0] + margin - x0) * inv_size) + 1);
+    ny = std::max(1, int((hi[1] + margin - y0) * inv_size) + 1);
+    nz = std::max(1, int((hi[2] + margin - z0) * inv_size) + 1);
+  }
+  int coord(double v, double origin, int n) const {
+    return std::clamp(int((v - origin) * inv_size), 0, n - 1);
+  }
+  int cell_of(double x, double y, double z) const {
+    return (coord(z, z0, nz) * ny + coord(y, y0, ny)) * nx + coord(x, x0, nx);
+  }
+  int count() const { return nx * ny * nz; }
+};
+
+// Counting sort of indices [0, n) by cell: start[c]..start[c+1] lists cell c.
+void bin(const CellGrid& grid, const Particles& p, std::size_t n, std::vector<int>& cell,
+         std::vector<std::uint32_t>& start, std::vector<std::uint32_t>& order) {
+  cell.resize(n);
+  start.assign(grid.count() + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    cell[i] = grid.cell_of(p.x[i], p.y[i], p.z[i]);
+    ++start[cell[i] + 1];
+  }
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  order.resize(n);
+  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) order[fill[cell[i]]++] = std::uint32_t(i);
+}
+
+template <class T>
+void permute(std::vector<T>& v, const std::vector<std::uint32_t>& order, std::size_t n,
+             std::size_t stride = 1) {
+  if (v.empty()) return;
+  std::vector<T> tmp(v.begin(), v.begin() + n * stride);
+  for (std::size_t k = 0; k < n; ++k)
+    for (std::size_t s = 0; s < stride; ++s) v[k * stride + s] = tmp[order[k] * stride + s];
+}
+
+}  // namespace
+
+void Particles::resize_total(std::size_t total) {
+  n_total = total;
+  for (auto* v : {&x, &y, &z, &vx, &vy, &vz, &fx, &fy, &fz, &radius, &inv_mass, &inv_inertia})
+    v->resize(total, 0.0);
+  if (rotations)
+    for (auto* v : {&wx, &wy, &wz, &tx, &ty, &tz}) v->resize(total, 0.0);
+  id.resize(total, -1);
+  motion.resize(total, Motion::mobile);
+}
+
+void Particles::allocate_springs() {
+  if (!rotations) return;
+  spring_partner.assign(n_mobile * spring_slots, -1);
+  spring_x.assign(n_mobile * spring_slots, 0.0);
+  spring_y.assign(n_mobile * spring_slots, 0.0);
+  spring_z.assign(n_mobile * spring_slots, 0.0);
+}
+
+System::System(const Scene& scene, const Geometry& geo) : geometry(geo) {
+  const auto& c = scene.contact;
+  contact.kn = c.normal_stiffness;
+  contact.gamma_n = c.normal_damping;
+  contact.friction = c.friction;
+  contact.kt = c.tangential_stiffness > 0 ? c.tangential_stiffness : 2.0 / 7.0 * c.normal_stiffness;
+  contact.gamma_t = c.tangential_damping;
+  particles.rotations = contact.friction > 0;
+  const double tc = shortest_contact_duration(c.normal_stiffness, c.normal_damping,
+                                              scene.particles.radius_min, scene.particles.density);
+  dt = scene.dem.time_step > 0 ? scene.dem.time_step : tc / 50.0;
+  gravity = scene.dem.gravity;
+  radius_max = scene.particles.radius_max;
+  skin = scene.dem.skin > 0 ? scene.dem.skin : 0.2 * scene.particles.mean_radius;
+  threads = std::max(1, scene.dem.threads);
+  sort_interval = std::max(1, scene.dem.sort_interval);
+
+  if (geometry.ring()) {
+    const double phi = geometry.sector;
+    images = {{std::cos(phi), std::sin(phi), 0, 0}, {std::cos(phi), -std::sin(phi), 0, 0}};
+  } else {
+    images.resize(9);
+    for (int sx = -1; sx <= 1; ++sx)
+      for (int sy = -1; sy <= 1; ++sy) images[(sx + 1) * 3 + (sy + 1)] = {1, 0, sx * geometry.lx, sy * geometry.ly};
+  }
+}
+
+void System::start_shearing() {
+  shearing = true;
+  step = 0;
+}
+
+void System::set_glued_kinematics() {
+  auto& p = particles;
+  const double omega = shearing ? geometry.omega : 0.0;
+  for (std::size_t k = p.n_mobile; k < p.n_real; ++k) {
+    if (p.motion[k] != Motion::wall_rotating) continue;
+    const std::size_t g = k - p.n_mobile;
+    const double phi = p.glue_phi[g] + omega * time();
+    const double r = p.glue_r[g];
+    p.x[k] = r * std::cos(phi);
+    p.y[k] = r * std::sin(phi);
+    p.vx[k] = -omega * p.y[k];
+    p.vy[k] = omega * p.x[k];
+    if (p.rotations) p.wz[k] = omega;
+  }
+}
+
+void System::rotate_particle(std::size_t i, const ImageTransform& t) {
+  auto& p = particles;
+  t.apply_point(p.x[i], p.y[i]);
+  t.apply_vector(p.vx[i], p.vy[i]);
+  t.apply_vector(p.fx[i], p.fy[i]);
+  if (p.rotations) {
+    t.apply_vector(p.wx[i], p.wy[i]);
+    t.apply_vector(p.tx[i], p.ty[i]);
+    if (i < p.n_mobile)
+      for (int s = 0; s < Particles::spring_slots; ++s)
+        t.apply_vector(p.spring_x[i * Particles::spring_slots + s], p.spring_y[i * Particles::spring_slots + s]);
+  }
+}
+
+void System::wrap_periodic() {
+  auto& p = particles;
+  if (geometry.ring()) {
+    if (!geometry.periodic_sector) return;
+    const double sector = geometry.sector;
+    for (std::size_t i = 0; i < p.n_mobile; ++i) {
+      double phi = std::atan2(p.y[i], p.x[i]);
+      if (phi < 0) phi += 2 * pi;
+      if (phi < sector) continue;
+      // Left through phi = Phi (rotate back by -Phi) or through phi = 0 (by +Phi).
+      rotate_particle(i, (phi - sector) < (2 * pi - phi) ? images[1] : images[0]);
+    }
+    const double omega_t = (shearing ? geometry.omega : 0.0) * time();
+    for (std::size_t k = p.n_mobile; k < p.n_real; ++k) {
+      if (p.motion[k] != Motion::wall_rotating) continue;
+      double& phi0 = p.glue_phi[k - p.n_mobile];
+      while (phi0 + omega_t >= sector) phi0 -= sector;
+    }
+    set_glued_kinematics();
+  } else {
+    for (std::size_t i = 0; i < p.n_mobile; ++i) {
+      p.x[i] -= geometry.lx * std::floor(p.x[i] / geometry.lx);
+      p.y[i] -= geometry.ly * std::floor(p.y[i] / geometry.ly);
+    }
+  }
+}
+
+void System::sort_by_cell() {
+  auto& p = particles;
+  const double cutoff = 2 * radius_max + skin;
+  CellGrid grid(p, cutoff, cutoff);
+  std::vector<int> cell;
+  std::vector<std::uint32_t> start, order;
+  bin(grid, p, p.n_mobile, cell, start, order);
+  const std::size_t n = p.n_mobile;
+  for (auto* v : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.fx, &p.fy, &p.fz, &p.radius,
+                  &p.inv_mass, &p.inv_inertia})
+    permute(*v, order, n);
+  if (p.rotations) {
+    for (auto* v : {&p.wx, &p.wy, &p.wz, &p.tx, &p.ty, &p.tz}) permute(*v, order, n);
+    permute(p.spring_partner, order, n, Particles::spring_slots);
+    permute(p.spring_x, order, n, Particles::spring_slots);
+    permute(p.spring_y, order, n, Particles::spring_slots);
+    permute(p.spring_z, order, n, Particles::spring_slots);
+  }
+  permute(p.id, order, n);
+  permute(p.motion, order, n);
+}
+
+void System::make_ghosts() {
+  auto& p = particles;
+  const double margin = 2 * radius_max + skin;
+  list.ghost_source.clear();
+  list.ghost_image.clear();
+  auto add = [&](std::size_t src, int image) {
+    list.ghost_source.push_back(std::uint32_t(src));
+    list.ghost_image.push_back(std::uint8_t(image));
+  };
+  if (geometry.ring()) {
+    if (geometry.periodic_sector) {
+      const double cs = std::cos(geometry.sector), sn = std::sin(geometry.sector);
+      auto half_plane = [](double x, double y, double ux, double uy) {
+        return x * ux + y * uy >= 0 ? std::abs(x * uy - y * ux) : std::hypot(x, y);
+      };
+      for (std::size_t i = 0; i < p.n_real; ++i) {
+        if (half_plane(p.x[i], p.y[i], 1, 0) < margin) add(i, 0);    // near phi = 0: image at +Phi
+        if (half_plane(p.x[i], p.y[i], cs, sn) < margin) add(i, 1);  // near phi = Phi: image at -Phi
+      }
+    }
+  } else {
+    const double lx = geometry.lx, ly = geometry.ly;
+    for (std::size_t i = 0; i < p.n_real; ++i) {
+      const int sx = p.x[i] < margin ? 1 : (p.x[i] > lx - margin ? -1 : 0);
+      const int sy = p.y[i] < margin ? 1 : (p.y[i] > ly - margin ? -1 : 0);
+      if (sx) add(i, (sx + 1) * 3 + 1);
+      if (sy) add(i, 1 * 3 + (sy + 1));
+      if (sx && sy) add(i, (sx + 1) * 3 + (sy + 1));
+    }
+  }
+  attach_ghost_metadata();
+}
+
+void System::attach_ghost_metadata() {
+  auto& p = particles;
+  p.resize_total(p.n_real + list.ghost_source.size());
+  for (std::size_t g = 0; g < list.ghost_source.size(); ++g) {
+    const std::size_t k = p.n_real + g, src = list.ghost_source[g];
+    p.radius[k] = p.radius[src];
+    p.inv_mass[k] = p.inv_mass[src];
+    p.inv_inertia[k] = p.inv_inertia[src];
+    p.id[k] = p.id[src];
+    p.motion[k] = p.motion[src];
+  }
+}
+
+void System::refresh_ghosts() {
+  auto& p = particles;
+  for (std::size_t g = 0; g < list.ghost_source.size(); ++g) {
+    const std::size_t k = p.n_real + g, src = list.ghost_source[g];
+    const ImageTransform& t = images[list.ghost_image[g]];
+    p.x[k] = p.x[src]; p.y[k] = p.y[src]; p.z[k] = p.z[src];
+    t.apply_point(p.x[k], p.y[k]);
+    p.vx[k] = p.vx[src]; p.vy[k] = p.vy[src]; p.vz[k] = p.vz[src];
+    t.apply_vector(p.vx[k], p.vy[k]);
+    if (p.rotations) {
+      p.wx[k] = p.wx[src]; p.wy[k] = p.wy[src]; p.wz[k] = p.wz[src];
+      t.apply_vector(p.wx[k], p.wy[k]);
+    }
+  }
+}
+
+void System::rebuild_list() {
+  auto& p = particles;
+  wrap_periodic();
+  if (list.builds == 0 || list.steps_since_sort >= sort_interval) {
+    sort_by_cell();
+    list.steps_since_sort = 0;
+  }
+  make_ghosts();
+  refresh_ghosts();
+
+  const double cutoff = 2 * radius_max + skin;
+  CellGrid grid(p, cutoff, cutoff);
+  std::vector<int> cell;
+  std::vector<std::uint32_t> start, order;
+  bin(grid, p, p.n_total, cell, start, order);
+
+  list.row_start.assign(p.n_mobile + 1, 0);
+  list.partner.clear();
+  list.partner.reserve(p.n_mobile * 8);
+  for (std::size_t i = 0; i < p.n_mobile; ++i) {
+    const int ci = cell[i];
+    const int cx = ci % grid.nx, cy = (ci / grid.nx) % grid.ny, cz = ci / (grid.nx * grid.ny);
+    for (int dz = -1; dz <= 1; ++dz) {
+      const int z = cz + dz;
+      if (z < 0 || z >= grid.nz) continue;
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int y = cy + dy;
+        if (y < 0 || y >= grid.ny) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int x = cx + dx;
+          if (x < 0 || x >= grid.nx) continue;
+          const int c = (z * grid.ny + y) * grid.nx + x;
+          for (std::uint32_t s = start[c]; s < start[c + 1]; ++s) {
+            const std::uint32_t j = order[s];
+            if (j == i || p.id[j] <= p.id[i]) continue;  // each pair once, in the smaller id's row
+            const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], rz = p.z[i] - p.z[j];
+            const double range = p.radius[i] + p.radius[j] + skin;
+            if (rx * rx + ry * ry + rz * rz < range * range) list.partner.push_back(j);
+          }
+        }
+      }
+    }
+    // Sorted partners: the force sum order does not depend on the cell layout.
+    std::sort(list.partner.begin() + list.row_start[i], list.partner.end());
+    list.row_start[i + 1] = std::uint32_t(list.partner.size());
+  }
+  list.x_built.assign(p.x.begin(), p.x.begin() + p.n_real);
+  list.y_built.assign(p.y.begin(), p.y.begin() + p.n_real);
+  list.z_built.assign(p.z.begin(), p.z.begin() + p.n_real);
+  ++list.builds;
+}
+
+bool System::list_needs_rebuild() const {
+  const auto& p = particles;
+  const double limit = 0.25 * skin * skin;
+  for (std::size_t i = 0; i < p.n_real; ++i) {
+    const double dx = p.x[i] - list.x_built[i], dy = p.y[i] - list.y_built[i],
+                 dz = p.z[i] - list.z_built[i];
+    if (!(dx * dx + dy * dy + dz * dz <= limit)) return true;  // also true for NaN
+  }
+  return false;
+}
+
+void System::attach_restored_list() {
+  measure_radius_max();
+  attach_ghost_metadata();
+  set_glued_kinematics();
+  refresh_ghosts();
+}
+
+void System::measure_radius_max() {
+  const auto& r = particles.radius;
+  radius_max = std::max(radius_max, *std::max_element(r.begin(), r.begin() + particles.n_real));
+}
+
+void System::initialise() {
+  measure_radius_max();
+  set_glued_kinematics();
+  rebuild_list();
+  refresh_ghosts();
+  compute_forces();
+}
+
+template <bool Friction>
+void System::pair_forces(int thread) {
+  auto& p = particles;
+  const std::size_t n = p.n_mobile;
+  const std::size_t chunk = (n + threads - 1) / threads;
+  const std::size_t row_begin = std::min(n, thread * chunk), row_end = std::min(n, row_begin + chunk);
+
+  double *FX = p.fx.data(), *FY = p.fy.data(), *FZ = p.fz.data();
+  double *TX = Friction ? p.tx.data() : nullptr, *TY = Friction ? p.ty.data() : nullptr,
+         *TZ = Friction ? p.tz.data() : nullptr;
+  if (thread > 0) {
+    double* b = buffer_[thread - 1].data();
+    const std::size_t m = p.n_total;
+    FX = b; FY = b + m; FZ = b + 2 * m;
+    if (Friction) { TX = b + 3 * m; TY = b + 4 * m; TZ = b + 5 * m; }
+  }
+  const double* X = p.x.data(); const double* Y = p.y.data(); const double* Z = p.z.data();
+  const double* VX = p.vx.data(); const double* VY = p.vy.data(); const double* VZ = p.vz.data();
+  const double* A = p.radius.data();
+  const std::uint32_t* partner = list.partner.data();
+  const double kn = contact.kn, gn = contact.gamma_n;
+  const double kt = contact.kt, gt = contact.gamma_t, mu = contact.friction, h = dt;
+  const bool ring = geometry.ring();
+  const double r_in = geometry.r_in, r_out = geometry.r_out;
+  constexpr int S = Particles::spring_slots;
+  double worst = 0;
+  std::size_t worst_i = 0;
+  std::int64_t worst_j = 0;
+
+  for (std::size_t i = row_begin; i < row_end; ++i) {
+    const double xi = X[i], yi = Y[i], zi = Z[i], ai = A[i];
+    const double vxi = VX[i], vyi = VY[i], vzi = VZ[i];
+    double fxi = 0, fyi = 0, fzi = 0, txi = 0, tyi = 0, tzi = 0;
+    double wxi = 0, wyi = 0, wzi = 0;
+    bool touched[S] = {};
+    if constexpr (Friction) { wxi = p.wx[i]; wyi = p.wy[i]; wzi = p.wz[i]; }
+
+    for (std::uint32_t k = list.row_start[i]; k < list.row_start[i + 1]; ++k) {
+      const std::uint32_t j = partner[k];
+      const double rx = xi - X[j], ry = yi - Y[j], rz = zi - Z[j];
+      const double sum = ai + A[j];
+      const double d2 = rx * rx + ry * ry + rz * rz;
+      if (d2 >= sum * sum) continue;
+      const double d = std::sqrt(d2);
+      const double inv_d = 1.0 / d;
+      const double nx = rx * inv_d, ny = ry * inv_d, nz = rz * inv_d;
+      const double delta = sum - d;
+      double ux = vxi - VX[j], uy = vyi - VY[j], uz = vzi - VZ[j];
+      if constexpr (Friction) {
+        // Contact-point velocity of i relative to j: subtract (a_i w_i + a_j w_j) x n.
+        const double aj = A[j];
+        const double sx = ai * wxi + aj * p.wx[j], sy = ai * wyi + aj * p.wy[j],
+                     sz = ai * wzi + aj * p.wz[j];
+        ux -= sy * nz - sz * ny;
+        uy -= sz * nx - sx * nz;
+        uz -= sx * ny - sy * nx;
+      }
+      const double vn = ux * nx + uy * ny + uz * nz;
+      double fn = kn * delta - gn * vn;
+      fn = fn > 0 ? fn : 0;
+      double fx = fn * nx, fy = fn * ny, fz = fn * nz;
+      const double rel = delta / std::min(ai, A[j]);
+      if (rel > worst) { worst = rel; worst_i = i; worst_j = p.id[j]; }
+
+      if constexpr (Friction) {
+        const double vtx = ux - vn * nx, vty = uy - vn * ny, vtz = uz - vn * nz;
+        const std::int64_t partner_id = p.id[j];
+        int slot = -1, free_slot = -1;
+        for (int s = 0; s < S; ++s) {
+          const std::int64_t q = p.spring_partner[i * S + s];
+          if (q == partner_id) { slot = s; break; }
+          if (q < 0 && free_slot < 0) free_slot = s;
+        }
+        if (slot < 0) {
+          if (free_slot < 0) {
+            worst = INFINITY; worst_i = i; worst_j = -100;  // reported as slot overflow
+            continue;
+          }
+          slot = free_slot;
+          p.spring_partner[i * S + slot] = partner_id;
+          p.spring_x[i * S + slot] = p.spring_y[i * S + slot] = p.spring_z[i * S + slot] = 0;
+        }
+        touched[slot] = true;
+        double& ex = p.spring_x[i * S + slot];
+        double& ey = p.spring_y[i * S + slot];
+        double& ez = p.spring_z[i * S + slot];
+        // Keep the spring in the tangent plane at its length, then stretch it.
+        const double len0 = std::sqrt(ex * ex + ey * ey + ez * ez);
+        const double en = ex * nx + ey * ny + ez * nz;
+        ex -= en * nx; ey -= en * ny; ez -= en * nz;
+        const double len1 = std::sqrt(ex * ex + ey * ey + ez * ez);
+        if (len1 > 0) { const double sc = len0 / len1; ex *= sc; ey *= sc; ez *= sc; }
+        ex += vtx * h; ey += vty * h; ez += vtz * h;
+        double ftx = -kt * ex - gt * vtx, fty = -kt * ey - gt * vty, ftz = -kt * ez - gt * vtz;
+        const double ft = std::sqrt(ftx * ftx + fty * fty + ftz * ftz);
+        const double cap = mu * fn;
+        if (ft > cap) {
+          const double sc = ft > 0 ? cap / ft : 0;
+          ftx *= sc; fty *= sc; ftz *= sc;
+          ex = -(ftx + gt * vtx) / kt; ey = -(fty + gt * vty) / kt; ez = -(ftz + gt * vtz) / kt;
+        }
+        fx += ftx; fy += fty; fz += ftz;
+        // Torque on each sphere: (-a n) x f_t.
+        const double cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
+        txi -= ai * cx; tyi -= ai * cy; tzi -= ai * cz;
+        TX[j] -= A[j] * cx; TY[j] -= A[j] * cy; TZ[j] -= A[j] * cz;
+      }
+      fxi += fx; fyi += fy; fzi += fz;
+      FX[j] -= fx; FY[j] -= fy; FZ[j] -= fz;
+    }
+
+    // Smooth frictionless walls: bottom plane and, in ring cells, the cylinders.
+    auto wall = [&](double delta, double nx, double ny, double nz, int wall_id) {
+      if (delta <= 0) return;
+      const double vn = vxi * nx + vyi * ny + vzi * nz;
+      double fn = kn * delta - gn * vn;
+      fn = fn > 0 ? fn : 0;
+      fxi += fn * nx; fyi += fn * ny; fzi += fn * nz;
+      if (delta / ai > worst) { worst = delta / ai; worst_i = i; worst_j = wall_id; }
+    };
+    wall(ai - zi, 0, 0, 1, -1);
+    if (ring) {
+      const double rr = std::sqrt(xi * xi + yi * yi);
+      const double ex = xi / rr, ey = yi / rr;
+      wall(ai - (rr - r_in), ex, ey, 0, -2);
+      wall(ai - (r_out - rr), -ex, -ey, 0, -3);
+    }
+
+    FX[i] += fxi; FY[i] += fyi; FZ[i] += fzi;
+    if constexpr (Friction) {
+      TX[i] += txi; TY[i] += tyi; TZ[i] += tzi;
+      for (int s = 0; s < S; ++s)
+        if (!touched[s]) p.spring_partner[i * S + s] = -1;  // contact opened: spring gone
+    }
+  }
+
+  if (worst > 0.05) {
+#pragma omp critical(shearband_overlap)
+    if (worst > worst_overlap_) {
+      worst_overlap_ = worst;
+      std::ostringstream os;
+      if (worst_j == -100)
+        os << "particle " << p.id[worst_i] << " has more than " << S << " frictional contacts";
+      else {
+        os << "overlap of " << 100 * worst << " % of the smaller radius between particle "
+           << p.id[worst_i] << " and ";
+        if (worst_j >= 0) os << "particle " << worst_j;
+        else os << (worst_j == -1 ? "the bottom wall" : worst_j == -2 ? "the inner cylinder" : "the outer cylinder");
+      }
+      os << " (limit 5 %; time step or stiffness too small for the load?)";
+      overlap_message_ = os.str();
+    }
+  }
+}
+
+void System::compute_forces() {
+  auto& p = particles;
+  const std::size_t m = p.n_total;
+  std::fill(p.fx.begin(), p.fx.end(), 0.0);
+  std::fill(p.fy.begin(), p.fy.end(), 0.0);
+  std::fill(p.fz.begin(), p.fz.end(), 0.0);
+  if (p.rotations) {
+    std::fill(p.tx.begin(), p.tx.end(), 0.0);
+    std::fill(p.ty.begin(), p.ty.end(), 0.0);
+    std::fill(p.tz.begin(), p.tz.end(), 0.0);
+  }
+  const std::size_t width = p.rotations ? 6 : 3;
+  buffer_.resize(threads - 1);
+  for (auto& b : buffer_) b.assign(width * m, 0.0);
+
+  if (threads == 1) {
+    p.rotations ? pair_forces<true>(0) : pair_forces<false>(0);
+  } else {
+#pragma omp parallel num_threads(threads)
+    {
+      const int t = omp_get_thread_num();
+      p.rotations ? pair_forces<true>(t) : pair_forces<false>(t);
+    }
+    // Fixed-order reduction: the result depends on the thread count, not the schedule.
+    std::vector<double>* f[6] = {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz};
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (std::size_t k = 0; k < m; ++k)
+      for (std::size_t c = 0; c < width; ++c)
+        for (auto& b : buffer_) (*f[c])[k] += b[c * m + k];
+  }
+  // Forces on ghost images belong to their source particle, in its frame.
+  for (std::size_t g = 0; g < list.ghost_source.size(); ++g) {
+    const std::size_t k = p.n_real + g, src = list.ghost_source[g];
+    const ImageTransform& t = images[list.ghost_image[g]];
+    double fx = p.fx[k], fy = p.fy[k];
+    t.apply_inverse_vector(fx, fy);
+    p.fx[src] += fx; p.fy[src] += fy; p.fz[src] += p.fz[k];
+    if (p.rotations) {
+      double tx = p.tx[k], ty = p.ty[k];
+      t.apply_inverse_vector(tx, ty);
+      p.tx[src] += tx; p.ty[src] += ty; p.tz[src] += p.tz[k];
+    }
+  }
+}
+
+Fault System::advance(long long steps) {
+  auto& p = particles;
+  const std::size_t n = p.n_mobile;
+  const double half = 0.5 * dt, g = gravity;
+  for (long long s = 0; s < steps; ++s) {
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double im = p.inv_mass[i];
+      p.vx[i] += half * p.fx[i] * im;
+      p.vy[i] += half * p.fy[i] * im;
+      p.vz[i] += half * (p.fz[i] * im - g);
+      p.x[i] += dt * p.vx[i];
+      p.y[i] += dt * p.vy[i];
+      p.z[i] += dt * p.vz[i];
+      if (p.rotations) {
+        const double ii = p.inv_inertia[i];
+        p.wx[i] += half * p.tx[i] * ii;
+        p.wy[i] += half * p.ty[i] * ii;
+        p.wz[i] += half * p.tz[i] * ii;
+      }
+    }
+    ++step;
+    ++list.steps_since_sort;
+    set_glued_kinematics();
+    if (list_needs_rebuild()) {
+      for (std::size_t i = 0; i < n; ++i)
+        if (geometry.outside(p.x[i], p.y[i], p.z[i], p.radius[i])) {
+          std::ostringstream os;
+          os << "particle " << p.id[i] << " at (" << p.x[i] << ", " << p.y[i] << ", " << p.z[i]
+             << ") m is " << (std::isfinite(p.x[i] + p.y[i] + p.z[i]) ? "outside the domain" : "NaN")
+             << " at t = " << time() << " s";
+          return Fault{os.str()};
+        }
+      rebuild_list();
+    }
+    refresh_ghosts();
+    compute_forces();
+    if (!overlap_message_.empty()) {
+      Fault f{overlap_message_ + " at t = " + std::to_string(time()) + " s"};
+      overlap_message_.clear();
+      worst_overlap_ = 0;
+      return f;
+    }
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double im = p.inv_mass[i];
+      p.vx[i] += half * p.fx[i] * im;
+      p.vy[i] += half * p.fy[i] * im;
+      p.vz[i] += half * (p.fz[i] * im - g);
+      if (p.rotations) {
+        const double ii = p.inv_inertia[i];
+        p.wx[i] += half * p.tx[i] * ii;
+        p.wy[i] += half * p.ty[i] * ii;
+        p.wz[i] += half * p.tz[i] * ii;
+      }
+      if (speed_limit > 0) {
+        const double v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
+        if (v2 > speed_limit * speed_limit) {
+          const double scale = speed_limit / std::sqrt(v2);
+          p.vx[i] *= scale; p.vy[i] *= scale; p.vz[i] *= scale;
+        }
+      }
+    }
+  }
+  return {};
+}
+
+double System::kinetic_energy() const {
+  const auto& p = particles;
+  double e = 0;
+  for (std::size_t i = 0; i < p.n_mobile; ++i) {
+    e += 0.5 / p.inv_mass[i] * (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
+    if (p.rotations)
+      e += 0.5 / p.inv_inertia[i] * (p.wx[i] * p.wx[i] + p.wy[i] * p.wy[i] + p.wz[i] * p.wz[i]);
+  }
+  return e;
+}
+
+double System::gravitational_energy() const {
+  const auto& p = particles;
+  double e = 0;
+  for (std::size_t i = 0; i < p.n_mobile; ++i) e += gravity * p.z[i] / p.inv_mass[i];
+  return e;
+}
+
+std::vector<ContactRecord> System::contacts() const {
+  const auto& p = particles;
+  std::vector<ContactRecord> out;
+  constexpr int S = Particles::spring_slots;
+  for (std::size_t i = 0; i < p.n_mobile; ++i) {
+    const double ai = p.radius[i];
+    for (std::uint32_t k = list.row_start[i]; k < list.row_start[i + 1]; ++k) {
+      const std::uint32_t j = list.partner[k];
+      const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], rz = p.z[i] - p.z[j];
+      const double d = std::sqrt(rx * rx + ry * ry + rz * rz), sum = ai + p.radius[j];
+      if (d >= sum) continue;
+      const double nx = rx / d, ny = ry / d, nz = rz / d;
+      const double vn = (p.vx[i] - p.vx[j]) * nx + (p.vy[i] - p.vy[j]) * ny + (p.vz[i] - p.vz[j]) * nz;
+      const double fn = std::max(0.0, contact.kn * (sum - d) - contact.gamma_n * vn);
+      ContactRecord c{p.id[i], p.id[j], fn * nx, fn * ny, fn * nz, -rx, -ry, -rz};
+      if (p.rotations)  // the elastic part of the tangential force, capped
+        for (int s = 0; s < S; ++s)
+          if (p.spring_partner[i * S + s] == p.id[j]) {
+            double ftx = -contact.kt * p.spring_x[i * S + s], fty = -contact.kt * p.spring_y[i * S + s],
+                   ftz = -contact.kt * p.spring_z[i * S + s];
+            const double ft = std::sqrt(ftx * ftx + fty * fty + ftz * ftz), cap = contact.friction * fn;
+            if (ft > cap) { ftx *= cap / ft; fty *= cap / ft; ftz *= cap / ft; }
+            c.fx += ftx; c.fy += fty; c.fz += ftz;
+          }
+      out.push_back(c);
+    }
+    auto wall = [&](double delta, double nx, double ny, double nz, std::int64_t wall_id) {
+      if (delta <= 0) return;
+      const double vn = p.vx[i] * nx + p.vy[i] * ny + p.vz[i] * nz;
+      const double fn = std::max(0.0, contact.kn * delta - contact.gamma_n * vn);
+      const double reach = ai - delta;  // centre to contact point
+      out.push_back({p.id[i], wall_id, fn * nx, fn * ny, fn * nz, -reach * nx, -reach * ny, -reach * nz});
+    };
+    wall(ai - p.z[i], 0, 0, 1, -1);
+    if (geometry.ring()) {
+      const double rr = std::hypot(p.x[i], p.y[i]);
+      wall(ai - (rr - geometry.r_in), p.x[i] / rr, p.y[i] / rr, 0, -2);
+      wall(ai - (geometry.r_out - rr), -p.x[i] / rr, -p.y[i] / rr, 0, -3);
+    }
+  }
+  return out;
+}
+
+double System::elastic_energy() const {
+  double e = 0;
+  const auto& p = particles;
+  for (std::size_t i = 0; i < p.n_mobile; ++i) {
+    for (std::uint32_t k = list.row_start[i]; k < list.row_start[i + 1]; ++k) {
+      const std::uint32_t j = list.partner[k];
+      const double d = std::sqrt((p.x[i] - p.x[j]) * (p.x[i] - p.x[j]) + (p.y[i] - p.y[j]) * (p.y[i] - p.y[j]) +
+                                 (p.z[i] - p.z[j]) * (p.z[i] - p.z[j]));
+      const double delta = p.radius[i] + p.radius[j] - d;
+      if (delta > 0) e += 0.5 * contact.kn * delta * delta;
+    }
+    auto wall = [&](double delta) { if (delta > 0) e += 0.5 * contact.kn * delta * delta; };
+    wall(p.radius[i] - p.z[i]);
+    if (geometry.ring()) {
+      const double rr = std::hypot(p.x[i], p.y[i]);
+      wall(p.radius[i] - (rr - geometry.r_in));
+      wall(p.radius[i] - (geometry.r_out - rr));
+    }
+  }
+  for (std::size_t q = 0; q < p.spring_partner.size(); ++q)
+    if (p.spring_partner[q] >= 0)
+      e += 0.5 * contact.kt *
+           (p.spring_x[q] * p.spring_x[q] + p.spring_y[q] * p.spring_y[q] + p.spring_z[q] * p.spring_z[q]);
+  return e;
+}
+
+std::size_t System::spring_count() const {
+  return std::count_if(particles.spring_partner.begin(), particles.spring_partner.end(),
+                       [](std::int64_t q) { return q >= 0; });
+}
+
+}  // namespace shearband::dem

@@ -1,0 +1,104 @@
+// The DEM system: particles, container, contact law, neighbour list and the
+// velocity-Verlet step. One class, kernels specialised at compile time: a
+// frictionless scene runs a kernel with no tangential history and no rotations.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/scene.h"
+#include "dem/geometry.h"
+#include "dem/particles.h"
+
+namespace shearband::dem {
+
+struct ContactParameters {
+  double kn = 0, gamma_n = 0;    // N/m, kg/s
+  double friction = 0;           // Coulomb coefficient; 0 = frictionless kernel
+  double kt = 0, gamma_t = 0;    // N/m, kg/s
+};
+
+// Half neighbour list in compressed rows, one row per mobile particle.
+struct NeighbourList {
+  std::vector<std::uint32_t> row_start;  // n_mobile + 1
+  std::vector<std::uint32_t> partner;    // indices into the particle arrays (incl. ghosts)
+  std::vector<std::uint32_t> ghost_source;  // per ghost: index of the real particle
+  std::vector<std::uint8_t> ghost_image;    // per ghost: index into System::images
+  std::vector<double> x_built, y_built, z_built;  // real positions at the last build
+  long long builds = 0;
+  long long steps_since_sort = 0;
+};
+
+// A contact as the averaging stage needs it (snapshot output).
+struct ContactRecord {
+  std::int64_t id_i, id_j;  // id_j = -1 bottom, -2 inner cylinder, -3 outer cylinder
+  double fx, fy, fz;        // force on i
+  double bx, by, bz;        // branch vector from i's centre to j's centre (or to the wall contact point)
+};
+
+// What stopped a step (empty message: none).
+struct Fault {
+  std::string message;
+  explicit operator bool() const { return !message.empty(); }
+};
+
+class System {
+ public:
+  System(const Scene& scene, const Geometry& geometry);
+
+  Particles particles;
+  Geometry geometry;
+  ContactParameters contact;
+  NeighbourList list;
+  std::vector<ImageTransform> images;
+
+  double dt = 0;
+  double gravity = 0;
+  double skin = 0;
+  double radius_max = 0;
+  int threads = 1;
+  int sort_interval = 1000;
+  double speed_limit = 0;  // > 0: mobile speeds are capped (gentle settling)
+  bool shearing = false;  // walls and glued particles move with Omega
+  long long step = 0;     // steps since the current phase started
+  double time() const { return step * dt; }
+
+  // Call once the particles are in place (or restored): builds the list and the
+  // forces at the current state, so that advance() can start.
+  void initialise();
+  // Velocity-Verlet steps; returns a fault instead of running on after one.
+  Fault advance(long long steps);
+
+  double kinetic_energy() const;          // translational + rotational, mobile only
+  double gravitational_energy() const;    // sum m g z, mobile only
+  double elastic_energy() const;          // sum k delta^2 / 2 over contacts (incl. walls)
+  std::vector<ContactRecord> contacts() const;
+  void start_shearing();                  // time origin of the drive: now
+  void set_glued_kinematics();            // glued positions/velocities at time()
+
+  std::size_t spring_count() const;
+  // After a checkpoint restored the real particles and the list: re-create the
+  // ghost entries and glued kinematics without touching forces or springs.
+  void attach_restored_list();
+
+ private:
+  void rebuild_list();
+  void wrap_periodic();
+  void sort_by_cell();
+  void make_ghosts();
+  void attach_ghost_metadata();
+  void measure_radius_max();  // the cell size must cover the largest particle present
+  void refresh_ghosts();
+  void compute_forces();
+  template <bool Friction>
+  void pair_forces(int thread);
+  bool list_needs_rebuild() const;
+  void rotate_particle(std::size_t i, const ImageTransform& t);
+
+  std::vector<std::vector<double>> buffer_;  // per extra thread: fx, fy, fz, tx, ty, tz
+  double worst_overlap_ = 0;
+  std::string overlap_message_;
+};
+
+}  // namespace shearband::dem

@@ -1,0 +1,155 @@
+// Whole-engine behaviour: the rotating ring drives, resume is exact, runs are
+// reproducible and (up to round-off) independent of the thread count.
+#include <catch2/catch.hpp>
+
+#include <random>
+
+#include "common/hdf5_file.h"
+#include "dem/preparation.h"
+#include "dem/run.h"
+#include "dem_fixtures.h"
+
+using namespace shearband;
+
+namespace {
+
+// A 30 degree sector of the seed's cell with a few hundred frictional particles.
+Scene small_cell(long long number, double fill_height) {
+  Scene s;
+  s.name = "small";
+  s.geometry.type = GeometryType::split_bottom;
+  s.geometry.sector_angle = 30;
+  s.geometry.fill_height = fill_height;
+  s.particles.number = number;
+  s.particles.settle_energy_fraction = 1e-2;
+  s.contact.friction = 0.5;
+  s.drive.rotation_rate = 0.1;
+  s.dem.progress_interval = 1e9;
+  return s;
+}
+
+void settle(dem::System& sys, double seconds) {
+  const auto fault = sys.advance((long long)(seconds / sys.dt));
+  INFO(fault.message);
+  REQUIRE_FALSE(fault);
+}
+
+}  // namespace
+
+TEST_CASE("particles on the rotating ring are carried at Omega r, on the inner disk they stay", "[dem][walls]") {
+  Scene scene = small_cell(600, 0.004);  // about one layer on the bottom
+  // Glued particles hit resting ones at Omega r: 2 cm/s keeps that impact at ~1.5 %
+  // overlap with the seed's soft k = 100 N/m.
+  scene.drive.rotation_rate = 0.03;
+  dem::System sys(scene, dem::Geometry::from_scene(scene));
+  std::mt19937_64 rng(3);
+  dem::populate(sys, scene, rng);
+  sys.initialise();
+  sys.speed_limit = dem::settling_speed_limit(scene);
+  settle(sys, 0.3);
+  sys.speed_limit = 0;
+  sys.start_shearing();
+  settle(sys, 0.25);
+  const auto& p = sys.particles;
+  double ring = 0, disk = 0;
+  int n_ring = 0, n_disk = 0;
+  for (std::size_t i = 0; i < p.n_mobile; ++i) {
+    if (p.z[i] > 2 * scene.particles.radius_max) continue;  // bottom layer only
+    const double r = std::hypot(p.x[i], p.y[i]);
+    const double omega = (p.x[i] * p.vy[i] - p.y[i] * p.vx[i]) / (r * r);
+    if (r > scene.geometry.split_radius + 0.004 && r < scene.geometry.outer_radius - 0.004) { ring += omega; ++n_ring; }
+    if (r < scene.geometry.split_radius - 0.004 && r > scene.geometry.inner_radius + 0.004) { disk += omega; ++n_disk; }
+  }
+  REQUIRE(n_ring > 20);
+  REQUIRE(n_disk > 20);
+  const double Omega = sys.geometry.omega;
+  INFO("ring " << n_ring << " particles, disk " << n_disk);
+  CHECK(ring / n_ring / Omega == Approx(1.0).margin(0.05));
+  CHECK(disk / n_disk / Omega == Approx(0.0).margin(0.05));
+}
+
+namespace {
+
+std::vector<double> state(const std::string& checkpoint) {
+  Hdf5File f(checkpoint, Hdf5File::Mode::read);
+  std::vector<double> all;
+  for (const char* name : {"x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz"}) {
+    const auto v = f.read_double(std::string("/particles/") + name);
+    all.insert(all.end(), v.begin(), v.end());
+  }
+  for (const char* name : {"/springs/x", "/springs/y", "/springs/z"}) {
+    const auto v = f.read_double(name);
+    all.insert(all.end(), v.begin(), v.end());
+  }
+  all.push_back(f.read_attribute_double("time"));
+  return all;
+}
+
+Scene run_scene() {
+  Scene s = small_cell(250, 0.01);
+  s.dem.end_time = 0.02;
+  s.dem.checkpoint_interval = 0.01;
+  s.text = "test scene";
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("resume: N steps in one go equal N/2, checkpoint, resume, N/2, bitwise", "[dem][resume]") {
+  dem::RunOptions options;
+  options.quiet = true;
+  Scene scene = run_scene();
+  const std::string once = test::temp_dir("resume_once"), twice = test::temp_dir("resume_twice");
+  options.output_directory = once;
+  const auto summary = dem::run(scene, options);
+  CHECK(summary.simulated_time == Approx(0.02).margin(1e-5));
+
+  options.output_directory = twice;
+  scene.dem.end_time = 0.01;
+  dem::run(scene, options);
+  const auto half = state(twice + "/checkpoint.h5");
+  scene.dem.end_time = 0.02;
+  options.resume = true;
+  dem::run(scene, options);
+
+  const auto a = state(once + "/checkpoint.h5"), b = state(twice + "/checkpoint.h5");
+  REQUIRE(a.size() == b.size());
+  CHECK(a.back() == Approx(0.02).margin(1e-5));
+  CHECK(a != half);  // the second half did move the particles
+  CHECK(a == b);     // bitwise
+}
+
+TEST_CASE("same seed and threads: bitwise identical; 1 and 2 threads agree to round-off", "[dem][threads]") {
+  auto run_with = [](int threads, std::uint64_t seed) {
+    Scene scene = small_cell(400, 0.015);
+    scene.dem.threads = threads;
+    dem::System sys(scene, dem::Geometry::from_scene(scene));
+    std::mt19937_64 rng(seed);
+    dem::populate(sys, scene, rng);
+    sys.initialise();
+    sys.speed_limit = dem::settling_speed_limit(scene);
+    settle(sys, 0.02);  // particles fall and collide
+    sys.speed_limit = 0;
+    sys.start_shearing();
+    settle(sys, 0.005);
+    std::vector<double> out;
+    const auto& p = sys.particles;
+    std::vector<std::size_t> by_id(p.n_mobile);
+    for (std::size_t i = 0; i < p.n_mobile; ++i) by_id[p.id[i]] = i;
+    for (auto i : by_id) out.insert(out.end(), {p.x[i], p.y[i], p.z[i], p.vx[i], p.vy[i], p.vz[i]});
+    return out;
+  };
+  const auto a = run_with(1, 5), b = run_with(1, 5), c = run_with(2, 5), d = run_with(1, 6);
+  CHECK(a == b);
+  REQUIRE(a.size() == c.size());
+  double worst_x = 0, worst_v = 0;
+  for (std::size_t k = 0; k < a.size(); k += 6)
+    for (int q = 0; q < 3; ++q) {
+      worst_x = std::max(worst_x, std::abs(a[k + q] - c[k + q]));
+      worst_v = std::max(worst_v, std::abs(a[k + 3 + q] - c[k + 3 + q]));
+    }
+  INFO("1 vs 2 threads: max |dx| = " << worst_x << " m, max |dv| = " << worst_v << " m/s");
+  CHECK(worst_x < 1e-12);   // positions are ~0.1 m: round-off, not a different trajectory
+  CHECK(worst_v < 1e-9);
+  CHECK(a != d);            // the seed matters
+}
