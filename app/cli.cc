@@ -1,0 +1,376 @@
+// The command line of `shearband` (DESIGN.md §6): it parses the arguments,
+// reads and checks the scene, and calls the stages.
+//
+// Exit statuses: 0 success; 1 a run that had to stop (RunError, I/O, ...);
+// 2 bad input (InputError: one line naming the file, the entry and what is
+// allowed) or a usage error; 3 a stage that is not implemented yet.
+// Bad input writes nothing: everything is checked before any directory is
+// created.
+#include "app/cli.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "common/errors.h"
+#include "common/parameters.h"
+#include "common/scene.h"
+#include "dem/run.h"
+
+#ifndef SHEARBAND_VERSION
+#define SHEARBAND_VERSION "unknown"
+#endif
+#ifndef SHEARBAND_DEAL_II_VERSION
+#define SHEARBAND_DEAL_II_VERSION "unknown"
+#endif
+
+namespace fs = std::filesystem;
+
+namespace shearband::cli {
+namespace {
+
+// The streams of the current run() (the program's std::cout/std::cerr, or a
+// test's string streams).
+std::ostream* out_stream = &std::cout;
+std::ostream& out() { return *out_stream; }
+
+// A malformed command line (unknown subcommand or flag, missing argument).
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+const char* const usage_text =
+    "Usage: shearband COMMAND [ARGS]\n"
+    "\n"
+    "Commands (the stages of the pipeline scene.prm -> dem -> fields.h5 -> calibrate\n"
+    "-> law.json -> predict -> prediction.h5 -> compare):\n"
+    "  dem SCENE.prm [-o DIR] [--set PATH=VALUE]... [--threads N] [--resume] [--quiet]\n"
+    "      run the DEM: prepare (generate and settle, or read particles/initial file),\n"
+    "      shear until dem/end time; checkpoints, snapshots and VTU files go to DIR\n"
+    "  average INPUT... [--scene SCENE.prm] [-o DIR] [--set PATH=VALUE]...\n"
+    "      micro-macro averaging of a run directory or LAMMPS/MercuryDPM files\n"
+    "      -> DIR/fields.h5\n"
+    "  calibrate FIELDS.h5 [-o LAW.json] [--model NAME]\n"
+    "      fit the constitutive laws to the fields -> law.json\n"
+    "  predict SCENE.prm --law LAW.json [-o DIR] [--set PATH=VALUE]...\n"
+    "      continuum (finite-element) prediction -> DIR/prediction.h5\n"
+    "  compare DIR\n"
+    "      fields.h5 vs prediction.h5 -> summary.json and the report\n"
+    "  run SCENE.prm [-o DIR] [--set PATH=VALUE]...\n"
+    "      all stages; a stage whose inputs are unchanged is not redone\n"
+    "  params [SCENE.prm] [--set PATH=VALUE]...\n"
+    "      every parameter with its default, range and documentation (with the\n"
+    "      scene's values if given); the output is itself a scene file\n"
+    "\n"
+    "Options:\n"
+    "  -o, --output DIR     output directory (default: output/directory of the scene,\n"
+    "                       else runs/<scene name>/)\n"
+    "  --set PATH=VALUE     override a parameter, '/' between subsections,\n"
+    "                       e.g. --set \"dem/time step=1e-5\" (repeatable)\n"
+    "  --threads N          threads of the DEM (overrides dem/threads)\n"
+    "  --resume             continue from DIR/checkpoint.h5\n"
+    "  -q, --quiet          no progress lines\n"
+    "  -h, --help           this text;  --version  the version\n"
+    "\n"
+    "Exit status: 0 success, 1 a run stopped, 2 bad input or usage, 3 not implemented.\n";
+
+// The parsed command line of one subcommand.
+struct Args {
+  std::vector<std::string> positional;
+  std::map<std::string, std::string> values;  // canonical flag -> value (last wins)
+  std::set<std::string> switches;             // canonical flags without a value
+  std::vector<std::string> sets;              // --set PATH=VALUE, in order
+};
+
+// Parses ARGS (after the subcommand) against the flags COMMAND accepts.
+// VALUED/SWITCHES map every accepted spelling to its canonical name.
+Args parse(const std::string& command, const std::vector<std::string>& args,
+           const std::map<std::string, std::string>& valued,
+           const std::map<std::string, std::string>& switches, bool allow_set) {
+  Args a;
+  bool options_done = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    if (options_done || arg.empty() || arg[0] != '-' || arg == "-") {
+      a.positional.push_back(arg);
+      continue;
+    }
+    if (arg == "--") {
+      options_done = true;
+      continue;
+    }
+    std::string flag = arg, value;
+    bool has_value = false;
+    const auto eq = arg.find('=');
+    if (arg.rfind("--", 0) == 0 && eq != std::string::npos) {
+      flag = arg.substr(0, eq);
+      value = arg.substr(eq + 1);
+      has_value = true;
+    }
+    auto take_value = [&]() {
+      if (has_value) return value;
+      if (i + 1 >= args.size())
+        throw UsageError("shearband " + command + ": option " + flag + " needs a value");
+      return args[++i];
+    };
+    if (allow_set && flag == "--set") {
+      a.sets.push_back(take_value());
+    } else if (valued.count(flag)) {
+      a.values[valued.at(flag)] = take_value();
+    } else if (switches.count(flag) && !has_value) {
+      a.switches.insert(switches.at(flag));
+    } else {
+      throw UsageError("shearband " + command + ": unknown option '" + arg +
+                       "' (see shearband --help)");
+    }
+  }
+  return a;
+}
+
+void expect_positional(const std::string& command, const Args& a, std::size_t min,
+                       std::size_t max, const std::string& what) {
+  if (a.positional.size() < min)
+    throw UsageError("shearband " + command + ": missing " + what + " (see shearband --help)");
+  if (a.positional.size() > max)
+    throw UsageError("shearband " + command + ": unexpected argument '" +
+                     a.positional[max] + "' (see shearband --help)");
+}
+
+bool wants_help(const std::vector<std::string>& args) {
+  for (const auto& a : args) {
+    if (a == "--") return false;
+    if (a == "-h" || a == "--help") return true;
+  }
+  return false;
+}
+
+void require_exists(const std::string& path, const std::string& what, bool directory) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw InputError(path, "", what + " does not exist");
+  if (directory && !fs::is_directory(path, ec))
+    throw InputError(path, "", what + " must be a directory");
+  if (!directory && fs::is_directory(path, ec))
+    throw InputError(path, "", what + " is a directory, not a file");
+}
+
+std::string default_output(const Scene& scene) {
+  if (!scene.output_directory.empty()) return scene.output_directory;
+  return (fs::path("runs") / scene.name).string() + "/";
+}
+
+// The stages not built yet: their number in the pipeline and their issue.
+[[noreturn]] void not_implemented(const std::string& command) {
+  static const std::map<std::string, std::pair<int, int>> stage = {
+      {"average", {2, 3}}, {"calibrate", {3, 4}}, {"predict", {4, 5}},
+      {"compare", {5, 6}}, {"run", {5, 6}},
+  };
+  const auto& [n, k] = stage.at(command);
+  throw NotImplemented("shearband " + command + ": not implemented yet (stage " +
+                       std::to_string(n) + " of the pipeline, see issue #" + std::to_string(k) +
+                       ")");
+}
+
+const std::map<std::string, std::string> output_flag = {{"-o", "output"}, {"--output", "output"}};
+
+int cmd_dem(const std::vector<std::string>& args) {
+  auto valued = output_flag;
+  valued["--threads"] = "threads";
+  const Args a = parse("dem", args, valued,
+                       {{"--resume", "resume"}, {"-q", "quiet"}, {"--quiet", "quiet"}}, true);
+  expect_positional("dem", a, 1, 1, "the scene file (shearband dem SCENE.prm)");
+
+  std::vector<std::string> overrides = a.sets;
+  if (a.values.count("threads")) {
+    const std::string& t = a.values.at("threads");
+    char* end = nullptr;
+    const long n = std::strtol(t.c_str(), &end, 10);
+    if (t.empty() || *end != '\0' || n < 1 || n > 4096)
+      throw InputError("--threads", "dem/threads",
+                       "'" + t + "' is not allowed: expected an integer n with 1 <= n <= 4096");
+    overrides.push_back("dem/threads=" + t);
+  }
+
+  // Everything is checked before anything is written.
+  const Scene scene = read_scene(a.positional[0], overrides);
+  dem::validate(scene);
+
+  dem::RunOptions options;
+  options.output_directory = a.values.count("output") ? a.values.at("output") : default_output(scene);
+  options.resume = a.switches.count("resume") > 0;
+  options.quiet = a.switches.count("quiet") > 0;
+
+  std::error_code ec;
+  const fs::path dir(options.output_directory);
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw InputError(options.output_directory, "", "the output directory is a file");
+  if (options.resume && !fs::exists(dir / "checkpoint.h5", ec))
+    throw InputError((dir / "checkpoint.h5").string(), "",
+                     "--resume needs the checkpoint of an earlier run in the output directory; "
+                     "there is none");
+
+  fs::create_directories(dir, ec);
+  if (ec)
+    throw RunError("shearband dem: cannot create the output directory '" +
+                   options.output_directory + "': " + ec.message());
+
+  const dem::RunSummary s = dem::run(scene, options);
+  char line[400];
+  std::snprintf(
+      line, sizeof line,
+      "shearband dem: %.6g s simulated in %lld steps, %lld mobile + %lld glued particles, "
+      "%.3g s wall time, %.3g particle-steps/s; output in ",
+      s.simulated_time, s.steps, s.mobile_particles, s.glued_particles, s.wall_seconds,
+      s.particle_steps_per_second);
+  out() << line << options.output_directory << "\n";
+  return 0;
+}
+
+int cmd_average(const std::vector<std::string>& args) {
+  auto valued = output_flag;
+  valued["--scene"] = "scene";
+  const Args a = parse("average", args, valued, {}, true);
+  expect_positional("average", a, 1, static_cast<std::size_t>(-1),
+                    "the input (a run directory, LAMMPS dumps or MercuryDPM files)");
+  for (const auto& input : a.positional) {
+    std::error_code ec;
+    if (!fs::exists(input, ec)) throw InputError(input, "", "the input does not exist");
+  }
+  if (a.values.count("scene")) {
+    read_scene(a.values.at("scene"), a.sets);
+  } else if (!a.sets.empty()) {
+    throw UsageError("shearband average: --set needs --scene SCENE.prm");
+  }
+  not_implemented("average");
+}
+
+int cmd_calibrate(const std::vector<std::string>& args) {
+  auto valued = output_flag;
+  valued["--model"] = "model";
+  const Args a = parse("calibrate", args, valued, {}, false);
+  expect_positional("calibrate", a, 1, 1, "the fields file (shearband calibrate DIR/fields.h5)");
+  require_exists(a.positional[0], "the fields file", false);
+  if (a.values.count("model")) {
+    static const std::set<std::string> models = {"stretched_exponential", "mu_of_I",
+                                                 "nonlocal_fluidity", "power_law",
+                                                 "rate_independent"};
+    if (!models.count(a.values.at("model")))
+      throw InputError("--model", "", "'" + a.values.at("model") +
+                                          "' is not a model; allowed: stretched_exponential, "
+                                          "mu_of_I, nonlocal_fluidity, power_law, "
+                                          "rate_independent");
+  }
+  not_implemented("calibrate");
+}
+
+int cmd_predict(const std::vector<std::string>& args) {
+  auto valued = output_flag;
+  valued["--law"] = "law";
+  const Args a = parse("predict", args, valued, {}, true);
+  expect_positional("predict", a, 1, 1, "the scene file (shearband predict SCENE.prm --law LAW.json)");
+  if (!a.values.count("law"))
+    throw UsageError("shearband predict: --law LAW.json is required (see shearband --help)");
+  read_scene(a.positional[0], a.sets);
+  require_exists(a.values.at("law"), "the law file", false);
+  not_implemented("predict");
+}
+
+int cmd_compare(const std::vector<std::string>& args) {
+  const Args a = parse("compare", args, {}, {}, false);
+  expect_positional("compare", a, 1, 1, "the run directory (shearband compare DIR)");
+  require_exists(a.positional[0], "the run directory", true);
+  not_implemented("compare");
+}
+
+int cmd_run(const std::vector<std::string>& args) {
+  const Args a = parse("run", args, output_flag, {}, true);
+  expect_positional("run", a, 1, 1, "the scene file (shearband run SCENE.prm)");
+  read_scene(a.positional[0], a.sets);
+  not_implemented("run");
+}
+
+int cmd_params(const std::vector<std::string>& args) {
+  const Args a = parse("params", args, {}, {}, true);
+  expect_positional("params", a, 0, 1, "");
+  if (a.positional.empty()) {
+    if (!a.sets.empty()) throw UsageError("shearband params: --set needs a scene file");
+    print_parameters(out(), nullptr);
+  } else {
+    const Scene scene = read_scene(a.positional[0], a.sets);
+    print_parameters(out(), &scene);
+  }
+  return 0;
+}
+
+int dispatch(const std::vector<std::string>& args) {
+  if (args.empty() || args[0] == "-h" || args[0] == "--help" || args[0] == "help") {
+    out() << usage_text;
+    return 0;
+  }
+  if (args[0] == "--version" || args[0] == "version") {
+    out() << "shearband " << SHEARBAND_VERSION << " (deal.II " << SHEARBAND_DEAL_II_VERSION
+              << ")\n";
+    return 0;
+  }
+  static const std::map<std::string, int (*)(const std::vector<std::string>&)> commands = {
+      {"dem", cmd_dem},         {"average", cmd_average}, {"calibrate", cmd_calibrate},
+      {"predict", cmd_predict}, {"compare", cmd_compare}, {"run", cmd_run},
+      {"params", cmd_params},
+  };
+  const auto it = commands.find(args[0]);
+  if (it == commands.end())
+    throw UsageError("shearband: unknown command '" + args[0] + "' (see shearband --help)");
+  const std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (wants_help(rest)) {
+    out() << usage_text;
+    return 0;
+  }
+  return it->second(rest);
+}
+
+// Messages are printed as one line.
+std::string one_line(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+  for (char& c : s)
+    if (c == '\n' || c == '\r') c = ' ';
+  return s;
+}
+
+// "shearband: " unless the message already names the program.
+std::string prefixed(const std::string& what) {
+  return what.rfind("shearband", 0) == 0 ? one_line(what) : "shearband: " + one_line(what);
+}
+
+}  // namespace
+
+int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  out_stream = &out;
+  try {
+    const int status = dispatch(args);
+    out.flush();
+    return status;
+  } catch (const InputError& e) {
+    err << "shearband: " << one_line(e.what()) << std::endl;
+    return 2;
+  } catch (const UsageError& e) {
+    err << prefixed(e.what()) << std::endl;
+    return 2;
+  } catch (const NotImplemented& e) {
+    err << prefixed(e.what()) << std::endl;
+    return 3;
+  } catch (const RunError& e) {
+    err << prefixed(e.what()) << std::endl;
+    return 1;
+  } catch (const std::exception& e) {
+    err << "shearband: error: " << one_line(e.what()) << std::endl;
+    return 1;
+  }
+}
+
+}  // namespace shearband::cli

@@ -1,0 +1,1 @@
+# bench/: this stage is not built yet (see DESIGN.md §1); its targets will be declared here.

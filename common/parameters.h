@@ -1,0 +1,69 @@
+// The parameter layer: reads scene files into shearband::Scene.
+//
+// Every field of struct Scene (common/scene.h) is a deal.II ParameterHandler
+// entry with a stable path "SUBSECTION/ENTRY" (DESIGN.md §6), a pattern and a
+// documentation text ending in its unit. The table of entries lives in one
+// place, parameters.cc; it is the only translation unit that sees deal.II, so
+// this header is free of it and cheap to include.
+//
+// Scene files are deal.II .prm files:
+//   subsection geometry
+//     set inner radius = 0.0147   # comment
+//   end
+// (keywords in lower or upper case, '#' comments, '\' at the end of a line
+// continues it, "include FILE" reads another file) or deal.II-style .json
+// files ({"geometry": {"inner radius": 0.0147}} or with {"value": ...}).
+//
+// Any bad input throws shearband::InputError whose what() is one line naming
+// the file (with the line number where known), the entry path and what is
+// allowed. Nothing is written by anything here.
+#pragma once
+
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "common/scene.h"
+
+namespace shearband {
+
+// Reads FILE (.prm, or .json by extension), then applies OVERRIDES in order.
+// Each override is "PATH=VALUE" with '/' between subsections, e.g.
+// "dem/time step=1e-5" (the form of the command line's --set). Then checks the
+// scene as a whole (check_scene). On success:
+//   Scene::file = FILE as given, Scene::name = its stem ("inputs/a.prm" -> "a"),
+//   Scene::text = every parameter in .prm form as finally in force (re-readable
+//   by read_scene_from_string / read_scene).
+// Values keep their "0 = automatic" meaning (dem/time step 0 = t_c/50,
+// contact/tangential stiffness 0 = 2/7 k_n, ...): nothing is resolved here.
+Scene read_scene(const std::string& file, const std::vector<std::string>& overrides = {});
+
+// The same from text in memory (e.g. the `scene` attribute of a fields.h5).
+// FILE is used for messages and for Scene::file / Scene::name only; "include"
+// lines are resolved relative to the working directory.
+Scene read_scene_from_string(const std::string& text, const std::string& file,
+                             const std::vector<std::string>& overrides = {});
+
+// The checks that involve several entries (R_i < R_s < R_o, radius ordering,
+// fill height, the time step against the contact duration, a readable initial
+// file, ...), for a Scene built in code. FILE names the source in messages
+// (default: scene.file). read_scene calls this itself.
+void check_scene(const Scene& scene, const std::string& file = "");
+
+// Every parameter, grouped by subsection, in .prm form: documentation with its
+// unit, the allowed values (pattern/range), the default; with CURRENT given,
+// the values are CURRENT's and a value that differs from the default says so.
+// The output is itself a valid scene file.
+void print_parameters(std::ostream& out, const Scene* current = nullptr);
+
+// All parameters of SCENE as a compact .prm text (what Scene::text holds).
+std::string scene_to_prm(const Scene& scene);
+
+// The declared parameter paths, in declaration order ("geometry/type", ...).
+std::vector<std::string> parameter_paths();
+
+// The value of one parameter of SCENE as it would be written in a .prm file;
+// throws InputError for an unknown path.
+std::string parameter_value(const Scene& scene, const std::string& path);
+
+}  // namespace shearband

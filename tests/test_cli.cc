@@ -1,0 +1,294 @@
+// The command-line program: exit statuses, one-line messages naming the file
+// and the entry, nothing written on bad input.
+//
+// Starting the binary costs ~0.5 s (dynamic linking of deal.II and its ~200
+// libraries), so the cases run in-process through shearband::cli::run (the
+// whole program but main) and the binary itself is started a few times, in
+// parallel, to check what only it can show (exit statuses, stderr).
+#include <catch2/catch.hpp>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "app/cli.h"
+
+#ifndef SHEARBAND_BINARY
+#error "tests/CMakeLists.txt must define SHEARBAND_BINARY"
+#endif
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// A scratch directory that is the working directory while this object lives
+// (the default output directory runs/<scene name>/ is relative to it).
+struct Workdir {
+  fs::path path, previous;
+  Workdir() {
+    std::string tmpl = (fs::temp_directory_path() / "shearband-cli-XXXXXX").string();
+    REQUIRE(mkdtemp(tmpl.data()) != nullptr);
+    path = tmpl;
+    previous = fs::current_path();
+    fs::current_path(path);
+  }
+  ~Workdir() {
+    std::error_code ec;
+    fs::current_path(previous, ec);
+    fs::remove_all(path, ec);
+  }
+  std::string write(const std::string& name, const std::string& text) const {
+    std::ofstream(path / name) << text;
+    return name;
+  }
+  // Every entry of the directory, for "nothing was written" checks.
+  std::vector<std::string> listing() const {
+    std::vector<std::string> names;
+    for (const auto& e : fs::recursive_directory_iterator(path))
+      names.push_back(fs::relative(e.path(), path).string());
+    std::sort(names.begin(), names.end());
+    return names;
+  }
+};
+
+struct Result {
+  int status = -1;
+  std::string out, err;
+};
+
+// `shearband ARGS...` in-process, in the current working directory.
+Result cli(const std::vector<std::string>& args) {
+  std::ostringstream out, err;
+  Result r;
+  r.status = shearband::cli::run(args, out, err);
+  r.out = out.str();
+  r.err = err.str();
+  return r;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string shell_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// Starts the binary once per argument list, all at the same time, each in
+// WORKDIR; stdout/stderr/status are kept outside WORKDIR.
+std::vector<Result> binary(const Workdir& wd, const std::vector<std::vector<std::string>>& runs) {
+  const fs::path io = wd.path.string() + ".io";
+  fs::create_directories(io);
+  std::string script = "cd " + shell_quote(wd.path.string()) + " || exit 99\n";
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const std::string base = shell_quote((io / std::to_string(i)).string());
+    std::string cmd = shell_quote(SHEARBAND_BINARY);
+    for (const auto& a : runs[i]) cmd += " " + shell_quote(a);
+    script += "( " + cmd + " >" + base + ".out 2>" + base + ".err; echo $? >" + base +
+              ".status ) &\n";
+  }
+  script += "wait\n";
+  std::ofstream(io / "run.sh") << script;
+  const int raw = std::system(("sh " + shell_quote((io / "run.sh").string())).c_str());
+  REQUIRE(WIFEXITED(raw));
+  REQUIRE(WEXITSTATUS(raw) == 0);
+  std::vector<Result> results;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    Result r;
+    const fs::path base = io / std::to_string(i);
+    r.status = std::stoi(slurp(base.string() + ".status"));
+    r.out = slurp(base.string() + ".out");
+    r.err = slurp(base.string() + ".err");
+    results.push_back(r);
+  }
+  fs::remove_all(io);
+  return results;
+}
+
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+// A failed run of bad input: status 2, nothing on stdout, exactly one line on
+// stderr naming FILE (if given) and ENTRY.
+void check_refused(const Result& r, const std::string& file, const std::string& entry) {
+  INFO("stderr: " << r.err);
+  CHECK(r.status == 2);
+  CHECK(r.out.empty());
+  REQUIRE(!r.err.empty());
+  CHECK(r.err.back() == '\n');
+  CHECK(r.err.find('\n') == r.err.size() - 1);  // exactly one line
+  CHECK(r.err.rfind("shearband: ", 0) == 0);
+  if (!file.empty()) CHECK(contains(r.err, file));
+  CHECK(contains(r.err, "'" + entry + "'"));
+}
+
+// `shearband dem scene.prm EXTRA...` with TEXT as the scene is refused and
+// leaves the working directory as it was (no runs/, no -o directory).
+void expect_bad_input(const std::string& text, const std::string& entry,
+                      const std::vector<std::string>& extra = {}, bool names_file = true) {
+  Workdir wd;
+  const std::string file = wd.write("scene.prm", text);
+  const auto before = wd.listing();
+  for (const bool with_o : {false, true}) {
+    std::vector<std::string> args = {"dem", file};
+    if (with_o) args.insert(args.end(), {"-o", "out"});
+    args.insert(args.end(), extra.begin(), extra.end());
+    check_refused(cli(args), names_file ? file : "", entry);
+    CHECK(wd.listing() == before);
+    CHECK_FALSE(fs::exists(wd.path / "runs"));
+    CHECK_FALSE(fs::exists(wd.path / "out"));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("cli: bad input exits 2 with one line naming file and entry, writes nothing",
+          "[cli]") {
+  SECTION("unknown entry") {
+    expect_bad_input("subsection dem\n set time stepp = 1e-5\nend\n", "dem/time stepp");
+  }
+  SECTION("value out of range") {
+    expect_bad_input("subsection geometry\n set sector angle = 720\nend\n",
+                     "geometry/sector angle");
+  }
+  SECTION("R_i >= R_s") {
+    expect_bad_input("subsection geometry\n set inner radius = 0.1\nend\n",
+                     "geometry/inner radius");
+  }
+  SECTION("negative radius") {
+    expect_bad_input("subsection particles\n set radius max = -1\nend\n",
+                     "particles/radius max");
+  }
+  SECTION("time step too large") {
+    expect_bad_input("subsection dem\n set time step = 1e-3\nend\n", "dem/time step");
+  }
+  SECTION("unreadable initial file") {
+    expect_bad_input("subsection particles\n set initial file = missing.dump\nend\n",
+                     "particles/initial file");
+  }
+  SECTION("malformed line") {
+    expect_bad_input("subsection dem\n set time step 1e-5\nend\n", "dem/time step");
+  }
+  SECTION("--set without '='") {
+    expect_bad_input("", "dem/time step", {"--set", "dem/time step"}, false);
+  }
+  SECTION("--set of an unknown path") {
+    expect_bad_input("", "dem/time stp", {"--set", "dem/time stp=1e-5"}, false);
+  }
+  SECTION("--set of a bad value") {
+    expect_bad_input("", "geometry/outer radius", {"--set=geometry/outer radius=-0.05"}, false);
+  }
+  SECTION("--threads 0") { expect_bad_input("", "dem/threads", {"--threads", "0"}, false); }
+  SECTION("a scene file that does not exist") {
+    Workdir wd;
+    const Result r = cli({"dem", "nothere.prm"});
+    INFO(r.err);
+    CHECK(r.status == 2);
+    CHECK(contains(r.err, "nothere.prm"));
+    CHECK(wd.listing().empty());
+  }
+  SECTION("--resume without a checkpoint") {
+    Workdir wd;
+    wd.write("s.prm", "");
+    const Result r = cli({"dem", "s.prm", "-o", "out", "--resume"});
+    INFO(r.err);
+    CHECK(r.status == 2);
+    CHECK(contains(r.err, "checkpoint"));
+    CHECK_FALSE(fs::exists(wd.path / "out"));
+  }
+}
+
+TEST_CASE("cli: params, stages not built yet, usage", "[cli]") {
+  Workdir wd;
+  SECTION("params lists every parameter, with a scene's values") {
+    Result r = cli({"params"});
+    INFO(r.err);
+    CHECK(r.status == 0);
+    CHECK(contains(r.out, "set split radius = 0.085"));
+    CHECK(contains(r.out, "subsection averaging"));
+    CHECK(contains(r.out, "[m]"));
+    CHECK(contains(r.out, "Allowed:"));
+    wd.write("s.prm", "subsection geometry\n set split radius = 0.09\nend\n");
+    r = cli({"params", "s.prm", "--set", "dem/seed=7"});
+    CHECK(r.status == 0);
+    CHECK(contains(r.out, "set split radius = 0.09"));
+    CHECK(contains(r.out, "set seed = 7"));
+    wd.write("bad.prm", "subsection geometry\n set split radius = x\nend\n");
+    r = cli({"params", "bad.prm"});
+    CHECK(r.status == 2);
+    CHECK(contains(r.err, "bad.prm:2: entry 'geometry/split radius'"));
+  }
+  SECTION("stages not built yet exit 3 after checking their arguments") {
+    wd.write("s.prm", "");
+    wd.write("fields.h5", "");
+    wd.write("law.json", "{}");
+    for (const auto& args : std::vector<std::vector<std::string>>{
+             {"average", "."},
+             {"calibrate", "fields.h5", "--model", "mu_of_I"},
+             {"predict", "s.prm", "--law", "law.json"},
+             {"compare", "."},
+             {"run", "s.prm"}}) {
+      const Result r = cli(args);
+      INFO(args[0] << ": " << r.err);
+      CHECK(r.status == 3);
+      CHECK(contains(r.err, "shearband " + args[0] + ": not implemented yet (stage "));
+      CHECK(contains(r.err, "of the pipeline, see issue #"));
+    }
+    CHECK_FALSE(fs::exists(wd.path / "runs"));
+    CHECK(cli({"average", "missing"}).status == 2);
+    CHECK(cli({"calibrate", "missing.h5"}).status == 2);
+    CHECK(cli({"calibrate", "fields.h5", "--model", "nonsense"}).status == 2);
+    CHECK(cli({"predict", "s.prm"}).status == 2);  // no --law
+    CHECK(cli({"predict", "s.prm", "--law", "nolaw.json"}).status == 2);
+    CHECK(cli({"run", "s.prm", "--set", "dem/seed=-1"}).status == 2);
+    CHECK(cli({"compare", "s.prm"}).status == 2);  // not a directory
+  }
+  SECTION("usage, help and version") {
+    Result r = cli({});
+    CHECK(r.status == 0);
+    CHECK(contains(r.out, "Usage: shearband"));
+    CHECK(cli({"--help"}).status == 0);
+    CHECK(cli({"dem", "--help"}).status == 0);
+    r = cli({"--version"});
+    CHECK(r.status == 0);
+    CHECK(contains(r.out, "shearband "));
+    r = cli({"frobnicate"});
+    CHECK(r.status == 2);
+    CHECK(contains(r.err, "frobnicate"));
+    wd.write("s.prm", "");
+    r = cli({"dem", "s.prm", "--frobnicate"});
+    CHECK(r.status == 2);
+    CHECK(contains(r.err, "--frobnicate"));
+    CHECK(cli({"dem"}).status == 2);
+    CHECK(cli({"dem", "s.prm", "-o"}).status == 2);
+    CHECK(cli({"dem", "a.prm", "b.prm"}).status == 2);
+    CHECK_FALSE(fs::exists(wd.path / "runs"));
+  }
+}
+
+TEST_CASE("cli: the shearband binary's exit statuses and messages", "[cli]") {
+  Workdir wd;
+  wd.write("bad.prm", "subsection dem\n  set time stepp = 1e-5\nend\n");
+  wd.write("fields.h5", "");
+  const auto before = wd.listing();
+  const auto r = binary(wd, {{"dem", "bad.prm"}, {"params"}, {"calibrate", "fields.h5"}});
+  check_refused(r[0], "bad.prm:2", "dem/time stepp");
+  CHECK(wd.listing() == before);  // nothing written: no runs/bad/
+  CHECK(r[1].status == 0);
+  CHECK(contains(r[1].out, "set split radius = 0.085"));
+  CHECK(r[2].status == 3);
+  CHECK(contains(r[2].err, "shearband calibrate: not implemented yet"));
+}
