@@ -25,10 +25,20 @@ inline double restitution(double k, double gamma, double reduced_mass) {
   return std::exp(-gamma * contact_duration(k, gamma, reduced_mass) / (2.0 * reduced_mass));
 }
 
-// The shortest contact duration of a scene: two spheres of the smallest radius.
+// The shortest contact duration of a scene: two spheres of the smallest radius
+// (the pair that damping overdamps first).
 inline double shortest_contact_duration(double k, double gamma, double radius_min,
                                         double density) {
   const double m = sphere_mass(radius_min, density);
+  return contact_duration(k, gamma, 0.5 * m);
+}
+
+// The scene's t_c, which sets the time step (t_c/50 by default, > t_c/10 refused):
+// two spheres of the mean radius, as in the seed (t_c = 7.4e-4 s for k = 100 N/m,
+// a = 1.1 mm). With the seed's radii 0.78-1.56 mm, t_c/50 is still 1/30 of the
+// smallest pair's contact.
+inline double scene_contact_duration(double k, double gamma, double mean_radius, double density) {
+  const double m = sphere_mass(mean_radius, density);
   return contact_duration(k, gamma, 0.5 * m);
 }
 

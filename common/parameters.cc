@@ -366,7 +366,8 @@ std::vector<Param> make_table() {
                    "Mean particle radius a (d = 2a is the length unit of averaging and "
                    "skin) [m]"));
   t.push_back(real("particles/radius min", S(particles.radius_min), positive(),
-                   "Smallest particle radius; it sets the shortest contact duration t_c [m]"));
+                   "Smallest particle radius; the contact of two such particles must not be "
+                   "overdamped [m]"));
   t.push_back(real("particles/radius max", S(particles.radius_max), positive(),
                    "Largest particle radius [m]"));
   t.push_back(real("particles/density", S(particles.density), positive(),
@@ -403,8 +404,8 @@ std::vector<Param> make_table() {
                    "Omega = 2 pi f_o [1/s]"));
   // ---- dem
   t.push_back(real("dem/time step", S(dem.time_step), non_negative(),
-                   "Time step; 0 = t_c/50 with t_c the contact duration of two smallest "
-                   "particles; more than t_c/10 is refused [s]"));
+                   "Time step; 0 = t_c/50 with t_c the contact duration of two particles of "
+                   "the mean radius; more than t_c/10 is refused [s]"));
   t.push_back(real("dem/end time", S(dem.end_time), non_negative(),
                    "Simulated shearing time after the preparation [s]"));
   t.push_back(real("dem/gravity", S(dem.gravity), non_negative(),
@@ -424,6 +425,9 @@ std::vector<Param> make_table() {
                       "it [-]"));
   t.push_back(real("dem/skin", S(dem.skin), non_negative(),
                    "Verlet skin of the neighbour lists; 0 = 0.1 mean diameter [m]"));
+  t.push_back(real("dem/overlap limit", S(dem.overlap_limit), open_closed(0, 1),
+                   "An overlap above this fraction of the smaller radius stops the run "
+                   "(time step too large or stiffness too small for the load) [-]"));
   t.push_back(integer("dem/sort interval", S(dem.sort_interval), 1, IntRange::none,
                       "Time steps between re-sorting the particles by cell [steps]"));
   t.push_back(real("dem/progress interval", S(dem.progress_interval), positive(),
@@ -866,13 +870,15 @@ void check(const Scene& s, const std::function<std::string(const std::string&)>&
          "particles of particles/radius min (no contact duration); it must be below "
          "2 sqrt(k m_r) = " + approx(2 * std::sqrt(c.normal_stiffness * m_r)) + " kg/s");
   }
-  if (s.dem.time_step > t_c / 10) {
+  const double t_ref = scene_contact_duration(c.normal_stiffness, c.normal_damping,
+                                             pa.mean_radius, pa.density);
+  if (s.dem.time_step > t_ref / 10) {
     char buf[400];
     std::snprintf(buf, sizeof buf,
                   "%s s is not allowed: it exceeds t_c/10 = %.3g s (t_c = %.3g s, the contact "
-                  "duration of two particles of particles/radius min); allowed: 0 < time step "
+                  "duration of two particles of particles/mean radius); allowed: 0 < time step "
                   "<= %.3g s, or 0 for t_c/50 = %.3g s",
-                  fmt(s.dem.time_step).c_str(), t_c / 10, t_c, t_c / 10, t_c / 50);
+                  fmt(s.dem.time_step).c_str(), t_ref / 10, t_ref, t_ref / 10, t_ref / 50);
     fail("dem/time step", buf);
   }
 

@@ -58,6 +58,7 @@ struct DemConfig {
   std::uint64_t seed = 1;
   int threads = 1;
   double skin = 0.0;            // m; 0 = 0.1 d_mean
+  double overlap_limit = 0.05;  // fraction of the smaller radius that stops the run
   int sort_interval = 1000;     // steps between re-sorting particles by cell
   double progress_interval = 5.0;  // s of wall time between progress lines
 };

@@ -21,15 +21,9 @@ namespace shearband::dem {
 namespace fs = std::filesystem;
 
 void validate(const Scene& scene) {
-  const auto& c = scene.contact;
+  // The parameter layer (common/parameters.cc) checks each entry and the time
+  // step against t_c; here only what needs the DEM's view of the geometry.
   const auto& pp = scene.particles;
-  const double tc = shortest_contact_duration(c.normal_stiffness, c.normal_damping, pp.radius_min, pp.density);
-  if (!std::isfinite(tc))
-    throw InputError(scene.file, "contact/normal damping", "the contact is overdamped (no finite contact duration)");
-  if (scene.dem.time_step > tc / 10.0)
-    throw InputError(scene.file, "dem/time step",
-                     std::to_string(scene.dem.time_step) + " s exceeds t_c/10 = " + std::to_string(tc / 10) +
-                         " s (0 selects t_c/50)");
   if (scene.geometry.type == GeometryType::box &&
       (scene.geometry.box_lx < 4 * pp.radius_max || scene.geometry.box_ly < 4 * pp.radius_max))
     throw InputError(scene.file, "geometry/box size", "each side must hold at least two of the largest particles");

@@ -95,14 +95,15 @@ System::System(const Scene& scene, const Geometry& geo) : geometry(geo) {
   contact.kt = c.tangential_stiffness > 0 ? c.tangential_stiffness : 2.0 / 7.0 * c.normal_stiffness;
   contact.gamma_t = c.tangential_damping;
   particles.rotations = contact.friction > 0;
-  const double tc = shortest_contact_duration(c.normal_stiffness, c.normal_damping,
-                                              scene.particles.radius_min, scene.particles.density);
+  const double tc = scene_contact_duration(c.normal_stiffness, c.normal_damping,
+                                          scene.particles.mean_radius, scene.particles.density);
   dt = scene.dem.time_step > 0 ? scene.dem.time_step : tc / 50.0;
   gravity = scene.dem.gravity;
   radius_max = scene.particles.radius_max;
   skin = scene.dem.skin > 0 ? scene.dem.skin : 0.2 * scene.particles.mean_radius;
   threads = std::max(1, scene.dem.threads);
   sort_interval = std::max(1, scene.dem.sort_interval);
+  overlap_limit = scene.dem.overlap_limit;
 
   if (geometry.ring()) {
     const double phi = geometry.sector;
@@ -119,16 +120,27 @@ void System::start_shearing() {
   step = 0;
 }
 
+void System::refresh_glue_cache() {
+  const auto& p = particles;
+  glue_x0_.resize(p.glue_r.size());
+  glue_y0_.resize(p.glue_r.size());
+  for (std::size_t g = 0; g < p.glue_r.size(); ++g) {
+    glue_x0_[g] = p.glue_r[g] * std::cos(p.glue_phi[g]);
+    glue_y0_[g] = p.glue_r[g] * std::sin(p.glue_phi[g]);
+  }
+}
+
 void System::set_glued_kinematics() {
+  // Before the drive starts every glued particle stays where it was placed.
+  if (!shearing) return;
   auto& p = particles;
-  const double omega = shearing ? geometry.omega : 0.0;
+  const double omega = geometry.omega;
+  const double c = std::cos(omega * time()), s = std::sin(omega * time());
   for (std::size_t k = p.n_mobile; k < p.n_real; ++k) {
     if (p.motion[k] != Motion::wall_rotating) continue;
     const std::size_t g = k - p.n_mobile;
-    const double phi = p.glue_phi[g] + omega * time();
-    const double r = p.glue_r[g];
-    p.x[k] = r * std::cos(phi);
-    p.y[k] = r * std::sin(phi);
+    p.x[k] = c * glue_x0_[g] - s * glue_y0_[g];
+    p.y[k] = s * glue_x0_[g] + c * glue_y0_[g];
     p.vx[k] = -omega * p.y[k];
     p.vy[k] = omega * p.x[k];
     if (p.rotations) p.wz[k] = omega;
@@ -162,12 +174,16 @@ void System::wrap_periodic() {
       rotate_particle(i, (phi - sector) < (2 * pi - phi) ? images[1] : images[0]);
     }
     const double omega_t = (shearing ? geometry.omega : 0.0) * time();
+    bool wrapped = false;
     for (std::size_t k = p.n_mobile; k < p.n_real; ++k) {
       if (p.motion[k] != Motion::wall_rotating) continue;
       double& phi0 = p.glue_phi[k - p.n_mobile];
-      while (phi0 + omega_t >= sector) phi0 -= sector;
+      while (phi0 + omega_t >= sector) { phi0 -= sector; wrapped = true; }
     }
-    set_glued_kinematics();
+    if (wrapped) {
+      refresh_glue_cache();
+      set_glued_kinematics();
+    }
   } else {
     for (std::size_t i = 0; i < p.n_mobile; ++i) {
       p.x[i] -= geometry.lx * std::floor(p.x[i] / geometry.lx);
@@ -312,19 +328,9 @@ void System::rebuild_list() {
   ++list.builds;
 }
 
-bool System::list_needs_rebuild() const {
-  const auto& p = particles;
-  const double limit = 0.25 * skin * skin;
-  for (std::size_t i = 0; i < p.n_real; ++i) {
-    const double dx = p.x[i] - list.x_built[i], dy = p.y[i] - list.y_built[i],
-                 dz = p.z[i] - list.z_built[i];
-    if (!(dx * dx + dy * dy + dz * dz <= limit)) return true;  // also true for NaN
-  }
-  return false;
-}
-
 void System::attach_restored_list() {
   measure_radius_max();
+  refresh_glue_cache();
   attach_ghost_metadata();
   set_glued_kinematics();
   refresh_ghosts();
@@ -337,6 +343,7 @@ void System::measure_radius_max() {
 
 void System::initialise() {
   measure_radius_max();
+  refresh_glue_cache();
   set_glued_kinematics();
   rebuild_list();
   refresh_ghosts();
@@ -479,7 +486,7 @@ void System::pair_forces(int thread) {
     }
   }
 
-  if (worst > 0.05) {
+  if (worst > overlap_limit) {
 #pragma omp critical(shearband_overlap)
     if (worst > worst_overlap_) {
       worst_overlap_ = worst;
@@ -492,15 +499,14 @@ void System::pair_forces(int thread) {
         if (worst_j >= 0) os << "particle " << worst_j;
         else os << (worst_j == -1 ? "the bottom wall" : worst_j == -2 ? "the inner cylinder" : "the outer cylinder");
       }
-      os << " (limit 5 %; time step or stiffness too small for the load?)";
+      os << " (limit " << 100 * overlap_limit << " %; time step too large or stiffness too small for the load?)";
       overlap_message_ = os.str();
     }
   }
 }
 
-void System::compute_forces() {
+void System::prepare_force_buffers() {
   auto& p = particles;
-  const std::size_t m = p.n_total;
   std::fill(p.fx.begin(), p.fx.end(), 0.0);
   std::fill(p.fy.begin(), p.fy.end(), 0.0);
   std::fill(p.fz.begin(), p.fz.end(), 0.0);
@@ -509,26 +515,13 @@ void System::compute_forces() {
     std::fill(p.ty.begin(), p.ty.end(), 0.0);
     std::fill(p.tz.begin(), p.tz.end(), 0.0);
   }
-  const std::size_t width = p.rotations ? 6 : 3;
   buffer_.resize(threads - 1);
-  for (auto& b : buffer_) b.assign(width * m, 0.0);
+  for (auto& b : buffer_) b.resize((p.rotations ? 6 : 3) * p.n_total);
+}
 
-  if (threads == 1) {
-    p.rotations ? pair_forces<true>(0) : pair_forces<false>(0);
-  } else {
-#pragma omp parallel num_threads(threads)
-    {
-      const int t = omp_get_thread_num();
-      p.rotations ? pair_forces<true>(t) : pair_forces<false>(t);
-    }
-    // Fixed-order reduction: the result depends on the thread count, not the schedule.
-    std::vector<double>* f[6] = {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz};
-#pragma omp parallel for num_threads(threads) schedule(static)
-    for (std::size_t k = 0; k < m; ++k)
-      for (std::size_t c = 0; c < width; ++c)
-        for (auto& b : buffer_) (*f[c])[k] += b[c * m + k];
-  }
+void System::fold_ghost_forces() {
   // Forces on ghost images belong to their source particle, in its frame.
+  auto& p = particles;
   for (std::size_t g = 0; g < list.ghost_source.size(); ++g) {
     const std::size_t k = p.n_real + g, src = list.ghost_source[g];
     const ImageTransform& t = images[list.ghost_image[g]];
@@ -543,71 +536,139 @@ void System::compute_forces() {
   }
 }
 
-Fault System::advance(long long steps) {
+// Forces at the current state (the start of a run); advance() does the same inline.
+void System::compute_forces() {
   auto& p = particles;
-  const std::size_t n = p.n_mobile;
-  const double half = 0.5 * dt, g = gravity;
-  for (long long s = 0; s < steps; ++s) {
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
-    for (std::size_t i = 0; i < n; ++i) {
-      const double im = p.inv_mass[i];
-      p.vx[i] += half * p.fx[i] * im;
-      p.vy[i] += half * p.fy[i] * im;
-      p.vz[i] += half * (p.fz[i] * im - g);
-      p.x[i] += dt * p.vx[i];
-      p.y[i] += dt * p.vy[i];
-      p.z[i] += dt * p.vz[i];
-      if (p.rotations) {
-        const double ii = p.inv_inertia[i];
-        p.wx[i] += half * p.tx[i] * ii;
-        p.wy[i] += half * p.ty[i] * ii;
-        p.wz[i] += half * p.tz[i] * ii;
-      }
-    }
-    ++step;
-    ++list.steps_since_sort;
-    set_glued_kinematics();
-    if (list_needs_rebuild()) {
-      for (std::size_t i = 0; i < n; ++i)
-        if (geometry.outside(p.x[i], p.y[i], p.z[i], p.radius[i])) {
-          std::ostringstream os;
-          os << "particle " << p.id[i] << " at (" << p.x[i] << ", " << p.y[i] << ", " << p.z[i]
-             << ") m is " << (std::isfinite(p.x[i] + p.y[i] + p.z[i]) ? "outside the domain" : "NaN")
-             << " at t = " << time() << " s";
-          return Fault{os.str()};
+  prepare_force_buffers();
+  const int saved = threads;
+  threads = 1;  // once per run: no need for the buffers
+  p.rotations ? pair_forces<true>(0) : pair_forces<false>(0);
+  threads = saved;
+  fold_ghost_forces();
+}
+
+Fault System::advance(long long steps) {
+  if (steps <= 0) return {};
+  auto& p = particles;
+  const double half = 0.5 * dt, g = gravity, limit = 0.25 * skin * skin;
+  Fault fault;
+  bool stop = false;
+  std::vector<char> moved(threads, 0);
+  // One parallel region for all steps: the serial parts (list, ghosts, faults)
+  // run in `single` blocks, whose implicit barriers order the phases.
+#pragma omp parallel num_threads(threads) if (threads > 1)
+  {
+    const int t = omp_get_thread_num();
+    for (long long s = 0; s < steps; ++s) {
+      {  // first half kick and drift, with the Verlet-skin displacement check
+        const std::size_t n = p.n_mobile, chunk = (n + threads - 1) / threads;
+        const std::size_t b = std::min(n, t * chunk), e = std::min(n, b + chunk);
+        bool far = false;
+        for (std::size_t i = b; i < e; ++i) {
+          const double im = p.inv_mass[i];
+          p.vx[i] += half * p.fx[i] * im;
+          p.vy[i] += half * p.fy[i] * im;
+          p.vz[i] += half * (p.fz[i] * im - g);
+          p.x[i] += dt * p.vx[i];
+          p.y[i] += dt * p.vy[i];
+          p.z[i] += dt * p.vz[i];
+          const double dx = p.x[i] - list.x_built[i], dy = p.y[i] - list.y_built[i], dz = p.z[i] - list.z_built[i];
+          far |= !(dx * dx + dy * dy + dz * dz <= limit);  // also true for NaN
         }
-      rebuild_list();
-    }
-    refresh_ghosts();
-    compute_forces();
-    if (!overlap_message_.empty()) {
-      Fault f{overlap_message_ + " at t = " + std::to_string(time()) + " s"};
-      overlap_message_.clear();
-      worst_overlap_ = 0;
-      return f;
-    }
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
-    for (std::size_t i = 0; i < n; ++i) {
-      const double im = p.inv_mass[i];
-      p.vx[i] += half * p.fx[i] * im;
-      p.vy[i] += half * p.fy[i] * im;
-      p.vz[i] += half * (p.fz[i] * im - g);
-      if (p.rotations) {
-        const double ii = p.inv_inertia[i];
-        p.wx[i] += half * p.tx[i] * ii;
-        p.wy[i] += half * p.ty[i] * ii;
-        p.wz[i] += half * p.tz[i] * ii;
+        if (p.rotations)
+          for (std::size_t i = b; i < e; ++i) {
+            const double ii = p.inv_inertia[i];
+            p.wx[i] += half * p.tx[i] * ii;
+            p.wy[i] += half * p.ty[i] * ii;
+            p.wz[i] += half * p.tz[i] * ii;
+          }
+        moved[t] = far;
       }
-      if (speed_limit > 0) {
-        const double v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
-        if (v2 > speed_limit * speed_limit) {
-          const double scale = speed_limit / std::sqrt(v2);
-          p.vx[i] *= scale; p.vy[i] *= scale; p.vz[i] *= scale;
+#pragma omp barrier
+#pragma omp single
+      {
+        ++step;
+        ++list.steps_since_sort;
+        set_glued_kinematics();
+        bool rebuild = std::any_of(moved.begin(), moved.end(), [](char m) { return m != 0; });
+        for (std::size_t k = p.n_mobile; k < p.n_real && !rebuild && shearing; ++k) {
+          const double dx = p.x[k] - list.x_built[k], dy = p.y[k] - list.y_built[k];
+          rebuild = !(dx * dx + dy * dy <= limit);
+        }
+        if (rebuild) {
+          for (std::size_t i = 0; i < p.n_mobile && !stop; ++i)
+            if (geometry.outside(p.x[i], p.y[i], p.z[i], p.radius[i])) {
+              std::ostringstream os;
+              os << "particle " << p.id[i] << " at (" << p.x[i] << ", " << p.y[i] << ", " << p.z[i] << ") m is "
+                 << (std::isfinite(p.x[i] + p.y[i] + p.z[i]) ? "outside the domain" : "NaN") << " at t = " << time()
+                 << " s";
+              fault.message = os.str();
+              stop = true;
+            }
+          if (!stop) rebuild_list();
+        }
+        if (!stop) {
+          refresh_ghosts();
+          prepare_force_buffers();
         }
       }
+      if (stop) break;
+      if (t > 0) std::fill(buffer_[t - 1].begin(), buffer_[t - 1].end(), 0.0);
+      p.rotations ? pair_forces<true>(t) : pair_forces<false>(t);
+#pragma omp barrier
+      if (threads > 1) {  // fixed-order reduction of the thread buffers, split by index
+        const std::size_t m = p.n_total, chunk = (m + threads - 1) / threads;
+        const std::size_t b = std::min(m, t * chunk), e = std::min(m, b + chunk);
+        const std::size_t width = p.rotations ? 6 : 3;
+        std::vector<double>* f[6] = {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz};
+        for (std::size_t c = 0; c < width; ++c) {
+          double* out = f[c]->data();
+          for (const auto& buf : buffer_) {
+            const double* in = buf.data() + c * m;
+            for (std::size_t k = b; k < e; ++k) out[k] += in[k];
+          }
+        }
+      }
+#pragma omp barrier
+#pragma omp single
+      {
+        fold_ghost_forces();
+        if (!overlap_message_.empty()) {
+          fault.message = overlap_message_ + " at t = " + std::to_string(time()) + " s";
+          overlap_message_.clear();
+          worst_overlap_ = 0;
+          stop = true;
+        }
+      }
+      if (stop) break;
+      {  // second half kick
+        const std::size_t n = p.n_mobile, chunk = (n + threads - 1) / threads;
+        const std::size_t b = std::min(n, t * chunk), e = std::min(n, b + chunk);
+        for (std::size_t i = b; i < e; ++i) {
+          const double im = p.inv_mass[i];
+          p.vx[i] += half * p.fx[i] * im;
+          p.vy[i] += half * p.fy[i] * im;
+          p.vz[i] += half * (p.fz[i] * im - g);
+          if (speed_limit > 0) {
+            const double v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
+            if (v2 > speed_limit * speed_limit) {
+              const double scale = speed_limit / std::sqrt(v2);
+              p.vx[i] *= scale; p.vy[i] *= scale; p.vz[i] *= scale;
+            }
+          }
+        }
+        if (p.rotations)
+          for (std::size_t i = b; i < e; ++i) {
+            const double ii = p.inv_inertia[i];
+            p.wx[i] += half * p.tx[i] * ii;
+            p.wy[i] += half * p.ty[i] * ii;
+            p.wz[i] += half * p.tz[i] * ii;
+          }
+      }
+#pragma omp barrier
     }
   }
-  return {};
+  return fault;
 }
 
 double System::kinetic_energy() const {

@@ -59,6 +59,7 @@ class System {
   double radius_max = 0;
   int threads = 1;
   int sort_interval = 1000;
+  double overlap_limit = 0.05;  // a contact overlapping more than this fraction of the smaller radius stops the run
   double speed_limit = 0;  // > 0: mobile speeds are capped (gentle settling)
   bool shearing = false;  // walls and glued particles move with Omega
   long long step = 0;     // steps since the current phase started
@@ -91,11 +92,14 @@ class System {
   void measure_radius_max();  // the cell size must cover the largest particle present
   void refresh_ghosts();
   void compute_forces();
+  void prepare_force_buffers();
+  void fold_ghost_forces();
   template <bool Friction>
   void pair_forces(int thread);
-  bool list_needs_rebuild() const;
   void rotate_particle(std::size_t i, const ImageTransform& t);
 
+  void refresh_glue_cache();
+  std::vector<double> glue_x0_, glue_y0_;  // rotating glued particles at drive angle 0
   std::vector<std::vector<double>> buffer_;  // per extra thread: fx, fy, fz, tx, ty, tz
   double worst_overlap_ = 0;
   std::string overlap_message_;

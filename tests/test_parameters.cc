@@ -299,9 +299,9 @@ TEST_CASE("params: bad input throws one-line InputError naming the file and the 
   }
   SECTION("a time step above t_c/10, and an overdamped contact") {
     const Scene d;
-    const double t_c = shortest_contact_duration(d.contact.normal_stiffness,
-                                                 d.contact.normal_damping,
-                                                 d.particles.radius_min, d.particles.density);
+    const double t_c = scene_contact_duration(d.contact.normal_stiffness,
+                                              d.contact.normal_damping,
+                                              d.particles.mean_radius, d.particles.density);
     REQUIRE(std::isfinite(t_c));
     char ok[100], too_large[100];
     std::snprintf(ok, sizeof ok, "subsection dem\n set time step = %.6g\nend\n", 0.099 * t_c);

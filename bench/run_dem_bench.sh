@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# DEM speed benchmark: shearband against LAMMPS (Debian `lammps`, binary lmp) on
+# the same settled packing, parameters, time step and skin, in one run, as a ratio
+# (the machines are shared and noisy: only ratios measured together mean much).
+#
+#   bash bench/run_dem_bench.sh [build-dir]      # default build/
+#
+# 1. LAMMPS settles ../shared/bench/lammps/in.settle once (cached in
+#    BUILD/bench/lammps/settled.dump) and times in.bench: 10,000 steps.
+# 2. shearband runs inputs/box.prm from that dump for the same 10,000 steps at
+#    1 and 2 threads.
+# 3. shearband runs inputs/split_bottom_quick.prm: settle + 0.05 s once, then
+#    0.3 s of shear resumed from that checkpoint at 1 and 2 threads.
+# Prints a table of particle-steps per second and the ratios.
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+root="$(cd "$here/.." && pwd)"
+build="$(cd "${1:-$root/build}" && pwd)"
+bin="$build/shearband"
+lammps_inputs="$root/../shared/bench/lammps"
+work="$build/bench"
+mkdir -p "$work/lammps"
+[ -x "$bin" ] || { echo "no $bin: build first (bash scripts/build.sh)"; exit 2; }
+command -v lmp >/dev/null || { echo "lmp not found: apt-get install lammps (scripts/install-deps.sh)"; exit 2; }
+export OMP_WAIT_POLICY=passive
+
+cd "$work/lammps"
+cp "$lammps_inputs"/in.settle "$lammps_inputs"/in.bench .
+if [ ! -f settled.dump ] || [ ! -f settled.restart ]; then
+  echo "LAMMPS: settling the packing (20,000 steps) ..."
+  lmp -in in.settle -log settle.log >/dev/null
+fi
+lmp -in in.bench -log bench.log >/dev/null
+lmp_loop=$(awk '/^Loop time of/ {print $4}' bench.log)
+lmp_atoms=$(awk '/^Loop time of/ {print $12}' bench.log)
+lmp_steps=$(awk '/^Loop time of/ {print $9}' bench.log)
+lmp_rate=$(awk -v t="$lmp_loop" -v n="$lmp_atoms" -v s="$lmp_steps" 'BEGIN {printf "%.4g", n * s / t}')
+
+rate_of() { sed -n 's/.* \([0-9.e+-]*\) particle-steps\/s.*/\1/p' "$1" | tail -1; }
+
+box_rate() {  # threads
+  "$bin" dem "$root/inputs/box.prm" -o "$work/box_t$1" --threads "$1" \
+    --set "particles/initial file=$work/lammps/settled.dump" --set "dem/end time=0.1" > "$work/box_t$1.log" 2>&1
+  rate_of "$work/box_t$1.log"
+}
+box1=$(box_rate 1)
+box2=$(box_rate 2)
+
+"$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_settled" --set "dem/end time=0.05" \
+  --set "dem/snapshot interval=0" > "$work/quick_settle.log" 2>&1
+quick_rate() {  # threads
+  rm -rf "$work/quick_t$1"; cp -r "$work/quick_settled" "$work/quick_t$1"
+  "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_t$1" --resume --threads "$1" \
+    --set "dem/end time=0.35" --set "dem/snapshot interval=0" > "$work/quick_t$1.log" 2>&1
+  rate_of "$work/quick_t$1.log"
+}
+quick1=$(quick_rate 1)
+quick2=$(quick_rate 2)
+quick_n=$(sed -n 's/.* \([0-9]*\) mobile.*/\1/p' "$work/quick_t1.log" | head -1)
+
+ratio() { awk -v a="$1" -v b="$2" 'BEGIN {printf "%.2f", a / b}'; }
+echo
+echo "| system | code | threads | particle-steps/s | ratio |"
+echo "|---|---|---|---|---|"
+echo "| box, ${lmp_atoms} spheres, ${lmp_steps} steps | LAMMPS gran/hooke | 1 | $lmp_rate | 1.00 |"
+echo "| box | shearband | 1 | $box1 | $(ratio "$box1" "$lmp_rate") x LAMMPS |"
+echo "| box | shearband | 2 | $box2 | $(ratio "$box2" "$box1") x 1 thread |"
+echo "| split_bottom_quick, ${quick_n} mobile, 0.3 s shear | shearband | 1 | $quick1 | $(ratio "$quick1" "$lmp_rate") x LAMMPS box |"
+echo "| split_bottom_quick | shearband | 2 | $quick2 | $(ratio "$quick2" "$quick1") x 1 thread |"
