@@ -34,16 +34,19 @@ namespace {
 class Progress {
  public:
   Progress(bool quiet, double interval) : quiet_(quiet), interval_(interval) {}
-  void report(const char* phase, const System& s, double t, double t_end, double extra_value,
+  void report(const char* phase, System& s, double t, double t_end, double extra_value,
               const char* extra_name) {
     const auto now = clock::now();
     const double since = std::chrono::duration<double>(now - last_).count();
     if (quiet_ || since < interval_) return;
     const double rate = (s.step - last_step_) / since;  // steps per second
     const double eta = rate > 0 && t_end > t ? (t_end - t) / s.dt / rate : 0;
-    std::fprintf(stderr, "[dem] %s t = %.4g / %.4g s  step %lld  %.3g particle-steps/s  %s%s%.3g  ETA %dm%02ds\n",
+    std::fprintf(stderr,
+                 "[dem] %s t = %.4g / %.4g s  step %lld  %.3g particle-steps/s  %s%s%.3g  max overlap %.2g %%  "
+                 "ETA %dm%02ds\n",
                  phase, t, t_end, s.step, rate * s.particles.n_mobile, extra_name, *extra_name ? " " : "",
-                 extra_value, int(eta) / 60, int(eta) % 60);
+                 extra_value, 100 * s.peak_overlap, int(eta) / 60, int(eta) % 60);
+    s.peak_overlap = 0;
     last_ = now;
     last_step_ = s.step;
   }

@@ -260,9 +260,11 @@ void System::attach_ghost_metadata() {
   }
 }
 
-void System::refresh_ghosts() {
+void System::refresh_ghosts() { refresh_ghosts(0, list.ghost_source.size()); }
+
+void System::refresh_ghosts(std::size_t begin, std::size_t end) {
   auto& p = particles;
-  for (std::size_t g = 0; g < list.ghost_source.size(); ++g) {
+  for (std::size_t g = begin; g < end; ++g) {
     const std::size_t k = p.n_real + g, src = list.ghost_source[g];
     const ImageTransform& t = images[list.ghost_image[g]];
     p.x[k] = p.x[src]; p.y[k] = p.y[src]; p.z[k] = p.z[src];
@@ -322,14 +324,31 @@ void System::rebuild_list() {
     std::sort(list.partner.begin() + list.row_start[i], list.partner.end());
     list.row_start[i + 1] = std::uint32_t(list.partner.size());
   }
+  balance_rows();
   list.x_built.assign(p.x.begin(), p.x.begin() + p.n_real);
   list.y_built.assign(p.y.begin(), p.y.begin() + p.n_real);
   list.z_built.assign(p.z.begin(), p.z.begin() + p.n_real);
   ++list.builds;
 }
 
+void System::balance_rows() {
+  // Rows per thread so that each gets about the same number of pairs (plus a
+  // constant per row for the wall checks): a sorted packing is denser at the bottom.
+  const std::size_t n = particles.n_mobile;
+  row_split_.assign(threads + 1, n);
+  row_split_[0] = 0;
+  const double per_row = 2.0, total = list.row_start[n] + per_row * n;
+  std::size_t i = 0;
+  for (int t = 1; t < threads; ++t) {
+    const double target = total * t / threads;
+    while (i < n && list.row_start[i] + per_row * i < target) ++i;
+    row_split_[t] = i;
+  }
+}
+
 void System::attach_restored_list() {
   measure_radius_max();
+  balance_rows();
   refresh_glue_cache();
   attach_ghost_metadata();
   set_glued_kinematics();
@@ -353,18 +372,21 @@ void System::initialise() {
 template <bool Friction>
 void System::pair_forces(int thread) {
   auto& p = particles;
-  const std::size_t n = p.n_mobile;
-  const std::size_t chunk = (n + threads - 1) / threads;
-  const std::size_t row_begin = std::min(n, thread * chunk), row_end = std::min(n, row_begin + chunk);
+  const std::size_t row_begin = row_split_[thread], row_end = row_split_[thread + 1];
 
   double *FX = p.fx.data(), *FY = p.fy.data(), *FZ = p.fz.data();
   double *TX = Friction ? p.tx.data() : nullptr, *TY = Friction ? p.ty.data() : nullptr,
          *TZ = Friction ? p.tz.data() : nullptr;
-  if (thread > 0) {
-    double* b = buffer_[thread - 1].data();
-    const std::size_t m = p.n_total;
-    FX = b; FY = b + m; FZ = b + 2 * m;
-    if (Friction) { TX = b + 3 * m; TY = b + 4 * m; TZ = b + 5 * m; }
+  // Contributions to particles outside this thread's rows go to its remote buffer
+  // (thread 0 also owns glued particles and ghosts); no thread writes another's rows.
+  const std::size_t n_mobile = p.n_mobile;
+  RemoteForces* remote = threads > 1 ? &remote_[thread] : nullptr;
+  const std::size_t m = p.n_total;
+  double *RX = nullptr, *RY = nullptr, *RZ = nullptr, *RTX = nullptr, *RTY = nullptr, *RTZ = nullptr;
+  if (remote) {
+    double* b = remote->f.data();
+    RX = b; RY = b + m; RZ = b + 2 * m;
+    if (Friction) { RTX = b + 3 * m; RTY = b + 4 * m; RTZ = b + 5 * m; }
   }
   const double* X = p.x.data(); const double* Y = p.y.data(); const double* Z = p.z.data();
   const double* VX = p.vx.data(); const double* VY = p.vy.data(); const double* VZ = p.vz.data();
@@ -411,6 +433,7 @@ void System::pair_forces(int thread) {
       double fn = kn * delta - gn * vn;
       fn = fn > 0 ? fn : 0;
       double fx = fn * nx, fy = fn * ny, fz = fn * nz;
+      double tjx = 0, tjy = 0, tjz = 0;  // torque on j (friction)
       const double rel = delta / std::min(ai, A[j]);
       if (rel > worst) { worst = rel; worst_i = i; worst_j = p.id[j]; }
 
@@ -455,10 +478,18 @@ void System::pair_forces(int thread) {
         // Torque on each sphere: (-a n) x f_t.
         const double cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
         txi -= ai * cx; tyi -= ai * cy; tzi -= ai * cz;
-        TX[j] -= A[j] * cx; TY[j] -= A[j] * cy; TZ[j] -= A[j] * cz;
+        tjx = A[j] * cx; tjy = A[j] * cy; tjz = A[j] * cz;
       }
       fxi += fx; fyi += fy; fzi += fz;
-      FX[j] -= fx; FY[j] -= fy; FZ[j] -= fz;
+      const bool direct = !remote || (j >= row_begin && j < row_end) || (thread == 0 && j >= n_mobile);
+      if (direct) {
+        FX[j] -= fx; FY[j] -= fy; FZ[j] -= fz;
+        if constexpr (Friction) { TX[j] -= tjx; TY[j] -= tjy; TZ[j] -= tjz; }
+      } else {
+        if (!remote->flag[j]) { remote->flag[j] = 1; remote->touched.push_back(j); }
+        RX[j] -= fx; RY[j] -= fy; RZ[j] -= fz;
+        if constexpr (Friction) { RTX[j] -= tjx; RTY[j] -= tjy; RTZ[j] -= tjz; }
+      }
     }
 
     // Smooth frictionless walls: bottom plane and, in ring cells, the cylinders.
@@ -486,6 +517,10 @@ void System::pair_forces(int thread) {
     }
   }
 
+  if (worst > peak_overlap) {
+#pragma omp critical(shearband_peak)
+    peak_overlap = std::max(peak_overlap, worst);
+  }
   if (worst > overlap_limit) {
 #pragma omp critical(shearband_overlap)
     if (worst > worst_overlap_) {
@@ -505,18 +540,41 @@ void System::pair_forces(int thread) {
   }
 }
 
+void System::zero_forces(std::size_t begin, std::size_t end) {
+  auto& p = particles;
+  std::vector<double>* f[6] = {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz};
+  for (int c = 0; c < (p.rotations ? 6 : 3); ++c) std::fill(f[c]->begin() + begin, f[c]->begin() + end, 0.0);
+}
+
 void System::prepare_force_buffers() {
   auto& p = particles;
-  std::fill(p.fx.begin(), p.fx.end(), 0.0);
-  std::fill(p.fy.begin(), p.fy.end(), 0.0);
-  std::fill(p.fz.begin(), p.fz.end(), 0.0);
-  if (p.rotations) {
-    std::fill(p.tx.begin(), p.tx.end(), 0.0);
-    std::fill(p.ty.begin(), p.ty.end(), 0.0);
-    std::fill(p.tz.begin(), p.tz.end(), 0.0);
+  if (threads == 1) return;
+  remote_.resize(threads);
+  const std::size_t width = p.rotations ? 6 : 3;
+  for (auto& r : remote_)
+    if (r.f.size() != width * p.n_total) {  // entries are zeroed after each use
+      r.f.assign(width * p.n_total, 0.0);
+      r.flag.assign(p.n_total, 0);
+      r.touched.clear();
+    }
+}
+
+void System::add_remote_forces() {
+  // Serial, in thread order: the sum is the same for every run with this thread count.
+  auto& p = particles;
+  const std::size_t m = p.n_total;
+  std::vector<double>* f[6] = {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz};
+  const std::size_t width = p.rotations ? 6 : 3;
+  for (auto& r : remote_) {
+    for (const std::uint32_t j : r.touched) {
+      for (std::size_t c = 0; c < width; ++c) {
+        (*f[c])[j] += r.f[c * m + j];
+        r.f[c * m + j] = 0;
+      }
+      r.flag[j] = 0;
+    }
+    r.touched.clear();
   }
-  buffer_.resize(threads - 1);
-  for (auto& b : buffer_) b.resize((p.rotations ? 6 : 3) * p.n_total);
 }
 
 void System::fold_ghost_forces() {
@@ -539,50 +597,102 @@ void System::fold_ghost_forces() {
 // Forces at the current state (the start of a run); advance() does the same inline.
 void System::compute_forces() {
   auto& p = particles;
-  prepare_force_buffers();
+  zero_forces(0, p.n_total);
   const int saved = threads;
+  const auto saved_split = row_split_;
   threads = 1;  // once per run: no need for the buffers
+  row_split_ = {0, p.n_mobile};
   p.rotations ? pair_forces<true>(0) : pair_forces<false>(0);
   threads = saved;
+  row_split_ = saved_split;
   fold_ghost_forces();
+}
+
+// Second half kick of velocity Verlet for particles [b, e), with the settling cap.
+void System::kick(std::size_t b, std::size_t e) {
+  auto& p = particles;
+  const double half = 0.5 * dt, g = gravity;
+  for (std::size_t i = b; i < e; ++i) {
+    const double im = p.inv_mass[i];
+    p.vx[i] += half * p.fx[i] * im;
+    p.vy[i] += half * p.fy[i] * im;
+    p.vz[i] += half * (p.fz[i] * im - g);
+    if (speed_limit > 0) {
+      const double v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
+      if (v2 > speed_limit * speed_limit) {
+        const double scale = speed_limit / std::sqrt(v2);
+        p.vx[i] *= scale; p.vy[i] *= scale; p.vz[i] *= scale;
+      }
+    }
+  }
+  if (p.rotations)
+    for (std::size_t i = b; i < e; ++i) {
+      const double ii = p.inv_inertia[i];
+      p.wx[i] += half * p.tx[i] * ii;
+      p.wy[i] += half * p.ty[i] * ii;
+      p.wz[i] += half * p.tz[i] * ii;
+    }
+}
+
+// The previous step's second half kick (if `pending`), then this step's first
+// half kick and drift, in one pass; true if a particle moved beyond half the skin.
+bool System::kick_drift(std::size_t b, std::size_t e, bool pending) {
+  auto& p = particles;
+  const double half = 0.5 * dt, g = gravity, limit = 0.25 * skin * skin;
+  const double cap2 = speed_limit * speed_limit;
+  bool far = false;
+  for (std::size_t i = b; i < e; ++i) {
+    const double im = p.inv_mass[i];
+    const double ax = half * p.fx[i] * im, ay = half * p.fy[i] * im, az = half * (p.fz[i] * im - g);
+    double vx = p.vx[i], vy = p.vy[i], vz = p.vz[i];
+    if (pending) {  // same operations, in the same order, as kick()
+      vx += ax; vy += ay; vz += az;
+      if (speed_limit > 0) {
+        const double v2 = vx * vx + vy * vy + vz * vz;
+        if (v2 > cap2) {
+          const double scale = speed_limit / std::sqrt(v2);
+          vx *= scale; vy *= scale; vz *= scale;
+        }
+      }
+    }
+    vx += ax; vy += ay; vz += az;
+    p.vx[i] = vx; p.vy[i] = vy; p.vz[i] = vz;
+    const double x = p.x[i] + dt * vx, y = p.y[i] + dt * vy, z = p.z[i] + dt * vz;
+    p.x[i] = x; p.y[i] = y; p.z[i] = z;
+    const double dx = x - list.x_built[i], dy = y - list.y_built[i], dz = z - list.z_built[i];
+    far |= !(dx * dx + dy * dy + dz * dz <= limit);  // also true for NaN
+  }
+  if (p.rotations)
+    for (std::size_t i = b; i < e; ++i) {
+      const double ii = p.inv_inertia[i];
+      const double ax = half * p.tx[i] * ii, ay = half * p.ty[i] * ii, az = half * p.tz[i] * ii;
+      if (pending) { p.wx[i] += ax; p.wy[i] += ay; p.wz[i] += az; }
+      p.wx[i] += ax; p.wy[i] += ay; p.wz[i] += az;
+    }
+  return far;
 }
 
 Fault System::advance(long long steps) {
   if (steps <= 0) return {};
   auto& p = particles;
-  const double half = 0.5 * dt, g = gravity, limit = 0.25 * skin * skin;
+  const double limit = 0.25 * skin * skin;
   Fault fault;
   bool stop = false;
   std::vector<char> moved(threads, 0);
-  // One parallel region for all steps: the serial parts (list, ghosts, faults)
-  // run in `single` blocks, whose implicit barriers order the phases.
+  // One parallel region for all steps: the serial parts (list, faults) run in
+  // `single` blocks, whose implicit barriers order the phases. No thread writes
+  // the forces of another's rows (those go to its remote buffer).
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
     const int t = omp_get_thread_num();
+    auto own = [&](std::size_t n) {  // an even split of [0, n) for the particle loops
+      const std::size_t chunk = (n + threads - 1) / threads;
+      return std::pair<std::size_t, std::size_t>{std::min(n, t * chunk), std::min(n, t * chunk + chunk)};
+    };
     for (long long s = 0; s < steps; ++s) {
-      {  // first half kick and drift, with the Verlet-skin displacement check
-        const std::size_t n = p.n_mobile, chunk = (n + threads - 1) / threads;
-        const std::size_t b = std::min(n, t * chunk), e = std::min(n, b + chunk);
-        bool far = false;
-        for (std::size_t i = b; i < e; ++i) {
-          const double im = p.inv_mass[i];
-          p.vx[i] += half * p.fx[i] * im;
-          p.vy[i] += half * p.fy[i] * im;
-          p.vz[i] += half * (p.fz[i] * im - g);
-          p.x[i] += dt * p.vx[i];
-          p.y[i] += dt * p.vy[i];
-          p.z[i] += dt * p.vz[i];
-          const double dx = p.x[i] - list.x_built[i], dy = p.y[i] - list.y_built[i], dz = p.z[i] - list.z_built[i];
-          far |= !(dx * dx + dy * dy + dz * dz <= limit);  // also true for NaN
-        }
-        if (p.rotations)
-          for (std::size_t i = b; i < e; ++i) {
-            const double ii = p.inv_inertia[i];
-            p.wx[i] += half * p.tx[i] * ii;
-            p.wy[i] += half * p.ty[i] * ii;
-            p.wz[i] += half * p.tz[i] * ii;
-          }
-        moved[t] = far;
+      {
+        const auto [b, e] = own(p.n_mobile);
+        moved[t] = kick_drift(b, e, s > 0);
       }
 #pragma omp barrier
 #pragma omp single
@@ -607,31 +717,21 @@ Fault System::advance(long long steps) {
             }
           if (!stop) rebuild_list();
         }
-        if (!stop) {
-          refresh_ghosts();
-          prepare_force_buffers();
-        }
+        if (!stop) prepare_force_buffers();
       }
       if (stop) break;
-      if (t > 0) std::fill(buffer_[t - 1].begin(), buffer_[t - 1].end(), 0.0);
-      p.rotations ? pair_forces<true>(t) : pair_forces<false>(t);
-#pragma omp barrier
-      if (threads > 1) {  // fixed-order reduction of the thread buffers, split by index
-        const std::size_t m = p.n_total, chunk = (m + threads - 1) / threads;
-        const std::size_t b = std::min(m, t * chunk), e = std::min(m, b + chunk);
-        const std::size_t width = p.rotations ? 6 : 3;
-        std::vector<double>* f[6] = {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz};
-        for (std::size_t c = 0; c < width; ++c) {
-          double* out = f[c]->data();
-          for (const auto& buf : buffer_) {
-            const double* in = buf.data() + c * m;
-            for (std::size_t k = b; k < e; ++k) out[k] += in[k];
-          }
-        }
+      {
+        const auto [b, e] = own(list.ghost_source.size());
+        refresh_ghosts(b, e);
+        zero_forces(row_split_[t], row_split_[t + 1]);
+        if (t == 0) zero_forces(p.n_mobile, p.n_total);
       }
+#pragma omp barrier
+      p.rotations ? pair_forces<true>(t) : pair_forces<false>(t);
 #pragma omp barrier
 #pragma omp single
       {
+        if (threads > 1) add_remote_forces();
         fold_ghost_forces();
         if (!overlap_message_.empty()) {
           fault.message = overlap_message_ + " at t = " + std::to_string(time()) + " s";
@@ -641,31 +741,10 @@ Fault System::advance(long long steps) {
         }
       }
       if (stop) break;
-      {  // second half kick
-        const std::size_t n = p.n_mobile, chunk = (n + threads - 1) / threads;
-        const std::size_t b = std::min(n, t * chunk), e = std::min(n, b + chunk);
-        for (std::size_t i = b; i < e; ++i) {
-          const double im = p.inv_mass[i];
-          p.vx[i] += half * p.fx[i] * im;
-          p.vy[i] += half * p.fy[i] * im;
-          p.vz[i] += half * (p.fz[i] * im - g);
-          if (speed_limit > 0) {
-            const double v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
-            if (v2 > speed_limit * speed_limit) {
-              const double scale = speed_limit / std::sqrt(v2);
-              p.vx[i] *= scale; p.vy[i] *= scale; p.vz[i] *= scale;
-            }
-          }
-        }
-        if (p.rotations)
-          for (std::size_t i = b; i < e; ++i) {
-            const double ii = p.inv_inertia[i];
-            p.wx[i] += half * p.tx[i] * ii;
-            p.wy[i] += half * p.ty[i] * ii;
-            p.wz[i] += half * p.tz[i] * ii;
-          }
-      }
-#pragma omp barrier
+    }
+    if (!stop) {  // the last step's second half kick: velocities at full steps again
+      const auto [b, e] = own(p.n_mobile);
+      kick(b, e);
     }
   }
   return fault;

@@ -60,6 +60,7 @@ class System {
   int threads = 1;
   int sort_interval = 1000;
   double overlap_limit = 0.05;  // a contact overlapping more than this fraction of the smaller radius stops the run
+  double peak_overlap = 0;      // largest overlap / smaller radius seen since the caller reset it
   double speed_limit = 0;  // > 0: mobile speeds are capped (gentle settling)
   bool shearing = false;  // walls and glued particles move with Omega
   long long step = 0;     // steps since the current phase started
@@ -91,6 +92,10 @@ class System {
   void attach_ghost_metadata();
   void measure_radius_max();  // the cell size must cover the largest particle present
   void refresh_ghosts();
+  void refresh_ghosts(std::size_t begin, std::size_t end);
+  void zero_forces(std::size_t begin, std::size_t end);
+  void kick(std::size_t begin, std::size_t end);
+  bool kick_drift(std::size_t begin, std::size_t end, bool pending_kick);
   void compute_forces();
   void prepare_force_buffers();
   void fold_ghost_forces();
@@ -99,8 +104,16 @@ class System {
   void rotate_particle(std::size_t i, const ImageTransform& t);
 
   void refresh_glue_cache();
+  void balance_rows();
+  std::vector<std::size_t> row_split_;  // rows [row_split_[t], row_split_[t+1]) belong to thread t
   std::vector<double> glue_x0_, glue_y0_;  // rotating glued particles at drive angle 0
-  std::vector<std::vector<double>> buffer_;  // per extra thread: fx, fy, fz, tx, ty, tz
+  struct RemoteForces {  // one per thread, for contributions outside its rows
+    std::vector<double> f;                // fx, fy, fz (, tx, ty, tz) blocks of n_total
+    std::vector<char> flag;               // index already in `touched`
+    std::vector<std::uint32_t> touched;
+  };
+  void add_remote_forces();
+  std::vector<RemoteForces> remote_;
   double worst_overlap_ = 0;
   std::string overlap_message_;
 };
