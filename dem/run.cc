@@ -134,6 +134,7 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
     clock.phase = Phase::shearing;
     sys.speed_limit = 0;
     sys.start_shearing();
+    progress.reset(sys.step);
     write_checkpoint(checkpoint, sys, clock, rng, scene.text);
     if (!options.quiet)
       std::fprintf(stderr, "[dem] settled after %.3g s; shearing with Omega = %.4g rad/s\n", clock.settle_time,

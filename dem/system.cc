@@ -434,8 +434,8 @@ void System::pair_forces(int thread) {
       fn = fn > 0 ? fn : 0;
       double fx = fn * nx, fy = fn * ny, fz = fn * nz;
       double tjx = 0, tjy = 0, tjz = 0;  // torque on j (friction)
-      const double rel = delta / std::min(ai, A[j]);
-      if (rel > worst) { worst = rel; worst_i = i; worst_j = p.id[j]; }
+      const double a_small = std::min(ai, A[j]);
+      if (delta > worst * a_small) { worst = delta / a_small; worst_i = i; worst_j = p.id[j]; }  // rarely divides
 
       if constexpr (Friction) {
         const double vtx = ux - vn * nx, vty = uy - vn * ny, vtz = uz - vn * nz;
@@ -499,7 +499,7 @@ void System::pair_forces(int thread) {
       double fn = kn * delta - gn * vn;
       fn = fn > 0 ? fn : 0;
       fxi += fn * nx; fyi += fn * ny; fzi += fn * nz;
-      if (delta / ai > worst) { worst = delta / ai; worst_i = i; worst_j = wall_id; }
+      if (delta > worst * ai) { worst = delta / ai; worst_i = i; worst_j = wall_id; }
     };
     wall(ai - zi, 0, 0, 1, -1);
     if (ring) {

@@ -153,3 +153,57 @@ TEST_CASE("same seed and threads: bitwise identical; 1 and 2 threads agree to ro
   CHECK(worst_v < 1e-9);
   CHECK(a != d);            // the seed matters
 }
+
+TEST_CASE("guards: a particle leaving the domain or turning NaN stops the run, naming it", "[dem][guards]") {
+  Scene scene = test::free_space_scene();
+  scene.dem.gravity = 9.81;
+  for (const bool nan : {false, true}) {
+    dem::System sys(scene, dem::Geometry::from_scene(scene));
+    test::add_mobile(sys, 0.3, 0.3, 0.01, 1e-3, 2000);
+    test::add_mobile(sys, 0.6, 0.6, 0.01, 1e-3, 2000, 0, 0, nan ? std::nan("") : 1e5);
+    test::finish(sys);
+    const auto fault = sys.advance(100);
+    REQUIRE(fault);
+    INFO(fault.message);
+    CHECK(fault.message.find("particle 1 ") != std::string::npos);
+    CHECK(fault.message.find(nan ? "NaN" : "outside the domain") != std::string::npos);
+    CHECK(fault.message.find("at t = ") != std::string::npos);
+  }
+}
+
+TEST_CASE("snapshot: walls and glued particles carry the weight of a packing at rest", "[dem][snapshot]") {
+  Scene scene = small_cell(300, 0.006);
+  scene.contact.friction = 0;
+  scene.drive.rotation_rate = 0;  // nothing moves: a static packing
+  scene.dem.end_time = 0.02;
+  scene.dem.snapshot_interval = 0.02;
+  scene.dem.checkpoint_interval = 0;
+  scene.particles.settle_energy_fraction = 1e-5;
+  scene.text = "test scene";
+  dem::RunOptions options;
+  options.quiet = true;
+  options.output_directory = test::temp_dir("snapshot");
+  dem::run(scene, options);
+  Hdf5File f(options.output_directory + "/snapshots/snapshot_000001.h5", Hdf5File::Mode::read);
+  const auto ids = f.read_int64("/particles/id");
+  const auto motion = f.read_uint8("/particles/motion");
+  const auto radius = f.read_double("/particles/radius");
+  REQUIRE(f.dims("/particles/position") == std::vector<std::uint64_t>{ids.size(), 3});
+  const std::int64_t n_mobile = f.read_attribute_int64("n_mobile");
+  double weight = 0;
+  for (std::size_t k = 0; k < ids.size(); ++k)
+    if (motion[k] == 0) weight += sphere_mass(radius[k], scene.particles.density) * scene.dem.gravity;
+  const auto pair = f.read_int64("/contacts/pair");
+  const auto force = f.read_double("/contacts/force");
+  const auto branch = f.read_double("/contacts/branch");
+  double carried = 0;
+  for (std::size_t c = 0; c < pair.size() / 2; ++c) {
+    REQUIRE(pair[2 * c] < n_mobile);
+    const double b = std::hypot(branch[3 * c], branch[3 * c + 1], branch[3 * c + 2]);
+    CHECK(b > 0);
+    CHECK(b < 2 * scene.particles.radius_max);
+    if (pair[2 * c + 1] < 0 || pair[2 * c + 1] >= n_mobile) carried += force[3 * c + 2];  // wall or glued
+  }
+  INFO("weight " << weight << " N, carried by walls and glued particles " << carried << " N");
+  CHECK(carried == Approx(weight).epsilon(0.02));
+}
