@@ -11,6 +11,8 @@
 #    1 and 2 threads.
 # 3. shearband runs inputs/split_bottom_quick.prm: settle + 0.05 s once, then
 #    0.3 s of shear resumed from that checkpoint at 1 and 2 threads.
+# 4. Two independent 1-thread box runs at once: what the two cores give together
+#    (on the project machine they share memory bandwidth; this bounds the speed-up).
 # Prints a table of particle-steps per second and the ratios.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -45,6 +47,13 @@ box_rate() {  # threads
 }
 box1=$(box_rate 1)
 box2=$(box_rate 2)
+# The machine's own ceiling for two threads: two independent 1-thread runs at once.
+"$bin" dem "$root/inputs/box.prm" -o "$work/box_pa" --threads 1 --set "particles/initial file=$work/lammps/settled.dump" \
+  --set "dem/end time=0.1" > "$work/box_pa.log" 2>&1 &
+"$bin" dem "$root/inputs/box.prm" -o "$work/box_pb" --threads 1 --set "particles/initial file=$work/lammps/settled.dump" \
+  --set "dem/end time=0.1" > "$work/box_pb.log" 2>&1
+wait
+pair=$(awk -v a="$(rate_of "$work/box_pa.log")" -v b="$(rate_of "$work/box_pb.log")" 'BEGIN {printf "%.3g", a + b}')
 
 "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_settled" --set "dem/end time=0.05" \
   --set "dem/snapshot interval=0" > "$work/quick_settle.log" 2>&1
@@ -65,5 +74,6 @@ echo "|---|---|---|---|---|"
 echo "| box, ${lmp_atoms} spheres, ${lmp_steps} steps | LAMMPS gran/hooke | 1 | $lmp_rate | 1.00 |"
 echo "| box | shearband | 1 | $box1 | $(ratio "$box1" "$lmp_rate") x LAMMPS |"
 echo "| box | shearband | 2 | $box2 | $(ratio "$box2" "$box1") x 1 thread |"
+echo "| box | 2 independent 1-thread shearband runs at once (the machine's ceiling) | 1+1 | $pair | $(ratio "$pair" "$box1") x 1 thread |"
 echo "| split_bottom_quick, ${quick_n} mobile, 0.3 s shear | shearband | 1 | $quick1 | $(ratio "$quick1" "$lmp_rate") x LAMMPS box |"
 echo "| split_bottom_quick | shearband | 2 | $quick2 | $(ratio "$quick2" "$quick1") x 1 thread |"

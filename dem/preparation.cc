@@ -65,8 +65,9 @@ std::vector<Glued> make_glued(const Scene& scene, const Geometry& geo, const Rad
   const double cover = scene.geometry.wall_coverage;
   const double phi = geo.sector, h_wall = 1.25 * geo.fill_height;
   const double rmax = scene.particles.radius_max;
-  // Bottom: uniform in area over the annulus sector; a split bottom keeps glued
-  // particles off the split so that none ever straddles it.
+  // Bottom: uniform in area over the annulus sector. A split bottom leaves a gap
+  // of 2 a_max between the surfaces of the resting and the rotating bumps, so no
+  // particle on the floor can be pinched between the two (a real split is a gap).
   if (geo.bottom != BottomType::free) {
     const double area = 0.5 * phi * (geo.r_out * geo.r_out - geo.r_in * geo.r_in);
     wall.cover(area, cover, [&] {
@@ -78,7 +79,7 @@ std::vector<Glued> make_glued(const Scene& scene, const Geometry& geo, const Rad
         g.x = r * std::cos(ang); g.y = r * std::sin(ang); g.z = 0;
         if (r < geo.r_in + g.a || r > geo.r_out - g.a) continue;
         const bool split = geo.type == GeometryType::split_bottom && geo.bottom == BottomType::split;
-        if (split && std::abs(r - geo.r_split) < g.a) continue;
+        if (split && std::abs(r - geo.r_split) < g.a + rmax) continue;
         g.motion = split && r > geo.r_split ? Motion::wall_rotating : Motion::wall_static;
         return g;
       }
@@ -90,7 +91,10 @@ std::vector<Glued> make_glued(const Scene& scene, const Geometry& geo, const Rad
       g.a = wall.radius();
       const double ang = wall.uniform(0, phi);
       g.x = radius * std::cos(ang); g.y = radius * std::sin(ang);
-      g.z = wall.uniform(rmax, h_wall);
+      // The lowest wall bumps stay 2 a_max above the bottom bumps: a particle in
+      // the corner touches bumps of one wall only, so it is neither pinched between
+      // a turning wall and a resting bottom nor wedged between two bumps under load.
+      g.z = wall.uniform(3 * rmax + g.a, h_wall);
       g.motion = motion;
       return g;
     });

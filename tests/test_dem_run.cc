@@ -2,7 +2,9 @@
 // reproducible and (up to round-off) independent of the thread count.
 #include <catch2/catch.hpp>
 
+#include <fstream>
 #include <random>
+#include <sstream>
 
 #include "common/hdf5_file.h"
 #include "dem/preparation.h"
@@ -177,6 +179,7 @@ TEST_CASE("snapshot: walls and glued particles carry the weight of a packing at 
   scene.drive.rotation_rate = 0;  // nothing moves: a static packing
   scene.dem.end_time = 0.02;
   scene.dem.snapshot_interval = 0.02;
+  scene.dem.vtu_interval = 0.01;
   scene.dem.checkpoint_interval = 0;
   scene.particles.settle_energy_fraction = 1e-5;
   scene.text = "test scene";
@@ -206,4 +209,16 @@ TEST_CASE("snapshot: walls and glued particles carry the weight of a packing at 
   }
   INFO("weight " << weight << " N, carried by walls and glued particles " << carried << " N");
   CHECK(carried == Approx(weight).epsilon(0.02));
+
+  // ParaView output: two VTU files with every real particle, listed in the PVD.
+  std::ifstream vtu(options.output_directory + "/vtu/particles_000002.vtu");
+  std::stringstream text;
+  text << vtu.rdbuf();
+  CHECK(text.str().find("NumberOfPoints=\"" + std::to_string(ids.size()) + "\"") != std::string::npos);
+  CHECK(text.str().find("</VTKFile>") != std::string::npos);
+  std::ifstream pvd(options.output_directory + "/vtu/particles.pvd");
+  std::stringstream collection;
+  collection << pvd.rdbuf();
+  CHECK(collection.str().find("file=\"particles_000001.vtu\"") != std::string::npos);
+  CHECK(collection.str().find("file=\"particles_000002.vtu\"") != std::string::npos);
 }
