@@ -369,7 +369,7 @@ void System::initialise() {
   compute_forces();
 }
 
-template <bool Friction>
+template <bool Friction, bool Threaded>
 void System::pair_forces(int thread) {
   auto& p = particles;
   const std::size_t row_begin = row_split_[thread], row_end = row_split_[thread + 1];
@@ -379,8 +379,10 @@ void System::pair_forces(int thread) {
          *TZ = Friction ? p.tz.data() : nullptr;
   // Contributions to particles outside this thread's rows go to its remote buffer
   // (thread 0 also owns glued particles and ghosts); no thread writes another's rows.
-  const std::size_t n_mobile = p.n_mobile;
-  RemoteForces* remote = threads > 1 ? &remote_[thread] : nullptr;
+  const std::size_t n_mobile = p.n_mobile, n_real = p.n_real;
+  const std::uint32_t* ghost_source = list.ghost_source.data();
+  const std::uint8_t* ghost_image = list.ghost_image.data();
+  RemoteForces* remote = Threaded ? &remote_[thread] : nullptr;
   const std::size_t m = p.n_total;
   double *RX = nullptr, *RY = nullptr, *RZ = nullptr, *RTX = nullptr, *RTY = nullptr, *RTZ = nullptr;
   if (remote) {
@@ -481,14 +483,26 @@ void System::pair_forces(int thread) {
         tjx = A[j] * cx; tjy = A[j] * cy; tjz = A[j] * cz;
       }
       fxi += fx; fyi += fy; fzi += fz;
-      const bool direct = !remote || (j >= row_begin && j < row_end) || (thread == 0 && j >= n_mobile);
+      // The reaction goes to j or, for a ghost image, to its source in the source's frame.
+      // One thread: the ghost slot takes it, folded onto the source afterwards (no
+      // branch here). Threads: straight onto the source, which usually lies in the
+      // same thread's rows, so that no ghost slot is shared between threads.
+      std::size_t jt = j;
+      if (Threaded && j >= n_real) {
+        const std::size_t g = j - n_real;
+        jt = ghost_source[g];
+        const ImageTransform& image = images[ghost_image[g]];
+        image.apply_inverse_vector(fx, fy);
+        if constexpr (Friction) image.apply_inverse_vector(tjx, tjy);
+      }
+      const bool direct = !Threaded || (jt >= row_begin && jt < row_end) || (thread == 0 && jt >= n_mobile);
       if (direct) {
-        FX[j] -= fx; FY[j] -= fy; FZ[j] -= fz;
-        if constexpr (Friction) { TX[j] -= tjx; TY[j] -= tjy; TZ[j] -= tjz; }
+        FX[jt] -= fx; FY[jt] -= fy; FZ[jt] -= fz;
+        if constexpr (Friction) { TX[jt] -= tjx; TY[jt] -= tjy; TZ[jt] -= tjz; }
       } else {
-        if (!remote->flag[j]) { remote->flag[j] = 1; remote->touched.push_back(j); }
-        RX[j] -= fx; RY[j] -= fy; RZ[j] -= fz;
-        if constexpr (Friction) { RTX[j] -= tjx; RTY[j] -= tjy; RTZ[j] -= tjz; }
+        if (!remote->flag[jt]) { remote->flag[jt] = 1; remote->touched.push_back(std::uint32_t(jt)); }
+        RX[jt] -= fx; RY[jt] -= fy; RZ[jt] -= fz;
+        if constexpr (Friction) { RTX[jt] -= tjx; RTY[jt] -= tjy; RTZ[jt] -= tjz; }
       }
     }
 
@@ -578,7 +592,7 @@ void System::add_remote_forces() {
 }
 
 void System::fold_ghost_forces() {
-  // Forces on ghost images belong to their source particle, in its frame.
+  // One thread: forces on ghost images belong to their source, in its frame.
   auto& p = particles;
   for (std::size_t g = 0; g < list.ghost_source.size(); ++g) {
     const std::size_t k = p.n_real + g, src = list.ghost_source[g];
@@ -602,10 +616,10 @@ void System::compute_forces() {
   const auto saved_split = row_split_;
   threads = 1;  // once per run: no need for the buffers
   row_split_ = {0, p.n_mobile};
-  p.rotations ? pair_forces<true>(0) : pair_forces<false>(0);
+  p.rotations ? pair_forces<true, false>(0) : pair_forces<false, false>(0);
+  fold_ghost_forces();
   threads = saved;
   row_split_ = saved_split;
-  fold_ghost_forces();
 }
 
 // Second half kick of velocity Verlet for particles [b, e), with the settling cap.
@@ -690,10 +704,8 @@ Fault System::advance(long long steps) {
       return std::pair<std::size_t, std::size_t>{std::min(n, t * chunk), std::min(n, t * chunk + chunk)};
     };
     for (long long s = 0; s < steps; ++s) {
-      {
-        const auto [b, e] = own(p.n_mobile);
-        moved[t] = kick_drift(b, e, s > 0);
-      }
+      // Each thread integrates the rows whose forces it wrote.
+      moved[t] = kick_drift(row_split_[t], row_split_[t + 1], s > 0);
 #pragma omp barrier
 #pragma omp single
       {
@@ -724,15 +736,18 @@ Fault System::advance(long long steps) {
         const auto [b, e] = own(list.ghost_source.size());
         refresh_ghosts(b, e);
         zero_forces(row_split_[t], row_split_[t + 1]);
-        if (t == 0) zero_forces(p.n_mobile, p.n_total);
+        if (t == 0) zero_forces(p.n_mobile, threads > 1 ? p.n_real : p.n_total);  // glued (and 1 thread: ghosts) are thread 0's
       }
 #pragma omp barrier
-      p.rotations ? pair_forces<true>(t) : pair_forces<false>(t);
+      if (threads == 1)
+        p.rotations ? pair_forces<true, false>(t) : pair_forces<false, false>(t);
+      else
+        p.rotations ? pair_forces<true, true>(t) : pair_forces<false, true>(t);
 #pragma omp barrier
 #pragma omp single
       {
         if (threads > 1) add_remote_forces();
-        fold_ghost_forces();
+        else fold_ghost_forces();
         if (!overlap_message_.empty()) {
           fault.message = overlap_message_ + " at t = " + std::to_string(time()) + " s";
           overlap_message_.clear();
@@ -742,10 +757,7 @@ Fault System::advance(long long steps) {
       }
       if (stop) break;
     }
-    if (!stop) {  // the last step's second half kick: velocities at full steps again
-      const auto [b, e] = own(p.n_mobile);
-      kick(b, e);
-    }
+    if (!stop) kick(row_split_[t], row_split_[t + 1]);  // the last step's second half kick
   }
   return fault;
 }

@@ -98,9 +98,9 @@ class System {
   bool kick_drift(std::size_t begin, std::size_t end, bool pending_kick);
   void compute_forces();
   void prepare_force_buffers();
-  void fold_ghost_forces();
-  template <bool Friction>
+  template <bool Friction, bool Threaded>
   void pair_forces(int thread);
+  void fold_ghost_forces();
   void rotate_particle(std::size_t i, const ImageTransform& t);
 
   void refresh_glue_cache();
