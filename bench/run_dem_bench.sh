@@ -13,7 +13,9 @@
 #    0.3 s of shear resumed from that checkpoint at 1 and 2 threads.
 # 4. Two independent 1-thread box runs at once: what the two cores give together
 #    (on the project machine they share memory bandwidth; this bounds the speed-up).
-# Prints a table of particle-steps per second and the ratios.
+# Every figure is the best of REPEAT runs (default 3; the machine is noisy and a
+# slow run only says that something else ran). Prints a table of particle-steps
+# per second and the ratios.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/.." && pwd)"
@@ -24,7 +26,8 @@ work="$build/bench"
 mkdir -p "$work/lammps"
 [ -x "$bin" ] || { echo "no $bin: build first (bash scripts/build.sh)"; exit 2; }
 command -v lmp >/dev/null || { echo "lmp not found: apt-get install lammps (scripts/install-deps.sh)"; exit 2; }
-export OMP_WAIT_POLICY=passive
+repeat="${REPEAT:-3}"
+best() { sort -g | tail -1; }  # the largest of the rates on stdin
 
 cd "$work/lammps"
 cp "$lammps_inputs"/in.settle "$lammps_inputs"/in.bench .
@@ -32,11 +35,13 @@ if [ ! -f settled.dump ] || [ ! -f settled.restart ]; then
   echo "LAMMPS: settling the packing (20,000 steps) ..."
   lmp -in in.settle -log settle.log >/dev/null
 fi
-lmp -in in.bench -log bench.log >/dev/null
-lmp_loop=$(awk '/^Loop time of/ {print $4}' bench.log)
+lmp_run() {
+  lmp -in in.bench -log bench.log >/dev/null
+  awk '/^Loop time of/ {printf "%.4g\n", $12 * $9 / $4}' bench.log
+}
+lmp_rate=$(for k in $(seq "$repeat"); do lmp_run; done | best)
 lmp_atoms=$(awk '/^Loop time of/ {print $12}' bench.log)
 lmp_steps=$(awk '/^Loop time of/ {print $9}' bench.log)
-lmp_rate=$(awk -v t="$lmp_loop" -v n="$lmp_atoms" -v s="$lmp_steps" 'BEGIN {printf "%.4g", n * s / t}')
 
 rate_of() { sed -n 's/.* \([0-9.e+-]*\) particle-steps\/s.*/\1/p' "$1" | tail -1; }
 
@@ -45,8 +50,8 @@ box_rate() {  # threads
     --set "particles/initial file=$work/lammps/settled.dump" --set "dem/end time=0.1" > "$work/box_t$1.log" 2>&1
   rate_of "$work/box_t$1.log"
 }
-box1=$(box_rate 1)
-box2=$(box_rate 2)
+box1=$(for k in $(seq "$repeat"); do box_rate 1; done | best)
+box2=$(for k in $(seq "$repeat"); do box_rate 2; done | best)
 # The machine's own ceiling for two threads: two independent 1-thread runs at once.
 "$bin" dem "$root/inputs/box.prm" -o "$work/box_pa" --threads 1 --set "particles/initial file=$work/lammps/settled.dump" \
   --set "dem/end time=0.1" > "$work/box_pa.log" 2>&1 &
@@ -55,16 +60,18 @@ box2=$(box_rate 2)
 wait
 pair=$(awk -v a="$(rate_of "$work/box_pa.log")" -v b="$(rate_of "$work/box_pb.log")" 'BEGIN {printf "%.3g", a + b}')
 
-"$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_settled" --set "dem/end time=0.05" \
-  --set "dem/snapshot interval=0" > "$work/quick_settle.log" 2>&1
+if [ ! -f "$work/quick_settled/checkpoint.h5" ] || [ "$bin" -nt "$work/quick_settled/checkpoint.h5" ]; then
+  "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_settled" --set "dem/end time=0.05" \
+    --set "dem/snapshot interval=0" > "$work/quick_settle.log" 2>&1
+fi
 quick_rate() {  # threads
   rm -rf "$work/quick_t$1"; cp -r "$work/quick_settled" "$work/quick_t$1"
   "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_t$1" --resume --threads "$1" \
     --set "dem/end time=0.35" --set "dem/snapshot interval=0" > "$work/quick_t$1.log" 2>&1
   rate_of "$work/quick_t$1.log"
 }
-quick1=$(quick_rate 1)
-quick2=$(quick_rate 2)
+quick1=$(for k in $(seq "$repeat"); do quick_rate 1; done | best)
+quick2=$(for k in $(seq "$repeat"); do quick_rate 2; done | best)
 quick_n=$(sed -n 's/.* \([0-9]*\) mobile.*/\1/p' "$work/quick_t1.log" | head -1)
 
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN {printf "%.2f", a / b}'; }
