@@ -40,12 +40,14 @@ class Progress {
     const double since = std::chrono::duration<double>(now - last_).count();
     if (quiet_ || since < interval_) return;
     const double rate = (s.step - last_step_) / since;  // steps per second
-    const double eta = rate > 0 && t_end > t ? (t_end - t) / s.dt / rate : 0;
+    const double eta = rate > 0 && t_end > t ? (t_end - t) / s.dt / rate : 0;  // t_end <= 0: unknown
+    char eta_text[32] = "ETA unknown";  // settling ends on kinetic energy, not on a time
+    if (t_end > 0) std::snprintf(eta_text, sizeof eta_text, "ETA %dm%02ds", int(eta) / 60, int(eta) % 60);
     std::fprintf(stderr,
-                 "[dem] %s t = %.4g / %.4g s  step %lld  %.3g particle-steps/s  %s%s%.3g  max overlap %.2g %%  "
-                 "ETA %dm%02ds\n",
-                 phase, t, t_end, s.step, rate * s.particles.n_mobile, extra_name, *extra_name ? " " : "",
-                 extra_value, 100 * s.peak_overlap, int(eta) / 60, int(eta) % 60);
+                 "[dem] %s t = %.4g%s%.4g s  step %lld  %.4g steps/s  %.3g particle-steps/s  %s %.3g  "
+                 "max overlap %.2g %%  %s\n",
+                 phase, t, t_end > 0 ? " / " : ", free fall ", t_end > 0 ? t_end : -t_end, s.step, rate,
+                 rate * s.particles.n_mobile, extra_name, extra_value, 100 * s.peak_overlap, eta_text);
     s.peak_overlap = 0;
     last_ = now;
     last_step_ = s.step;
@@ -128,7 +130,7 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
       check(sys.advance(chunk), checkpoint);
       steps_done += chunk;
       if (every > 0 && sys.step % every < chunk) write_checkpoint(checkpoint, sys, clock, rng, scene.text);
-      progress.report("settling", sys, sys.time(), t_fall, ke / threshold, "E_kin/target");
+      progress.report("settling", sys, sys.time(), -t_fall, ke / threshold, "E_kin/target");
     }
     clock.settle_time = sys.time();
     clock.phase = Phase::shearing;
