@@ -21,6 +21,8 @@
 #include "common/errors.h"
 #include "common/parameters.h"
 #include "common/scene.h"
+#include "common/fields_file.h"
+#include "dem/averaging.h"
 #include "dem/run.h"
 
 #ifndef SHEARBAND_VERSION
@@ -38,7 +40,9 @@ namespace {
 // The streams of the current run() (the program's std::cout/std::cerr, or a
 // test's string streams).
 std::ostream* out_stream = &std::cout;
+std::ostream* err_stream = &std::cerr;
 std::ostream& out() { return *out_stream; }
+std::ostream& err() { return *err_stream; }
 
 // A malformed command line (unknown subcommand or flag, missing argument).
 class UsageError : public std::runtime_error {
@@ -229,6 +233,18 @@ int cmd_dem(const std::vector<std::string>& args) {
       s.simulated_time, s.steps, s.mobile_particles, s.glued_particles, s.wall_seconds,
       s.particle_steps_per_second);
   out() << line << options.output_directory << "\n";
+
+  // The averaged fields of the run, when the scene asks for them.
+  if (scene.averaging.enabled && scene.dem.snapshot_interval > 0) {
+    try {
+      const FieldsData fields = dem::average_snapshots(scene, options.output_directory);
+      const std::string path = (fs::path(options.output_directory) / "fields.h5").string();
+      write_fields(path, fields);
+      out() << "shearband dem: averaged " << fields.numbers.at("snapshots") << " snapshots into " << path << "\n";
+    } catch (const NotImplemented& e) {
+      err() << "shearband dem: no fields.h5: " << e.what() << "\n";
+    }
+  }
   return 0;
 }
 
@@ -241,13 +257,26 @@ int cmd_average(const std::vector<std::string>& args) {
   for (const auto& input : a.positional) {
     std::error_code ec;
     if (!fs::exists(input, ec)) throw InputError(input, "", "the input does not exist");
+    if (!fs::is_directory(input, ec))
+      throw NotImplemented("shearband average: reading LAMMPS/LIGGGHTS dumps and MercuryDPM files is not "
+                           "implemented yet (issue #7); give a run directory of shearband dem");
   }
-  if (a.values.count("scene")) {
-    read_scene(a.values.at("scene"), a.sets);
-  } else if (!a.sets.empty()) {
-    throw UsageError("shearband average: --set needs --scene SCENE.prm");
-  }
-  not_implemented("average");
+  if (a.positional.size() != 1)
+    throw UsageError("shearband average: one run directory at a time");
+  const std::string dir = a.positional[0];
+  // The scene: --scene, or the one the snapshots were written with.
+  const Scene scene = a.values.count("scene")
+                          ? read_scene(a.values.at("scene"), a.sets)
+                          : read_scene_from_string(dem::snapshot_scene_text(dir), dir + "/snapshots (scene)", a.sets);
+  const FieldsData fields = dem::average_snapshots(scene, dir);
+  const std::string out_dir = a.values.count("output") ? a.values.at("output") : dir;
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  const std::string path = (fs::path(out_dir) / "fields.h5").string();
+  write_fields(path, fields);
+  out() << "shearband average: " << fields.numbers.at("snapshots") << " snapshots, " << fields.n_r() << " x "
+        << fields.n_z() << " bins; " << path << "\n";
+  return 0;
 }
 
 int cmd_calibrate(const std::vector<std::string>& args) {
@@ -351,6 +380,7 @@ std::string prefixed(const std::string& what) {
 
 int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   out_stream = &out;
+  err_stream = &err;
   try {
     const int status = dispatch(args);
     out.flush();

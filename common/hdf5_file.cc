@@ -115,6 +115,21 @@ void Hdf5File::write_attribute(const std::string& name, const std::string& v) {
 }
 
 bool Hdf5File::exists(const std::string& p) const { return H5Lexists(file_, p.c_str(), H5P_DEFAULT) > 0; }
+std::vector<std::string> Hdf5File::members(const std::string& group) const {
+  std::vector<std::string> names;
+  if (!exists(group)) return names;
+  Handle g{H5Gopen2(file_, group.c_str(), H5P_DEFAULT), H5Gclose};
+  H5G_info_t info;
+  if (g.id < 0 || H5Gget_info(g.id, &info) < 0) throw InputError(path_, "", "cannot list group " + group);
+  for (hsize_t k = 0; k < info.nlinks; ++k) {
+    const ssize_t n = H5Lget_name_by_idx(g.id, ".", H5_INDEX_NAME, H5_ITER_INC, k, nullptr, 0, H5P_DEFAULT);
+    std::string name(std::size_t(n > 0 ? n : 0), '\0');
+    H5Lget_name_by_idx(g.id, ".", H5_INDEX_NAME, H5_ITER_INC, k, name.data(), name.size() + 1, H5P_DEFAULT);
+    names.push_back(name);
+  }
+  return names;
+}
+
 bool Hdf5File::has_attribute(const std::string& n) const { return H5Aexists(file_, n.c_str()) > 0; }
 
 std::vector<std::uint64_t> Hdf5File::dims(const std::string& p) const {

@@ -29,6 +29,7 @@ class Hdf5File {
   void write_attribute(const std::string& name, const std::string& value);
 
   bool exists(const std::string& path) const;
+  std::vector<std::string> members(const std::string& group) const;  // names in a group
   std::vector<std::uint64_t> dims(const std::string& path) const;
   std::vector<double> read_double(const std::string& path) const;
   std::vector<std::int64_t> read_int64(const std::string& path) const;

@@ -236,7 +236,6 @@ TEST_CASE("cli: params, stages not built yet, usage", "[cli]") {
     wd.write("fields.h5", "");
     wd.write("law.json", "{}");
     for (const auto& args : std::vector<std::vector<std::string>>{
-             {"average", "."},
              {"calibrate", "fields.h5", "--model", "mu_of_I"},
              {"predict", "s.prm", "--law", "law.json"},
              {"compare", "."},
@@ -249,6 +248,7 @@ TEST_CASE("cli: params, stages not built yet, usage", "[cli]") {
     }
     CHECK_FALSE(fs::exists(wd.path / "runs"));
     CHECK(cli({"average", "missing"}).status == 2);
+    CHECK(cli({"average", "."}).status == 2);  // a directory without snapshots
     CHECK(cli({"calibrate", "missing.h5"}).status == 2);
     CHECK(cli({"calibrate", "fields.h5", "--model", "nonsense"}).status == 2);
     CHECK(cli({"predict", "s.prm"}).status == 2);  // no --law

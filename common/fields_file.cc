@@ -1,0 +1,108 @@
+#include "common/fields_file.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include "common/band_fit.h"
+#include "common/errors.h"
+#include "common/hdf5_file.h"
+
+namespace shearband {
+
+std::vector<double>& FieldsData::add(const std::string& name) {
+  auto& v = fields[name];
+  v.assign(r.size() * z.size(), NAN);
+  return v;
+}
+
+void FieldsData::fit_bands() {
+  band_z = z;
+  const std::size_t nz = z.size();
+  for (auto* v : {&band_R_c, &band_W, &band_R_c_stderr, &band_W_stderr, &band_residual}) v->assign(nz, NAN);
+  const auto& ratio = fields.at("omega_over_Omega");
+  const auto se = fields.find("omega_over_Omega_stderr");
+  for (std::size_t iz = 0; iz < nz; ++iz) {
+    std::vector<double> y(ratio.begin() + iz * r.size(), ratio.begin() + (iz + 1) * r.size());
+    std::vector<double> sigma;
+    if (se != fields.end()) {
+      sigma.assign(se->second.begin() + iz * r.size(), se->second.begin() + (iz + 1) * r.size());
+      bool usable = true;  // weights only if every point with data has a positive error
+      for (std::size_t k = 0; k < y.size(); ++k) usable &= !std::isfinite(y[k]) || (sigma[k] > 0);
+      if (!usable) sigma.clear();
+    }
+    const BandFit fit = fit_band(r, y, sigma);
+    if (!fit.ok) continue;
+    band_R_c[iz] = fit.R_c;
+    band_W[iz] = fit.W;
+    band_R_c_stderr[iz] = fit.R_c_stderr;
+    band_W_stderr[iz] = fit.W_stderr;
+    band_residual[iz] = fit.rms_residual;
+  }
+}
+
+void write_fields(const std::string& path, const FieldsData& d) {
+  const std::string tmp = path + ".tmp";
+  {
+    Hdf5File f(tmp, Hdf5File::Mode::truncate);
+    f.write("/grid/r", d.r);
+    f.write("/grid/z", d.z);
+    for (const auto& [name, v] : d.fields) f.write("/fields/" + name, v, {d.z.size(), d.r.size()});
+    if (!d.band_z.empty()) {
+      f.write("/band/z", d.band_z);
+      f.write("/band/R_c", d.band_R_c);
+      f.write("/band/W", d.band_W);
+      f.write("/band/R_c_stderr", d.band_R_c_stderr);
+      f.write("/band/W_stderr", d.band_W_stderr);
+      f.write("/band/residual", d.band_residual);
+    }
+    f.write_attribute("R_i", d.R_i);
+    f.write_attribute("R_s", d.R_s);
+    f.write_attribute("R_o", d.R_o);
+    f.write_attribute("H", d.H);
+    f.write_attribute("Omega", d.Omega);
+    f.write_attribute("d_mean", d.d_mean);
+    f.write_attribute("rho_p", d.rho_p);
+    f.write_attribute("geometry", d.geometry);
+    f.write_attribute("coordinates", d.coordinates);
+    f.write_attribute("source", d.source);
+    f.write_attribute("scene", d.scene);
+    for (const auto& [name, value] : d.numbers) f.write_attribute(name, value);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw RunError("cannot rename " + tmp + " to " + path);
+}
+
+FieldsData read_fields(const std::string& path) {
+  Hdf5File f(path, Hdf5File::Mode::read);
+  FieldsData d;
+  d.r = f.read_double("/grid/r");
+  d.z = f.read_double("/grid/z");
+  d.R_i = f.read_attribute_double("R_i");
+  d.R_s = f.read_attribute_double("R_s");
+  d.R_o = f.read_attribute_double("R_o");
+  d.H = f.read_attribute_double("H");
+  d.Omega = f.read_attribute_double("Omega");
+  d.d_mean = f.read_attribute_double("d_mean");
+  d.rho_p = f.read_attribute_double("rho_p");
+  d.geometry = f.read_attribute_string("geometry");
+  d.coordinates = f.read_attribute_string("coordinates");
+  d.source = f.read_attribute_string("source");
+  d.scene = f.read_attribute_string("scene");
+  for (const auto& name : f.members("/fields")) {
+    const auto dims = f.dims("/fields/" + name);
+    if (dims != std::vector<std::uint64_t>{d.z.size(), d.r.size()})
+      throw InputError(path, "", "/fields/" + name + " is not n_z x n_r = " + std::to_string(d.z.size()) + " x " +
+                                     std::to_string(d.r.size()));
+    d.fields[name] = f.read_double("/fields/" + name);
+  }
+  if (f.exists("/band/z")) {
+    d.band_z = f.read_double("/band/z");
+    d.band_R_c = f.read_double("/band/R_c");
+    d.band_W = f.read_double("/band/W");
+    d.band_R_c_stderr = f.read_double("/band/R_c_stderr");
+    d.band_W_stderr = f.read_double("/band/W_stderr");
+    d.band_residual = f.read_double("/band/residual");
+  }
+  return d;
+}
+
+}  // namespace shearband
