@@ -3,13 +3,18 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Dense>
+
 #include "common/contact_law.h"
 #include "common/errors.h"
 
 namespace shearband::dem {
 
 namespace {
-enum Q { mass = 0, volume, mom_r, mom_phi, mom_z, mom_omega, count };
+enum Q { mass = 0, volume, mom_r, mom_phi, mom_z, mom_omega, count, kin = 7, con = 13 };
+// Tensor components in this order: rr, rphi, rz, phiphi, phiz, zz.
+constexpr int tensor_a[6] = {0, 0, 0, 1, 1, 2}, tensor_b[6] = {0, 1, 2, 1, 2, 2};
+constexpr int segment_points = 16;  // sub-points of the line integral along a branch
 }
 
 BinAverager::BinAverager(const Scene& scene) : scene_(scene) {
@@ -34,7 +39,8 @@ double BinAverager::bin_volume(std::size_t ir) const {
   return 0.5 * sector_ * (b * b - a * a) * dz_;
 }
 
-void BinAverager::add(const ParticleSample& s) {
+void BinAverager::add(const ParticleSample& s, const std::vector<ContactSegment>& contacts) {
+  stress_ = stress_ || !contacts.empty();
   const std::size_t nr = r_.size(), nz = z_.size();
   std::vector<double> acc(quantities * nr * nz, 0.0);
   const double rho = scene_.particles.density;
@@ -53,6 +59,29 @@ void BinAverager::add(const ParticleSample& s) {
     a[mom_z] += m * s.vz[i];
     a[mom_omega] += m * v_phi / r;
     a[count] += 1;
+    const double u[3] = {v_r, v_phi, s.vz[i]};
+    for (int c = 0; c < 6; ++c) a[kin + c] += m * u[tensor_a[c]] * u[tensor_b[c]];
+  }
+  // Contact stress: -f (x) l spread along the branch by a midpoint rule, each piece
+  // in the cylindrical frame at its own position (the integral over the bins is exact).
+  for (const auto& c : contacts) {
+    for (int k = 0; k < segment_points; ++k) {
+      const double t = (k + 0.5) / segment_points;
+      const double px = c.start[0] + t * c.branch[0], py = c.start[1] + t * c.branch[1], pz = c.start[2] + t * c.branch[2];
+      const double r = std::hypot(px, py);
+      const long ir = long(std::floor((r - r0_) / dr_)), iz = long(std::floor(pz / dz_));
+      if (ir < 0 || ir >= long(nr) || iz < 0 || iz >= long(nz) || r == 0) continue;
+      const double e[3][3] = {{px / r, py / r, 0}, {-py / r, px / r, 0}, {0, 0, 1}};
+      double f[3], l[3];
+      for (int q = 0; q < 3; ++q) {
+        f[q] = e[q][0] * c.force[0] + e[q][1] * c.force[1] + e[q][2] * c.force[2];
+        l[q] = e[q][0] * c.branch[0] + e[q][1] * c.branch[1] + e[q][2] * c.branch[2];
+      }
+      double* a = &acc[quantities * (iz * nr + ir)];
+      // Symmetrised: f (x) l is symmetric only on average (torques balance).
+      for (int q = 0; q < 6; ++q)
+        a[con + q] -= 0.5 * (f[tensor_a[q]] * l[tensor_b[q]] + f[tensor_b[q]] * l[tensor_a[q]]) / segment_points;
+    }
   }
   per_snapshot_.push_back(std::move(acc));
   ++snapshots_;
@@ -147,14 +176,71 @@ FieldsData BinAverager::finish() const {
       d.fields["strain_rate"][b] = rate;
       d.fields["theta"][b] = rate > 0 ? std::acos(std::clamp(d1 / rate, -1.0, 1.0)) : NAN;
     }
+  if (stress_) add_stress_fields(d);
   d.fit_bands();
   return d;
+}
+
+void BinAverager::add_stress_fields(FieldsData& d) const {
+  const std::size_t nr = r_.size(), nz = z_.size(), n = snapshots_;
+  static const char* names[6] = {"sigma_rr", "sigma_rphi", "sigma_rz", "sigma_phiphi", "sigma_phiz", "sigma_zz"};
+  for (const char* name : names) d.add(name);
+  for (const char* name : {"pressure", "sigma_max", "sigma_mid", "sigma_min", "shear_stress", "deviator", "anisotropy",
+                           "mu", "inertial_number", "pressure_stderr"})
+    d.add(name);
+  d.numbers["stress_sign_compression_positive"] = 1;
+  for (std::size_t iz = 0; iz < nz; ++iz)
+    for (std::size_t ir = 0; ir < nr; ++ir) {
+      const std::size_t b = iz * nr + ir;
+      const double volume_bin = bin_volume(ir);
+      double sigma[6] = {}, p_sum = 0, p_sum2 = 0;
+      for (const auto& snap : per_snapshot_) {
+        const double* a = &snap[quantities * b];
+        double s_snap[6];
+        for (int c = 0; c < 6; ++c) {
+          // Kinetic part: (1/V) [sum m u u - M U U], U the bin's mean velocity in this snapshot.
+          double kinetic = a[kin + c];
+          if (a[mass] > 0) {
+            const double U[3] = {a[mom_r] / a[mass], a[mom_phi] / a[mass], a[mom_z] / a[mass]};
+            kinetic -= a[mass] * U[tensor_a[c]] * U[tensor_b[c]];
+          }
+          s_snap[c] = (a[con + c] + kinetic) / volume_bin;
+          sigma[c] += s_snap[c] / n;
+        }
+        const double p = (s_snap[0] + s_snap[3] + s_snap[5]) / 3;
+        p_sum += p;
+        p_sum2 += p * p;
+      }
+      if (!(d.fields["samples"][b] > 0)) continue;
+      for (int c = 0; c < 6; ++c) d.fields[names[c]][b] = sigma[c];
+      const double p = (sigma[0] + sigma[3] + sigma[5]) / 3;
+      d.fields["pressure"][b] = p;
+      if (n >= 2) d.fields["pressure_stderr"][b] = std::sqrt(std::max(0.0, (p_sum2 - n * (p_sum / n) * (p_sum / n)) / (n - 1)) / n);
+      Eigen::Matrix3d m;
+      m << sigma[0], sigma[1], sigma[2], sigma[1], sigma[3], sigma[4], sigma[2], sigma[4], sigma[5];
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(m, Eigen::EigenvaluesOnly);
+      d.fields["sigma_min"][b] = eig.eigenvalues()[0];
+      d.fields["sigma_mid"][b] = eig.eigenvalues()[1];
+      d.fields["sigma_max"][b] = eig.eigenvalues()[2];
+      const double tau = std::hypot(sigma[1], sigma[4]);  // Eq. (3)
+      const Eigen::Matrix3d dev = m - p * Eigen::Matrix3d::Identity();
+      const double sd = std::sqrt(0.5 * (dev.array() * dev.array()).sum());  // sqrt(J2)
+      d.fields["shear_stress"][b] = tau;
+      d.fields["deviator"][b] = sd;
+      if (p > 0) {
+        d.fields["anisotropy"][b] = sd / p;
+        d.fields["mu"][b] = tau / p;
+        const double rate = d.fields["strain_rate"][b];
+        d.fields["inertial_number"][b] = rate * d.d_mean / std::sqrt(p / d.rho_p);
+      }
+    }
 }
 
 }  // namespace shearband::dem
 
 #include <algorithm>
 #include <filesystem>
+#include <unordered_map>
 
 #include "common/hdf5_file.h"
 
@@ -197,7 +283,34 @@ FieldsData average_snapshots(const Scene& scene, const std::string& dir) {
       vx.push_back(vel[3 * i]); vy.push_back(vel[3 * i + 1]); vz.push_back(vel[3 * i + 2]);
       a.push_back(radius[i]);
     }
-    avg.add({x.data(), y.data(), z.data(), vx.data(), vy.data(), vz.data(), a.data(), x.size()});
+    // Contacts: the share of each branch inside the flow (see ContactSegment).
+    const auto ids = f.read_int64("/particles/id");
+    std::unordered_map<std::int64_t, std::size_t> index;
+    for (std::size_t i = 0; i < ids.size(); ++i) index[ids[i]] = i;
+    const auto pair = f.read_int64("/contacts/pair");
+    const auto force = f.read_double("/contacts/force"), branch = f.read_double("/contacts/branch");
+    if (force.size() != 3 * (pair.size() / 2) || branch.size() != force.size())
+      throw InputError(file, "", "contact datasets of different lengths");
+    std::vector<ContactSegment> contacts;
+    contacts.reserve(pair.size() / 2);
+    for (std::size_t c = 0; c < pair.size() / 2; ++c) {
+      const auto i = index.find(pair[2 * c]);
+      if (i == index.end()) throw InputError(file, "", "a contact names particle " + std::to_string(pair[2 * c]) + ", which is not in the snapshot");
+      ContactSegment seg{};
+      double share = 1;
+      if (pair[2 * c + 1] >= 0) {
+        const auto j = index.find(pair[2 * c + 1]);
+        if (j == index.end()) throw InputError(file, "", "a contact names a particle that is not in the snapshot");
+        if (motion[j->second] != 0) share = radius[i->second] / (radius[i->second] + radius[j->second]);
+      }
+      for (int q = 0; q < 3; ++q) {
+        seg.start[q] = pos[3 * i->second + q];
+        seg.branch[q] = share * branch[3 * c + q];
+        seg.force[q] = force[3 * c + q];
+      }
+      contacts.push_back(seg);
+    }
+    avg.add({x.data(), y.data(), z.data(), vx.data(), vy.data(), vz.data(), a.data(), x.size()}, contacts);
   }
   if (avg.snapshots() == 0)
     throw InputError(dir, "averaging/start time",

@@ -1,10 +1,12 @@
 // Micro-macro averaging with the seed's kernel: toroidal bins of dr x dz over the
 // sector angle, time-averaged over snapshots (DESIGN.md §3). This first version
-// computes the kinematic fields - volume fraction, density, v_r, v_phi, v_z, omega,
-// omega/Omega, strain rate (Eq. 1), d1, d2, theta, samples, with standard errors
-// from block averages (one block per snapshot) - and the erf band fit per height.
-// Not yet: the stress tensor and what derives from it, the Gaussian kernel, the box
-// in (x, z); asking for them is an error, not silent output.
+// computes volume fraction, density, v_r, v_phi, v_z, omega, omega/Omega, strain
+// rate (Eq. 1), d1, d2, theta, samples, with standard errors from block averages
+// (one block per snapshot), the erf band fit per height, and - when contacts are
+// given - the stress tensor (Eq. 2, contact + kinetic part, compression positive,
+// each branch spread along its length over the bins it crosses) with p, its
+// eigenvalues, |tau| (Eq. 3), sigma_D = sqrt(J2), anisotropy, mu and I.
+// Not yet: the Gaussian kernel, the box in (x, z); asking for them is an error.
 #pragma once
 
 #include <cstdint>
@@ -22,10 +24,18 @@ struct ParticleSample {
   std::size_t count;
 };
 
+// A contact's share of the flow: the segment from `start` along `branch` carries
+// -force (x) branch (compression positive); force acts on the particle at `start`.
+// Mobile pairs: centre to centre. Walls: centre to the contact point. Glued
+// particles: centre to the contact point only (the half-branch inside the flow).
+struct ContactSegment {
+  double start[3], branch[3], force[3];
+};
+
 class BinAverager {
  public:
   explicit BinAverager(const Scene& scene);  // throws NotImplemented for what is not built
-  void add(const ParticleSample& sample);
+  void add(const ParticleSample& sample, const std::vector<ContactSegment>& contacts = {});
   std::size_t snapshots() const { return snapshots_; }
   FieldsData finish() const;
 
@@ -36,9 +46,12 @@ class BinAverager {
  private:
   const Scene& scene_;
   double r0_, dr_, dz_, sector_, omega_drive_;
+  void add_stress_fields(FieldsData& d) const;
   std::vector<double> r_, z_;
-  // Per snapshot and bin: mass, particle volume, m v_r, m v_phi, m v_z, m omega, count.
-  static constexpr int quantities = 7;
+  // Per snapshot and bin: mass, particle volume, m v_r, m v_phi, m v_z, m omega, count,
+  // m u_a u_b (6, cylindrical), contact stress integral (6, cylindrical).
+  static constexpr int quantities = 19;
+  bool stress_ = false;  // contacts were given
   std::vector<std::vector<double>> per_snapshot_;
   std::size_t snapshots_ = 0;
 };

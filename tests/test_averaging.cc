@@ -125,3 +125,39 @@ TEST_CASE("averaging: mass, rigid rotation, linear shear, band, block errors", "
     CHECK_THROWS_AS(dem::BinAverager(gauss), NotImplemented);
   }
 }
+
+TEST_CASE("averaging: a static column of touching spheres carries its weight (Eq. 2)", "[averaging][stress]") {
+  // N spheres stacked on the bottom at r = 5 cm: contact k (between spheres k and
+  // k+1 from the bottom) carries the weight of the N - k spheres above it.
+  const Scene scene = cell();
+  dem::BinAverager avg(scene);
+  const int N = 8;
+  const double a = 1e-3, g = 9.81, m = sphere_mass(a, scene.particles.density), r0 = 0.05, phi = 0.2;
+  Cloud c;
+  std::vector<dem::ContactSegment> contacts;
+  for (int k = 0; k < N; ++k) {
+    c.add(r0, phi, a + 2 * a * k, a, 0);
+    if (k + 1 < N)  // force on sphere k from k+1 (downward), branch up to k+1's centre
+      contacts.push_back({{c.x[k], c.y[k], c.z[k]}, {0, 0, 2 * a}, {0, 0, -(N - 1 - k) * m * g}});
+  }
+  contacts.push_back({{c.x[0], c.y[0], c.z[0]}, {0, 0, -a}, {0, 0, N * m * g}});  // the bottom wall, half-branch
+  avg.add(c.sample(), contacts);
+  const FieldsData f = avg.finish();
+  double integral = 0, rz_part = 0;
+  for (std::size_t iz = 0; iz < f.n_z(); ++iz)
+    for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
+      const double szz = f.at("sigma_zz", iz, ir);
+      if (std::isfinite(szz)) integral += szz * avg.bin_volume(ir);
+      const double srz = f.at("sigma_rz", iz, ir);
+      if (std::isfinite(srz)) rz_part += std::abs(srz);
+    }
+  // sum over contacts of f_z l_z = m g (2a N(N-1)/2 + a N): what the stress integral must hold.
+  const double expected = m * g * (2 * a * N * (N - 1) / 2.0 + a * N);
+  CHECK(integral == Approx(expected).epsilon(1e-12));
+  CHECK(rz_part == Approx(0).margin(1e-15));  // a vertical column has no r-z shear
+  // In the bin of the lowest sphere the stress is compressive (positive).
+  const std::size_t ir = std::size_t((r0 - 0.0147) / (f.r[1] - f.r[0]));
+  CHECK(f.at("sigma_zz", 0, ir) > 0);
+  CHECK(f.at("pressure", 0, ir) > 0);
+  CHECK(f.at("sigma_max", 0, ir) == Approx(f.at("sigma_zz", 0, ir)).epsilon(1e-9));
+}
