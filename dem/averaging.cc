@@ -11,7 +11,7 @@
 namespace shearband::dem {
 
 namespace {
-enum Q { mass = 0, volume, mom_r, mom_phi, mom_z, mom_omega, count, kin = 7, con = 13 };
+enum Q { mass = 0, volume, mom_r, mom_phi, mom_z, mom_omega, count, kin = 7, con = 13, bonds = 19 };
 // Tensor components in this order: rr, rphi, rz, phiphi, phiz, zz.
 constexpr int tensor_a[6] = {0, 0, 0, 1, 1, 2}, tensor_b[6] = {0, 1, 2, 1, 2, 2};
 constexpr int segment_points = 16;  // sub-points of the line integral along a branch
@@ -41,6 +41,7 @@ double BinAverager::bin_volume(std::size_t ir) const {
 
 void BinAverager::add(const ParticleSample& s, const std::vector<ContactSegment>& contacts) {
   stress_ = stress_ || !contacts.empty();
+  coordination_ = coordination_ || s.contacts != nullptr;
   const std::size_t nr = r_.size(), nz = z_.size();
   std::vector<double> acc(quantities * nr * nz, 0.0);
   const double rho = scene_.particles.density;
@@ -59,6 +60,7 @@ void BinAverager::add(const ParticleSample& s, const std::vector<ContactSegment>
     a[mom_z] += m * s.vz[i];
     a[mom_omega] += m * v_phi / r;
     a[count] += 1;
+    if (s.contacts) a[bonds] += s.contacts[i];
     const double u[3] = {v_r, v_phi, s.vz[i]};
     for (int c = 0; c < 6; ++c) a[kin + c] += m * u[tensor_a[c]] * u[tensor_b[c]];
   }
@@ -177,6 +179,17 @@ FieldsData BinAverager::finish() const {
       d.fields["theta"][b] = rate > 0 ? std::acos(std::clamp(d1 / rate, -1.0, 1.0)) : NAN;
     }
   if (stress_) add_stress_fields(d);
+  if (coordination_) {
+    auto& z_field = d.add("coordination");
+    for (std::size_t b = 0; b < nr * nz; ++b) {
+      double contacts_sum = 0, particles = 0;
+      for (const auto& snap : per_snapshot_) {
+        contacts_sum += snap[quantities * b + bonds];
+        particles += snap[quantities * b + count];
+      }
+      if (particles > 0) z_field[b] = contacts_sum / particles;
+    }
+  }
   d.fit_bands();
   return d;
 }
@@ -310,7 +323,17 @@ FieldsData average_snapshots(const Scene& scene, const std::string& dir) {
       }
       contacts.push_back(seg);
     }
-    avg.add({x.data(), y.data(), z.data(), vx.data(), vy.data(), vz.data(), a.data(), x.size()}, contacts);
+    // Contacts per mobile particle (each contact counts for both partners, walls included).
+    std::vector<double> per_particle(motion.size(), 0.0), mobile_contacts;
+    for (std::size_t c = 0; c < pair.size() / 2; ++c) {
+      per_particle[index[pair[2 * c]]] += 1;
+      if (pair[2 * c + 1] >= 0) per_particle[index[pair[2 * c + 1]]] += 1;
+    }
+    for (std::size_t i = 0; i < motion.size(); ++i)
+      if (motion[i] == 0) mobile_contacts.push_back(per_particle[i]);
+    dem::ParticleSample sample{x.data(), y.data(), z.data(), vx.data(), vy.data(), vz.data(), a.data(), x.size()};
+    sample.contacts = mobile_contacts.data();
+    avg.add(sample, contacts);
   }
   if (avg.snapshots() == 0)
     throw InputError(dir, "averaging/start time",

@@ -5,7 +5,8 @@
 // (one block per snapshot), the erf band fit per height, and - when contacts are
 // given - the stress tensor (Eq. 2, contact + kinetic part, compression positive,
 // each branch spread along its length over the bins it crosses) with p, its
-// eigenvalues, |tau| (Eq. 3), sigma_D = sqrt(J2), anisotropy, mu and I.
+// eigenvalues, |tau| (Eq. 3), sigma_D = sqrt(J2), anisotropy, mu and I, and the
+// coordination number.
 // Not yet: the Gaussian kernel, the box in (x, z); asking for them is an error.
 #pragma once
 
@@ -22,6 +23,7 @@ namespace shearband::dem {
 struct ParticleSample {
   const double *x, *y, *z, *vx, *vy, *vz, *radius;
   std::size_t count;
+  const double* contacts = nullptr;  // per particle: its number of contacts (walls included), optional
 };
 
 // A contact's share of the flow: the segment from `start` along `branch` carries
@@ -49,8 +51,9 @@ class BinAverager {
   void add_stress_fields(FieldsData& d) const;
   std::vector<double> r_, z_;
   // Per snapshot and bin: mass, particle volume, m v_r, m v_phi, m v_z, m omega, count,
-  // m u_a u_b (6, cylindrical), contact stress integral (6, cylindrical).
-  static constexpr int quantities = 19;
+  // m u_a u_b (6, cylindrical), contact stress integral (6, cylindrical), contacts.
+  static constexpr int quantities = 20;
+  bool coordination_ = false;  // contact counts were given
   bool stress_ = false;  // contacts were given
   std::vector<std::vector<double>> per_snapshot_;
   std::size_t snapshots_ = 0;

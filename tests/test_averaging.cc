@@ -141,8 +141,22 @@ TEST_CASE("averaging: a static column of touching spheres carries its weight (Eq
       contacts.push_back({{c.x[k], c.y[k], c.z[k]}, {0, 0, 2 * a}, {0, 0, -(N - 1 - k) * m * g}});
   }
   contacts.push_back({{c.x[0], c.y[0], c.z[0]}, {0, 0, -a}, {0, 0, N * m * g}});  // the bottom wall, half-branch
-  avg.add(c.sample(), contacts);
+  // Contacts per sphere: the bottom one touches the wall and one sphere, the top one
+  // a single sphere, the others two.
+  std::vector<double> per_sphere(N, 2.0);
+  per_sphere[N - 1] = 1;
+  auto sample = c.sample();
+  sample.contacts = per_sphere.data();
+  avg.add(sample, contacts);
   const FieldsData f = avg.finish();
+  double contacts_total = 0, spheres = 0;
+  for (std::size_t b = 0; b < f.fields.at("coordination").size(); ++b)
+    if (std::isfinite(f.fields.at("coordination")[b])) {
+      contacts_total += f.fields.at("coordination")[b] * f.fields.at("samples")[b];
+      spheres += f.fields.at("samples")[b];
+    }
+  CHECK(spheres == N);
+  CHECK(contacts_total == 2 * N - 1);
   double integral = 0, rz_part = 0;
   for (std::size_t iz = 0; iz < f.n_z(); ++iz)
     for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
