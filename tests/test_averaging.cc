@@ -83,6 +83,15 @@ TEST_CASE("averaging: mass, rigid rotation, linear shear, band, block errors", "
       if (std::isfinite(rate)) CHECK(rate < 1e-12 * Omega);
     }
     CHECK(bins > 200);
+    // Momentum: the mass-weighted omega field integrates to sum m omega of the particles.
+    double field = 0, particles = 0;
+    for (std::size_t iz = 0; iz < f.n_z(); ++iz)
+      for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
+        const double rho = f.at("density", iz, ir), w = f.at("omega", iz, ir);
+        if (rho > 0) field += rho * w * avg.bin_volume(ir);  // sum m omega, per bin
+      }
+    for (std::size_t k = 0; k < c.x.size(); ++k) particles += sphere_mass(c.a[k], scene.particles.density) * Omega;
+    CHECK(field == Approx(particles).epsilon(1e-10));
   }
   SECTION("linear shear omega = c z: gamma_dot = r c / 2 and theta = 90 degrees, exactly") {
     dem::BinAverager avg(scene);
