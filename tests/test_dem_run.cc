@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "common/hdf5_file.h"
+#include "dem/averaging.h"
 #include "dem/preparation.h"
 #include "dem/run.h"
 #include "dem_fixtures.h"
@@ -221,4 +222,48 @@ TEST_CASE("snapshot: walls and glued particles carry the weight of a packing at 
   collection << pvd.rdbuf();
   CHECK(collection.str().find("file=\"particles_000001.vtu\"") != std::string::npos);
   CHECK(collection.str().find("file=\"particles_000002.vtu\"") != std::string::npos);
+}
+
+TEST_CASE("a settled packing at rest: sigma_zz(z) against the weight of the material above", "[dem][averaging][lithostatic]") {
+  Scene scene = small_cell(0, 0.012);  // as many particles as fill 12 mm (~2,000)
+  scene.geometry.sector_angle = 15;
+  scene.averaging.dz = 0.002;
+  scene.contact.friction = 0;
+  scene.drive.rotation_rate = 0;
+  scene.particles.settle_energy_fraction = 1e-5;
+  scene.dem.end_time = 0.04;
+  scene.dem.snapshot_interval = 0.02;
+  scene.dem.checkpoint_interval = 0;
+  scene.text = "test scene";
+  dem::RunOptions options;
+  options.quiet = true;
+  options.output_directory = test::temp_dir("lithostatic");
+  dem::run(scene, options);
+  const FieldsData f = dem::average_snapshots(scene, options.output_directory);
+  const double dz = f.z[1] - f.z[0];
+  double worst = 0, sum = 0, sum2 = 0;
+  int bins = 0;
+  for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
+    if (f.r[ir] < scene.geometry.inner_radius + 0.01 || f.r[ir] > scene.geometry.outer_radius - 0.01) continue;
+    for (std::size_t iz = 1; iz < f.n_z(); ++iz) {
+      // Weight per area above the bin centre: half this bin plus every bin above.
+      double above = 0.5 * f.at("density", iz, ir) * dz;
+      for (std::size_t k = iz + 1; k < f.n_z(); ++k) above += f.at("density", k, ir) * dz;
+      const double lithostatic = above * scene.dem.gravity;
+      if (f.z[iz] > 0.6 * scene.geometry.fill_height) continue;  // the rough surface layer
+      const double dev = f.at("sigma_zz", iz, ir) / lithostatic - 1;
+      worst = std::max(worst, std::abs(dev));
+      sum += dev;
+      sum2 += dev * dev;
+      ++bins;
+    }
+  }
+  REQUIRE(bins > 20);
+  const double rms = std::sqrt(sum2 / bins);
+  INFO("interior bins " << bins << ": mean deviation of sigma_zz from rho g (H - z) " << sum / bins << ", rms "
+                         << rms << ", worst " << worst);
+  // The walls carry a little (Janssen), so the mean sits near 0; one bin holds ~20
+  // particles of a static packing, whose force chains scatter by ~1/sqrt(20) ~ 0.2.
+  CHECK(std::abs(sum / bins) < 0.05);
+  CHECK(rms < 0.3);
 }
