@@ -19,6 +19,8 @@ Geometry Geometry::from_scene(const Scene& scene) {
   geo.sector = g.sector_angle * pi / 180.0;
   geo.periodic_sector = geo.ring() && g.sector_angle < 360.0;
   if (!geo.periodic_sector) geo.sector = 2 * pi;
+  geo.end_cos = std::cos(geo.sector);
+  geo.end_sin = std::sin(geo.sector);
   geo.lx = g.box_lx;
   geo.ly = g.box_ly;
   geo.omega = 2 * pi * scene.drive.rotation_rate;
@@ -27,13 +29,24 @@ Geometry Geometry::from_scene(const Scene& scene) {
   return geo;
 }
 
+namespace {
+// Distance from the half-plane through the z axis in direction (ux, uy).
+double half_plane_distance(double x, double y, double ux, double uy) {
+  return x * ux + y * uy >= 0 ? std::abs(x * uy - y * ux) : std::hypot(x, y);
+}
+}  // namespace
+
+double Geometry::distance_to_start_plane(double x, double y) const {
+  return periodic_sector ? half_plane_distance(x, y, 1.0, 0.0) : std::numeric_limits<double>::infinity();
+}
+
+double Geometry::distance_to_end_plane(double x, double y) const {
+  return periodic_sector ? half_plane_distance(x, y, end_cos, end_sin)
+                         : std::numeric_limits<double>::infinity();
+}
+
 double Geometry::distance_to_periodic_planes(double x, double y) const {
-  if (!periodic_sector) return std::numeric_limits<double>::infinity();
-  auto half_plane = [&](double ux, double uy) {
-    const double along = x * ux + y * uy;
-    return along >= 0 ? std::abs(x * uy - y * ux) : std::hypot(x, y);
-  };
-  return std::min(half_plane(1.0, 0.0), half_plane(std::cos(sector), std::sin(sector)));
+  return std::min(distance_to_start_plane(x, y), distance_to_end_plane(x, y));
 }
 
 bool Geometry::outside(double x, double y, double z, double a) const {

@@ -20,6 +20,7 @@ struct Geometry {
   double r_in = 0, r_split = 0, r_out = 0, fill_height = 0;
   double sector = 2 * 3.14159265358979323846;  // opening angle Phi [rad]
   bool periodic_sector = false;                // Phi < 2 pi
+  double end_cos = 1, end_sin = 0;             // direction of the plane phi = Phi
   double lx = 0, ly = 0;                       // box
   double omega = 0;                            // drive [rad/s] once shearing starts
   double z_ceiling = 0;                        // a particle above this has escaped
@@ -34,8 +35,10 @@ struct Geometry {
   }
   // True if a sphere centre is where no particle can legitimately be.
   bool outside(double x, double y, double z, double a) const;
-  // Distance of (x, y) from the periodic half-planes phi = 0 and phi = Phi
-  // (+inf when the sector is the full ring).
+  // Distance of (x, y) from the periodic half-plane phi = 0 (start) or phi = Phi
+  // (end), and from the nearer of the two (+inf when the sector is the full ring).
+  double distance_to_start_plane(double x, double y) const;
+  double distance_to_end_plane(double x, double y) const;
   double distance_to_periodic_planes(double x, double y) const;
 };
 
@@ -65,7 +68,6 @@ class RadiusDistribution {
  public:
   RadiusDistribution(double a_min, double a_max, double a_mean);
   double operator()(std::mt19937_64& rng) const;
-  double mean() const { return mean_; }
   double mean_cube() const;  // <a^3>, for volume estimates
 
  private:

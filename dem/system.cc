@@ -224,16 +224,11 @@ void System::make_ghosts() {
     list.ghost_image.push_back(std::uint8_t(image));
   };
   if (geometry.ring()) {
-    if (geometry.periodic_sector) {
-      const double cs = std::cos(geometry.sector), sn = std::sin(geometry.sector);
-      auto half_plane = [](double x, double y, double ux, double uy) {
-        return x * ux + y * uy >= 0 ? std::abs(x * uy - y * ux) : std::hypot(x, y);
-      };
+    if (geometry.periodic_sector)
       for (std::size_t i = 0; i < p.n_real; ++i) {
-        if (half_plane(p.x[i], p.y[i], 1, 0) < margin) add(i, 0);    // near phi = 0: image at +Phi
-        if (half_plane(p.x[i], p.y[i], cs, sn) < margin) add(i, 1);  // near phi = Phi: image at -Phi
+        if (geometry.distance_to_start_plane(p.x[i], p.y[i]) < margin) add(i, 0);  // image at +Phi
+        if (geometry.distance_to_end_plane(p.x[i], p.y[i]) < margin) add(i, 1);    // image at -Phi
       }
-    }
   } else {
     const double lx = geometry.lx, ly = geometry.ly;
     for (std::size_t i = 0; i < p.n_real; ++i) {
@@ -622,6 +617,16 @@ void System::compute_forces() {
   row_split_ = saved_split;
 }
 
+// The settling cap on a particle's speed (no-op when speed_limit = 0).
+inline void cap_speed(double limit, double& vx, double& vy, double& vz) {
+  if (limit <= 0) return;
+  const double v2 = vx * vx + vy * vy + vz * vz;
+  if (v2 > limit * limit) {
+    const double scale = limit / std::sqrt(v2);
+    vx *= scale; vy *= scale; vz *= scale;
+  }
+}
+
 // Second half kick of velocity Verlet for particles [b, e), with the settling cap.
 void System::kick(std::size_t b, std::size_t e) {
   auto& p = particles;
@@ -631,13 +636,7 @@ void System::kick(std::size_t b, std::size_t e) {
     p.vx[i] += half * p.fx[i] * im;
     p.vy[i] += half * p.fy[i] * im;
     p.vz[i] += half * (p.fz[i] * im - g);
-    if (speed_limit > 0) {
-      const double v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
-      if (v2 > speed_limit * speed_limit) {
-        const double scale = speed_limit / std::sqrt(v2);
-        p.vx[i] *= scale; p.vy[i] *= scale; p.vz[i] *= scale;
-      }
-    }
+    cap_speed(speed_limit, p.vx[i], p.vy[i], p.vz[i]);
   }
   if (p.rotations)
     for (std::size_t i = b; i < e; ++i) {
@@ -653,7 +652,6 @@ void System::kick(std::size_t b, std::size_t e) {
 bool System::kick_drift(std::size_t b, std::size_t e, bool pending) {
   auto& p = particles;
   const double half = 0.5 * dt, g = gravity, limit = 0.25 * skin * skin;
-  const double cap2 = speed_limit * speed_limit;
   bool far = false;
   for (std::size_t i = b; i < e; ++i) {
     const double im = p.inv_mass[i];
@@ -661,13 +659,7 @@ bool System::kick_drift(std::size_t b, std::size_t e, bool pending) {
     double vx = p.vx[i], vy = p.vy[i], vz = p.vz[i];
     if (pending) {  // same operations, in the same order, as kick()
       vx += ax; vy += ay; vz += az;
-      if (speed_limit > 0) {
-        const double v2 = vx * vx + vy * vy + vz * vz;
-        if (v2 > cap2) {
-          const double scale = speed_limit / std::sqrt(v2);
-          vx *= scale; vy *= scale; vz *= scale;
-        }
-      }
+      cap_speed(speed_limit, vx, vy, vz);
     }
     vx += ax; vy += ay; vz += az;
     p.vx[i] = vx; p.vy[i] = vy; p.vz[i] = vz;
@@ -849,9 +841,5 @@ double System::elastic_energy() const {
   return e;
 }
 
-std::size_t System::spring_count() const {
-  return std::count_if(particles.spring_partner.begin(), particles.spring_partner.end(),
-                       [](std::int64_t q) { return q >= 0; });
-}
 
 }  // namespace shearband::dem

@@ -79,7 +79,6 @@ class System {
   void start_shearing();                  // time origin of the drive: now
   void set_glued_kinematics();            // glued positions/velocities at time()
 
-  std::size_t spring_count() const;
   // After a checkpoint restored the real particles and the list: re-create the
   // ghost entries and glued kinematics without touching forces or springs.
   void attach_restored_list();

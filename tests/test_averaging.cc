@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <filesystem>
 #include <random>
 
 #include "common/contact_law.h"
@@ -115,6 +116,17 @@ TEST_CASE("averaging: mass, rigid rotation, linear shear, band, block errors", "
       CHECK(f.band_R_c[iz] == Approx(rc).margin(1e-8));
       CHECK(f.band_W[iz] == Approx(w).margin(1e-8));
     }
+    // fields.h5 round trip: what is written is read back unchanged.
+    const std::string path = (std::filesystem::temp_directory_path() / "shearband_test_fields.h5").string();
+    write_fields(path, f);
+    const FieldsData back = read_fields(path);
+    CHECK(back.r == f.r);
+    CHECK(back.z == f.z);
+    CHECK(back.band_R_c == f.band_R_c);
+    CHECK(back.fields.size() == f.fields.size());
+    CHECK(back.fields.at("density") == f.fields.at("density"));
+    CHECK(back.coordinates == "rz");
+    CHECK(back.Omega == f.Omega);
   }
   SECTION("two snapshots: block standard error |a - b| / 2") {
     dem::BinAverager avg(scene);
