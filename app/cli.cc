@@ -42,7 +42,6 @@ namespace {
 std::ostream* out_stream = &std::cout;
 std::ostream* err_stream = &std::cerr;
 std::ostream& out() { return *out_stream; }
-std::ostream& err() { return *err_stream; }
 
 // A malformed command line (unknown subcommand or flag, missing argument).
 class UsageError : public std::runtime_error {
@@ -234,16 +233,15 @@ int cmd_dem(const std::vector<std::string>& args) {
       s.particle_steps_per_second);
   out() << line << options.output_directory << "\n";
 
-  // The averaged fields of the run, when the scene asks for them.
-  if (scene.averaging.enabled && scene.dem.snapshot_interval > 0) {
-    try {
-      const FieldsData fields = dem::average_snapshots(scene, options.output_directory);
-      const std::string path = (fs::path(options.output_directory) / "fields.h5").string();
-      write_fields(path, fields);
-      out() << "shearband dem: averaged " << fields.numbers.at("snapshots") << " snapshots into " << path << "\n";
-    } catch (const NotImplemented& e) {
-      err() << "shearband dem: no fields.h5: " << e.what() << "\n";
-    }
+  // The fields were accumulated while the DEM ran (averaging/enabled).
+  if (!s.fields_file.empty()) {
+    std::snprintf(line, sizeof line, "shearband dem: averaged %zu samples into %s (%.2g %% of the wall time)\n",
+                  s.averaging_samples, s.fields_file.c_str(),
+                  s.wall_seconds > 0 ? 100 * s.averaging_seconds / s.wall_seconds : 0.0);
+    out() << line;
+  } else if (scene.averaging.enabled) {
+    out() << "shearband dem: no fields.h5: no sample at or after averaging/start time = "
+          << scene.averaging.start_time << " s\n";
   }
   return 0;
 }
@@ -274,7 +272,7 @@ int cmd_average(const std::vector<std::string>& args) {
   fs::create_directories(out_dir, ec);
   const std::string path = (fs::path(out_dir) / "fields.h5").string();
   write_fields(path, fields);
-  out() << "shearband average: " << fields.numbers.at("snapshots") << " snapshots, " << fields.n_r() << " x "
+  out() << "shearband average: " << fields.numbers.at("samples") << " snapshots, " << fields.n_r() << " x "
         << fields.n_z() << " bins; " << path << "\n";
   return 0;
 }

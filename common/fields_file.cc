@@ -87,6 +87,10 @@ FieldsData read_fields(const std::string& path) {
   d.coordinates = f.read_attribute_string("coordinates");
   d.source = f.read_attribute_string("source");
   d.scene = f.read_attribute_string("scene");
+  for (const auto& name : f.numeric_attribute_names())
+    if (name != "R_i" && name != "R_s" && name != "R_o" && name != "H" && name != "Omega" && name != "d_mean" &&
+        name != "rho_p")
+      d.numbers[name] = f.read_attribute_double(name);
   for (const auto& name : f.members("/fields")) {
     const auto dims = f.dims("/fields/" + name);
     if (dims != std::vector<std::uint64_t>{d.z.size(), d.r.size()})

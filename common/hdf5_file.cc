@@ -132,6 +132,21 @@ std::vector<std::string> Hdf5File::members(const std::string& group) const {
 
 bool Hdf5File::has_attribute(const std::string& n) const { return H5Aexists(file_, n.c_str()) > 0; }
 
+std::vector<std::string> Hdf5File::numeric_attribute_names() const {
+  std::vector<std::string> names;
+  auto collect = [](hid_t location, const char* name, const H5A_info_t*, void* data) -> herr_t {
+    const hid_t a = H5Aopen(location, name, H5P_DEFAULT);
+    const hid_t type = H5Aget_type(a);
+    if (H5Tget_class(type) == H5T_FLOAT) static_cast<std::vector<std::string>*>(data)->push_back(name);
+    H5Tclose(type);
+    H5Aclose(a);
+    return 0;
+  };
+  hsize_t index = 0;
+  H5Aiterate2(file_, H5_INDEX_NAME, H5_ITER_INC, &index, collect, &names);
+  return names;
+}
+
 std::vector<std::uint64_t> Hdf5File::dims(const std::string& p) const {
   if (!exists(p)) throw InputError(path_, "", "missing dataset " + p);
   Handle set{H5Dopen2(file_, p.c_str(), H5P_DEFAULT), H5Dclose};

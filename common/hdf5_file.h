@@ -39,6 +39,7 @@ class Hdf5File {
   std::int64_t read_attribute_int64(const std::string& name) const;
   std::string read_attribute_string(const std::string& name) const;
   bool has_attribute(const std::string& name) const;
+  std::vector<std::string> numeric_attribute_names() const;  // root attributes of floating-point type
 
   const std::string& path() const { return path_; }
 

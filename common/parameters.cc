@@ -449,6 +449,13 @@ std::vector<Param> make_table() {
   t.push_back(real("averaging/width", S(averaging.width), positive(),
                    "Width w of the Gaussian kernel (results should plateau for d/4 <= w <= "
                    "d) [m]"));
+  t.push_back(real("averaging/sample interval", S(averaging.sample_interval), positive(),
+                   "Simulated time between the samples that shearband dem adds to the fields while "
+                   "it runs (from averaging/start time on; no snapshots needed) [s]"));
+  t.push_back(real("averaging/block interval", S(averaging.block_interval), non_negative(),
+                   "Samples within this much simulated time form one block; standard errors are "
+                   "the spread of the block means, so make it longer than the correlation time "
+                   "(0 = every sample its own block) [s]"));
   // ---- continuum
   t.push_back(integer("continuum/degree", S(continuum.degree), 1, 8,
                       "Polynomial degree of the finite elements [-]"));

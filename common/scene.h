@@ -68,6 +68,8 @@ struct AveragingConfig {
   double start_time = 0.0;
   AveragingKernel kernel = AveragingKernel::bins;
   double dr = 0.0025, dz = 0.0028, width = 1.1e-3;
+  double sample_interval = 0.02;  // s between samples taken while the DEM runs
+  double block_interval = 0.25;   // s of samples per block (standard errors from block means)
 };
 
 struct ContinuumConfig {

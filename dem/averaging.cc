@@ -7,171 +7,284 @@
 
 #include "common/contact_law.h"
 #include "common/errors.h"
+#include "common/hdf5_file.h"
 
 namespace shearband::dem {
 
 namespace {
-enum Q { mass = 0, volume, mom_r, mom_phi, mom_z, mom_omega, count, kin = 7, con = 13, bonds = 19 };
+// Accumulated per grid point, each already multiplied by the kernel weight (so a
+// sum over particles is a density): mass, particle volume, momentum (r, phi, z),
+// m omega, particle count (weight x cell volume), kinetic m u u (6), contact
+// -f (x) l (6), contacts (weight x cell volume), fabric V_p n (x) n (6).
+enum Q { mass = 0, volume, mom_r, mom_phi, mom_z, mom_omega, count, kin = 7, con = 13, bonds = 19, fab = 20,
+         quantities = 26 };
 // Tensor components in this order: rr, rphi, rz, phiphi, phiz, zz.
 constexpr int tensor_a[6] = {0, 0, 0, 1, 1, 2}, tensor_b[6] = {0, 1, 2, 1, 2, 2};
 constexpr int segment_points = 16;  // sub-points of the line integral along a branch
-}
+constexpr double kernel_cutoff = 3;  // the Gaussian window is +-3 w in each direction
 
-BinAverager::BinAverager(const Scene& scene) : scene_(scene) {
+// Integral of the unit 1-d Gaussian of width w centred at c over [a, b].
+double gauss_integral(double c, double w, double a, double b) {
+  if (b <= a) return 0;
+  return 0.5 * (std::erf((b - c) / (std::sqrt(2.0) * w)) - std::erf((a - c) / (std::sqrt(2.0) * w)));
+}
+}  // namespace
+
+Averager::Averager(const Scene& scene) : scene_(scene) {
   const auto& g = scene.geometry;
-  if (g.type == GeometryType::box)
-    throw NotImplemented("averaging of the box in (x, z) is not implemented yet (issue #3)");
-  if (scene.averaging.kernel != AveragingKernel::bins)
-    throw NotImplemented("averaging/kernel = gaussian is not implemented yet (issue #3); use bins");
-  const int n_r = std::max(1, int(std::lround((g.outer_radius - g.inner_radius) / scene.averaging.dr)));
-  dr_ = (g.outer_radius - g.inner_radius) / n_r;
-  r0_ = g.inner_radius;
+  box_ = g.type == GeometryType::box;
+  gaussian_ = scene.averaging.kernel == AveragingKernel::gaussian;
+  // First coordinate: r in [R_i, R_o] for the ring cells, x in [0, L_x) for the box.
+  c0_ = box_ ? 0.0 : g.inner_radius;
+  const double span = box_ ? g.box_lx : g.outer_radius - g.inner_radius;
+  const int n_c = std::max(1, int(std::lround(span / scene.averaging.dr)));
+  dc_ = span / n_c;
   dz_ = scene.averaging.dz;
   const int n_z = std::max(1, int(std::ceil(1.3 * g.fill_height / dz_)));  // room for dilation
-  for (int k = 0; k < n_r; ++k) r_.push_back(r0_ + (k + 0.5) * dr_);
+  for (int k = 0; k < n_c; ++k) r_.push_back(c0_ + (k + 0.5) * dc_);
   for (int k = 0; k < n_z; ++k) z_.push_back((k + 0.5) * dz_);
   sector_ = g.sector_angle >= 360 ? 2 * pi : g.sector_angle * pi / 180;
-  omega_drive_ = 2 * pi * scene.drive.rotation_rate;
+  extent_ = box_ ? g.box_ly : sector_;  // the averaged-over direction: length (box) or angle
+  omega_drive_ = box_ ? 0.0 : 2 * pi * scene.drive.rotation_rate;
+  width_ = scene.averaging.width;
+  wall_lo_ = box_ ? -INFINITY : g.inner_radius;
+  wall_hi_ = box_ ? INFINITY : g.outer_radius;
+  period_ = box_ ? g.box_lx : 0;
 }
 
-double BinAverager::bin_volume(std::size_t ir) const {
-  const double a = r0_ + ir * dr_, b = a + dr_;
+double Averager::cell_volume(std::size_t ir) const {
+  if (box_) return dc_ * dz_ * extent_;
+  const double a = c0_ + ir * dc_, b = a + dc_;
   return 0.5 * sector_ * (b * b - a * a) * dz_;
 }
 
-void BinAverager::add(const ParticleSample& s, const std::vector<ContactSegment>& contacts) {
+std::size_t Averager::samples() const {
+  std::size_t n = 0;
+  for (const auto& b : blocks_) n += b.samples;
+  return n;
+}
+
+// Calls visit(grid index, kernel weight [1/m^3]) for every grid point the point
+// (c1, z) contributes to.
+template <class Visit>
+void Averager::deposit(double c1, double c2, Visit&& visit) const {
+  const long nc = long(r_.size()), nz = long(z_.size());
+  if (!gaussian_) {
+    const long ic = long(std::floor((c1 - c0_) / dc_)), iz = long(std::floor(c2 / dz_));
+    if (ic < 0 || ic >= nc || iz < 0 || iz >= nz) return;
+    visit(std::size_t(iz * nc + ic), 1.0 / cell_volume(std::size_t(ic)));
+    return;
+  }
+  const double w = width_, reach = kernel_cutoff * w;
+  // Normalisation: the part of the window inside the walls (x is periodic: all of it).
+  const double norm_c = period_ > 0 ? gauss_integral(0, w, -reach, reach)
+                                    : gauss_integral(c1, w, std::max(wall_lo_, c1 - reach), std::min(wall_hi_, c1 + reach));
+  const double norm_z = gauss_integral(c2, w, std::max(0.0, c2 - reach), c2 + reach);
+  if (!(norm_c > 0 && norm_z > 0)) return;
+  const double inv_two_w2 = 1 / (2 * w * w), g0 = 1 / (2 * pi * w * w * norm_c * norm_z);
+  const long z_lo = std::max(0L, long(std::ceil((c2 - reach) / dz_ - 0.5)));
+  const long z_hi = std::min(nz - 1, long(std::floor((c2 + reach) / dz_ - 0.5)));
+  long c_lo = long(std::ceil((c1 - reach - c0_) / dc_ - 0.5)), c_hi = long(std::floor((c1 + reach - c0_) / dc_ - 0.5));
+  if (period_ == 0) { c_lo = std::max(0L, c_lo); c_hi = std::min(nc - 1, c_hi); }
+  for (long iz = z_lo; iz <= z_hi; ++iz) {
+    const double dz = z_[iz] - c2, gz = std::exp(-dz * dz * inv_two_w2);
+    for (long k = c_lo; k <= c_hi; ++k) {
+      const long ic = period_ > 0 ? ((k % nc) + nc) % nc : k;
+      const double dc = c0_ + (k + 0.5) * dc_ - c1;  // unwrapped: the periodic image's distance
+      const double jacobian = box_ ? extent_ : extent_ * r_[ic];  // Phi r (ring) or L_y (box)
+      visit(std::size_t(iz * nc + ic), g0 * gz * std::exp(-dc * dc * inv_two_w2) / jacobian);
+    }
+  }
+}
+
+void Averager::add(const ParticleSample& s, const std::vector<ContactSegment>& contacts, double time) {
   stress_ = stress_ || !contacts.empty();
   coordination_ = coordination_ || s.contacts != nullptr;
-  const std::size_t nr = r_.size(), nz = z_.size();
-  std::vector<double> acc(quantities * nr * nz, 0.0);
+  fabric_ = fabric_ || s.fabric != nullptr;
+  const std::size_t nc = r_.size(), nz = z_.size();
+  std::vector<double> acc(quantities * nc * nz, 0.0);
   const double rho = scene_.particles.density;
   for (std::size_t i = 0; i < s.count; ++i) {
-    const double r = std::hypot(s.x[i], s.y[i]);
-    const long ir = long(std::floor((r - r0_) / dr_)), iz = long(std::floor(s.z[i] / dz_));
-    if (ir < 0 || ir >= long(nr) || iz < 0 || iz >= long(nz)) continue;
+    // Local frame: (e_r, e_phi, e_z) for the ring cells, (e_x, e_y, e_z) for the box.
+    const double r = box_ ? 0.0 : std::hypot(s.x[i], s.y[i]);
+    if (!box_ && r == 0) continue;
+    const double ex = box_ ? 1.0 : s.x[i] / r, ey = box_ ? 0.0 : s.y[i] / r;
+    double c1 = box_ ? s.x[i] : r;
+    if (box_) c1 -= period_ * std::floor(c1 / period_);
     const double vol = 4.0 / 3.0 * pi * s.radius[i] * s.radius[i] * s.radius[i], m = rho * vol;
-    const double ex = s.x[i] / r, ey = s.y[i] / r;
-    const double v_r = s.vx[i] * ex + s.vy[i] * ey, v_phi = s.vy[i] * ex - s.vx[i] * ey;
-    double* a = &acc[quantities * (iz * nr + ir)];
-    a[mass] += m;
-    a[volume] += vol;
-    a[mom_r] += m * v_r;
-    a[mom_phi] += m * v_phi;
-    a[mom_z] += m * s.vz[i];
-    a[mom_omega] += m * v_phi / r;
-    a[count] += 1;
-    if (s.contacts) a[bonds] += s.contacts[i];
-    const double u[3] = {v_r, v_phi, s.vz[i]};
-    for (int c = 0; c < 6; ++c) a[kin + c] += m * u[tensor_a[c]] * u[tensor_b[c]];
+    const double u[3] = {s.vx[i] * ex + s.vy[i] * ey, s.vy[i] * ex - s.vx[i] * ey, s.vz[i]};
+    double fabric_local[6] = {};
+    if (s.fabric) {
+      const double* F = s.fabric + 6 * i;  // xx xy xz yy yz zz
+      const double Fm[3][3] = {{F[0], F[1], F[2]}, {F[1], F[3], F[4]}, {F[2], F[4], F[5]}};
+      const double e[3][3] = {{ex, ey, 0}, {-ey, ex, 0}, {0, 0, 1}};
+      for (int c = 0; c < 6; ++c) {
+        double v = 0;
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) v += e[tensor_a[c]][a] * Fm[a][b] * e[tensor_b[c]][b];
+        fabric_local[c] = v;
+      }
+    }
+    deposit(c1, s.z[i], [&](std::size_t b, double w) {
+      double* a = &acc[quantities * b];
+      const double cells = w * cell_volume(b % nc);
+      a[mass] += w * m;
+      a[volume] += w * vol;
+      a[mom_r] += w * m * u[0];
+      a[mom_phi] += w * m * u[1];
+      a[mom_z] += w * m * u[2];
+      if (!box_) a[mom_omega] += w * m * u[1] / r;
+      a[count] += cells;
+      if (s.contacts) a[bonds] += cells * s.contacts[i];
+      for (int c = 0; c < 6; ++c) a[kin + c] += w * m * u[tensor_a[c]] * u[tensor_b[c]];
+      if (s.fabric)
+        for (int c = 0; c < 6; ++c) a[fab + c] += w * vol * fabric_local[c];
+    });
+  }
+  // Kinetic stress of this sample: sum m u u W - rho U U, the fluctuation about the
+  // local mean velocity at the grid point.
+  for (std::size_t b = 0; b < nc * nz; ++b) {
+    double* a = &acc[quantities * b];
+    if (!(a[mass] > 0)) continue;
+    const double U[3] = {a[mom_r] / a[mass], a[mom_phi] / a[mass], a[mom_z] / a[mass]};
+    for (int c = 0; c < 6; ++c) a[kin + c] -= a[mass] * U[tensor_a[c]] * U[tensor_b[c]];
   }
   // Contact stress: -f (x) l spread along the branch by a midpoint rule, each piece
-  // in the cylindrical frame at its own position (the integral over the bins is exact).
+  // in the local frame at its own position (for bins the integral over the bins is exact).
   for (const auto& c : contacts) {
     for (int k = 0; k < segment_points; ++k) {
       const double t = (k + 0.5) / segment_points;
       const double px = c.start[0] + t * c.branch[0], py = c.start[1] + t * c.branch[1], pz = c.start[2] + t * c.branch[2];
-      const double r = std::hypot(px, py);
-      const long ir = long(std::floor((r - r0_) / dr_)), iz = long(std::floor(pz / dz_));
-      if (ir < 0 || ir >= long(nr) || iz < 0 || iz >= long(nz) || r == 0) continue;
-      const double e[3][3] = {{px / r, py / r, 0}, {-py / r, px / r, 0}, {0, 0, 1}};
+      const double r = box_ ? 1.0 : std::hypot(px, py);
+      if (r == 0) continue;
+      const double ex = box_ ? 1.0 : px / r, ey = box_ ? 0.0 : py / r;
+      const double e[3][3] = {{ex, ey, 0}, {-ey, ex, 0}, {0, 0, 1}};
       double f[3], l[3];
       for (int q = 0; q < 3; ++q) {
         f[q] = e[q][0] * c.force[0] + e[q][1] * c.force[1] + e[q][2] * c.force[2];
         l[q] = e[q][0] * c.branch[0] + e[q][1] * c.branch[1] + e[q][2] * c.branch[2];
       }
-      double* a = &acc[quantities * (iz * nr + ir)];
-      // Symmetrised: f (x) l is symmetric only on average (torques balance).
+      double piece[6];  // symmetrised: f (x) l is symmetric only on average (torques balance)
       for (int q = 0; q < 6; ++q)
-        a[con + q] -= 0.5 * (f[tensor_a[q]] * l[tensor_b[q]] + f[tensor_b[q]] * l[tensor_a[q]]) / segment_points;
+        piece[q] = -0.5 * (f[tensor_a[q]] * l[tensor_b[q]] + f[tensor_b[q]] * l[tensor_a[q]]) / segment_points;
+      double c1 = box_ ? px : r;
+      if (box_) c1 -= period_ * std::floor(c1 / period_);
+      deposit(c1, pz, [&](std::size_t b, double w) {
+        double* a = &acc[quantities * b];
+        for (int q = 0; q < 6; ++q) a[con + q] += w * piece[q];
+      });
     }
   }
-  per_snapshot_.push_back(std::move(acc));
-  ++snapshots_;
+  // A new block when the current one has lasted averaging/block interval (to 1 %:
+  // sample times fall on whole time steps, not exactly on multiples of the interval).
+  const double block = scene_.averaging.block_interval;
+  if (blocks_.empty() || time >= blocks_.back().start_time + 0.99 * block || block <= 0) {
+    blocks_.push_back({time, 0, std::vector<double>(acc.size(), 0.0)});
+  }
+  auto& current = blocks_.back();
+  for (std::size_t k = 0; k < acc.size(); ++k) current.sums[k] += acc[k];
+  ++current.samples;
 }
 
-FieldsData BinAverager::finish() const {
-  if (snapshots_ == 0) throw InputError("", "averaging/start time", "no snapshot at or after the start time");
-  const std::size_t nr = r_.size(), nz = z_.size(), n = snapshots_;
+namespace {
+// Standard error of the mean of block values (NaN with fewer than two blocks).
+double standard_error(const std::vector<double>& values) {
+  const std::size_t k = values.size();
+  if (k < 2) return NAN;
+  double s = 0, s2 = 0;
+  for (double v : values) { s += v; s2 += v * v; }
+  const double mean = s / k, var = std::max(0.0, (s2 - k * mean * mean) / (k - 1));
+  return std::sqrt(var / k);
+}
+}  // namespace
+
+FieldsData Averager::finish() const {
+  const std::size_t n = samples();
+  if (n == 0) throw InputError("", "averaging/start time", "no sample at or after the start time");
+  const std::size_t nr = r_.size(), nz = z_.size();
   FieldsData d;
   d.r = r_;
   d.z = z_;
   const auto& g = scene_.geometry;
-  d.R_i = g.inner_radius;
-  d.R_s = g.split_radius;
-  d.R_o = g.outer_radius;
+  d.R_i = box_ ? 0.0 : g.inner_radius;
+  d.R_s = box_ ? 0.0 : g.split_radius;
+  d.R_o = box_ ? g.box_lx : g.outer_radius;
   d.H = g.fill_height;
   d.Omega = omega_drive_;
   d.d_mean = 2 * scene_.particles.mean_radius;
   d.rho_p = scene_.particles.density;
-  d.geometry = g.type == GeometryType::couette ? "couette" : "split_bottom";
-  d.coordinates = "rz";
-  d.source = "shearband dem averaging (bins)";
+  d.geometry = box_ ? "box" : g.type == GeometryType::couette ? "couette" : "split_bottom";
+  d.coordinates = box_ ? "xz" : "rz";
+  d.source = std::string("shearband dem averaging (") + (gaussian_ ? "gaussian" : "bins") + ")";
   d.scene = scene_.text;
-  d.numbers["snapshots"] = double(n);
+  d.numbers["samples"] = double(n);
+  d.numbers["blocks"] = double(blocks_.size());
   d.numbers["averaging_start_time"] = scene_.averaging.start_time;
+  if (gaussian_) d.numbers["kernel_width"] = width_;
 
-  for (const char* name : {"volume_fraction", "density", "v_r", "v_phi", "v_z", "omega", "omega_over_Omega",
-                           "samples", "density_stderr", "v_phi_stderr", "omega_stderr", "omega_over_Omega_stderr",
-                           "strain_rate", "d1", "d2", "theta"})
+  // The velocity names follow the coordinates: (v_r, v_phi, v_z) or (v_x, v_y, v_z).
+  const std::string v1 = box_ ? "v_x" : "v_r", v2 = box_ ? "v_y" : "v_phi";
+  for (const std::string& name : {std::string("volume_fraction"), std::string("density"), v1, v2, std::string("v_z"),
+                                  std::string("samples"), std::string("density_stderr"), v2 + "_stderr",
+                                  std::string("strain_rate"), std::string("d1"), std::string("d2"), std::string("theta")})
     d.add(name);
+  if (!box_)
+    for (const char* name : {"omega", "omega_over_Omega", "omega_stderr", "omega_over_Omega_stderr"}) d.add(name);
+  std::vector<double> block_rho, block_v, block_w;
   for (std::size_t iz = 0; iz < nz; ++iz)
     for (std::size_t ir = 0; ir < nr; ++ir) {
       const std::size_t b = iz * nr + ir;
       double tot[quantities] = {};
-      for (const auto& snap : per_snapshot_)
-        for (int q = 0; q < quantities; ++q) tot[q] += snap[quantities * b + q];
-      const double volume_bin = bin_volume(ir);
+      for (const auto& blk : blocks_)
+        for (int q = 0; q < quantities; ++q) tot[q] += blk.sums[quantities * b + q];
       d.fields["samples"][b] = tot[count];
-      d.fields["volume_fraction"][b] = tot[volume] / (n * volume_bin);
-      d.fields["density"][b] = tot[mass] / (n * volume_bin);
+      d.fields["volume_fraction"][b] = tot[volume] / n;
+      d.fields["density"][b] = tot[mass] / n;
       if (!(tot[mass] > 0)) continue;  // no particle ever: velocities stay NaN
-      d.fields["v_r"][b] = tot[mom_r] / tot[mass];
-      d.fields["v_phi"][b] = tot[mom_phi] / tot[mass];
+      d.fields[v1][b] = tot[mom_r] / tot[mass];
+      d.fields[v2][b] = tot[mom_phi] / tot[mass];
       d.fields["v_z"][b] = tot[mom_z] / tot[mass];
-      const double omega = tot[mom_omega] / tot[mass];
-      d.fields["omega"][b] = omega;
-      d.fields["omega_over_Omega"][b] = omega_drive_ != 0 ? omega / omega_drive_ : NAN;
-      if (n < 2) continue;
-      // Block averages, one block per snapshot: the standard error of the mean.
-      double s_rho = 0, s_rho2 = 0, s_v = 0, s_v2 = 0, s_w = 0, s_w2 = 0;
-      std::size_t blocks = 0;
-      for (const auto& snap : per_snapshot_) {
-        const double* a = &snap[quantities * b];
-        const double rho = a[mass] / volume_bin;
-        s_rho += rho;
-        s_rho2 += rho * rho;
-        if (!(a[mass] > 0)) continue;
-        const double v = a[mom_phi] / a[mass], w = a[mom_omega] / a[mass];
-        s_v += v; s_v2 += v * v; s_w += w; s_w2 += w * w;
-        ++blocks;
+      if (!box_) {
+        const double omega = tot[mom_omega] / tot[mass];
+        d.fields["omega"][b] = omega;
+        d.fields["omega_over_Omega"][b] = omega_drive_ != 0 ? omega / omega_drive_ : NAN;
       }
-      auto stderr_of = [](double s, double s2, std::size_t k) {
-        if (k < 2) return double(NAN);
-        const double mean = s / k, var = std::max(0.0, (s2 - k * mean * mean) / (k - 1));
-        return std::sqrt(var / k);
-      };
-      d.fields["density_stderr"][b] = stderr_of(s_rho, s_rho2, n);
-      d.fields["v_phi_stderr"][b] = stderr_of(s_v, s_v2, blocks);
-      d.fields["omega_stderr"][b] = stderr_of(s_w, s_w2, blocks);
-      d.fields["omega_over_Omega_stderr"][b] =
-          omega_drive_ != 0 ? d.fields["omega_stderr"][b] / std::abs(omega_drive_) : NAN;
+      // Standard errors from the block means.
+      block_rho.clear(); block_v.clear(); block_w.clear();
+      for (const auto& blk : blocks_) {
+        const double* a = &blk.sums[quantities * b];
+        block_rho.push_back(a[mass] / blk.samples);
+        if (!(a[mass] > 0)) continue;
+        block_v.push_back(a[mom_phi] / a[mass]);
+        block_w.push_back(a[mom_omega] / a[mass]);
+      }
+      d.fields["density_stderr"][b] = standard_error(block_rho);
+      d.fields[v2 + "_stderr"][b] = standard_error(block_v);
+      if (!box_) {
+        d.fields["omega_stderr"][b] = standard_error(block_w);
+        d.fields["omega_over_Omega_stderr"][b] =
+            omega_drive_ != 0 ? d.fields["omega_stderr"][b] / std::abs(omega_drive_) : NAN;
+      }
     }
-  // Eq. (1) in terms of omega = v_phi / r: d1 = r/2 d(omega)/dr, d2 = r/2 d(omega)/dz
-  // (the same as 1/2 (d v_phi/dr - v_phi/r) and 1/2 d v_phi/dz), by centred differences
-  // (one-sided at the edges, NaN next to a bin without data).
-  const auto& w = d.fields["omega"];
+  // Eq. (1) with omega = v_phi / r: d1 = r/2 d(omega)/dr, d2 = r/2 d(omega)/dz (the
+  // same as 1/2 (d v_phi/dr - v_phi/r) and 1/2 d v_phi/dz). For the box the flow
+  // v_y(x, z): d1 = 1/2 dv_y/dx, d2 = 1/2 dv_y/dz. Centred differences (one-sided at
+  // the edges, periodic in x for the box, NaN next to a point without data).
+  const auto& w = box_ ? d.fields[v2] : d.fields["omega"];
   auto derivative = [&](std::size_t iz, std::size_t ir, bool along_r) {
     const std::size_t n_along = along_r ? nr : nz, k = along_r ? ir : iz;
     auto value = [&](std::size_t j) { return along_r ? w[iz * nr + j] : w[j * nr + ir]; };
-    const double h = along_r ? dr_ : dz_;
+    const double h = along_r ? dc_ : dz_;
     if (n_along < 2) return double(NAN);
+    if (along_r && period_ > 0) return (value((k + 1) % n_along) - value((k + n_along - 1) % n_along)) / (2 * h);
     const std::size_t lo = k == 0 ? 0 : k - 1, hi = k + 1 == n_along ? k : k + 1;
     return (value(hi) - value(lo)) / ((hi - lo) * h);  // NaN propagates
   };
   for (std::size_t iz = 0; iz < nz; ++iz)
     for (std::size_t ir = 0; ir < nr; ++ir) {
       const std::size_t b = iz * nr + ir;
-      const double d1 = 0.5 * r_[ir] * derivative(iz, ir, true), d2 = 0.5 * r_[ir] * derivative(iz, ir, false);
+      const double scale = box_ ? 0.5 : 0.5 * r_[ir];
+      const double d1 = scale * derivative(iz, ir, true), d2 = scale * derivative(iz, ir, false);
       const double rate = std::sqrt(d1 * d1 + d2 * d2);
       d.fields["d1"][b] = d1;
       d.fields["d2"][b] = d2;
@@ -183,70 +296,171 @@ FieldsData BinAverager::finish() const {
     auto& z_field = d.add("coordination");
     for (std::size_t b = 0; b < nr * nz; ++b) {
       double contacts_sum = 0, particles = 0;
-      for (const auto& snap : per_snapshot_) {
-        contacts_sum += snap[quantities * b + bonds];
-        particles += snap[quantities * b + count];
+      for (const auto& blk : blocks_) {
+        contacts_sum += blk.sums[quantities * b + bonds];
+        particles += blk.sums[quantities * b + count];
       }
       if (particles > 0) z_field[b] = contacts_sum / particles;
     }
   }
-  d.fit_bands();
+  if (fabric_) add_fabric_fields(d);
+  if (!box_) d.fit_bands();
   return d;
 }
 
-void BinAverager::add_stress_fields(FieldsData& d) const {
-  const std::size_t nr = r_.size(), nz = z_.size(), n = snapshots_;
-  static const char* names[6] = {"sigma_rr", "sigma_rphi", "sigma_rz", "sigma_phiphi", "sigma_phiz", "sigma_zz"};
-  for (const char* name : names) d.add(name);
+void Averager::add_fabric_fields(FieldsData& d) const {
+  const std::size_t nb = r_.size() * z_.size(), n = samples();
+  const std::string names[6] = {box_ ? "fabric_xx" : "fabric_rr", box_ ? "fabric_xy" : "fabric_rphi",
+                                box_ ? "fabric_xz" : "fabric_rz", box_ ? "fabric_yy" : "fabric_phiphi",
+                                box_ ? "fabric_yz" : "fabric_phiz", "fabric_zz"};
+  for (const auto& name : names) d.add(name);
+  auto& anisotropy = d.add("fabric_anisotropy");
+  for (std::size_t b = 0; b < nb; ++b) {
+    if (!(d.fields["samples"][b] > 0)) continue;
+    double F[6] = {};
+    for (const auto& blk : blocks_)
+      for (int c = 0; c < 6; ++c) F[c] += blk.sums[quantities * b + fab + c] / n;
+    for (int c = 0; c < 6; ++c) d.fields[names[c]][b] = F[c];
+    // Deviatoric fabric relative to its trace: sqrt(3/2 F':F') / tr F.
+    const double tr = F[0] + F[3] + F[5];
+    if (tr > 0) {
+      const double m = tr / 3, f0 = F[0] - m, f3 = F[3] - m, f5 = F[5] - m;
+      const double dd = f0 * f0 + f3 * f3 + f5 * f5 + 2 * (F[1] * F[1] + F[2] * F[2] + F[4] * F[4]);
+      anisotropy[b] = std::sqrt(1.5 * dd) / tr;
+    }
+  }
+}
+
+namespace {
+struct StressMeasures {
+  double p, tau, deviator;
+};
+// p, |tau| (Eq. 3: the shear stress on the planes of the flow, sqrt(s_rphi^2 + s_phiz^2)),
+// sigma_D = sqrt(J2), of a tensor in the order rr, rphi, rz, phiphi, phiz, zz.
+StressMeasures measures(const double* s) {
+  const double p = (s[0] + s[3] + s[5]) / 3;
+  const double a = s[0] - p, b = s[3] - p, c = s[5] - p;
+  const double j2 = 0.5 * (a * a + b * b + c * c) + s[1] * s[1] + s[2] * s[2] + s[4] * s[4];
+  return {p, std::hypot(s[1], s[4]), std::sqrt(j2)};
+}
+}  // namespace
+
+void Averager::add_stress_fields(FieldsData& d) const {
+  const std::size_t nr = r_.size(), nz = z_.size(), n = samples();
+  const std::string axis[3] = {box_ ? "x" : "r", box_ ? "y" : "phi", "z"};
+  std::string names[6];
+  for (int c = 0; c < 6; ++c) names[c] = "sigma_" + axis[tensor_a[c]] + axis[tensor_b[c]];
+  for (const auto& name : names) d.add(name);
   for (const char* name : {"pressure", "sigma_max", "sigma_mid", "sigma_min", "shear_stress", "deviator", "anisotropy",
-                           "mu", "inertial_number", "pressure_stderr"})
+                           "mu", "inertial_number", "pressure_stderr", "anisotropy_stderr", "mu_stderr"})
     d.add(name);
+  const char* which[3] = {"max", "mid", "min"};
+  for (const char* w : which)
+    for (const auto& a : axis) d.add(std::string("e_") + w + "_" + a);
+  if (!box_)
+    for (const char* name : {"coaxiality", "principal_misalignment", "neutral_misalignment"}) d.add(name);
   d.numbers["stress_sign_compression_positive"] = 1;
+  std::vector<double> block_p, block_a, block_mu;
   for (std::size_t iz = 0; iz < nz; ++iz)
     for (std::size_t ir = 0; ir < nr; ++ir) {
       const std::size_t b = iz * nr + ir;
-      const double volume_bin = bin_volume(ir);
-      double sigma[6] = {}, p_sum = 0, p_sum2 = 0;
-      for (const auto& snap : per_snapshot_) {
-        const double* a = &snap[quantities * b];
-        double s_snap[6];
-        for (int c = 0; c < 6; ++c) {
-          // Kinetic part: (1/V) [sum m u u - M U U], U the bin's mean velocity in this snapshot.
-          double kinetic = a[kin + c];
-          if (a[mass] > 0) {
-            const double U[3] = {a[mom_r] / a[mass], a[mom_phi] / a[mass], a[mom_z] / a[mass]};
-            kinetic -= a[mass] * U[tensor_a[c]] * U[tensor_b[c]];
-          }
-          s_snap[c] = (a[con + c] + kinetic) / volume_bin;
-          sigma[c] += s_snap[c] / n;
-        }
-        const double p = (s_snap[0] + s_snap[3] + s_snap[5]) / 3;
-        p_sum += p;
-        p_sum2 += p * p;
-      }
       if (!(d.fields["samples"][b] > 0)) continue;
+      double sigma[6] = {};
+      block_p.clear(); block_a.clear(); block_mu.clear();
+      for (const auto& blk : blocks_) {
+        const double* a = &blk.sums[quantities * b];
+        double s_block[6];
+        for (int c = 0; c < 6; ++c) {
+          s_block[c] = (a[con + c] + a[kin + c]) / blk.samples;
+          sigma[c] += (a[con + c] + a[kin + c]) / n;
+        }
+        const auto m = measures(s_block);
+        block_p.push_back(m.p);
+        if (m.p > 0) { block_a.push_back(m.deviator / m.p); block_mu.push_back(m.tau / m.p); }
+      }
       for (int c = 0; c < 6; ++c) d.fields[names[c]][b] = sigma[c];
-      const double p = (sigma[0] + sigma[3] + sigma[5]) / 3;
+      const auto m = measures(sigma);
+      const double p = m.p;
       d.fields["pressure"][b] = p;
-      if (n >= 2) d.fields["pressure_stderr"][b] = std::sqrt(std::max(0.0, (p_sum2 - n * (p_sum / n) * (p_sum / n)) / (n - 1)) / n);
-      Eigen::Matrix3d m;
-      m << sigma[0], sigma[1], sigma[2], sigma[1], sigma[3], sigma[4], sigma[2], sigma[4], sigma[5];
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(m, Eigen::EigenvaluesOnly);
-      d.fields["sigma_min"][b] = eig.eigenvalues()[0];
-      d.fields["sigma_mid"][b] = eig.eigenvalues()[1];
+      d.fields["pressure_stderr"][b] = standard_error(block_p);
+      d.fields["anisotropy_stderr"][b] = standard_error(block_a);
+      d.fields["mu_stderr"][b] = standard_error(block_mu);
+      Eigen::Matrix3d t;
+      t << sigma[0], sigma[1], sigma[2], sigma[1], sigma[3], sigma[4], sigma[2], sigma[4], sigma[5];
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(t);
+      // Eigen sorts ascending: min, mid, max. Sign of each eigenvector: its largest
+      // component positive (an eigenvector is a direction, not an orientation).
+      Eigen::Vector3d e[3];
+      for (int k = 0; k < 3; ++k) {
+        e[k] = eig.eigenvectors().col(2 - k);
+        Eigen::Index big;
+        e[k].cwiseAbs().maxCoeff(&big);
+        if (e[k][big] < 0) e[k] = -e[k];
+        for (int q = 0; q < 3; ++q) d.fields[std::string("e_") + which[k] + "_" + axis[q]][b] = e[k][q];
+      }
       d.fields["sigma_max"][b] = eig.eigenvalues()[2];
-      const double tau = std::hypot(sigma[1], sigma[4]);  // Eq. (3)
-      const Eigen::Matrix3d dev = m - p * Eigen::Matrix3d::Identity();
-      const double sd = std::sqrt(0.5 * (dev.array() * dev.array()).sum());  // sqrt(J2)
-      d.fields["shear_stress"][b] = tau;
-      d.fields["deviator"][b] = sd;
+      d.fields["sigma_mid"][b] = eig.eigenvalues()[1];
+      d.fields["sigma_min"][b] = eig.eigenvalues()[0];
+      d.fields["shear_stress"][b] = m.tau;
+      d.fields["deviator"][b] = m.deviator;
       if (p > 0) {
-        d.fields["anisotropy"][b] = sd / p;
-        d.fields["mu"][b] = tau / p;
+        d.fields["anisotropy"][b] = m.deviator / p;
+        d.fields["mu"][b] = m.tau / p;
         const double rate = d.fields["strain_rate"][b];
         d.fields["inertial_number"][b] = rate * d.d_mean / std::sqrt(p / d.rho_p);
       }
+      // Co-axiality with the strain rate D = sym grad v of v_phi(r, z): D_rphi = d1,
+      // D_phiz = d2, eigenvalues -rate, 0, +rate. Co-axial stress (compression positive)
+      // has its major principal direction along D's compressive one, (d1/rate, -1, d2/rate)/sqrt 2,
+      // and its middle one along the neutral direction (d2, 0, -d1)/rate.
+      const double d1 = d.fields["d1"][b], d2 = d.fields["d2"][b], rate = d.fields["strain_rate"][b];
+      if (box_ || !(rate > 0)) continue;
+      Eigen::Matrix3d D;
+      D << 0, d1, 0, d1, 0, d2, 0, d2, 0;
+      const Eigen::Matrix3d dev = t - p * Eigen::Matrix3d::Identity();
+      if (dev.norm() > 0) d.fields["coaxiality"][b] = -(dev.array() * D.array()).sum() / (dev.norm() * D.norm());
+      const Eigen::Vector3d compressive = Eigen::Vector3d(d1 / rate, -1, d2 / rate) / std::sqrt(2.0);
+      const Eigen::Vector3d neutral(d2 / rate, 0, -d1 / rate);
+      auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& c) {
+        return std::acos(std::clamp(std::abs(a.dot(c)), 0.0, 1.0)) * 180 / pi;
+      };
+      d.fields["principal_misalignment"][b] = angle(e[0], compressive);
+      d.fields["neutral_misalignment"][b] = angle(e[1], neutral);
     }
+}
+
+void Averager::save(Hdf5File& f, const std::string& group) const {
+  std::vector<double> meta = {double(r_.size()), double(z_.size()), double(quantities), double(blocks_.size()),
+                              double(coordination_), double(stress_), double(fabric_)};
+  std::vector<double> starts, counts, sums;
+  for (const auto& b : blocks_) {
+    starts.push_back(b.start_time);
+    counts.push_back(double(b.samples));
+    sums.insert(sums.end(), b.sums.begin(), b.sums.end());
+  }
+  f.write(group + "/meta", meta);
+  f.write(group + "/block_start_time", starts);
+  f.write(group + "/block_samples", counts);
+  f.write(group + "/sums", sums);
+}
+
+void Averager::load(const Hdf5File& f, const std::string& group) {
+  const auto meta = f.read_double(group + "/meta");
+  if (meta.size() != 7 || std::size_t(meta[0]) != r_.size() || std::size_t(meta[1]) != z_.size() ||
+      int(meta[2]) != quantities)
+    throw InputError(f.path(), "averaging", "the stored averaging state was made with another grid; "
+                                            "start a new run (without --resume)");
+  const auto starts = f.read_double(group + "/block_start_time"), counts = f.read_double(group + "/block_samples");
+  const auto sums = f.read_double(group + "/sums");
+  const std::size_t per = quantities * r_.size() * z_.size();
+  if (starts.size() != std::size_t(meta[3]) || counts.size() != starts.size() || sums.size() != per * starts.size())
+    throw InputError(f.path(), "averaging", "the stored averaging state is inconsistent (truncated file?)");
+  blocks_.clear();
+  for (std::size_t k = 0; k < starts.size(); ++k)
+    blocks_.push_back({starts[k], std::size_t(counts[k]), std::vector<double>(sums.begin() + k * per, sums.begin() + (k + 1) * per)});
+  coordination_ = meta[4] != 0;
+  stress_ = meta[5] != 0;
+  fabric_ = meta[6] != 0;
 }
 
 }  // namespace shearband::dem
@@ -255,9 +469,65 @@ void BinAverager::add_stress_fields(FieldsData& d) const {
 #include <filesystem>
 #include <unordered_map>
 
-#include "common/hdf5_file.h"
-
 namespace shearband::dem {
+
+void add_frame(Averager& avg, const Frame& fr, const std::string& where) {
+  const std::size_t n = fr.motion.size(), m = fr.pair.size() / 2;
+  if (fr.id.size() != n || fr.radius.size() != n || fr.position.size() != 3 * n || fr.velocity.size() != 3 * n)
+    throw InputError(where, "", "particle datasets of different lengths");
+  if (fr.pair.size() != 2 * m || fr.force.size() != 3 * m || fr.branch.size() != 3 * m)
+    throw InputError(where, "", "contact datasets of different lengths");
+  std::unordered_map<std::int64_t, std::size_t> index;
+  index.reserve(2 * n);
+  for (std::size_t i = 0; i < n; ++i) index[fr.id[i]] = i;
+  auto lookup = [&](std::int64_t id) {
+    const auto it = index.find(id);
+    if (it == index.end())
+      throw InputError(where, "", "a contact names particle " + std::to_string(id) + ", which is not in the snapshot");
+    return it->second;
+  };
+  // Per particle: contact count and sum of n (x) n over its contacts (walls included).
+  std::vector<double> per_particle(n, 0.0), fabric(6 * n, 0.0);
+  std::vector<ContactSegment> contacts;
+  contacts.reserve(m);
+  for (std::size_t c = 0; c < m; ++c) {
+    const std::size_t i = lookup(fr.pair[2 * c]);
+    const bool mobile_pair = fr.pair[2 * c + 1] >= 0;
+    const std::size_t j = mobile_pair ? lookup(fr.pair[2 * c + 1]) : n;
+    // The share of the branch inside the flow (see ContactSegment).
+    const double share = mobile_pair && fr.motion[j] != 0 ? fr.radius[i] / (fr.radius[i] + fr.radius[j]) : 1.0;
+    ContactSegment seg{};
+    for (int q = 0; q < 3; ++q) {
+      seg.start[q] = fr.position[3 * i + q];
+      seg.branch[q] = share * fr.branch[3 * c + q];
+      seg.force[q] = fr.force[3 * c + q];
+    }
+    contacts.push_back(seg);
+    const double* l = &fr.branch[3 * c];
+    const double len = std::sqrt(l[0] * l[0] + l[1] * l[1] + l[2] * l[2]);
+    if (!(len > 0)) continue;
+    const double u[3] = {l[0] / len, l[1] / len, l[2] / len};
+    const double nn[6] = {u[0] * u[0], u[0] * u[1], u[0] * u[2], u[1] * u[1], u[1] * u[2], u[2] * u[2]};
+    for (std::size_t k : {i, j}) {
+      if (k == n) continue;
+      per_particle[k] += 1;
+      for (int q = 0; q < 6; ++q) fabric[6 * k + q] += nn[q];
+    }
+  }
+  std::vector<double> x, y, z, vx, vy, vz, a, bonds, fab;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (fr.motion[i] != 0) continue;  // glued wall particles are not part of the flow
+    x.push_back(fr.position[3 * i]); y.push_back(fr.position[3 * i + 1]); z.push_back(fr.position[3 * i + 2]);
+    vx.push_back(fr.velocity[3 * i]); vy.push_back(fr.velocity[3 * i + 1]); vz.push_back(fr.velocity[3 * i + 2]);
+    a.push_back(fr.radius[i]);
+    bonds.push_back(per_particle[i]);
+    fab.insert(fab.end(), fabric.begin() + 6 * i, fabric.begin() + 6 * i + 6);
+  }
+  ParticleSample sample{x.data(), y.data(), z.data(), vx.data(), vy.data(), vz.data(), a.data(), x.size()};
+  sample.contacts = bonds.data();
+  sample.fabric = fab.data();
+  avg.add(sample, contacts, fr.time);
+}
 
 namespace {
 std::vector<std::string> snapshot_files(const std::string& dir) {
@@ -280,62 +550,23 @@ std::string snapshot_scene_text(const std::string& dir) {
 }
 
 FieldsData average_snapshots(const Scene& scene, const std::string& dir) {
-  BinAverager avg(scene);
+  Averager avg(scene);
   for (const auto& file : snapshot_files(dir)) {
     Hdf5File f(file, Hdf5File::Mode::read);
-    if (f.read_attribute_double("time") < scene.averaging.start_time - 1e-12) continue;
-    const auto motion = f.read_uint8("/particles/motion");
-    const auto radius = f.read_double("/particles/radius");
-    const auto pos = f.read_double("/particles/position"), vel = f.read_double("/particles/velocity");
-    if (pos.size() != 3 * motion.size() || vel.size() != 3 * motion.size() || radius.size() != motion.size())
-      throw InputError(file, "", "particle datasets of different lengths");
-    std::vector<double> x, y, z, vx, vy, vz, a;
-    for (std::size_t i = 0; i < motion.size(); ++i) {
-      if (motion[i] != 0) continue;  // glued wall particles are not part of the flow
-      x.push_back(pos[3 * i]); y.push_back(pos[3 * i + 1]); z.push_back(pos[3 * i + 2]);
-      vx.push_back(vel[3 * i]); vy.push_back(vel[3 * i + 1]); vz.push_back(vel[3 * i + 2]);
-      a.push_back(radius[i]);
-    }
-    // Contacts: the share of each branch inside the flow (see ContactSegment).
-    const auto ids = f.read_int64("/particles/id");
-    std::unordered_map<std::int64_t, std::size_t> index;
-    for (std::size_t i = 0; i < ids.size(); ++i) index[ids[i]] = i;
-    const auto pair = f.read_int64("/contacts/pair");
-    const auto force = f.read_double("/contacts/force"), branch = f.read_double("/contacts/branch");
-    if (force.size() != 3 * (pair.size() / 2) || branch.size() != force.size())
-      throw InputError(file, "", "contact datasets of different lengths");
-    std::vector<ContactSegment> contacts;
-    contacts.reserve(pair.size() / 2);
-    for (std::size_t c = 0; c < pair.size() / 2; ++c) {
-      const auto i = index.find(pair[2 * c]);
-      if (i == index.end()) throw InputError(file, "", "a contact names particle " + std::to_string(pair[2 * c]) + ", which is not in the snapshot");
-      ContactSegment seg{};
-      double share = 1;
-      if (pair[2 * c + 1] >= 0) {
-        const auto j = index.find(pair[2 * c + 1]);
-        if (j == index.end()) throw InputError(file, "", "a contact names a particle that is not in the snapshot");
-        if (motion[j->second] != 0) share = radius[i->second] / (radius[i->second] + radius[j->second]);
-      }
-      for (int q = 0; q < 3; ++q) {
-        seg.start[q] = pos[3 * i->second + q];
-        seg.branch[q] = share * branch[3 * c + q];
-        seg.force[q] = force[3 * c + q];
-      }
-      contacts.push_back(seg);
-    }
-    // Contacts per mobile particle (each contact counts for both partners, walls included).
-    std::vector<double> per_particle(motion.size(), 0.0), mobile_contacts;
-    for (std::size_t c = 0; c < pair.size() / 2; ++c) {
-      per_particle[index[pair[2 * c]]] += 1;
-      if (pair[2 * c + 1] >= 0) per_particle[index[pair[2 * c + 1]]] += 1;
-    }
-    for (std::size_t i = 0; i < motion.size(); ++i)
-      if (motion[i] == 0) mobile_contacts.push_back(per_particle[i]);
-    dem::ParticleSample sample{x.data(), y.data(), z.data(), vx.data(), vy.data(), vz.data(), a.data(), x.size()};
-    sample.contacts = mobile_contacts.data();
-    avg.add(sample, contacts);
+    Frame fr;
+    fr.time = f.read_attribute_double("time");
+    if (fr.time < scene.averaging.start_time - 1e-12) continue;
+    fr.id = f.read_int64("/particles/id");
+    fr.motion = f.read_uint8("/particles/motion");
+    fr.radius = f.read_double("/particles/radius");
+    fr.position = f.read_double("/particles/position");
+    fr.velocity = f.read_double("/particles/velocity");
+    fr.pair = f.read_int64("/contacts/pair");
+    fr.force = f.read_double("/contacts/force");
+    fr.branch = f.read_double("/contacts/branch");
+    add_frame(avg, fr, file);
   }
-  if (avg.snapshots() == 0)
+  if (avg.samples() == 0)
     throw InputError(dir, "averaging/start time",
                      "no snapshot at or after " + std::to_string(scene.averaging.start_time) + " s");
   return avg.finish();

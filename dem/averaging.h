@@ -1,13 +1,25 @@
-// Micro-macro averaging with the seed's kernel: toroidal bins of dr x dz over the
-// sector angle, time-averaged over snapshots (DESIGN.md §3). This first version
-// computes volume fraction, density, v_r, v_phi, v_z, omega, omega/Omega, strain
-// rate (Eq. 1), d1, d2, theta, samples, with standard errors from block averages
-// (one block per snapshot), the erf band fit per height, and - when contacts are
-// given - the stress tensor (Eq. 2, contact + kinetic part, compression positive,
-// each branch spread along its length over the bins it crosses) with p, its
-// eigenvalues, |tau| (Eq. 3), sigma_D = sqrt(J2), anisotropy, mu and I, and the
-// coordination number.
-// Not yet: the Gaussian kernel, the box in (x, z); asking for them is an error.
+// Micro-macro averaging (DESIGN.md §3): particles and contacts -> continuum fields
+// on a grid in (r, z) (ring cells, averaged over the sector angle) or (x, z) (the
+// box, averaged over y).
+//
+// Two kernels share everything but the deposit:
+//  - bins: toroidal bins of averaging/dr x averaging/dz; a particle counts in the
+//    bin of its centre, a contact branch in the bins it crosses;
+//  - gaussian: an axisymmetric Gaussian of width w = averaging/width in (r, z),
+//    W = G(r - r_i) G(z - z_i) / (Phi r N_i), cut at 3 w. Dividing by Phi r makes
+//    its integral over the toroidal volume (dV = Phi r dr dz) exactly the
+//    product of the two 1-d Gaussian integrals, and N_i (that product over the
+//    part of the window inside the walls) makes it 1: mass is conserved next to
+//    walls too. Fields are point values at the grid points.
+// Samples are summed into time blocks of averaging/block interval; standard
+// errors come from the spread of the block means (blocks longer than the
+// correlation time make them honest).
+//
+// Fields: volume fraction, density, coordination, fabric (Luding's volume-weighted
+// sum over contacts of n (x) n), velocities, omega, omega/Omega, strain rate by
+// Eq. (1) (d1, d2, theta), the stress by Eq. (2) (contact part spread along each
+// branch, kinetic part), p, eigenvalues and eigenvectors, |tau| (Eq. 3), sigma_D,
+// anisotropy, mu, I, co-axiality of stress and strain rate; per-bin sample counts.
 #pragma once
 
 #include <cstdint>
@@ -17,13 +29,19 @@
 #include "common/fields_file.h"
 #include "common/scene.h"
 
+namespace shearband {
+class Hdf5File;
+}
+
 namespace shearband::dem {
 
-// One snapshot's particles as the averaging needs them (mobile ones only).
+// One sample's particles as the averaging needs them (mobile ones only).
 struct ParticleSample {
   const double *x, *y, *z, *vx, *vy, *vz, *radius;
   std::size_t count;
   const double* contacts = nullptr;  // per particle: its number of contacts (walls included), optional
+  const double* fabric = nullptr;    // per particle: sum over its contacts of n (x) n, Cartesian
+                                     // xx, xy, xz, yy, yz, zz (6 per particle), optional
 };
 
 // A contact's share of the flow: the segment from `start` along `branch` carries
@@ -34,34 +52,60 @@ struct ContactSegment {
   double start[3], branch[3], force[3];
 };
 
-class BinAverager {
+class Averager {
  public:
-  explicit BinAverager(const Scene& scene);  // throws NotImplemented for what is not built
-  void add(const ParticleSample& sample, const std::vector<ContactSegment>& contacts = {});
-  std::size_t snapshots() const { return snapshots_; }
+  explicit Averager(const Scene& scene);
+  // time: the sample's simulated time, which decides its block.
+  void add(const ParticleSample& sample, const std::vector<ContactSegment>& contacts = {}, double time = 0);
+  std::size_t samples() const;
+  std::size_t blocks() const { return blocks_.size(); }
   FieldsData finish() const;
 
-  const std::vector<double>& r_centres() const { return r_; }
+  const std::vector<double>& r_centres() const { return r_; }  // x for the box
   const std::vector<double>& z_centres() const { return z_; }
-  double bin_volume(std::size_t ir) const;  // toroidal bin volume over the sector
+  double cell_volume(std::size_t ir) const;  // the bin around grid column ir
+
+  // The accumulated state (for checkpoints, so a resumed run loses no sample).
+  void save(Hdf5File& file, const std::string& group) const;
+  void load(const Hdf5File& file, const std::string& group);
 
  private:
-  const Scene& scene_;
-  double r0_, dr_, dz_, sector_, omega_drive_;
+  struct Block {
+    double start_time = 0;
+    std::size_t samples = 0;
+    std::vector<double> sums;
+  };
+  template <class Visit>
+  void deposit(double c1, double c2, Visit&& visit) const;
   void add_stress_fields(FieldsData& d) const;
+  void add_fabric_fields(FieldsData& d) const;
+
+  const Scene& scene_;
+  bool box_, gaussian_;
+  double c0_, dc_, dz_, extent_, sector_, omega_drive_, width_, wall_lo_, wall_hi_, period_;
   std::vector<double> r_, z_;
-  // Per snapshot and bin: mass, particle volume, m v_r, m v_phi, m v_z, m omega, count,
-  // m u_a u_b (6, cylindrical), contact stress integral (6, cylindrical), contacts.
-  static constexpr int quantities = 20;
-  bool coordination_ = false;  // contact counts were given
-  bool stress_ = false;  // contacts were given
-  std::vector<std::vector<double>> per_snapshot_;
-  std::size_t snapshots_ = 0;
+  bool coordination_ = false, stress_ = false, fabric_ = false;
+  std::vector<Block> blocks_;
 };
 
 }  // namespace shearband::dem
 
 namespace shearband::dem {
+
+// One stored or live configuration, as a snapshot file holds it (DESIGN.md §6 ids:
+// contacts with id_j = -1 bottom, -2 inner, -3 outer wall).
+struct Frame {
+  double time = 0;
+  std::vector<std::int64_t> id;
+  std::vector<std::uint8_t> motion;  // 0 mobile, else glued
+  std::vector<double> radius, position, velocity;  // n, 3n, 3n
+  std::vector<std::int64_t> pair;                  // 2 per contact
+  std::vector<double> force, branch;               // 3 per contact
+};
+
+// Adds a frame to the averager (mobile particles, contact shares inside the flow,
+// contact counts, fabric). `where` names the source in error messages.
+void add_frame(Averager& averager, const Frame& frame, const std::string& where);
 
 // Averages the snapshots DIR/snapshots/snapshot_*.h5 with time >= averaging/start
 // time. Throws InputError when there are none (naming the directory).

@@ -31,7 +31,7 @@ void commit(const std::string& tmp, const std::string& path) {
 }  // namespace
 
 void write_checkpoint(const std::string& path, const System& s, const RunClock& clock,
-                      const std::mt19937_64& rng, const std::string& scene_text) {
+                      const std::mt19937_64& rng, const std::string& scene_text, const Averager* averaging) {
   const std::string tmp = path + ".tmp";
   {
     Hdf5File f(tmp, Hdf5File::Mode::truncate);
@@ -76,11 +76,13 @@ void write_checkpoint(const std::string& path, const System& s, const RunClock& 
     f.write("/list/x_built", s.list.x_built);
     f.write("/list/y_built", s.list.y_built);
     f.write("/list/z_built", s.list.z_built);
+    if (averaging) averaging->save(f, "/averaging");
   }
   commit(tmp, path);
 }
 
-void read_checkpoint(const std::string& path, System& s, RunClock& clock, std::mt19937_64& rng) {
+void read_checkpoint(const std::string& path, System& s, RunClock& clock, std::mt19937_64& rng,
+                     Averager* averaging) {
   Hdf5File f(path, Hdf5File::Mode::read);
   if (f.read_attribute_int64("format") != checkpoint_format)
     throw InputError(path, "", "checkpoint format " + std::to_string(f.read_attribute_int64("format")) +
@@ -134,6 +136,35 @@ void read_checkpoint(const std::string& path, System& s, RunClock& clock, std::m
   if (s.list.row_start.size() != p.n_mobile + 1)
     throw InputError(path, "", "neighbour list does not match the particle count");
   s.attach_restored_list();
+  if (averaging && f.exists("/averaging/meta")) averaging->load(f, "/averaging");
+}
+
+Frame capture_frame(const System& s) {
+  const Particles& p = s.particles;
+  const std::size_t n = p.n_real;
+  Frame fr;
+  fr.time = s.time();
+  fr.id = head(p.id, n);
+  fr.motion = motion_bytes(p, n);
+  fr.radius = head(p.radius, n);
+  fr.position.resize(3 * n);
+  fr.velocity.resize(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    fr.position[3 * i] = p.x[i]; fr.position[3 * i + 1] = p.y[i]; fr.position[3 * i + 2] = p.z[i];
+    fr.velocity[3 * i] = p.vx[i]; fr.velocity[3 * i + 1] = p.vy[i]; fr.velocity[3 * i + 2] = p.vz[i];
+  }
+  const auto contacts = s.contacts();
+  const std::size_t m = contacts.size();
+  fr.pair.resize(2 * m);
+  fr.force.resize(3 * m);
+  fr.branch.resize(3 * m);
+  for (std::size_t c = 0; c < m; ++c) {
+    const auto& k = contacts[c];
+    fr.pair[2 * c] = k.id_i; fr.pair[2 * c + 1] = k.id_j;
+    fr.force[3 * c] = k.fx; fr.force[3 * c + 1] = k.fy; fr.force[3 * c + 2] = k.fz;
+    fr.branch[3 * c] = k.bx; fr.branch[3 * c + 1] = k.by; fr.branch[3 * c + 2] = k.bz;
+  }
+  return fr;
 }
 
 void write_snapshot(const std::string& path, const System& s, const std::string& scene_text) {
@@ -141,40 +172,26 @@ void write_snapshot(const std::string& path, const System& s, const std::string&
   {
     Hdf5File f(tmp, Hdf5File::Mode::truncate);
     const Particles& p = s.particles;
-    const std::size_t n = p.n_real;
-    f.write_attribute("time", s.time());
+    const Frame fr = capture_frame(s);
+    const std::size_t n = fr.motion.size(), m = fr.pair.size() / 2;
+    f.write_attribute("time", fr.time);
     f.write_attribute("step", std::int64_t(s.step));
     f.write_attribute("n_mobile", std::int64_t(p.n_mobile));
     f.write_attribute("Omega", s.shearing ? s.geometry.omega : 0.0);
     f.write_attribute("scene", scene_text);
-    f.write("/particles/id", head(p.id, n));
-    f.write("/particles/motion", motion_bytes(p, n));
-    f.write("/particles/radius", head(p.radius, n));
-    std::vector<double> pos(3 * n), vel(3 * n);
-    for (std::size_t i = 0; i < n; ++i) {
-      pos[3 * i] = p.x[i]; pos[3 * i + 1] = p.y[i]; pos[3 * i + 2] = p.z[i];
-      vel[3 * i] = p.vx[i]; vel[3 * i + 1] = p.vy[i]; vel[3 * i + 2] = p.vz[i];
-    }
-    f.write("/particles/position", pos, {n, 3});
-    f.write("/particles/velocity", vel, {n, 3});
+    f.write("/particles/id", fr.id);
+    f.write("/particles/motion", fr.motion);
+    f.write("/particles/radius", fr.radius);
+    f.write("/particles/position", fr.position, {n, 3});
+    f.write("/particles/velocity", fr.velocity, {n, 3});
     if (p.rotations) {
       std::vector<double> w(3 * n);
       for (std::size_t i = 0; i < n; ++i) { w[3 * i] = p.wx[i]; w[3 * i + 1] = p.wy[i]; w[3 * i + 2] = p.wz[i]; }
       f.write("/particles/angular_velocity", w, {n, 3});
     }
-    const auto contacts = s.contacts();
-    const std::size_t m = contacts.size();
-    std::vector<std::int64_t> pair(2 * m);
-    std::vector<double> force(3 * m), branch(3 * m);
-    for (std::size_t c = 0; c < m; ++c) {
-      const auto& k = contacts[c];
-      pair[2 * c] = k.id_i; pair[2 * c + 1] = k.id_j;
-      force[3 * c] = k.fx; force[3 * c + 1] = k.fy; force[3 * c + 2] = k.fz;
-      branch[3 * c] = k.bx; branch[3 * c + 1] = k.by; branch[3 * c + 2] = k.bz;
-    }
-    f.write("/contacts/pair", pair, {m, 2});
-    f.write("/contacts/force", force, {m, 3});
-    f.write("/contacts/branch", branch, {m, 3});
+    f.write("/contacts/pair", fr.pair, {m, 2});
+    f.write("/contacts/force", fr.force, {m, 3});
+    f.write("/contacts/branch", fr.branch, {m, 3});
   }
   commit(tmp, path);
 }

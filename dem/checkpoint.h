@@ -6,6 +6,7 @@
 #include <random>
 #include <string>
 
+#include "dem/averaging.h"
 #include "dem/system.h"
 
 namespace shearband::dem {
@@ -17,11 +18,20 @@ struct RunClock {
   double settle_time = 0;  // simulated time spent settling
 };
 
+// averaging: the fields accumulated so far while the DEM runs (stored in the same
+// file, so the particles and the averages always belong to the same step).
 void write_checkpoint(const std::string& path, const System& system, const RunClock& clock,
-                      const std::mt19937_64& rng, const std::string& scene_text);
+                      const std::mt19937_64& rng, const std::string& scene_text,
+                      const Averager* averaging = nullptr);
 // Restores into a System constructed from the same scene; throws InputError when
 // the file does not belong to this scene (particle count, time step, friction).
-void read_checkpoint(const std::string& path, System& system, RunClock& clock, std::mt19937_64& rng);
+// With `averaging`, restores the accumulated fields too (if the file has them).
+void read_checkpoint(const std::string& path, System& system, RunClock& clock, std::mt19937_64& rng,
+                     Averager* averaging = nullptr);
+
+// The system's current configuration as the averaging takes it (real particles,
+// every contact with its force and branch vector).
+Frame capture_frame(const System& system);
 
 // Positions, velocities, radii, ids, motion kinds and every contact with its
 // force and branch vector, at the system's current time.

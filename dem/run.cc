@@ -7,10 +7,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <random>
 
 #include "common/contact_law.h"
 #include "common/errors.h"
+#include "common/fields_file.h"
+#include "dem/averaging.h"
 #include "dem/checkpoint.h"
 #include "dem/preparation.h"
 #include "dem/system.h"
@@ -83,15 +86,17 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
   System sys(scene, Geometry::from_scene(scene));
   std::mt19937_64 rng(scene.dem.seed);
   RunClock clock;
+  std::unique_ptr<Averager> averager;
+  if (scene.averaging.enabled) averager = std::make_unique<Averager>(scene);
   if (options.resume) {
     if (!fs::exists(checkpoint)) throw InputError(checkpoint, "", "--resume: no checkpoint to resume from");
-    read_checkpoint(checkpoint, sys, clock, rng);
+    read_checkpoint(checkpoint, sys, clock, rng, averager.get());
   } else {
     populate(sys, scene, rng);
     sys.initialise();
     if (!scene.particles.initial_file.empty() || scene.dem.gravity == 0) clock.phase = Phase::shearing;
     if (clock.phase == Phase::shearing) sys.start_shearing();
-    write_checkpoint(checkpoint, sys, clock, rng, scene.text);
+    write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get());
   }
   auto& p = sys.particles;
   if (!options.quiet)
@@ -129,7 +134,7 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
                        std::to_string(ke) + " J, target " + std::to_string(threshold) + " J)");
       check(sys.advance(chunk), checkpoint);
       steps_done += chunk;
-      if (every > 0 && sys.step % every < chunk) write_checkpoint(checkpoint, sys, clock, rng, scene.text);
+      if (every > 0 && sys.step % every < chunk) write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get());
       progress.report("settling", sys, sys.time(), -t_fall, ke / threshold, "E_kin/target");
     }
     clock.settle_time = sys.time();
@@ -137,7 +142,7 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
     sys.speed_limit = 0;
     sys.start_shearing();
     progress.reset(sys.step);
-    write_checkpoint(checkpoint, sys, clock, rng, scene.text);
+    write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get());
     if (!options.quiet)
       std::fprintf(stderr, "[dem] settled after %.3g s; shearing with Omega = %.4g rad/s\n", clock.settle_time,
                    sys.geometry.omega);
@@ -149,6 +154,8 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
   const long long every_snapshot = steps_for(scene.dem.snapshot_interval, sys.dt);
   const long long every_vtu = steps_for(scene.dem.vtu_interval, sys.dt);
   const long long every_report = std::max(1LL, steps_for(0.01, sys.dt));
+  const long long every_sample = averager ? steps_for(scene.averaging.sample_interval, sys.dt) : 0;
+  double averaging_seconds = 0;
   VtuSeries vtu(dir + "/vtu");
   if (every_snapshot > 0) fs::create_directories(dir + "/snapshots");
   auto next_multiple = [](long long step, long long every) {
@@ -157,7 +164,7 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
   while (sys.step < end_step) {
     const long long target = std::min<long long>({end_step, next_multiple(sys.step, every_checkpoint),
                                  next_multiple(sys.step, every_snapshot), next_multiple(sys.step, every_vtu),
-                                 next_multiple(sys.step, every_report)});
+                                 next_multiple(sys.step, every_report), next_multiple(sys.step, every_sample)});
     const long long n = target - sys.step;
     check(sys.advance(n), checkpoint);
     steps_done += n;
@@ -166,13 +173,18 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
       std::snprintf(name, sizeof name, "/snapshots/snapshot_%06lld.h5", sys.step / every_snapshot);
       write_snapshot(dir + name, sys, scene.text);
     }
+    if (every_sample > 0 && sys.step % every_sample == 0 && sys.time() >= scene.averaging.start_time - 0.5 * sys.dt) {
+      const auto t0 = std::chrono::steady_clock::now();
+      add_frame(*averager, capture_frame(sys), dir);
+      averaging_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
     if (every_vtu > 0 && sys.step % every_vtu == 0) vtu.write(sys, sys.step / every_vtu, scene.dem.vtu_interval);
     if (every_checkpoint > 0 && sys.step % every_checkpoint == 0 && sys.step < end_step)
-      write_checkpoint(checkpoint, sys, clock, rng, scene.text);
+      write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get());
     progress.report("shear", sys, sys.time(), scene.dem.end_time, double(sys.list.builds), "list builds");
   }
   clock.phase = Phase::done;
-  write_checkpoint(checkpoint, sys, clock, rng, scene.text);
+  write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get());
 
   RunSummary summary;
   summary.simulated_time = sys.time();
@@ -185,6 +197,17 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
   if (!options.quiet)
     std::fprintf(stderr, "[dem] done: t = %.4g s, %lld steps in %.3g s, %.3g particle-steps/s\n",
                  summary.simulated_time, steps_done, summary.wall_seconds, summary.particle_steps_per_second);
+  if (averager && averager->samples() > 0) {
+    summary.averaging_samples = averager->samples();
+    summary.averaging_seconds = averaging_seconds;
+    summary.fields_file = dir + "/fields.h5";
+    write_fields(summary.fields_file, averager->finish());
+    if (!options.quiet)
+      std::fprintf(stderr, "[dem] averaged %zu samples in %zu blocks (%.3g s of wall time, %.2g %% of the run) -> %s\n",
+                   averager->samples(), averager->blocks(), averaging_seconds,
+                   summary.wall_seconds > 0 ? 100 * averaging_seconds / summary.wall_seconds : 0.0,
+                   summary.fields_file.c_str());
+  }
   return summary;
 }
 

@@ -2,10 +2,12 @@
 // reproducible and (up to round-off) independent of the thread count.
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <fstream>
 #include <random>
 #include <sstream>
 
+#include "common/fields_file.h"
 #include "common/hdf5_file.h"
 #include "dem/averaging.h"
 #include "dem/preparation.h"
@@ -92,8 +94,28 @@ Scene run_scene() {
   Scene s = small_cell(250, 0.01);
   s.dem.end_time = 0.02;
   s.dem.checkpoint_interval = 0.01;
+  s.averaging.sample_interval = 0.004;  // online fields: 5 samples in 3 blocks
+  s.averaging.block_interval = 0.008;
   s.text = "test scene";
   return s;
+}
+
+// Every field of two fields files, value by value (NaN equals NaN); returns the count.
+std::size_t expect_same_fields(const FieldsData& a, const FieldsData& b) {
+  std::size_t values = 0;
+  REQUIRE(a.fields.size() == b.fields.size());
+  for (const auto& [name, va] : a.fields) {
+    REQUIRE(b.fields.count(name) == 1);
+    const auto& vb = b.fields.at(name);
+    REQUIRE(va.size() == vb.size());
+    for (std::size_t k = 0; k < va.size(); ++k) {
+      if (std::isnan(va[k]) && std::isnan(vb[k])) continue;
+      INFO(name << "[" << k << "]");
+      REQUIRE(va[k] == vb[k]);
+      ++values;
+    }
+  }
+  return values;
 }
 
 }  // namespace
@@ -120,6 +142,12 @@ TEST_CASE("resume: N steps in one go equal N/2, checkpoint, resume, N/2, bitwise
   CHECK(a.back() == Approx(0.02).margin(1e-5));
   CHECK(a != half);  // the second half did move the particles
   CHECK(a == b);     // bitwise
+  // The online fields: the samples before the checkpoint travelled in it.
+  const FieldsData fa = read_fields(once + "/fields.h5"), fb = read_fields(twice + "/fields.h5");
+  CHECK(fa.numbers.at("samples") == 5);
+  CHECK(fb.numbers.at("samples") == 5);
+  CHECK(fa.numbers.at("blocks") == 3);
+  CHECK(expect_same_fields(fa, fb) > 1000);
 }
 
 TEST_CASE("same seed and threads: bitwise identical; 1 and 2 threads agree to round-off", "[dem][threads]") {
@@ -235,11 +263,18 @@ TEST_CASE("a settled packing at rest: sigma_zz(z) against the weight of the mate
   scene.dem.snapshot_interval = 0.02;
   scene.dem.checkpoint_interval = 0;
   scene.text = "test scene";
+  scene.averaging.sample_interval = 0.02;  // online samples at the snapshot steps,
+  scene.averaging.block_interval = 0;     // each its own block
   dem::RunOptions options;
   options.quiet = true;
   options.output_directory = test::temp_dir("lithostatic");
-  dem::run(scene, options);
+  const auto summary = dem::run(scene, options);
   const FieldsData f = dem::average_snapshots(scene, options.output_directory);
+  // Online (accumulated while the DEM ran) and offline (from the snapshots) agree exactly.
+  REQUIRE(summary.averaging_samples == 2);
+  CHECK(expect_same_fields(f, read_fields(summary.fields_file)) > 1000);
+  CHECK(f.fields.count("fabric_zz") == 1);
+  CHECK(f.fields.count("coordination") == 1);
   const double dz = f.z[1] - f.z[0];
   double worst = 0, sum = 0, sum2 = 0;
   int bins = 0;
@@ -266,4 +301,43 @@ TEST_CASE("a settled packing at rest: sigma_zz(z) against the weight of the mate
   // particles of a static packing, whose force chains scatter by ~1/sqrt(20) ~ 0.2.
   CHECK(std::abs(sum / bins) < 0.05);
   CHECK(rms < 0.3);
+
+  // Gaussian coarse graining of the same snapshots: the fields should barely depend
+  // on the width for d/4 <= w <= d (the plateau). Compared at interior points (two
+  // diameters from the walls, below the rough surface) with w = d as the reference.
+  Scene cg = scene;
+  cg.averaging.kernel = AveragingKernel::gaussian;
+  cg.averaging.dr = cg.averaging.dz = 1e-3;
+  const double d = 2 * scene.particles.mean_radius;
+  std::vector<FieldsData> by_width;
+  for (double w : {d / 4, d / 2, d}) {
+    cg.averaging.width = w;
+    by_width.push_back(dem::average_snapshots(cg, options.output_directory));
+  }
+  const FieldsData& ref = by_width.back();
+  for (int k = 0; k < 2; ++k) {
+    for (const char* name : {"density", "pressure"}) {
+      double sum_ref = 0, sum = 0, sum_dev2 = 0, sum_ref2 = 0;
+      int points = 0;
+      for (std::size_t iz = 0; iz < ref.n_z(); ++iz)
+        for (std::size_t ir = 0; ir < ref.n_r(); ++ir) {
+          if (ref.r[ir] < scene.geometry.inner_radius + 2 * d || ref.r[ir] > scene.geometry.outer_radius - 2 * d ||
+              ref.z[iz] < 2 * d || ref.z[iz] > 0.6 * scene.geometry.fill_height)
+            continue;
+          const double a = by_width[k].at(name, iz, ir), b = ref.at(name, iz, ir);
+          sum += a; sum_ref += b; sum_dev2 += (a - b) * (a - b); sum_ref2 += b * b;
+          ++points;
+        }
+      REQUIRE(points > 100);
+      const double mean_change = sum / sum_ref - 1, rms_change = std::sqrt(sum_dev2 / sum_ref2);
+      INFO("w = d/" << (k == 0 ? 4 : 2) << " against w = d, " << name << " at " << points
+                    << " interior points: mean " << mean_change << ", rms " << rms_change);
+      // Measured (2,000 particles, 15 degree sector): the means move by 0.3-4 %; point by
+      // point w = d/2 differs from w = d by 5 % (density) and 8 % (pressure) rms, w = d/4
+      // by 26 % and 20 %: a torus of cross-section (d/4)^2 holds a few particles of one
+      // static packing, so its values still show the particle structure.
+      CHECK(std::abs(mean_change) < 0.06);
+      CHECK(rms_change < (k == 0 ? 0.35 : 0.12));
+    }
+  }
 }
