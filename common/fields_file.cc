@@ -55,6 +55,10 @@ void write_fields(const std::string& path, const FieldsData& d) {
       f.write("/band/W_stderr", d.band_W_stderr);
       f.write("/band/residual", d.band_residual);
     }
+    if (!d.window_time.empty()) {
+      f.write("/windows/time", d.window_time);
+      for (const auto& [name, v] : d.windows) f.write("/windows/" + name, v, {d.window_time.size(), d.z.size(), d.r.size()});
+    }
     f.write_attribute("R_i", d.R_i);
     f.write_attribute("R_s", d.R_s);
     f.write_attribute("R_o", d.R_o);
@@ -97,6 +101,15 @@ FieldsData read_fields(const std::string& path) {
       throw InputError(path, "", "/fields/" + name + " is not n_z x n_r = " + std::to_string(d.z.size()) + " x " +
                                      std::to_string(d.r.size()));
     d.fields[name] = f.read_double("/fields/" + name);
+  }
+  if (f.exists("/windows/time")) {
+    d.window_time = f.read_double("/windows/time");
+    for (const auto& name : f.members("/windows")) {
+      if (name == "time") continue;
+      if (f.dims("/windows/" + name) != std::vector<std::uint64_t>{d.window_time.size(), d.z.size(), d.r.size()})
+        throw InputError(path, "", "/windows/" + name + " is not n_windows x n_z x n_r");
+      d.windows[name] = f.read_double("/windows/" + name);
+    }
   }
   if (f.exists("/band/z")) {
     d.band_z = f.read_double("/band/z");

@@ -2,6 +2,8 @@
 //   /grid/r (n_r), /grid/z (n_z)        bin or sample centres [m]
 //   /fields/NAME  n_z x n_r             NaN where there is no data; NAME_stderr where known
 //   /band/{z,R_c,W,R_c_stderr,W_stderr,residual}   the erf fit per height (NaN: no band)
+//   /windows/time (n_w), /windows/NAME (n_w x n_z x n_r)   optional: fields of successive
+//                                       time windows after the shear starts (start-up transient)
 //   root attributes R_i R_s R_o H Omega d_mean rho_p geometry coordinates source scene
 #pragma once
 
@@ -18,6 +20,8 @@ struct FieldsData {
   double R_i = 0, R_s = 0, R_o = 0, H = 0, Omega = 0, d_mean = 0, rho_p = 0;
   std::string geometry, coordinates, source, scene;
   std::map<std::string, double> numbers;  // further root attributes (e.g. snapshots, t_start)
+  std::vector<double> window_time;        // centre of each time window [s since the shear started]
+  std::map<std::string, std::vector<double>> windows;  // index (iw * n_z + iz) * n_r + ir
 
   std::size_t n_r() const { return r.size(); }
   std::size_t n_z() const { return z.size(); }

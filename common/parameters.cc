@@ -456,6 +456,10 @@ std::vector<Param> make_table() {
                    "Samples within this much simulated time form one block; standard errors are "
                    "the spread of the block means, so make it longer than the correlation time "
                    "(0 = every sample its own block) [s]"));
+  t.push_back(real("averaging/window interval", S(averaging.window_interval), non_negative(),
+                   "When > 0, shearband dem also writes the fields of successive time windows of "
+                   "this length from the start of the shear (the start-up transient that "
+                   "calibrates the evolution law) to /windows in fields.h5; 0 = none [s]"));
   // ---- continuum
   t.push_back(integer("continuum/degree", S(continuum.degree), 1, 8,
                       "Polynomial degree of the finite elements [-]"));

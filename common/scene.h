@@ -70,6 +70,7 @@ struct AveragingConfig {
   double dr = 0.0025, dz = 0.0028, width = 1.1e-3;
   double sample_interval = 0.02;  // s between samples taken while the DEM runs
   double block_interval = 0.25;   // s of samples per block (standard errors from block means)
+  double window_interval = 0.0;   // s; > 0: also fields per time window from the shear start
 };
 
 struct ContinuumConfig {

@@ -58,9 +58,11 @@ double Averager::cell_volume(std::size_t ir) const {
   return 0.5 * sector_ * (b * b - a * a) * dz_;
 }
 
-std::size_t Averager::samples() const {
+std::size_t Averager::samples() const { return samples(0, blocks_.size()); }
+
+std::size_t Averager::samples(std::size_t first, std::size_t last) const {
   std::size_t n = 0;
-  for (const auto& b : blocks_) n += b.samples;
+  for (std::size_t k = first; k < last; ++k) n += blocks_[k].samples;
   return n;
 }
 
@@ -175,14 +177,16 @@ void Averager::add(const ParticleSample& s, const std::vector<ContactSegment>& c
       });
     }
   }
-  // A new block when the current one has lasted averaging/block interval (to 1 %:
-  // sample times fall on whole time steps, not exactly on multiples of the interval).
+  // Blocks are fixed intervals of averaging/block interval from averaging/start
+  // time; a sample within 1 % of an interval's end belongs to the next one (sample
+  // times fall on whole time steps, not exactly on multiples of the interval).
   const double block = scene_.averaging.block_interval;
-  if (blocks_.empty() || time >= blocks_.back().start_time + 0.99 * block || block <= 0) {
-    blocks_.push_back({time, 0, std::vector<double>(acc.size(), 0.0)});
-  }
+  const long index = block > 0 ? long(std::floor((time - scene_.averaging.start_time) / block + 0.01))
+                               : (blocks_.empty() ? 0 : blocks_.back().index + 1);
+  if (blocks_.empty() || index > blocks_.back().index) blocks_.push_back({index, 0.0, 0, std::vector<double>(acc.size(), 0.0)});
   auto& current = blocks_.back();
   for (std::size_t k = 0; k < acc.size(); ++k) current.sums[k] += acc[k];
+  current.time_sum += time;
   ++current.samples;
 }
 
@@ -198,8 +202,29 @@ double standard_error(const std::vector<double>& values) {
 }
 }  // namespace
 
-FieldsData Averager::finish() const {
-  const std::size_t n = samples();
+FieldsData Averager::finish() const { return finish_blocks(0, blocks_.size(), true); }
+
+void Averager::add_windows(FieldsData& d) const {
+  static const char* names[] = {"density", "omega_over_Omega", "strain_rate", "pressure", "shear_stress",
+                                "deviator", "anisotropy", "mu", "samples"};
+  d.window_time.clear();
+  d.windows.clear();
+  for (std::size_t k = 0; k < blocks_.size(); ++k) {
+    const FieldsData w = finish_blocks(k, k + 1, false);
+    d.window_time.push_back(blocks_[k].time_sum / blocks_[k].samples);  // the mean time of its samples
+    for (const char* name : names) {
+      const auto it = w.fields.find(name);
+      if (it == w.fields.end()) continue;
+      auto& v = d.windows[name];
+      v.insert(v.end(), it->second.begin(), it->second.end());
+    }
+  }
+  d.numbers["window_interval"] = scene_.averaging.block_interval;
+}
+
+FieldsData Averager::finish_blocks(std::size_t first, std::size_t last, bool fit) const {
+  const std::size_t n = samples(first, last);
+  const std::vector<Block> used(blocks_.begin() + first, blocks_.begin() + last);  // copies: fine for the sizes here
   if (n == 0) throw InputError("", "averaging/start time", "no sample at or after the start time");
   const std::size_t nr = r_.size(), nz = z_.size();
   FieldsData d;
@@ -218,7 +243,7 @@ FieldsData Averager::finish() const {
   d.source = std::string("shearband dem averaging (") + (gaussian_ ? "gaussian" : "bins") + ")";
   d.scene = scene_.text;
   d.numbers["samples"] = double(n);
-  d.numbers["blocks"] = double(blocks_.size());
+  d.numbers["blocks"] = double(used.size());
   d.numbers["averaging_start_time"] = scene_.averaging.start_time;
   if (gaussian_) d.numbers["kernel_width"] = width_;
 
@@ -235,7 +260,7 @@ FieldsData Averager::finish() const {
     for (std::size_t ir = 0; ir < nr; ++ir) {
       const std::size_t b = iz * nr + ir;
       double tot[quantities] = {};
-      for (const auto& blk : blocks_)
+      for (const auto& blk : used)
         for (int q = 0; q < quantities; ++q) tot[q] += blk.sums[quantities * b + q];
       d.fields["samples"][b] = tot[count];
       d.fields["volume_fraction"][b] = tot[volume] / n;
@@ -251,7 +276,7 @@ FieldsData Averager::finish() const {
       }
       // Standard errors from the block means.
       block_rho.clear(); block_v.clear(); block_w.clear();
-      for (const auto& blk : blocks_) {
+      for (const auto& blk : used) {
         const double* a = &blk.sums[quantities * b];
         block_rho.push_back(a[mass] / blk.samples);
         if (!(a[mass] > 0)) continue;
@@ -291,25 +316,27 @@ FieldsData Averager::finish() const {
       d.fields["strain_rate"][b] = rate;
       d.fields["theta"][b] = rate > 0 ? std::acos(std::clamp(d1 / rate, -1.0, 1.0)) : NAN;
     }
-  if (stress_) add_stress_fields(d);
+  if (stress_) add_stress_fields(d, used);
   if (coordination_) {
     auto& z_field = d.add("coordination");
     for (std::size_t b = 0; b < nr * nz; ++b) {
       double contacts_sum = 0, particles = 0;
-      for (const auto& blk : blocks_) {
+      for (const auto& blk : used) {
         contacts_sum += blk.sums[quantities * b + bonds];
         particles += blk.sums[quantities * b + count];
       }
       if (particles > 0) z_field[b] = contacts_sum / particles;
     }
   }
-  if (fabric_) add_fabric_fields(d);
-  if (!box_) d.fit_bands();
+  if (fabric_) add_fabric_fields(d, used);
+  if (!box_ && fit) d.fit_bands();
   return d;
 }
 
-void Averager::add_fabric_fields(FieldsData& d) const {
-  const std::size_t nb = r_.size() * z_.size(), n = samples();
+void Averager::add_fabric_fields(FieldsData& d, const std::vector<Block>& used) const {
+  const std::size_t nb = r_.size() * z_.size();
+  std::size_t n = 0;
+  for (const auto& blk : used) n += blk.samples;
   const std::string names[6] = {box_ ? "fabric_xx" : "fabric_rr", box_ ? "fabric_xy" : "fabric_rphi",
                                 box_ ? "fabric_xz" : "fabric_rz", box_ ? "fabric_yy" : "fabric_phiphi",
                                 box_ ? "fabric_yz" : "fabric_phiz", "fabric_zz"};
@@ -318,7 +345,7 @@ void Averager::add_fabric_fields(FieldsData& d) const {
   for (std::size_t b = 0; b < nb; ++b) {
     if (!(d.fields["samples"][b] > 0)) continue;
     double F[6] = {};
-    for (const auto& blk : blocks_)
+    for (const auto& blk : used)
       for (int c = 0; c < 6; ++c) F[c] += blk.sums[quantities * b + fab + c] / n;
     for (int c = 0; c < 6; ++c) d.fields[names[c]][b] = F[c];
     // Deviatoric fabric relative to its trace: sqrt(3/2 F':F') / tr F.
@@ -345,8 +372,10 @@ StressMeasures measures(const double* s) {
 }
 }  // namespace
 
-void Averager::add_stress_fields(FieldsData& d) const {
-  const std::size_t nr = r_.size(), nz = z_.size(), n = samples();
+void Averager::add_stress_fields(FieldsData& d, const std::vector<Block>& used) const {
+  const std::size_t nr = r_.size(), nz = z_.size();
+  std::size_t n = 0;
+  for (const auto& blk : used) n += blk.samples;
   const std::string axis[3] = {box_ ? "x" : "r", box_ ? "y" : "phi", "z"};
   std::string names[6];
   for (int c = 0; c < 6; ++c) names[c] = "sigma_" + axis[tensor_a[c]] + axis[tensor_b[c]];
@@ -367,7 +396,7 @@ void Averager::add_stress_fields(FieldsData& d) const {
       if (!(d.fields["samples"][b] > 0)) continue;
       double sigma[6] = {};
       block_p.clear(); block_a.clear(); block_mu.clear();
-      for (const auto& blk : blocks_) {
+      for (const auto& blk : used) {
         const double* a = &blk.sums[quantities * b];
         double s_block[6];
         for (int c = 0; c < 6; ++c) {
@@ -432,14 +461,16 @@ void Averager::add_stress_fields(FieldsData& d) const {
 void Averager::save(Hdf5File& f, const std::string& group) const {
   std::vector<double> meta = {double(r_.size()), double(z_.size()), double(quantities), double(blocks_.size()),
                               double(coordination_), double(stress_), double(fabric_)};
-  std::vector<double> starts, counts, sums;
+  std::vector<double> starts, times, counts, sums;
   for (const auto& b : blocks_) {
-    starts.push_back(b.start_time);
+    starts.push_back(double(b.index));
+    times.push_back(b.time_sum);
     counts.push_back(double(b.samples));
     sums.insert(sums.end(), b.sums.begin(), b.sums.end());
   }
   f.write(group + "/meta", meta);
-  f.write(group + "/block_start_time", starts);
+  f.write(group + "/block_index", starts);
+  f.write(group + "/block_time_sum", times);
   f.write(group + "/block_samples", counts);
   f.write(group + "/sums", sums);
 }
@@ -450,14 +481,17 @@ void Averager::load(const Hdf5File& f, const std::string& group) {
       int(meta[2]) != quantities)
     throw InputError(f.path(), "averaging", "the stored averaging state was made with another grid; "
                                             "start a new run (without --resume)");
-  const auto starts = f.read_double(group + "/block_start_time"), counts = f.read_double(group + "/block_samples");
+  const auto starts = f.read_double(group + "/block_index"), counts = f.read_double(group + "/block_samples");
+  const auto times = f.read_double(group + "/block_time_sum");
   const auto sums = f.read_double(group + "/sums");
   const std::size_t per = quantities * r_.size() * z_.size();
-  if (starts.size() != std::size_t(meta[3]) || counts.size() != starts.size() || sums.size() != per * starts.size())
+  if (starts.size() != std::size_t(meta[3]) || counts.size() != starts.size() || times.size() != starts.size() ||
+      sums.size() != per * starts.size())
     throw InputError(f.path(), "averaging", "the stored averaging state is inconsistent (truncated file?)");
   blocks_.clear();
   for (std::size_t k = 0; k < starts.size(); ++k)
-    blocks_.push_back({starts[k], std::size_t(counts[k]), std::vector<double>(sums.begin() + k * per, sums.begin() + (k + 1) * per)});
+    blocks_.push_back({long(starts[k]), times[k], std::size_t(counts[k]),
+                       std::vector<double>(sums.begin() + k * per, sums.begin() + (k + 1) * per)});
   coordination_ = meta[4] != 0;
   stress_ = meta[5] != 0;
   fabric_ = meta[6] != 0;

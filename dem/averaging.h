@@ -60,6 +60,9 @@ class Averager {
   std::size_t samples() const;
   std::size_t blocks() const { return blocks_.size(); }
   FieldsData finish() const;
+  // Every block on its own as a time window (DESIGN.md: the start-up transient for
+  // the evolution law): adds /windows/time and /windows/NAME to `d`.
+  void add_windows(FieldsData& d) const;
 
   const std::vector<double>& r_centres() const { return r_; }  // x for the box
   const std::vector<double>& z_centres() const { return z_; }
@@ -71,14 +74,17 @@ class Averager {
 
  private:
   struct Block {
-    double start_time = 0;
+    long index = 0;         // covers [t0 + index B, t0 + (index + 1) B), t0 = averaging/start time
+    double time_sum = 0;    // of its samples' times
     std::size_t samples = 0;
     std::vector<double> sums;
   };
   template <class Visit>
   void deposit(double c1, double c2, Visit&& visit) const;
-  void add_stress_fields(FieldsData& d) const;
-  void add_fabric_fields(FieldsData& d) const;
+  FieldsData finish_blocks(std::size_t first, std::size_t last, bool fit) const;  // blocks [first, last)
+  std::size_t samples(std::size_t first, std::size_t last) const;
+  void add_stress_fields(FieldsData& d, const std::vector<Block>& blocks) const;
+  void add_fabric_fields(FieldsData& d, const std::vector<Block>& blocks) const;
 
   const Scene& scene_;
   bool box_, gaussian_;

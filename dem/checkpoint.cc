@@ -31,7 +31,8 @@ void commit(const std::string& tmp, const std::string& path) {
 }  // namespace
 
 void write_checkpoint(const std::string& path, const System& s, const RunClock& clock,
-                      const std::mt19937_64& rng, const std::string& scene_text, const Averager* averaging) {
+                      const std::mt19937_64& rng, const std::string& scene_text, const Averager* averaging,
+                      const Averager* windows) {
   const std::string tmp = path + ".tmp";
   {
     Hdf5File f(tmp, Hdf5File::Mode::truncate);
@@ -77,12 +78,13 @@ void write_checkpoint(const std::string& path, const System& s, const RunClock& 
     f.write("/list/y_built", s.list.y_built);
     f.write("/list/z_built", s.list.z_built);
     if (averaging) averaging->save(f, "/averaging");
+    if (windows) windows->save(f, "/averaging_windows");
   }
   commit(tmp, path);
 }
 
 void read_checkpoint(const std::string& path, System& s, RunClock& clock, std::mt19937_64& rng,
-                     Averager* averaging) {
+                     Averager* averaging, Averager* windows) {
   Hdf5File f(path, Hdf5File::Mode::read);
   if (f.read_attribute_int64("format") != checkpoint_format)
     throw InputError(path, "", "checkpoint format " + std::to_string(f.read_attribute_int64("format")) +
@@ -137,6 +139,7 @@ void read_checkpoint(const std::string& path, System& s, RunClock& clock, std::m
     throw InputError(path, "", "neighbour list does not match the particle count");
   s.attach_restored_list();
   if (averaging && f.exists("/averaging/meta")) averaging->load(f, "/averaging");
+  if (windows && f.exists("/averaging_windows/meta")) windows->load(f, "/averaging_windows");
 }
 
 Frame capture_frame(const System& s) {

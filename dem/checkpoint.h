@@ -22,12 +22,12 @@ struct RunClock {
 // file, so the particles and the averages always belong to the same step).
 void write_checkpoint(const std::string& path, const System& system, const RunClock& clock,
                       const std::mt19937_64& rng, const std::string& scene_text,
-                      const Averager* averaging = nullptr);
+                      const Averager* averaging = nullptr, const Averager* windows = nullptr);
 // Restores into a System constructed from the same scene; throws InputError when
 // the file does not belong to this scene (particle count, time step, friction).
 // With `averaging`, restores the accumulated fields too (if the file has them).
 void read_checkpoint(const std::string& path, System& system, RunClock& clock, std::mt19937_64& rng,
-                     Averager* averaging = nullptr);
+                     Averager* averaging = nullptr, Averager* windows = nullptr);
 
 // The system's current configuration as the averaging takes it (real particles,
 // every contact with its force and branch vector).

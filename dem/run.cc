@@ -86,17 +86,23 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
   System sys(scene, Geometry::from_scene(scene));
   std::mt19937_64 rng(scene.dem.seed);
   RunClock clock;
-  std::unique_ptr<Averager> averager;
+  // Online averaging: the fields from averaging/start time, and (window interval > 0)
+  // one block per window from the shear start.
+  std::unique_ptr<Averager> averager, windows;
+  Scene window_scene = scene;
+  window_scene.averaging.start_time = 0;
+  window_scene.averaging.block_interval = scene.averaging.window_interval;
   if (scene.averaging.enabled) averager = std::make_unique<Averager>(scene);
+  if (scene.averaging.enabled && scene.averaging.window_interval > 0) windows = std::make_unique<Averager>(window_scene);
   if (options.resume) {
     if (!fs::exists(checkpoint)) throw InputError(checkpoint, "", "--resume: no checkpoint to resume from");
-    read_checkpoint(checkpoint, sys, clock, rng, averager.get());
+    read_checkpoint(checkpoint, sys, clock, rng, averager.get(), windows.get());
   } else {
     populate(sys, scene, rng);
     sys.initialise();
     if (!scene.particles.initial_file.empty() || scene.dem.gravity == 0) clock.phase = Phase::shearing;
     if (clock.phase == Phase::shearing) sys.start_shearing();
-    write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get());
+    write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get(), windows.get());
   }
   auto& p = sys.particles;
   if (!options.quiet)
@@ -134,7 +140,7 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
                        std::to_string(ke) + " J, target " + std::to_string(threshold) + " J)");
       check(sys.advance(chunk), checkpoint);
       steps_done += chunk;
-      if (every > 0 && sys.step % every < chunk) write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get());
+      if (every > 0 && sys.step % every < chunk) write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get(), windows.get());
       progress.report("settling", sys, sys.time(), -t_fall, ke / threshold, "E_kin/target");
     }
     clock.settle_time = sys.time();
@@ -142,7 +148,7 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
     sys.speed_limit = 0;
     sys.start_shearing();
     progress.reset(sys.step);
-    write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get());
+    write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get(), windows.get());
     if (!options.quiet)
       std::fprintf(stderr, "[dem] settled after %.3g s; shearing with Omega = %.4g rad/s\n", clock.settle_time,
                    sys.geometry.omega);
@@ -173,18 +179,22 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
       std::snprintf(name, sizeof name, "/snapshots/snapshot_%06lld.h5", sys.step / every_snapshot);
       write_snapshot(dir + name, sys, scene.text);
     }
-    if (every_sample > 0 && sys.step % every_sample == 0 && sys.time() >= scene.averaging.start_time - 0.5 * sys.dt) {
+    const bool sample_now = every_sample > 0 && sys.step % every_sample == 0;
+    const bool for_fields = sample_now && sys.time() >= scene.averaging.start_time - 0.5 * sys.dt;
+    if (for_fields || (sample_now && windows)) {
       const auto t0 = std::chrono::steady_clock::now();
-      add_frame(*averager, capture_frame(sys), dir);
+      const Frame frame = capture_frame(sys);
+      if (for_fields) add_frame(*averager, frame, dir);
+      if (windows) add_frame(*windows, frame, dir);
       averaging_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
     if (every_vtu > 0 && sys.step % every_vtu == 0) vtu.write(sys, sys.step / every_vtu, scene.dem.vtu_interval);
     if (every_checkpoint > 0 && sys.step % every_checkpoint == 0 && sys.step < end_step)
-      write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get());
+      write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get(), windows.get());
     progress.report("shear", sys, sys.time(), scene.dem.end_time, double(sys.list.builds), "list builds");
   }
   clock.phase = Phase::done;
-  write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get());
+  write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get(), windows.get());
 
   RunSummary summary;
   summary.simulated_time = sys.time();
@@ -201,7 +211,9 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
     summary.averaging_samples = averager->samples();
     summary.averaging_seconds = averaging_seconds;
     summary.fields_file = dir + "/fields.h5";
-    write_fields(summary.fields_file, averager->finish());
+    FieldsData fields = averager->finish();
+    if (windows) windows->add_windows(fields);
+    write_fields(summary.fields_file, fields);
     if (!options.quiet)
       std::fprintf(stderr, "[dem] averaged %zu samples in %zu blocks (%.3g s of wall time, %.2g %% of the run) -> %s\n",
                    averager->samples(), averager->blocks(), averaging_seconds,

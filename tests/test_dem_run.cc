@@ -96,6 +96,7 @@ Scene run_scene() {
   s.dem.checkpoint_interval = 0.01;
   s.averaging.sample_interval = 0.004;  // online fields: 5 samples in 3 blocks
   s.averaging.block_interval = 0.008;
+  s.averaging.window_interval = 0.01;  // and time windows from the shear start
   s.text = "test scene";
   return s;
 }
@@ -148,6 +149,17 @@ TEST_CASE("resume: N steps in one go equal N/2, checkpoint, resume, N/2, bitwise
   CHECK(fb.numbers.at("samples") == 5);
   CHECK(fa.numbers.at("blocks") == 3);
   CHECK(expect_same_fields(fa, fb) > 1000);
+  // Windows [0, 0.01), [0.01, 0.02), [0.02, ...): samples at 0.004 0.008 | 0.012 0.016 | 0.020.
+  REQUIRE(fa.window_time.size() == 3);
+  CHECK(fa.window_time[0] == Approx(0.006).margin(1e-4));
+  CHECK(fa.window_time[1] == Approx(0.014).margin(1e-4));
+  CHECK(fa.window_time[2] == Approx(0.020).margin(1e-4));
+  CHECK(fa.window_time == fb.window_time);
+  REQUIRE(fa.windows.count("anisotropy") == 1);
+  CHECK(fa.windows.at("samples").size() == 3 * fa.n_z() * fa.n_r());
+  for (const auto& [name, v] : fa.windows)
+    for (std::size_t k = 0; k < v.size(); ++k)
+      if (!(std::isnan(v[k]) && std::isnan(fb.windows.at(name)[k]))) REQUIRE(v[k] == fb.windows.at(name)[k]);
 }
 
 TEST_CASE("same seed and threads: bitwise identical; 1 and 2 threads agree to round-off", "[dem][threads]") {
