@@ -466,6 +466,19 @@ std::vector<Param> make_table() {
   t.push_back(real("continuum/bulk density", S(continuum.bulk_density), non_negative(),
                    "Bulk density rho_b of the lithostatic pressure; 0 = from the DEM fields, "
                    "or volume fraction times particles/density [kg/m^3]"));
+  t.push_back(real("continuum/strain rate regularisation", S(continuum.regularisation), non_negative(),
+                   "Regularisation gamma_dot_eps of the strain rate, gamma_dot = sqrt((r |grad "
+                   "omega| / 2)^2 + gamma_dot_eps^2) (the rate-independent limit needs it); 0 = "
+                   "1e-3 Omega [1/s]"));
+  t.push_back(real("continuum/tolerance", S(continuum.tolerance), open_closed(0, 1e-2),
+                   "Newton converges when a full step changes omega by less than this times "
+                   "Omega [-]"));
+  t.push_back(integer("continuum/max newton iterations", S(continuum.max_newton_iterations), 1, 1000,
+                      "Newton iterations per solve before continuation (in the rate exponent "
+                      "and the regularisation) and Picard take over [-]"));
+  t.push_back(real("continuum/coarse cell size", S(continuum.coarse_cell_size), non_negative(),
+                   "Size of the coarse mesh cells before continuum/refinements; 0 = min(H, "
+                   "R_s - R_i, R_o - R_s) (R_o - R_i for couette) [m]"));
   // ---- output
   t.push_back(text("output/directory", S(output_directory),
                    "Output directory of the run; empty = runs/<scene name>/; the command "

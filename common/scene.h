@@ -76,6 +76,10 @@ struct ContinuumConfig {
   PressureModel pressure = PressureModel::lithostatic;
   double constant_pressure = 100.0;
   double bulk_density = 0.0;  // 0 = from the DEM fields or phi*rho_p
+  double regularisation = 0.0;     // strain-rate regularisation gamma_dot_eps [1/s]; 0 = 1e-3 Omega
+  double tolerance = 1e-10;        // Newton: max |delta omega| / Omega after a full step
+  int max_newton_iterations = 30;  // per Newton solve, before continuation takes over
+  double coarse_cell_size = 0.0;   // m; 0 = min(H, R_s - R_i, R_o - R_s)
 };
 
 struct Scene {

@@ -1,0 +1,106 @@
+// The continuum solver of DESIGN.md §5: the axisymmetric angular velocity omega(r, z)
+// of a ring shear cell for a law mu(gamma_dot, p). Public interface, free of deal.II
+// (the deal.II code lives in continuum/*.cc behind a pointer), so app/ and the tests
+// include it cheaply.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "calibration/laws.h"
+#include "common/fields_file.h"
+#include "common/scene.h"
+
+namespace shearband::continuum {
+
+// One Newton or Picard iteration, as reported.
+struct IterationRecord {
+  std::string stage;       // "newton", "picard", "continuation theta=..."
+  int iteration = 0;
+  double residual = 0;     // l2 norm of the residual before the step
+  double step_length = 0;  // line-search factor t
+  double update = 0;       // max |t delta omega| / Omega
+};
+
+struct SolveReport {
+  bool converged = false;
+  std::string path;  // e.g. "newton" or "newton stalled -> continuation (5 steps) -> newton"
+  int newton_iterations = 0, picard_iterations = 0, continuation_steps = 0;
+  double initial_residual = 0, final_residual = 0, final_update = 0;
+  double regularisation = 0;  // gamma_dot_eps used [1/s]
+  unsigned n_cells = 0, n_dofs = 0;
+  double wall_seconds = 0;
+  std::vector<IterationRecord> history;
+};
+
+// The geometry and boundary data the solver needs, from a Scene (or set by hand).
+// Boundary ids (also those a user mesh must carry): 0 = at rest (omega = 0),
+// 1 = rotating (omega = Omega), 2 = traction free.
+struct ProblemData {
+  GeometryType geometry = GeometryType::split_bottom;
+  BottomType bottom = BottomType::split;
+  double R_i = 0, R_s = 0, R_o = 0, H = 0;
+  double Omega = 0;                                // rad/s
+  std::function<double(double r, double z)> pressure;  // Pa, >= 0
+  std::string pressure_description;
+  int degree = 2, refinements = 3;
+  double coarse_cell_size = 0;        // m; 0 = min(H, R_s - R_i, R_o - R_s) (R_o - R_i for Couette)
+  double regularisation = 0;          // gamma_dot_eps [1/s]; 0 = 1e-3 Omega
+  double tolerance = 1e-10;           // Newton: max |delta omega| / Omega after a full step
+  int max_newton_iterations = 30;
+  int max_picard_iterations = 300;
+  bool verbose = false;
+};
+
+// From a scene: geometry, Omega = 2 pi f_o, the pressure model and the solver options.
+// Throws InputError for a scene the solver cannot take (box geometry) and
+// NotImplemented for continuum/pressure = dem.
+ProblemData problem_data(const Scene& scene);
+
+class Solver {
+ public:
+  Solver(const ProblemData& data, const law::Law& law);
+  ~Solver();
+  Solver(const Solver&) = delete;
+  Solver& operator=(const Solver&) = delete;
+
+  // Solves; throws RunError (with the path taken and the last residual) if every
+  // strategy fails.
+  const SolveReport& run();
+  const SolveReport& report() const;
+
+  // The discrete solution at (r, z) and its strain rate 1/2 r |grad omega|.
+  double omega(double r, double z) const;
+  double strain_rate(double r, double z) const;
+  // ( int (omega_h - exact)^2 dr dz )^(1/2) over the (r, z) rectangle.
+  double l2_error(const std::function<double(double r, double z)>& exact) const;
+
+  // The Newton Jacobian against central differences of the residual at the current
+  // iterate, in a random direction v (zero on Dirichlet dofs): max_i |J v - FD|_i / max_i |J v|_i.
+  double jacobian_fd_error(unsigned seed, double relative_step = 1e-6) const;
+  // The current iterate: the linear (weighted Laplace) start, or the solution after run().
+  void set_initial_guess();
+
+  // Samples omega etc. at the grid points (n_z x n_r, NaN above the fill height).
+  FieldsData sample(const std::vector<double>& r, const std::vector<double>& z) const;
+  // DIR/prediction.vtu and DIR/prediction.pvd (omega, omega/Omega, v_phi, gamma_dot, p, mu, eta).
+  void write_vtu(const std::string& directory) const;
+
+  struct Impl;  // the deal.II side (continuum/problem.h)
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+// The averaging grid of the scene (dem/averaging's bin centres: n_r = round((R_o - R_i)/dr)
+// bins across, n_z = ceil(1.3 H / dz) bins from the bottom).
+void averaging_grid(const Scene& scene, std::vector<double>& r, std::vector<double>& z);
+
+// `shearband predict`: solve, sample on the averaging grid, fit the bands, write
+// DIR/prediction.h5 and DIR/prediction.{vtu,pvd}. Returns the fields written.
+FieldsData predict(const Scene& scene, const law::Law& law, const std::string& directory,
+                   SolveReport* report = nullptr);
+
+}  // namespace shearband::continuum

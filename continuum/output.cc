@@ -1,0 +1,233 @@
+// From a scene to the problem data, and from the solution to prediction.h5 and VTU:
+// point evaluation, the L2 error, sampling on the averaging grid, the band fit.
+#include <deal.II/base/quadrature_lib.h>
+#include <deal.II/fe/fe_values.h>
+#include <deal.II/fe/mapping_q1.h>
+#include <deal.II/grid/grid_tools.h>
+#include <deal.II/numerics/data_out.h>
+#include <deal.II/numerics/data_postprocessor.h>
+#include <deal.II/numerics/fe_field_function.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+
+#include "common/errors.h"
+#include "continuum/problem.h"
+
+namespace shearband::continuum {
+
+namespace {
+constexpr double pi = 3.14159265358979323846;
+const double nan = std::numeric_limits<double>::quiet_NaN();
+}  // namespace
+
+ProblemData problem_data(const Scene& scene) {
+  const auto& g = scene.geometry;
+  ProblemData d;
+  if (g.type == GeometryType::box)
+    throw InputError(scene.file, "geometry/type",
+                     "box is not a ring cell: the continuum solver takes split_bottom or couette");
+  d.geometry = g.type;
+  d.bottom = g.bottom;
+  d.R_i = g.inner_radius;
+  d.R_s = g.split_radius;
+  d.R_o = g.outer_radius;
+  d.H = g.fill_height;
+  d.Omega = 2 * pi * scene.drive.rotation_rate;
+  d.degree = scene.continuum.degree;
+  d.refinements = scene.continuum.refinements;
+  d.regularisation = scene.continuum.regularisation;
+  d.tolerance = scene.continuum.tolerance;
+  d.max_newton_iterations = scene.continuum.max_newton_iterations;
+  d.coarse_cell_size = scene.continuum.coarse_cell_size;
+  switch (scene.continuum.pressure) {
+    case PressureModel::constant: {
+      const double p = scene.continuum.constant_pressure;
+      d.pressure = [p](double, double) { return p; };
+      d.pressure_description = "constant " + std::to_string(p) + " Pa";
+      break;
+    }
+    case PressureModel::lithostatic: {
+      // rho_b: continuum/bulk density, else random close packing 0.6 rho_p (no DEM fields here).
+      const double rho_b = scene.continuum.bulk_density > 0 ? scene.continuum.bulk_density
+                                                             : 0.6 * scene.particles.density;
+      const double weight = rho_b * scene.dem.gravity, H = g.fill_height;
+      d.pressure = [weight, H](double, double z) { return weight * std::max(0.0, H - z); };
+      d.pressure_description = "lithostatic rho_b g (H - z), rho_b = " + std::to_string(rho_b) + " kg/m^3" +
+                               (scene.continuum.bulk_density > 0 ? "" : " (0.6 particles/density)");
+      break;
+    }
+    case PressureModel::dem:
+      throw NotImplemented(
+          "continuum/pressure = dem: interpolating p(r, z) from a fields.h5 is not implemented yet (issue #5); "
+          "use lithostatic or constant");
+  }
+  return d;
+}
+
+void averaging_grid(const Scene& scene, std::vector<double>& r, std::vector<double>& z) {
+  const auto& g = scene.geometry;
+  const int n_r = std::max(1, int(std::lround((g.outer_radius - g.inner_radius) / scene.averaging.dr)));
+  const double dr = (g.outer_radius - g.inner_radius) / n_r, dz = scene.averaging.dz;
+  const int n_z = std::max(1, int(std::ceil(1.3 * g.fill_height / dz)));
+  r.clear();
+  z.clear();
+  for (int k = 0; k < n_r; ++k) r.push_back(g.inner_radius + (k + 0.5) * dr);
+  for (int k = 0; k < n_z; ++k) z.push_back((k + 0.5) * dz);
+}
+
+// ------------------------------------------------------------------ point values
+
+double Solver::omega(double r, double z) const {
+  Functions::FEFieldFunction<2> f(impl_->dof_handler, impl_->solution);
+  return f.value(Point<2>(r, z));
+}
+
+double Solver::strain_rate(double r, double z) const {
+  Functions::FEFieldFunction<2> f(impl_->dof_handler, impl_->solution);
+  return 0.5 * r * f.gradient(Point<2>(r, z)).norm();
+}
+
+double Solver::l2_error(const std::function<double(double, double)>& exact) const {
+  const Impl& m = *impl_;
+  const QGauss<2> q(m.fe.degree + 3);
+  FEValues<2> fe_values(m.fe, q, update_values | update_quadrature_points | update_JxW_values);
+  std::vector<double> values(q.size());
+  double sum = 0.0;
+  for (const auto& cell : m.dof_handler.active_cell_iterators()) {
+    fe_values.reinit(cell);
+    fe_values.get_function_values(m.solution, values);
+    for (unsigned k = 0; k < q.size(); ++k) {
+      const Point<2>& x = fe_values.quadrature_point(k);
+      const double e = values[k] - exact(x[0], x[1]);
+      sum += e * e * fe_values.JxW(k);
+    }
+  }
+  return std::sqrt(sum);
+}
+
+// ------------------------------------------------------------------ sampling
+
+FieldsData Solver::sample(const std::vector<double>& r, const std::vector<double>& z) const {
+  const Impl& m = *impl_;
+  FieldsData d;
+  d.r = r;
+  d.z = z;
+  for (const char* name : {"omega", "omega_over_Omega", "v_phi", "strain_rate", "pressure", "mu", "viscosity"})
+    d.add(name);
+  Functions::FEFieldFunction<2> f(m.dof_handler, m.solution);
+  for (std::size_t iz = 0; iz < z.size(); ++iz)
+    for (std::size_t ir = 0; ir < r.size(); ++ir) {
+      const double rr = r[ir], zz = z[iz];
+      if (zz > m.data.H || rr < m.data.R_i || rr > m.data.R_o || zz < 0) continue;  // no material: NaN
+      const Point<2> x(rr, zz);
+      const double w = f.value(x);
+      const Tensor<1, 2> g = f.gradient(x);
+      const double p = m.data.pressure(rr, zz);
+      const PointState s = m.rheology.state(g, rr, p);
+      d.at("omega", iz, ir) = w;
+      d.at("omega_over_Omega", iz, ir) = w / m.data.Omega;
+      d.at("v_phi", iz, ir) = rr * w;
+      d.at("strain_rate", iz, ir) = 0.5 * rr * g.norm();
+      d.at("pressure", iz, ir) = p;
+      d.at("mu", iz, ir) = s.mu;
+      d.at("viscosity", iz, ir) = s.mu * p / s.q;  // eta = tau / gamma_dot_eps [Pa s]
+    }
+  d.R_i = m.data.R_i;
+  d.R_s = m.data.R_s;
+  d.R_o = m.data.R_o;
+  d.H = m.data.H;
+  d.Omega = m.data.Omega;
+  d.geometry = m.data.geometry == GeometryType::couette ? "couette" : "split_bottom";
+  d.coordinates = "rz";
+  return d;
+}
+
+// ------------------------------------------------------------------ VTU
+
+namespace {
+
+class DerivedFields : public DataPostprocessor<2> {
+ public:
+  explicit DerivedFields(const Solver::Impl& m) : m_(m) {}
+  std::vector<std::string> get_names() const override {
+    return {"omega_over_Omega", "v_phi", "strain_rate", "pressure", "mu", "viscosity"};
+  }
+  std::vector<DataComponentInterpretation::DataComponentInterpretation> get_data_component_interpretation()
+      const override {
+    return std::vector<DataComponentInterpretation::DataComponentInterpretation>(
+        6, DataComponentInterpretation::component_is_scalar);
+  }
+  UpdateFlags get_needed_update_flags() const override {
+    return update_values | update_gradients | update_quadrature_points;
+  }
+  void evaluate_scalar_field(const DataPostprocessorInputs::Scalar<2>& in,
+                             std::vector<Vector<double>>& out) const override {
+    for (unsigned k = 0; k < in.solution_values.size(); ++k) {
+      const Point<2>& x = in.evaluation_points[k];
+      const double p = m_.data.pressure(x[0], x[1]);
+      const PointState s = m_.rheology.state(in.solution_gradients[k], x[0], p);
+      out[k](0) = in.solution_values[k] / m_.data.Omega;
+      out[k](1) = x[0] * in.solution_values[k];
+      out[k](2) = 0.5 * x[0] * in.solution_gradients[k].norm();
+      out[k](3) = p;
+      out[k](4) = s.mu;
+      out[k](5) = s.mu * p / s.q;
+    }
+  }
+
+ private:
+  const Solver::Impl& m_;
+};
+
+}  // namespace
+
+void Solver::write_vtu(const std::string& directory) const {
+  const Impl& m = *impl_;
+  DerivedFields derived(m);
+  DataOut<2> out;
+  out.attach_dof_handler(m.dof_handler);
+  out.add_data_vector(m.solution, "omega");
+  out.add_data_vector(m.solution, derived);
+  out.build_patches(m.fe.degree);
+  const std::string name = "prediction.vtu";
+  {
+    std::ofstream f((std::filesystem::path(directory) / name).string());
+    if (!f) throw RunError("continuum: cannot write " + directory + "/" + name);
+    out.write_vtu(f);
+  }
+  std::ofstream pvd((std::filesystem::path(directory) / "prediction.pvd").string());
+  DataOutBase::write_pvd_record(pvd, std::vector<std::pair<double, std::string>>{{0.0, name}});
+}
+
+// ------------------------------------------------------------------ predict
+
+FieldsData predict(const Scene& scene, const law::Law& law, const std::string& directory, SolveReport* out) {
+  const ProblemData data = problem_data(scene);
+  Solver solver(data, law);
+  const SolveReport report = solver.run();
+  if (out) *out = report;
+  std::vector<double> r, z;
+  averaging_grid(scene, r, z);
+  FieldsData d = solver.sample(r, z);
+  d.d_mean = 2 * scene.particles.mean_radius;
+  d.rho_p = scene.particles.density;
+  d.source = "shearband predict (deal.II continuum, " + law::model_name(law) + ")";
+  d.scene = scene.text;
+  d.numbers["newton_iterations"] = report.newton_iterations;
+  d.numbers["picard_iterations"] = report.picard_iterations;
+  d.numbers["continuation_steps"] = report.continuation_steps;
+  d.numbers["final_residual"] = report.final_residual;
+  d.numbers["regularisation"] = report.regularisation;
+  d.numbers["n_dofs"] = report.n_dofs;
+  d.numbers["solve_seconds"] = report.wall_seconds;
+  d.fit_bands();
+  std::filesystem::create_directories(directory);
+  write_fields((std::filesystem::path(directory) / "prediction.h5").string(), d);
+  solver.write_vtu(directory);
+  return d;
+}
+
+}  // namespace shearband::continuum

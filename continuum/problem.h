@@ -1,0 +1,71 @@
+// Internal to continuum/: the deal.II side of Solver (included by continuum/*.cc only).
+#pragma once
+
+#include <deal.II/base/quadrature_lib.h>
+#include <deal.II/base/tensor.h>
+#include <deal.II/dofs/dof_handler.h>
+#include <deal.II/fe/fe_q.h>
+#include <deal.II/grid/tria.h>
+#include <deal.II/lac/affine_constraints.h>
+#include <deal.II/lac/sparse_matrix.h>
+#include <deal.II/lac/sparsity_pattern.h>
+#include <deal.II/lac/vector.h>
+
+#include <map>
+
+#include "continuum/continuum.h"
+
+namespace shearband::continuum {
+
+using namespace dealii;
+
+// The law at one point: the regularised rate q, mu(q, p), the flux coefficient
+// c = 2 r p a mu / q (flux = c grad omega) and dc/dq; a = r^2 / 4.
+struct PointState {
+  double a = 0, q = 0, mu = 0, c = 0, dc = 0;
+};
+
+// The law with the solver's knobs: the strain-rate regularisation eps, the rate
+// exponent (continuation), and the linear start (c = r^3).
+struct Rheology {
+  Rheology(const law::Law& law, double eps);
+  law::Law law;
+  double regularisation;
+  bool linear = false;
+
+  double exponent() const;  // n of power_law, alpha of stretched_exponential, else 1
+  void set_exponent(double e);
+  PointState state(const Tensor<1, 2>& grad_omega, double r, double p) const;
+  double dissipation_density(const Tensor<1, 2>& grad_omega, double r, double p) const;  // 2 r p Psi(q)
+};
+
+struct Solver::Impl {
+  Impl(const ProblemData& data, const law::Law& law);
+
+  void make_mesh();
+  void setup_system();
+  void make_constraints();
+  void apply_boundary_values(Vector<double>& w) const;
+  void assemble(const Vector<double>& w, Vector<double>& residual, SparseMatrix<double>* matrix, bool picard) const;
+  double dissipation(const Vector<double>& w) const;
+  bool solve_linear(const Vector<double>& residual, Vector<double>& du) const;
+  void set_initial_guess();
+  bool iterate(const std::string& stage, bool picard, int max_iterations);
+  SolveReport run();
+
+  ProblemData data;
+  Rheology rheology;
+  double target_regularisation = 0;
+  Triangulation<2> triangulation;
+  FE_Q<2> fe;
+  DoFHandler<2> dof_handler;
+  QGauss<2> quadrature;
+  std::map<types::global_dof_index, double> boundary_values;
+  AffineConstraints<double> zero_constraints;
+  SparsityPattern sparsity;
+  SparseMatrix<double> jacobian;
+  Vector<double> solution;
+  SolveReport report;
+};
+
+}  // namespace shearband::continuum

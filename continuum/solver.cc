@@ -1,0 +1,429 @@
+// The axisymmetric omega(r, z) problem of DESIGN.md §5 in the style of deal.II's
+// step-15: a class with make_mesh, setup_system, assemble, solve and the Newton
+// loop, plus the strategy (continuation, Picard) that runs when Newton stalls.
+//
+// Equations (r, z the meridional coordinates, g = grad omega):
+//   gamma_dot   = 1/2 r |g|, regularised  q = sqrt(r^2 |g|^2 / 4 + eps^2)
+//   dissipation D[omega] = int 2 r p Psi(q) dr dz,  Psi(q) = int_0^q mu(s, p) ds
+//   residual    R_i = dD/domega_i = int c(q) g . grad phi_i,  c = 2 r p (r^2/4) mu(q) / q
+//               (for eps = 0: int r^2 mu p g . grad phi_i / |g|, the weak form of §5)
+//   Jacobian    J_ij = int c grad phi_j . grad phi_i + c'(q) (r^2/4) / q (g . grad phi_j)(g . grad phi_i)
+// D is convex when mu(q) q is non-decreasing in q, so Newton's direction is a descent
+// direction of D and the line search is done on D itself (Armijo).
+#include "continuum/problem.h"
+
+#include <deal.II/base/quadrature_lib.h>
+#include <deal.II/dofs/dof_tools.h>
+#include <deal.II/fe/fe_values.h>
+#include <deal.II/grid/grid_generator.h>
+#include <deal.II/lac/dynamic_sparsity_pattern.h>
+#include <deal.II/lac/sparse_direct.h>
+#include <deal.II/numerics/vector_tools.h>
+
+#include <chrono>
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <random>
+#include <sstream>
+
+#include "common/errors.h"
+
+namespace shearband::continuum {
+
+namespace {
+
+// Gauss-Legendre nodes on [0, 1] for Psi(q) = q int_0^1 mu(q u^4) 4 u^3 du: the
+// substitution s = q u^4 smooths the s^n behaviour of mu near s = 0.
+const QGauss<1> psi_quadrature(12);
+
+std::string fmt(double x) {
+  std::ostringstream s;
+  s << std::setprecision(3) << x;
+  return s.str();
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------ rheology
+
+Rheology::Rheology(const law::Law& target, double eps) : law(target), regularisation(eps) {
+  if (std::holds_alternative<law::NonlocalFluidity>(law))
+    throw NotImplemented(
+        "continuum: the nonlocal_fluidity model (the fluidity g as a second field) is not implemented in the "
+        "solver yet (issue #5); use stretched_exponential, mu_of_I, power_law or rate_independent");
+}
+
+double Rheology::exponent() const {
+  if (const auto* p = std::get_if<law::PowerLaw>(&law)) return p->n;
+  if (const auto* s = std::get_if<law::StretchedExponential>(&law)) return s->alpha;
+  return 1.0;
+}
+
+void Rheology::set_exponent(double e) {
+  if (auto* p = std::get_if<law::PowerLaw>(&law)) p->n = e;
+  if (auto* s = std::get_if<law::StretchedExponential>(&law)) s->alpha = e;
+}
+
+PointState Rheology::state(const Tensor<1, 2>& g, double r, double p) const {
+  PointState s;
+  s.a = 0.25 * r * r;
+  s.q = std::sqrt(s.a * (g * g) + regularisation * regularisation);
+  if (linear) {  // the weighted Laplacian int r^3 g . grad psi: the start of every solve
+    s.c = r * r * r;
+    s.mu = 0;
+    return s;
+  }
+  const law::MuValue m = law::evaluate(law, s.q, p);
+  s.mu = m.mu;
+  const double w = 2.0 * r * p * s.a;
+  s.c = w * m.mu / s.q;
+  s.dc = w * (m.dmu_dgamma_dot * s.q - m.mu) / (s.q * s.q);
+  return s;
+}
+
+double Rheology::dissipation_density(const Tensor<1, 2>& g, double r, double p) const {
+  const double a = 0.25 * r * r;
+  const double q = std::sqrt(a * (g * g) + regularisation * regularisation);
+  if (linear) return 0.5 * r * r * r * (g * g);
+  double psi = 0.0;
+  for (unsigned k = 0; k < psi_quadrature.size(); ++k) {
+    const double u = psi_quadrature.point(k)[0];
+    psi += psi_quadrature.weight(k) * law::evaluate(law, q * u * u * u * u, p).mu * 4.0 * u * u * u;
+  }
+  return 2.0 * r * p * q * psi;
+}
+
+// ------------------------------------------------------------------ set-up
+
+Solver::Impl::Impl(const ProblemData& d, const law::Law& law)
+    : data(d), rheology(law, 0.0), fe(d.degree), dof_handler(triangulation), quadrature(d.degree + 2) {
+  if (!(data.Omega > 0)) throw InputError("", "drive/rotation rate", "must be > 0 for the continuum solver");
+  if (!data.pressure) throw InputError("", "continuum/pressure", "no pressure function given");
+  target_regularisation = data.regularisation > 0 ? data.regularisation : 1e-3 * data.Omega;
+  rheology.regularisation = target_regularisation;
+  make_mesh();
+  setup_system();
+}
+
+// The rectangle [R_i, R_o] x [0, H] with a vertex at the split (R_s, 0); cells about
+// square, of coarse size h0, then refined globally. Boundary ids 0/1/2 as in continuum.h.
+void Solver::Impl::make_mesh() {
+  const bool split = data.geometry == GeometryType::split_bottom;
+  double h0 = data.coarse_cell_size;
+  if (!(h0 > 0))
+    h0 = split ? std::min({data.H, data.R_s - data.R_i, data.R_o - data.R_s}) : std::min(data.H, data.R_o - data.R_i);
+  auto steps = [h0](double length) {
+    const int n = std::max(1, int(std::lround(length / h0)));
+    return std::vector<double>(n, length / n);
+  };
+  std::vector<double> dr = split ? steps(data.R_s - data.R_i) : steps(data.R_o - data.R_i);
+  if (split) {
+    const auto outer = steps(data.R_o - data.R_s);
+    dr.insert(dr.end(), outer.begin(), outer.end());
+  }
+  GridGenerator::subdivided_hyper_rectangle(triangulation, {dr, steps(data.H)}, Point<2>(data.R_i, 0.0),
+                                            Point<2>(data.R_o, data.H), false);
+  for (const auto& cell : triangulation.active_cell_iterators())
+    for (const auto& face : cell->face_iterators()) {
+      if (!face->at_boundary()) continue;
+      const Point<2> c = face->center();
+      const double tol = 1e-9 * (data.R_o - data.R_i);
+      types::boundary_id id = 2;
+      if (std::abs(c[0] - data.R_i) < tol) id = 0;              // inner wall: at rest
+      else if (std::abs(c[0] - data.R_o) < tol) id = 1;         // outer wall: rotating
+      else if (std::abs(c[1] - data.H) < tol) id = 2;           // free surface
+      else if (split) id = c[0] < data.R_s ? 0 : 1;             // the split bottom
+      else id = data.bottom == BottomType::free ? 2 : 0;        // Couette: free or rough
+      face->set_boundary_id(id);
+    }
+  triangulation.refine_global(data.refinements);
+}
+
+void Solver::Impl::setup_system() {
+  dof_handler.distribute_dofs(fe);
+  solution.reinit(dof_handler.n_dofs());
+  make_constraints();
+  DynamicSparsityPattern dsp(dof_handler.n_dofs());
+  DoFTools::make_sparsity_pattern(dof_handler, dsp, zero_constraints, false);
+  sparsity.copy_from(dsp);
+  jacobian.reinit(sparsity);
+  report.n_cells = triangulation.n_active_cells();
+  report.n_dofs = dof_handler.n_dofs();
+}
+
+// Dirichlet data: omega = 0 on id 0, Omega on id 1. A dof on both (the slit vertex)
+// gets Omega/2, the mean of the jump. The Newton updates use the same dofs with 0.
+void Solver::Impl::make_constraints() {
+  std::map<types::global_dof_index, double> rest, turning;
+  VectorTools::interpolate_boundary_values(dof_handler, 0, Functions::ZeroFunction<2>(), rest);
+  VectorTools::interpolate_boundary_values(dof_handler, 1, Functions::ConstantFunction<2>(data.Omega), turning);
+  std::map<types::global_dof_index, double> values = rest;
+  for (const auto& [dof, v] : turning) values[dof] = rest.count(dof) ? 0.5 * data.Omega : v;
+  boundary_values = values;
+  zero_constraints.clear();
+  for (const auto& [dof, v] : values) zero_constraints.add_line(dof);
+  zero_constraints.close();
+}
+
+void Solver::Impl::apply_boundary_values(Vector<double>& w) const {
+  for (const auto& [dof, v] : boundary_values) w[dof] = v;
+}
+
+// ------------------------------------------------------------------ assembly
+
+// Residual R = dD/domega (zero on Dirichlet dofs) and, if wanted, the Jacobian:
+// the full Newton matrix, or Picard's frozen-coefficient one (the c term only, SPD).
+void Solver::Impl::assemble(const Vector<double>& w, Vector<double>& residual, SparseMatrix<double>* matrix,
+                            bool picard) const {
+  FEValues<2> fe_values(fe, quadrature, update_gradients | update_quadrature_points | update_JxW_values);
+  const unsigned n = fe.n_dofs_per_cell();
+  FullMatrix<double> cell_matrix(n, n);
+  Vector<double> cell_residual(n);
+  std::vector<types::global_dof_index> dofs(n);
+  std::vector<Tensor<1, 2>> gradients(quadrature.size());
+  residual.reinit(dof_handler.n_dofs());
+  if (matrix) *matrix = 0;
+
+  for (const auto& cell : dof_handler.active_cell_iterators()) {
+    fe_values.reinit(cell);
+    fe_values.get_function_gradients(w, gradients);
+    cell_matrix = 0;
+    cell_residual = 0;
+    for (unsigned k = 0; k < quadrature.size(); ++k) {
+      const Point<2>& x = fe_values.quadrature_point(k);
+      const Tensor<1, 2>& g = gradients[k];
+      const PointState s = rheology.state(g, x[0], data.pressure(x[0], x[1]));
+      const double JxW = fe_values.JxW(k);
+      const double cross = picard ? 0.0 : s.dc * s.a / s.q;
+      for (unsigned i = 0; i < n; ++i) {
+        const Tensor<1, 2>& gi = fe_values.shape_grad(i, k);
+        cell_residual(i) += s.c * (g * gi) * JxW;
+        if (!matrix) continue;
+        const double g_gi = g * gi;
+        for (unsigned j = 0; j < n; ++j) {
+          const Tensor<1, 2>& gj = fe_values.shape_grad(j, k);
+          cell_matrix(i, j) += (s.c * (gj * gi) + cross * (g * gj) * g_gi) * JxW;
+        }
+      }
+    }
+    cell->get_dof_indices(dofs);
+    if (matrix)
+      zero_constraints.distribute_local_to_global(cell_matrix, cell_residual, dofs, *matrix, residual);
+    else
+      zero_constraints.distribute_local_to_global(cell_residual, dofs, residual);
+  }
+}
+
+double Solver::Impl::dissipation(const Vector<double>& w) const {
+  FEValues<2> fe_values(fe, quadrature, update_gradients | update_quadrature_points | update_JxW_values);
+  std::vector<Tensor<1, 2>> gradients(quadrature.size());
+  double D = 0.0;
+  for (const auto& cell : dof_handler.active_cell_iterators()) {
+    fe_values.reinit(cell);
+    fe_values.get_function_gradients(w, gradients);
+    for (unsigned k = 0; k < quadrature.size(); ++k) {
+      const Point<2>& x = fe_values.quadrature_point(k);
+      D += rheology.dissipation_density(gradients[k], x[0], data.pressure(x[0], x[1])) * fe_values.JxW(k);
+    }
+  }
+  return D;
+}
+
+// J du = -R with UMFPACK (2D, a few 10^4 dofs at most here).
+bool Solver::Impl::solve_linear(const Vector<double>& residual, Vector<double>& du) const {
+  SparseDirectUMFPACK direct;
+  try {
+    direct.initialize(jacobian);
+  } catch (const std::exception&) {
+    return false;  // singular matrix
+  }
+  du = residual;
+  du *= -1.0;
+  direct.solve(du);
+  zero_constraints.distribute(du);
+  for (const double v : du)
+    if (!std::isfinite(v)) return false;
+  return true;
+}
+
+// ------------------------------------------------------------------ iterations
+
+// The weighted Laplace problem int r^3 grad omega . grad psi = 0 (the power law with
+// n = 1): linear, one solve; the non-zero start of every non-linear solve.
+void Solver::Impl::set_initial_guess() {
+  solution = 0;
+  apply_boundary_values(solution);
+  rheology.linear = true;
+  Vector<double> residual, du;
+  assemble(solution, residual, &jacobian, false);
+  if (!solve_linear(residual, du)) throw RunError("continuum: the linear start problem is singular");
+  solution += du;
+  rheology.linear = false;
+}
+
+// Newton (or Picard) with an Armijo line search on the dissipation. Returns true when
+// a full step changed omega by less than tolerance * Omega.
+bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterations) {
+  Vector<double> residual, du, trial;
+  for (int it = 0; it < max_iterations; ++it) {
+    assemble(solution, residual, &jacobian, picard);
+    const double r_norm = residual.l2_norm();
+    if (!std::isfinite(r_norm)) return false;
+    if (report.history.empty()) report.initial_residual = r_norm;
+    report.final_residual = r_norm;
+    if (!solve_linear(residual, du)) return false;
+    double slope = residual * du;  // dD/dt at t = 0 along du
+    if (!(slope < 0)) {            // not a descent direction (should not happen for a convex D)
+      if (picard) return false;
+      assemble(solution, residual, &jacobian, true);
+      if (!solve_linear(residual, du)) return false;
+      slope = residual * du;
+      if (!(slope < 0)) return false;
+    }
+    // Armijo on D: D(w + t du) <= D(w) + 1e-4 t slope; backtrack by quadratic
+    // interpolation, at most to t/10 per trial.
+    const double D0 = dissipation(solution);
+    double t = 1.0;
+    bool accepted = false;
+    for (int k = 0; k < 40; ++k) {
+      trial = solution;
+      trial.add(t, du);
+      const double D = dissipation(trial);
+      if (std::isfinite(D) && D <= D0 + 1e-4 * t * slope) {
+        accepted = true;
+        break;
+      }
+      // Below the resolution of D (rounding of the sum): the Newton step stands.
+      if (std::isfinite(D) && std::abs(slope) * t < 1e-12 * std::abs(D0) && !picard && t == 1.0) {
+        accepted = true;
+        break;
+      }
+      const double t_quadratic = std::isfinite(D) ? -slope * t * t / (2.0 * (D - D0 - slope * t)) : 0.1 * t;
+      t = std::max(0.1 * t, std::min(0.5 * t, t_quadratic));
+      if (t < 1e-10) break;
+    }
+    if (!accepted) return false;
+    solution = trial;
+    const double update = t * du.linfty_norm() / data.Omega;
+    report.final_update = update;
+    report.history.push_back({stage, it, r_norm, t, update});
+    (picard ? report.picard_iterations : report.newton_iterations) += 1;
+    if (data.verbose)
+      std::cout << "  " << stage << " " << it << ": |R| = " << std::setprecision(3) << r_norm << ", t = " << t
+                << ", |du|/Omega = " << update << "\n";
+    if (t == 1.0 && update < data.tolerance) {
+      assemble(solution, residual, nullptr, false);
+      report.final_residual = residual.l2_norm();
+      return true;
+    }
+  }
+  return false;
+}
+
+// Newton on the target; when it stalls, continuation from an easy problem (rate
+// exponent 1, regularisation 10 Omega) to the target along theta in [0, 1] with an
+// adaptive step, each step by Newton with Picard as its fallback.
+SolveReport Solver::Impl::run() {
+  const auto start = std::chrono::steady_clock::now();
+  const Rheology target = rheology;
+  report.history.clear();
+  report.newton_iterations = report.picard_iterations = report.continuation_steps = 0;
+  report.regularisation = target.regularisation;
+  set_initial_guess();
+  std::string path = "newton";
+  bool ok = iterate("newton", false, data.max_newton_iterations);
+
+  if (!ok) {
+    path += " stalled -> continuation";
+    const double e_target = target.exponent(), eps_target = target.regularisation;
+    const double eps_easy = std::max(eps_target, 10.0 * data.Omega);
+    auto set_theta = [&](double theta) {
+      rheology = target;
+      rheology.set_exponent(std::exp((1.0 - theta) * std::log(std::max(1.0, e_target)) + theta * std::log(e_target)));
+      rheology.regularisation = std::exp((1.0 - theta) * std::log(eps_easy) + theta * std::log(eps_target));
+    };
+    set_initial_guess();
+    set_theta(0.0);
+    ok = iterate("continuation theta=0", false, data.max_newton_iterations) ||
+         iterate("continuation theta=0 picard", true, data.max_picard_iterations);
+    double theta = 0.0, dtheta = 0.25;
+    Vector<double> last = solution;
+    while (ok && theta < 1.0) {
+      const double next = std::min(1.0, theta + dtheta);
+      set_theta(next);
+      const std::string stage = "continuation theta=" + fmt(next);
+      bool step_ok = iterate(stage, false, data.max_newton_iterations);
+      if (!step_ok) {
+        solution = last;
+        step_ok = iterate(stage + " picard", true, data.max_picard_iterations);
+      }
+      if (step_ok) {
+        theta = next;
+        last = solution;
+        dtheta *= 1.5;
+        ++report.continuation_steps;
+      } else {
+        solution = last;
+        dtheta *= 0.5;
+        if (dtheta < 1e-3) ok = false;
+      }
+    }
+    rheology = target;
+    path += " (" + std::to_string(report.continuation_steps) + " steps)";
+    if (!ok) path += " failed";
+  }
+  if (!ok) {
+    path += " -> picard";
+    set_initial_guess();
+    ok = iterate("picard", true, data.max_picard_iterations) && iterate("newton after picard", false,
+                                                                         data.max_newton_iterations);
+  }
+  rheology = target;
+  report.path = path;
+  report.converged = ok;
+  report.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (!ok) {
+    std::ostringstream s;
+    s << "continuum: no convergence (path: " << path << "; last residual " << report.final_residual
+      << ", last update " << report.final_update << " Omega, tolerance " << data.tolerance
+      << "); try more continuum/refinements or a larger continuum/strain rate regularisation";
+    throw RunError(s.str());
+  }
+  return report;
+}
+
+// ------------------------------------------------------------------ Solver
+
+Solver::Solver(const ProblemData& data, const law::Law& law) : impl_(std::make_unique<Impl>(data, law)) {}
+Solver::~Solver() = default;
+
+const SolveReport& Solver::run() {
+  impl_->run();
+  return impl_->report;
+}
+const SolveReport& Solver::report() const { return impl_->report; }
+void Solver::set_initial_guess() { impl_->set_initial_guess(); }
+
+double Solver::jacobian_fd_error(unsigned seed, double relative_step) const {
+  Impl& m = *impl_;
+  Vector<double> r0, rp, rm, v(m.dof_handler.n_dofs()), jv(m.dof_handler.n_dofs());
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (auto& x : v) x = u(rng) * m.data.Omega;
+  m.zero_constraints.set_zero(v);
+  m.assemble(m.solution, r0, &m.jacobian, false);
+  m.jacobian.vmult(jv, v);
+  m.zero_constraints.set_zero(jv);
+  Vector<double> w = m.solution;
+  w.add(relative_step, v);
+  m.assemble(w, rp, nullptr, false);
+  w.add(-2.0 * relative_step, v);
+  m.assemble(w, rm, nullptr, false);
+  double max_diff = 0.0;
+  for (unsigned i = 0; i < v.size(); ++i)
+    max_diff = std::max(max_diff, std::abs(jv[i] - (rp[i] - rm[i]) / (2.0 * relative_step)));
+  return max_diff / jv.linfty_norm();
+}
+
+}  // namespace shearband::continuum
