@@ -22,6 +22,9 @@
 #include "common/parameters.h"
 #include "common/scene.h"
 #include "common/fields_file.h"
+#include "calibration/laws.h"
+#include "continuum/continuum.h"
+#include <cmath>
 #include "dem/averaging.h"
 #include "dem/run.h"
 
@@ -305,9 +308,36 @@ int cmd_predict(const std::vector<std::string>& args) {
   expect_positional("predict", a, 1, 1, "the scene file (shearband predict SCENE.prm --law LAW.json)");
   if (!a.values.count("law"))
     throw UsageError("shearband predict: --law LAW.json is required (see shearband --help)");
-  read_scene(a.positional[0], a.sets);
+  // Everything is checked before anything is written.
+  const Scene scene = read_scene(a.positional[0], a.sets);
   require_exists(a.values.at("law"), "the law file", false);
-  not_implemented("predict");
+  const law::Law law = law::read_law_file(a.values.at("law"));
+  const continuum::ProblemData data = continuum::problem_data(scene);
+  const std::string dir = a.values.count("output") ? a.values.at("output") : default_output(scene);
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw InputError(dir, "", "the output directory is a file");
+
+  continuum::SolveReport rep;
+  const FieldsData f = continuum::predict(scene, law, dir, &rep);
+  char line[600];
+  std::snprintf(line, sizeof line,
+                "shearband predict: %s, %s; %u cells, %u dofs (FE_Q(%d)), regularisation %.3g 1/s; %s: %d Newton, "
+                "%d Picard iterations, %d continuation steps, final |R| %.3g, last update %.3g Omega; %.3g s\n",
+                law::model_name(law).c_str(), data.pressure_description.c_str(), rep.n_cells, rep.n_dofs,
+                data.degree, rep.regularisation, rep.path.c_str(), rep.newton_iterations, rep.picard_iterations,
+                rep.continuation_steps, rep.final_residual, rep.final_update, rep.wall_seconds);
+  out() << line;
+  // The band at the highest height with a fit (the surface band).
+  for (std::size_t k = f.band_z.size(); k-- > 0;)
+    if (std::isfinite(f.band_R_c[k])) {
+      std::snprintf(line, sizeof line, "shearband predict: band at z = %.4g m: R_c = %.4g m, W = %.4g m\n",
+                    f.band_z[k], f.band_R_c[k], f.band_W[k]);
+      out() << line;
+      break;
+    }
+  out() << "shearband predict: " << (fs::path(dir) / "prediction.h5").string() << ", prediction.pvd\n";
+  return 0;
 }
 
 int cmd_compare(const std::vector<std::string>& args) {

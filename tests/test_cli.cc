@@ -237,7 +237,6 @@ TEST_CASE("cli: params, stages not built yet, usage", "[cli]") {
     wd.write("law.json", "{}");
     for (const auto& args : std::vector<std::vector<std::string>>{
              {"calibrate", "fields.h5", "--model", "mu_of_I"},
-             {"predict", "s.prm", "--law", "law.json"},
              {"compare", "."},
              {"run", "s.prm"}}) {
       const Result r = cli(args);
@@ -253,6 +252,9 @@ TEST_CASE("cli: params, stages not built yet, usage", "[cli]") {
     CHECK(cli({"calibrate", "fields.h5", "--model", "nonsense"}).status == 2);
     CHECK(cli({"predict", "s.prm"}).status == 2);  // no --law
     CHECK(cli({"predict", "s.prm", "--law", "nolaw.json"}).status == 2);
+    const Result bad_law = cli({"predict", "s.prm", "--law", "law.json"});  // "{}": no model
+    CHECK(bad_law.status == 2);
+    CHECK(contains(bad_law.err, "law.json: entry 'model': missing"));
     CHECK(cli({"run", "s.prm", "--set", "dem/seed=-1"}).status == 2);
     CHECK(cli({"compare", "s.prm"}).status == 2);  // not a directory
   }

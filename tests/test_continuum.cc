@@ -3,10 +3,12 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <vector>
 
 #include "calibration/laws.h"
+#include "common/fields_file.h"
 #include "continuum/continuum.h"
 
 using namespace shearband;
@@ -104,4 +106,79 @@ TEST_CASE("continuum: Newton Jacobian against central differences of the residua
       std::cout << "jacobian " << law::model_name(law) << " degree " << degree << ": " << error << "\n";
       CHECK(error < 1e-6);
     }
+}
+
+namespace {
+
+Scene small_scene(double H) {
+  Scene s;
+  s.name = "small";
+  s.geometry.type = GeometryType::split_bottom;
+  s.geometry.fill_height = H;
+  s.drive.rotation_rate = 0.02;
+  s.continuum.degree = 2;
+  s.continuum.refinements = 3;
+  s.continuum.pressure = PressureModel::lithostatic;
+  s.continuum.bulk_density = 1200;
+  return s;
+}
+
+const law::Law seed_law = law::StretchedExponential{{law::YieldSurface::Form::constant, 0.35, 0, 0, 1}, 0.5, 0.45, 10};
+
+// The fitted band at the highest bin centre below the fill height.
+std::pair<double, double> surface_band(const FieldsData& f) {
+  for (std::size_t k = f.band_z.size(); k-- > 0;)
+    if (std::isfinite(f.band_R_c[k])) return {f.band_R_c[k], f.band_W[k]};
+  return {NAN, NAN};
+}
+
+}  // namespace
+
+TEST_CASE("continuum: predict writes prediction.h5 on the averaging grid; the surface band moves inward with H",
+          "[continuum]") {
+  const std::string dir = "test_continuum_predict";
+  std::vector<double> centres;
+  for (const double H : {0.012, 0.024, 0.036}) {
+    const Scene scene = small_scene(H);
+    SolveReport rep;
+    predict(scene, seed_law, dir, &rep);
+    const FieldsData f = read_fields(dir + "/prediction.h5");
+    std::vector<double> r, z;
+    averaging_grid(scene, r, z);
+    REQUIRE(f.r == r);
+    REQUIRE(f.z == z);
+    CHECK(f.geometry == "split_bottom");
+    CHECK(f.H == H);
+    for (const char* name : {"omega", "omega_over_Omega", "v_phi", "strain_rate", "pressure", "mu"})
+      REQUIRE(f.fields.count(name));
+    std::size_t inside = 0, outside = 0;
+    for (std::size_t iz = 0; iz < f.n_z(); ++iz)
+      for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
+        const double w = f.at("omega_over_Omega", iz, ir);
+        if (f.z[iz] > H) {
+          outside += std::isnan(w);
+          continue;
+        }
+        ++inside;
+        // the maximum principle of the convex problem: 0 <= omega <= Omega (to roundoff)
+        CHECK(w > -1e-9);
+        CHECK(w < 1 + 1e-9);
+        CHECK(f.at("v_phi", iz, ir) == Approx(f.r[ir] * f.at("omega", iz, ir)).epsilon(1e-12));
+        CHECK(f.at("pressure", iz, ir) == Approx(1200 * 9.81 * (H - f.z[iz])).epsilon(1e-12));
+      }
+    CHECK(outside == (f.n_z() - inside / f.n_r()) * f.n_r());  // NaN above H
+    const auto [R_c, W] = surface_band(f);
+    std::cout << "predict H = " << H << " (H/R_s = " << H / 0.085 << "): surface R_c = " << R_c << " m, W = " << W
+              << " m; (R_s - R_c)/R_s = " << (0.085 - R_c) / 0.085 << " (Fenistein (H/R_s)^2.5 = "
+              << std::pow(H / 0.085, 2.5) << "); newton " << rep.newton_iterations << ", " << rep.wall_seconds
+              << " s\n";
+    REQUIRE(std::isfinite(R_c));
+    CHECK(R_c < 0.085);
+    CHECK(R_c > 0.0147);
+    centres.push_back(R_c);
+  }
+  // inward, by more than a millimetre per step
+  CHECK(centres[1] < centres[0] - 1e-3);
+  CHECK(centres[2] < centres[1] - 1e-3);
+  std::filesystem::remove_all(dir);
 }
