@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "calibration/laws.h"
+#include "common/errors.h"
 #include "common/fields_file.h"
 #include "continuum/continuum.h"
 
@@ -181,4 +182,87 @@ TEST_CASE("continuum: predict writes prediction.h5 on the averaging grid; the su
   CHECK(centres[1] < centres[0] - 1e-3);
   CHECK(centres[2] < centres[1] - 1e-3);
   std::filesystem::remove_all(dir);
+}
+
+namespace {
+
+struct HardResult {
+  SolveReport report;
+  double surface_mid;  // omega/Omega at mid-radius, top sample row (z = 23/24 H)
+};
+
+// Solves one hard case; it must converge with a finite solution within [0, Omega] up to
+// `overshoot`: with the jump at the slit the discrete solution is not monotone (Gibbs-like
+// over- and undershoots of the FE_Q interpolant next to the slit, shrinking with h).
+HardResult hard_case(const std::string& name, const ProblemData& d, const law::Law& law, double overshoot = 0.02) {
+  Solver solver(d, law);
+  const SolveReport rep = solver.run();
+  std::vector<double> r, z;
+  for (int k = 0; k < 40; ++k) r.push_back(d.R_i + (k + 0.5) * (d.R_o - d.R_i) / 40);
+  for (int k = 0; k < 12; ++k) z.push_back((k + 0.5) * d.H / 12);
+  const FieldsData f = solver.sample(r, z);
+  double lo = 1e300, hi = -1e300;
+  for (const double w : f.fields.at("omega_over_Omega")) {
+    REQUIRE(std::isfinite(w));
+    lo = std::min(lo, w);
+    hi = std::max(hi, w);
+  }
+  const double top = z.back();
+  std::vector<double> surface;
+  for (std::size_t ir = 0; ir < r.size(); ++ir) surface.push_back(f.at("omega_over_Omega", z.size() - 1, ir));
+  std::cout << "hard case " << name << ": " << rep.n_cells << " cells, " << rep.n_dofs << " dofs; path " << rep.path
+            << "; newton " << rep.newton_iterations << ", picard " << rep.picard_iterations << ", continuation "
+            << rep.continuation_steps << "; |R| " << rep.initial_residual << " -> " << rep.final_residual << "; "
+            << rep.wall_seconds << " s; omega/Omega in [" << lo << ", " << hi << "]; at z = " << top
+            << ": omega/Omega(r = " << r[20] << ") = " << surface[20] << "\n";
+  CHECK(rep.converged);
+  CHECK(lo > -overshoot);
+  CHECK(hi < 1 + overshoot);
+  return {rep, surface[20]};
+}
+
+}  // namespace
+
+TEST_CASE("continuum: hard cases converge (or stop with a clear message), never NaN", "[continuum]") {
+  const law::YieldSurface flat{law::YieldSurface::Form::constant, 0.35, 0, 0, 1};
+  SECTION("rate exponent n = alpha = 0.05 (nearly rate independent)") {
+    hard_case("power law n = 0.05", split_bottom(2, 3), law::PowerLaw{0.4, 1.0, 0.05});
+    hard_case("stretched exponential alpha = 0.05", split_bottom(2, 3),
+              law::StretchedExponential{flat, 0.5, 0.05, 10});
+  }
+  SECTION("rate independent: the minimum-dissipation limit, through continuation") {
+    hard_case("rate independent", split_bottom(2, 3), law::RateIndependent{flat});
+  }
+  SECTION("fill height H/R_s = 0.8: the band closes below the surface") {
+    ProblemData d = split_bottom(2, 3);
+    d.H = 0.8 * d.R_s;
+    d.pressure = [H = d.H](double, double z) { return 1200 * 9.81 * (H - z); };
+    // The dome: the surface turns with the outer ring (at H/R_s = 0.28 it is nearly at rest there: 0.064).
+    CHECK(hard_case("H/R_s = 0.8", d, seed_law).surface_mid > 0.5);
+    CHECK(hard_case("H/R_s = 0.28", split_bottom(2, 3), seed_law).surface_mid < 0.2);
+  }
+  SECTION("p -> 0 at the free surface with mu(I) (I -> infinity there)") {
+    hard_case("mu(I), lithostatic p", split_bottom(2, 3), law::MuOfI{0.38, 0.64, 0.279, 2.2e-3, 2000.0});
+  }
+  SECTION("a mesh of 4 cells across with the slit singularity, degree 1 and 2") {
+    for (const int degree : {1, 2}) {
+      ProblemData d = split_bottom(degree, 0);
+      d.coarse_cell_size = (d.R_o - d.R_i) / 4;
+      // measured: undershoot 0.18 % (Q1); 4.4 % under, 5.2 % over (Q2) of Omega on this mesh
+      const SolveReport rep = hard_case("4 cells across, degree " + std::to_string(degree), d, seed_law, 0.06).report;
+      CHECK(rep.n_cells == 4 * 1);
+    }
+  }
+  SECTION("non-linear mu_max(p) = 0.3 + 0.1 exp(-p / 150 Pa)") {
+    hard_case("exponential mu_max(p)", split_bottom(2, 3),
+              law::StretchedExponential{{law::YieldSurface::Form::exponential, 0.3, 0, 0.1, 150.0}, 0.5, 0.45, 10});
+  }
+  SECTION("the nonlocal model is refused with a clear message") {
+    try {
+      Solver solver(split_bottom(2, 1), law::NonlocalFluidity{0.3819, 0.9377, 0.48, 2.2e-3, 2500});
+      FAIL("no exception");
+    } catch (const NotImplemented& e) {
+      CHECK_THAT(std::string(e.what()), Catch::Contains("nonlocal_fluidity"));
+    }
+  }
 }
