@@ -46,6 +46,9 @@ struct ProblemData {
   std::function<double(double r, double z)> pressure;  // Pa, >= 0
   std::string pressure_description;
   int degree = 2, refinements = 3;
+  // Verification only (manufactured solutions): Dirichlet values on ids 0 and 1 from this
+  // function instead of 0 / Omega, and a source f in the weak form int c grad w . grad psi = int f psi.
+  std::function<double(double r, double z)> boundary_omega, source;
   double coarse_cell_size = 0;        // m; 0 = min(H, R_s - R_i, R_o - R_s) (R_o - R_i for Couette)
   double regularisation = 0;          // gamma_dot_eps [1/s]; 0 = 1e-3 Omega
   double tolerance = 1e-10;           // Newton: max |delta omega| / Omega after a full step

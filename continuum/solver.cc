@@ -12,6 +12,7 @@
 // direction of D and the line search is done on D itself (Armijo).
 #include "continuum/problem.h"
 
+#include <deal.II/base/function.h>
 #include <deal.II/base/quadrature_lib.h>
 #include <deal.II/dofs/dof_tools.h>
 #include <deal.II/fe/fe_values.h>
@@ -160,6 +161,13 @@ void Solver::Impl::make_constraints() {
   VectorTools::interpolate_boundary_values(dof_handler, 1, Functions::ConstantFunction<2>(data.Omega), turning);
   std::map<types::global_dof_index, double> values = rest;
   for (const auto& [dof, v] : turning) values[dof] = rest.count(dof) ? 0.5 * data.Omega : v;
+  if (data.boundary_omega) {  // manufactured data
+    const ScalarFunctionFromFunctionObject<2> f(
+        [this](const Point<2>& x) { return data.boundary_omega(x[0], x[1]); });
+    values.clear();
+    VectorTools::interpolate_boundary_values(dof_handler, 0, f, values);
+    VectorTools::interpolate_boundary_values(dof_handler, 1, f, values);
+  }
   boundary_values = values;
   zero_constraints.clear();
   for (const auto& [dof, v] : values) zero_constraints.add_line(dof);
@@ -176,7 +184,8 @@ void Solver::Impl::apply_boundary_values(Vector<double>& w) const {
 // the full Newton matrix, or Picard's frozen-coefficient one (the c term only, SPD).
 void Solver::Impl::assemble(const Vector<double>& w, Vector<double>& residual, SparseMatrix<double>* matrix,
                             bool picard) const {
-  FEValues<2> fe_values(fe, quadrature, update_gradients | update_quadrature_points | update_JxW_values);
+  FEValues<2> fe_values(fe, quadrature,
+                        update_values | update_gradients | update_quadrature_points | update_JxW_values);
   const unsigned n = fe.n_dofs_per_cell();
   FullMatrix<double> cell_matrix(n, n);
   Vector<double> cell_residual(n);
@@ -196,9 +205,10 @@ void Solver::Impl::assemble(const Vector<double>& w, Vector<double>& residual, S
       const PointState s = rheology.state(g, x[0], data.pressure(x[0], x[1]));
       const double JxW = fe_values.JxW(k);
       const double cross = picard ? 0.0 : s.dc * s.a / s.q;
+      const double f = data.source && !rheology.linear ? data.source(x[0], x[1]) : 0.0;  // the start: no source
       for (unsigned i = 0; i < n; ++i) {
         const Tensor<1, 2>& gi = fe_values.shape_grad(i, k);
-        cell_residual(i) += s.c * (g * gi) * JxW;
+        cell_residual(i) += (s.c * (g * gi) - f * fe_values.shape_value(i, k)) * JxW;
         if (!matrix) continue;
         const double g_gi = g * gi;
         for (unsigned j = 0; j < n; ++j) {
@@ -216,15 +226,19 @@ void Solver::Impl::assemble(const Vector<double>& w, Vector<double>& residual, S
 }
 
 double Solver::Impl::dissipation(const Vector<double>& w) const {
-  FEValues<2> fe_values(fe, quadrature, update_gradients | update_quadrature_points | update_JxW_values);
+  FEValues<2> fe_values(fe, quadrature,
+                        update_values | update_gradients | update_quadrature_points | update_JxW_values);
   std::vector<Tensor<1, 2>> gradients(quadrature.size());
+  std::vector<double> values(quadrature.size());
   double D = 0.0;
   for (const auto& cell : dof_handler.active_cell_iterators()) {
     fe_values.reinit(cell);
     fe_values.get_function_gradients(w, gradients);
+    if (data.source) fe_values.get_function_values(w, values);
     for (unsigned k = 0; k < quadrature.size(); ++k) {
       const Point<2>& x = fe_values.quadrature_point(k);
-      D += rheology.dissipation_density(gradients[k], x[0], data.pressure(x[0], x[1])) * fe_values.JxW(k);
+      const double work = data.source ? data.source(x[0], x[1]) * values[k] : 0.0;  // the source's power
+      D += (rheology.dissipation_density(gradients[k], x[0], data.pressure(x[0], x[1])) - work) * fe_values.JxW(k);
     }
   }
   return D;

@@ -2,6 +2,7 @@
 // with its L2 convergence rates, and the Newton Jacobian against finite differences.
 #include <catch2/catch.hpp>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
@@ -263,6 +264,64 @@ TEST_CASE("continuum: hard cases converge (or stop with a clear message), never 
       FAIL("no exception");
     } catch (const NotImplemented& e) {
       CHECK_THAT(std::string(e.what()), Catch::Contains("nonlocal_fluidity"));
+    }
+  }
+}
+
+TEST_CASE("continuum: manufactured solution with the r^2 weighting and a non-linear law, L2 rates", "[continuum]") {
+  // omega_m = Omega [x + 0.2 sin(pi x) cos(pi z / H)], x = (r - R_i)/(R_o - R_i): d omega/dr > 0
+  // everywhere (so the rate never vanishes), d omega/dz = 0 at the free top z = H.
+  // Law: stretched exponential with exponential mu_max(p), lithostatic p (p = 0 at the top).
+  const law::Law law =
+      law::StretchedExponential{{law::YieldSurface::Form::exponential, 0.3, 0, 0.1, 100.0}, 0.05, 0.45, 10};
+  for (const int degree : {1, 2}) {
+    std::vector<double> errors;
+    const int first = 1, last = degree == 1 ? 4 : 3;
+    for (int level = first; level <= last; ++level) {
+      ProblemData d = couette(degree, level);
+      d.bottom = BottomType::rough;
+      d.H = 0.025;
+      const double L = d.R_o - d.R_i, H = d.H, W = d.Omega, R_i = d.R_i;
+      d.pressure = [H](double, double z) { return 1200 * 9.81 * (H - z); };
+      auto omega = [=](double r, double z) {
+        const double x = (r - R_i) / L;
+        return W * (x + 0.2 * std::sin(pi * x) * std::cos(pi * z / H));
+      };
+      auto grad = [=](double r, double z) {
+        const double x = (r - R_i) / L;
+        return std::array<double, 2>{W / L * (1 + 0.2 * pi * std::cos(pi * x) * std::cos(pi * z / H)),
+                                     -W * 0.2 * std::sin(pi * x) * std::sin(pi * z / H) * pi / H};
+      };
+      // The flux 2 r p (r^2/4) mu(q) / q grad omega, written out here independently of the solver.
+      const double eps = 1e-3 * W;
+      d.regularisation = eps;
+      auto flux = [=](double r, double z) {
+        const auto g = grad(r, z);
+        const double q = std::sqrt(0.25 * r * r * (g[0] * g[0] + g[1] * g[1]) + eps * eps);
+        const double p = 1200 * 9.81 * (H - z);
+        const double c = 2 * r * p * 0.25 * r * r * law::evaluate(law, q, p).mu / q;
+        return std::array<double, 2>{c * g[0], c * g[1]};
+      };
+      // f = -div flux by central differences (step 1e-6 L: truncation ~1e-12, rounding ~1e-10 relative)
+      d.source = [=](double r, double z) {
+        const double h = 1e-6 * L;
+        return -((flux(r + h, z)[0] - flux(r - h, z)[0]) + (flux(r, z + h)[1] - flux(r, z - h)[1])) / (2 * h);
+      };
+      d.boundary_omega = omega;
+      Solver solver(d, law);
+      const SolveReport& rep = solver.run();
+      REQUIRE(rep.converged);
+      errors.push_back(solver.l2_error(omega) / W);
+      std::cout << "manufactured degree " << degree << " refinements " << level << ": " << rep.n_dofs
+                << " dofs, L2 error/Omega " << errors.back() << ", newton " << rep.newton_iterations << " ("
+                << rep.path << ")\n";
+    }
+    for (std::size_t k = 1; k < errors.size(); ++k) {
+      const double rate = std::log2(errors[k - 1] / errors[k]);
+      INFO("degree " << degree << ", level " << first + k << ": rate " << rate);
+      std::cout << "  rate " << rate << "\n";
+      if (k + 1 == errors.size()) CHECK(rate > degree + 1 - 0.15);
+      CHECK(rate > degree + 1 - 0.6);
     }
   }
 }
