@@ -312,8 +312,8 @@ int cmd_predict(const std::vector<std::string>& args) {
   const Scene scene = read_scene(a.positional[0], a.sets);
   require_exists(a.values.at("law"), "the law file", false);
   const law::Law law = law::read_law_file(a.values.at("law"));
-  const continuum::ProblemData data = continuum::problem_data(scene);
   const std::string dir = a.values.count("output") ? a.values.at("output") : default_output(scene);
+  const continuum::ProblemData data = continuum::problem_data(scene, dir);
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
     throw InputError(dir, "", "the output directory is a file");

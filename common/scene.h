@@ -80,6 +80,7 @@ struct ContinuumConfig {
   double tolerance = 1e-10;        // Newton: max |delta omega| / Omega after a full step
   int max_newton_iterations = 30;  // per Newton solve, before continuation takes over
   double coarse_cell_size = 0.0;   // m; 0 = min(H, R_s - R_i, R_o - R_s)
+  std::string pressure_file;       // fields.h5 for pressure = dem; empty = <output dir>/fields.h5
 };
 
 struct Scene {

@@ -58,9 +58,15 @@ struct ProblemData {
 };
 
 // From a scene: geometry, Omega = 2 pi f_o, the pressure model and the solver options.
-// Throws InputError for a scene the solver cannot take (box geometry) and
-// NotImplemented for continuum/pressure = dem.
-ProblemData problem_data(const Scene& scene);
+// Throws InputError for a scene the solver cannot take (box geometry), or for
+// continuum/pressure = dem without a readable, matching fields file (continuum/pressure
+// file, else DIRECTORY/fields.h5).
+ProblemData problem_data(const Scene& scene, const std::string& directory = "");
+
+// p(r, z) from a fields.h5 /fields/pressure (n_z x n_r at bin centres): bilinear between
+// centres, constant beyond the outermost centres, NaN bins (no material) and negative
+// values count as 0.
+std::function<double(double r, double z)> pressure_from_fields(const FieldsData& fields);
 
 class Solver {
  public:

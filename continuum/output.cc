@@ -8,6 +8,7 @@
 #include <deal.II/numerics/data_postprocessor.h>
 #include <deal.II/numerics/fe_field_function.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -23,7 +24,39 @@ constexpr double pi = 3.14159265358979323846;
 const double nan = std::numeric_limits<double>::quiet_NaN();
 }  // namespace
 
-ProblemData problem_data(const Scene& scene) {
+std::function<double(double, double)> pressure_from_fields(const FieldsData& f) {
+  if (!f.fields.count("pressure") || f.r.empty() || f.z.empty())
+    throw InputError("", "continuum/pressure file", "the fields file has no /fields/pressure");
+  std::vector<double> p = f.fields.at("pressure");
+  for (double& v : p) v = std::isfinite(v) ? std::max(0.0, v) : 0.0;
+  const std::vector<double> r = f.r, z = f.z;
+  // index k and weight t of x between centres c[k] and c[k+1], clamped at both ends
+  auto locate = [](const std::vector<double>& c, double x, std::size_t& k, double& t) {
+    if (c.size() == 1 || x <= c.front()) {
+      k = 0;
+      t = 0;
+      return;
+    }
+    if (x >= c.back()) {
+      k = c.size() - 2;
+      t = 1;
+      return;
+    }
+    k = std::upper_bound(c.begin(), c.end(), x) - c.begin() - 1;
+    t = (x - c[k]) / (c[k + 1] - c[k]);
+  };
+  return [p, r, z, locate](double x, double y) {
+    std::size_t i, j;
+    double s, t;
+    locate(r, x, i, s);
+    locate(z, y, j, t);
+    const std::size_t n = r.size();
+    const std::size_t i1 = std::min(i + 1, n - 1), j1 = std::min(j + 1, z.size() - 1);
+    return (1 - t) * ((1 - s) * p[j * n + i] + s * p[j * n + i1]) + t * ((1 - s) * p[j1 * n + i] + s * p[j1 * n + i1]);
+  };
+}
+
+ProblemData problem_data(const Scene& scene, const std::string& directory) {
   const auto& g = scene.geometry;
   ProblemData d;
   if (g.type == GeometryType::box)
@@ -59,10 +92,33 @@ ProblemData problem_data(const Scene& scene) {
                                (scene.continuum.bulk_density > 0 ? "" : " (0.6 particles/density)");
       break;
     }
-    case PressureModel::dem:
-      throw NotImplemented(
-          "continuum/pressure = dem: interpolating p(r, z) from a fields.h5 is not implemented yet (issue #5); "
-          "use lithostatic or constant");
+    case PressureModel::dem: {
+      const std::string file = !scene.continuum.pressure_file.empty()
+                                   ? scene.continuum.pressure_file
+                                   : (std::filesystem::path(directory) / "fields.h5").string();
+      if (!std::filesystem::exists(file))
+        throw InputError(scene.file, "continuum/pressure file",
+                         "'" + file + "' does not exist (continuum/pressure = dem needs a fields.h5 with "
+                         "/fields/pressure)");
+      FieldsData fields;
+      try {
+        fields = read_fields(file);
+      } catch (const std::exception& e) {
+        throw InputError(file, "continuum/pressure file", std::string("cannot be read as fields.h5: ") + e.what());
+      }
+      const double tol = 1e-6;
+      if (std::abs(fields.R_i - d.R_i) > tol || std::abs(fields.R_o - d.R_o) > tol || std::abs(fields.H - d.H) > tol)
+        throw InputError(file, "continuum/pressure file",
+                         "its cell (R_i, R_o, H) = (" + std::to_string(fields.R_i) + ", " + std::to_string(fields.R_o) +
+                             ", " + std::to_string(fields.H) + ") m differs from the scene's");
+      try {
+        d.pressure = pressure_from_fields(fields);
+      } catch (const InputError&) {
+        throw InputError(file, "continuum/pressure file", "the fields file has no /fields/pressure");
+      }
+      d.pressure_description = "DEM pressure from " + file;
+      break;
+    }
   }
   return d;
 }
@@ -205,7 +261,7 @@ void Solver::write_vtu(const std::string& directory) const {
 // ------------------------------------------------------------------ predict
 
 FieldsData predict(const Scene& scene, const law::Law& law, const std::string& directory, SolveReport* out) {
-  const ProblemData data = problem_data(scene);
+  const ProblemData data = problem_data(scene, directory);
   Solver solver(data, law);
   const SolveReport report = solver.run();
   if (out) *out = report;

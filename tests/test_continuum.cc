@@ -325,3 +325,43 @@ TEST_CASE("continuum: manufactured solution with the r^2 weighting and a non-lin
     }
   }
 }
+
+TEST_CASE("continuum: pressure = dem from a fields.h5 (bilinear between bin centres)", "[continuum]") {
+  const std::string dir = "test_continuum_dem_pressure";
+  std::filesystem::create_directories(dir);
+  Scene scene = small_scene(0.024);
+  // A fields.h5 with a lithostatic p at its bin centres, NaN above the surface (no material).
+  FieldsData fields;
+  averaging_grid(scene, fields.r, fields.z);
+  fields.R_i = scene.geometry.inner_radius;
+  fields.R_s = scene.geometry.split_radius;
+  fields.R_o = scene.geometry.outer_radius;
+  fields.H = scene.geometry.fill_height;
+  fields.add("pressure");
+  for (std::size_t iz = 0; iz < fields.n_z(); ++iz)
+    for (std::size_t ir = 0; ir < fields.n_r(); ++ir)
+      if (fields.z[iz] < fields.H) fields.at("pressure", iz, ir) = 1200 * 9.81 * (fields.H - fields.z[iz]);
+  write_fields(dir + "/fields.h5", fields);
+
+  const FieldsData lithostatic = predict(scene, seed_law, dir);
+  scene.continuum.pressure = PressureModel::dem;
+  SolveReport rep;
+  const FieldsData dem = predict(scene, seed_law, dir, &rep);
+  REQUIRE(rep.converged);
+  // At the bin centres the interpolant is the data itself.
+  for (std::size_t iz = 0; iz < fields.n_z(); ++iz)
+    for (std::size_t ir = 0; ir < fields.n_r(); ++ir)
+      if (fields.z[iz] < fields.H)
+        CHECK(dem.at("pressure", iz, ir) == Approx(fields.at("pressure", iz, ir)).epsilon(1e-12));
+  // Between the top centre and the surface the DEM p is held at its top value, below the
+  // lowest centre at its lowest: the band moves by less than 0.5 mm.
+  const auto a = surface_band(lithostatic), b = surface_band(dem);
+  std::cout << "dem pressure: surface R_c " << b.first << " m (lithostatic " << a.first << "), W " << b.second
+            << " m (" << a.second << ")\n";
+  CHECK(std::abs(a.first - b.first) < 5e-4);
+  CHECK(std::abs(a.second - b.second) < 5e-4);
+
+  scene.continuum.pressure_file = dir + "/none.h5";
+  CHECK_THROWS_WITH(problem_data(scene, dir), Catch::Contains("entry 'continuum/pressure file'"));
+  std::filesystem::remove_all(dir);
+}
