@@ -1,0 +1,367 @@
+// The continuum solver (continuum/): the exact power-law Couette solution of DESIGN.md §5
+// with its L2 convergence rates, and the Newton Jacobian against finite differences.
+#include <catch2/catch.hpp>
+
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <vector>
+
+#include "calibration/laws.h"
+#include "common/errors.h"
+#include "common/fields_file.h"
+#include "continuum/continuum.h"
+
+using namespace shearband;
+using namespace shearband::continuum;
+
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+
+// A Couette cell with a traction-free bottom: omega depends on r only. Radius ratio 2
+// (for n = 0.2 the profile (r/R_i)^(-10) still spans 3 decades), one coarse cell in z.
+ProblemData couette(int degree, int refinements) {
+  ProblemData d;
+  d.geometry = GeometryType::couette;
+  d.bottom = BottomType::free;
+  d.R_i = 0.05;
+  d.R_o = 0.10;
+  d.R_s = 0.075;
+  d.H = 0.0125;
+  d.coarse_cell_size = 0.0125;  // 4 x 1 coarse cells
+  d.Omega = 2 * pi * 0.02;
+  d.pressure = [](double, double) { return 100.0; };
+  d.degree = degree;
+  d.refinements = refinements;
+  d.regularisation = 1e-12;  // far below the smallest rate (~1e-3 1/s): no visible effect
+  return d;
+}
+
+// omega/Omega = (1 - (r/R_i)^(-2/n)) / (1 - (R_o/R_i)^(-2/n))
+double exact_couette(const ProblemData& d, double n, double r) {
+  return d.Omega * (1 - std::pow(r / d.R_i, -2 / n)) / (1 - std::pow(d.R_o / d.R_i, -2 / n));
+}
+
+// A small split-bottom cell (the seed's radii, H = 24 mm), lithostatic pressure.
+ProblemData split_bottom(int degree, int refinements) {
+  ProblemData d;
+  d.geometry = GeometryType::split_bottom;
+  d.R_i = 0.0147;
+  d.R_s = 0.085;
+  d.R_o = 0.110;
+  d.H = 0.024;
+  d.Omega = 2 * pi * 0.02;
+  d.pressure = [H = d.H](double, double z) { return 1200 * 9.81 * (H - z); };
+  d.degree = degree;
+  d.refinements = refinements;
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("continuum: power-law Couette against the exact solution, L2 rates for degree 1 and 2",
+          "[continuum]") {
+  for (const double n : {0.5, 0.2})
+    for (const int degree : {1, 2}) {
+      const law::Law law = law::PowerLaw{0.4, 1.0, n};
+      std::vector<double> errors;
+      const int first = 1, last = degree == 1 ? 4 : 3;
+      for (int level = first; level <= last; ++level) {
+        const ProblemData d = couette(degree, level);
+        Solver solver(d, law);
+        const SolveReport& rep = solver.run();
+        REQUIRE(rep.converged);
+        const double e = solver.l2_error([&](double r, double) { return exact_couette(d, n, r); });
+        errors.push_back(e / d.Omega);
+        std::cout << "couette n=" << n << " degree " << degree << " refinements " << level << ": " << rep.n_dofs
+                  << " dofs, L2 error/Omega " << e / d.Omega << ", newton " << rep.newton_iterations << " ("
+                  << rep.path << "), |R| " << rep.final_residual << "\n";
+      }
+      for (std::size_t k = 1; k < errors.size(); ++k) {
+        const double rate = std::log2(errors[k - 1] / errors[k]);
+        INFO("n = " << n << ", degree " << degree << ", level " << first + k << ": rate " << rate);
+        std::cout << "  rate " << rate << "\n";
+        // h^(k+1) in L2; the last level must be in the asymptotic range within 0.15
+        if (k + 1 == errors.size()) CHECK(rate > degree + 1 - 0.15);
+        CHECK(rate > degree + 1 - 0.6);
+      }
+      // and the finest error is small in absolute terms
+      CHECK(errors.back() < (degree == 1 ? 2e-4 : 2e-5));
+    }
+}
+
+TEST_CASE("continuum: Newton Jacobian against central differences of the residual", "[continuum]") {
+  const std::vector<law::Law> laws = {
+      law::PowerLaw{0.4, 1.0, 0.3},
+      law::StretchedExponential{{law::YieldSurface::Form::exponential, 0.3, 0, 0.1, 150.0}, 0.5, 0.45, 10.0},
+      law::MuOfI{0.38, 0.64, 0.279, 2.2e-3, 2000.0},
+      law::RateIndependent{{law::YieldSurface::Form::linear, 0.3, 1e-4, 0, 1}},
+  };
+  for (const auto& law : laws)
+    for (const int degree : {1, 2}) {
+      Solver solver(split_bottom(degree, 1), law);
+      solver.set_initial_guess();  // the linear start: a non-trivial, non-uniform gradient field
+      const double error = solver.jacobian_fd_error(7);
+      INFO(law::model_name(law) << ", degree " << degree << ": max |Jv - FD| / max |Jv| = " << error);
+      std::cout << "jacobian " << law::model_name(law) << " degree " << degree << ": " << error << "\n";
+      CHECK(error < 1e-6);
+    }
+}
+
+namespace {
+
+Scene small_scene(double H) {
+  Scene s;
+  s.name = "small";
+  s.geometry.type = GeometryType::split_bottom;
+  s.geometry.fill_height = H;
+  s.drive.rotation_rate = 0.02;
+  s.continuum.degree = 2;
+  s.continuum.refinements = 3;
+  s.continuum.pressure = PressureModel::lithostatic;
+  s.continuum.bulk_density = 1200;
+  return s;
+}
+
+const law::Law seed_law = law::StretchedExponential{{law::YieldSurface::Form::constant, 0.35, 0, 0, 1}, 0.5, 0.45, 10};
+
+// The fitted band at the highest bin centre below the fill height.
+std::pair<double, double> surface_band(const FieldsData& f) {
+  for (std::size_t k = f.band_z.size(); k-- > 0;)
+    if (std::isfinite(f.band_R_c[k])) return {f.band_R_c[k], f.band_W[k]};
+  return {NAN, NAN};
+}
+
+}  // namespace
+
+TEST_CASE("continuum: predict writes prediction.h5 on the averaging grid; the surface band moves inward with H",
+          "[continuum]") {
+  const std::string dir = "test_continuum_predict";
+  std::vector<double> centres;
+  for (const double H : {0.012, 0.024, 0.036}) {
+    const Scene scene = small_scene(H);
+    SolveReport rep;
+    predict(scene, seed_law, dir, &rep);
+    const FieldsData f = read_fields(dir + "/prediction.h5");
+    std::vector<double> r, z;
+    averaging_grid(scene, r, z);
+    REQUIRE(f.r == r);
+    REQUIRE(f.z == z);
+    CHECK(f.geometry == "split_bottom");
+    CHECK(f.H == H);
+    for (const char* name : {"omega", "omega_over_Omega", "v_phi", "strain_rate", "pressure", "mu"})
+      REQUIRE(f.fields.count(name));
+    std::size_t inside = 0, outside = 0;
+    for (std::size_t iz = 0; iz < f.n_z(); ++iz)
+      for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
+        const double w = f.at("omega_over_Omega", iz, ir);
+        if (f.z[iz] > H) {
+          outside += std::isnan(w);
+          continue;
+        }
+        ++inside;
+        // the maximum principle of the convex problem: 0 <= omega <= Omega (to roundoff)
+        CHECK(w > -1e-9);
+        CHECK(w < 1 + 1e-9);
+        CHECK(f.at("v_phi", iz, ir) == Approx(f.r[ir] * f.at("omega", iz, ir)).epsilon(1e-12));
+        CHECK(f.at("pressure", iz, ir) == Approx(1200 * 9.81 * (H - f.z[iz])).epsilon(1e-12));
+      }
+    CHECK(outside == (f.n_z() - inside / f.n_r()) * f.n_r());  // NaN above H
+    const auto [R_c, W] = surface_band(f);
+    std::cout << "predict H = " << H << " (H/R_s = " << H / 0.085 << "): surface R_c = " << R_c << " m, W = " << W
+              << " m; (R_s - R_c)/R_s = " << (0.085 - R_c) / 0.085 << " (Fenistein (H/R_s)^2.5 = "
+              << std::pow(H / 0.085, 2.5) << "); newton " << rep.newton_iterations << ", " << rep.wall_seconds
+              << " s\n";
+    REQUIRE(std::isfinite(R_c));
+    CHECK(R_c < 0.085);
+    CHECK(R_c > 0.0147);
+    centres.push_back(R_c);
+  }
+  // inward, by more than a millimetre per step
+  CHECK(centres[1] < centres[0] - 1e-3);
+  CHECK(centres[2] < centres[1] - 1e-3);
+  std::filesystem::remove_all(dir);
+}
+
+namespace {
+
+struct HardResult {
+  SolveReport report;
+  double surface_mid;  // omega/Omega at mid-radius, top sample row (z = 23/24 H)
+};
+
+// Solves one hard case; it must converge with a finite solution within [0, Omega] up to
+// `overshoot`: with the jump at the slit the discrete solution is not monotone (Gibbs-like
+// over- and undershoots of the FE_Q interpolant next to the slit, shrinking with h).
+HardResult hard_case(const std::string& name, const ProblemData& d, const law::Law& law, double overshoot = 0.02) {
+  Solver solver(d, law);
+  const SolveReport rep = solver.run();
+  std::vector<double> r, z;
+  for (int k = 0; k < 40; ++k) r.push_back(d.R_i + (k + 0.5) * (d.R_o - d.R_i) / 40);
+  for (int k = 0; k < 12; ++k) z.push_back((k + 0.5) * d.H / 12);
+  const FieldsData f = solver.sample(r, z);
+  double lo = 1e300, hi = -1e300;
+  for (const double w : f.fields.at("omega_over_Omega")) {
+    REQUIRE(std::isfinite(w));
+    lo = std::min(lo, w);
+    hi = std::max(hi, w);
+  }
+  const double top = z.back();
+  std::vector<double> surface;
+  for (std::size_t ir = 0; ir < r.size(); ++ir) surface.push_back(f.at("omega_over_Omega", z.size() - 1, ir));
+  std::cout << "hard case " << name << ": " << rep.n_cells << " cells, " << rep.n_dofs << " dofs; path " << rep.path
+            << "; newton " << rep.newton_iterations << ", picard " << rep.picard_iterations << ", continuation "
+            << rep.continuation_steps << "; |R| " << rep.initial_residual << " -> " << rep.final_residual << "; "
+            << rep.wall_seconds << " s; omega/Omega in [" << lo << ", " << hi << "]; at z = " << top
+            << ": omega/Omega(r = " << r[20] << ") = " << surface[20] << "\n";
+  CHECK(rep.converged);
+  CHECK(lo > -overshoot);
+  CHECK(hi < 1 + overshoot);
+  return {rep, surface[20]};
+}
+
+}  // namespace
+
+TEST_CASE("continuum: hard cases converge (or stop with a clear message), never NaN", "[continuum]") {
+  const law::YieldSurface flat{law::YieldSurface::Form::constant, 0.35, 0, 0, 1};
+  SECTION("rate exponent n = alpha = 0.05 (nearly rate independent)") {
+    hard_case("power law n = 0.05", split_bottom(2, 3), law::PowerLaw{0.4, 1.0, 0.05});
+    hard_case("stretched exponential alpha = 0.05", split_bottom(2, 3),
+              law::StretchedExponential{flat, 0.5, 0.05, 10});
+  }
+  SECTION("rate independent: the minimum-dissipation limit, through continuation") {
+    hard_case("rate independent", split_bottom(2, 3), law::RateIndependent{flat});
+  }
+  SECTION("fill height H/R_s = 0.8: the band closes below the surface") {
+    ProblemData d = split_bottom(2, 3);
+    d.H = 0.8 * d.R_s;
+    d.pressure = [H = d.H](double, double z) { return 1200 * 9.81 * (H - z); };
+    // The dome: the surface turns with the outer ring (at H/R_s = 0.28 it is nearly at rest there: 0.064).
+    CHECK(hard_case("H/R_s = 0.8", d, seed_law).surface_mid > 0.5);
+    CHECK(hard_case("H/R_s = 0.28", split_bottom(2, 3), seed_law).surface_mid < 0.2);
+  }
+  SECTION("p -> 0 at the free surface with mu(I) (I -> infinity there)") {
+    hard_case("mu(I), lithostatic p", split_bottom(2, 3), law::MuOfI{0.38, 0.64, 0.279, 2.2e-3, 2000.0});
+  }
+  SECTION("a mesh of 4 cells across with the slit singularity, degree 1 and 2") {
+    for (const int degree : {1, 2}) {
+      ProblemData d = split_bottom(degree, 0);
+      d.coarse_cell_size = (d.R_o - d.R_i) / 4;
+      // measured: undershoot 0.18 % (Q1); 4.4 % under, 5.2 % over (Q2) of Omega on this mesh
+      const SolveReport rep = hard_case("4 cells across, degree " + std::to_string(degree), d, seed_law, 0.06).report;
+      CHECK(rep.n_cells == 4 * 1);
+    }
+  }
+  SECTION("non-linear mu_max(p) = 0.3 + 0.1 exp(-p / 150 Pa)") {
+    hard_case("exponential mu_max(p)", split_bottom(2, 3),
+              law::StretchedExponential{{law::YieldSurface::Form::exponential, 0.3, 0, 0.1, 150.0}, 0.5, 0.45, 10});
+  }
+  SECTION("the nonlocal model is refused with a clear message") {
+    try {
+      Solver solver(split_bottom(2, 1), law::NonlocalFluidity{0.3819, 0.9377, 0.48, 2.2e-3, 2500});
+      FAIL("no exception");
+    } catch (const NotImplemented& e) {
+      CHECK_THAT(std::string(e.what()), Catch::Contains("nonlocal_fluidity"));
+    }
+  }
+}
+
+TEST_CASE("continuum: manufactured solution with the r^2 weighting and a non-linear law, L2 rates", "[continuum]") {
+  // omega_m = Omega [x + 0.2 sin(pi x) cos(pi z / H)], x = (r - R_i)/(R_o - R_i): d omega/dr > 0
+  // everywhere (so the rate never vanishes), d omega/dz = 0 at the free top z = H.
+  // Law: stretched exponential with exponential mu_max(p), lithostatic p (p = 0 at the top).
+  const law::Law law =
+      law::StretchedExponential{{law::YieldSurface::Form::exponential, 0.3, 0, 0.1, 100.0}, 0.05, 0.45, 10};
+  for (const int degree : {1, 2}) {
+    std::vector<double> errors;
+    const int first = 1, last = degree == 1 ? 4 : 3;
+    for (int level = first; level <= last; ++level) {
+      ProblemData d = couette(degree, level);
+      d.bottom = BottomType::rough;
+      d.H = 0.025;
+      const double L = d.R_o - d.R_i, H = d.H, W = d.Omega, R_i = d.R_i;
+      d.pressure = [H](double, double z) { return 1200 * 9.81 * (H - z); };
+      auto omega = [=](double r, double z) {
+        const double x = (r - R_i) / L;
+        return W * (x + 0.2 * std::sin(pi * x) * std::cos(pi * z / H));
+      };
+      auto grad = [=](double r, double z) {
+        const double x = (r - R_i) / L;
+        return std::array<double, 2>{W / L * (1 + 0.2 * pi * std::cos(pi * x) * std::cos(pi * z / H)),
+                                     -W * 0.2 * std::sin(pi * x) * std::sin(pi * z / H) * pi / H};
+      };
+      // The flux 2 r p (r^2/4) mu(q) / q grad omega, written out here independently of the solver.
+      const double eps = 1e-3 * W;
+      d.regularisation = eps;
+      auto flux = [=](double r, double z) {
+        const auto g = grad(r, z);
+        const double q = std::sqrt(0.25 * r * r * (g[0] * g[0] + g[1] * g[1]) + eps * eps);
+        const double p = 1200 * 9.81 * (H - z);
+        const double c = 2 * r * p * 0.25 * r * r * law::evaluate(law, q, p).mu / q;
+        return std::array<double, 2>{c * g[0], c * g[1]};
+      };
+      // f = -div flux by central differences (step 1e-6 L: truncation ~1e-12, rounding ~1e-10 relative)
+      d.source = [=](double r, double z) {
+        const double h = 1e-6 * L;
+        return -((flux(r + h, z)[0] - flux(r - h, z)[0]) + (flux(r, z + h)[1] - flux(r, z - h)[1])) / (2 * h);
+      };
+      d.boundary_omega = omega;
+      Solver solver(d, law);
+      const SolveReport& rep = solver.run();
+      REQUIRE(rep.converged);
+      errors.push_back(solver.l2_error(omega) / W);
+      std::cout << "manufactured degree " << degree << " refinements " << level << ": " << rep.n_dofs
+                << " dofs, L2 error/Omega " << errors.back() << ", newton " << rep.newton_iterations << " ("
+                << rep.path << ")\n";
+    }
+    for (std::size_t k = 1; k < errors.size(); ++k) {
+      const double rate = std::log2(errors[k - 1] / errors[k]);
+      INFO("degree " << degree << ", level " << first + k << ": rate " << rate);
+      std::cout << "  rate " << rate << "\n";
+      if (k + 1 == errors.size()) CHECK(rate > degree + 1 - 0.15);
+      CHECK(rate > degree + 1 - 0.6);
+    }
+  }
+}
+
+TEST_CASE("continuum: pressure = dem from a fields.h5 (bilinear between bin centres)", "[continuum]") {
+  const std::string dir = "test_continuum_dem_pressure";
+  std::filesystem::create_directories(dir);
+  Scene scene = small_scene(0.024);
+  // A fields.h5 with a lithostatic p at its bin centres, NaN above the surface (no material).
+  FieldsData fields;
+  averaging_grid(scene, fields.r, fields.z);
+  fields.R_i = scene.geometry.inner_radius;
+  fields.R_s = scene.geometry.split_radius;
+  fields.R_o = scene.geometry.outer_radius;
+  fields.H = scene.geometry.fill_height;
+  fields.add("pressure");
+  for (std::size_t iz = 0; iz < fields.n_z(); ++iz)
+    for (std::size_t ir = 0; ir < fields.n_r(); ++ir)
+      if (fields.z[iz] < fields.H) fields.at("pressure", iz, ir) = 1200 * 9.81 * (fields.H - fields.z[iz]);
+  write_fields(dir + "/fields.h5", fields);
+
+  const FieldsData lithostatic = predict(scene, seed_law, dir);
+  scene.continuum.pressure = PressureModel::dem;
+  SolveReport rep;
+  const FieldsData dem = predict(scene, seed_law, dir, &rep);
+  REQUIRE(rep.converged);
+  // At the bin centres the interpolant is the data itself.
+  for (std::size_t iz = 0; iz < fields.n_z(); ++iz)
+    for (std::size_t ir = 0; ir < fields.n_r(); ++ir)
+      if (fields.z[iz] < fields.H)
+        CHECK(dem.at("pressure", iz, ir) == Approx(fields.at("pressure", iz, ir)).epsilon(1e-12));
+  // Between the top centre and the surface the DEM p is held at its top value, below the
+  // lowest centre at its lowest: the band moves by less than 0.5 mm.
+  const auto a = surface_band(lithostatic), b = surface_band(dem);
+  std::cout << "dem pressure: surface R_c " << b.first << " m (lithostatic " << a.first << "), W " << b.second
+            << " m (" << a.second << ")\n";
+  CHECK(std::abs(a.first - b.first) < 5e-4);
+  CHECK(std::abs(a.second - b.second) < 5e-4);
+
+  scene.continuum.pressure_file = dir + "/none.h5";
+  CHECK_THROWS_WITH(problem_data(scene, dir), Catch::Contains("entry 'continuum/pressure file'"));
+  std::filesystem::remove_all(dir);
+}
