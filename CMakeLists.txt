@@ -1,7 +1,8 @@
 # shearband: DEM-calibrated continuum solver for wide shear bands.
 # Dependencies (all Debian packages; scripts/install-deps.sh installs them):
 #   deal.II (libdeal.ii-dev), Eigen (libeigen3-dev), SUNDIALS (libsundials-dev),
-#   HDF5, the OpenMPI flavour deal.II links (libhdf5-openmpi-dev), Catch2 (catch2).
+#   HDF5, the OpenMPI flavour deal.II links (libhdf5-openmpi-dev), Catch2 (catch2),
+#   nlohmann JSON (nlohmann-json3-dev).
 cmake_minimum_required(VERSION 3.16)
 
 function(shearband_require found what package)
@@ -55,6 +56,9 @@ shearband_require(SHEARBAND_SUNDIALS_FOUND "SUNDIALS CVODES" libsundials-dev)
 
 find_package(OpenMP QUIET COMPONENTS CXX)
 shearband_require(OpenMP_CXX_FOUND "OpenMP" "g++ (libgomp)")
+
+find_package(nlohmann_json 3 QUIET)
+shearband_require(nlohmann_json_FOUND "nlohmann JSON 3" nlohmann-json3-dev)
 
 find_package(Catch2 2 QUIET)
 shearband_require(Catch2_FOUND "Catch2" catch2)

@@ -9,6 +9,7 @@ packages=(
   build-essential cmake pkg-config
   # libraries (deal.II pulls its OpenMPI HDF5, Trilinos, p4est, SUNDIALS)
   libdeal.ii-dev libeigen3-dev libsundials-dev libhdf5-openmpi-dev catch2
+  nlohmann-json3-dev
   openmpi-bin
   # benchmarks: the LAMMPS anchor
   lammps
