@@ -18,10 +18,12 @@
 #include <string>
 #include <vector>
 
+#include "calibration/calibrate.h"
 #include "common/errors.h"
 #include "common/parameters.h"
 #include "common/scene.h"
 #include "common/fields_file.h"
+#include "common/hdf5_file.h"
 #include "dem/averaging.h"
 #include "dem/run.h"
 
@@ -295,7 +297,24 @@ int cmd_calibrate(const std::vector<std::string>& args) {
                                           "mu_of_I, nonlocal_fluidity, power_law, "
                                           "rate_independent");
   }
-  not_implemented("calibrate");
+  const std::string fields_path = a.positional[0];
+  const std::string law_path =
+      a.values.count("output") ? a.values.at("output")
+                               : (fs::path(fields_path).parent_path() / "law.json").string();
+  calibration::CalibrationOptions options;
+  if (a.values.count("model")) options.model = a.values.at("model");
+  options.program = std::string("shearband ") + SHEARBAND_VERSION + " calibrate";
+  // The shearing time for the shear path: the scene's dem/end time (the file's
+  // averaging_end_time attribute, when there is one, wins inside calibrate_file).
+  try {
+    Hdf5File f(fields_path, Hdf5File::Mode::read);
+    const std::string text = f.read_attribute_string("scene");
+    if (!text.empty()) options.shearing_time = read_scene_from_string(text, fields_path + " (scene)", {}).dem.end_time;
+  } catch (const std::exception&) {
+    // no usable scene in the file: the shear path is reported as unknown
+  }
+  calibration::calibrate_file(fields_path, law_path, options, out());
+  return 0;
 }
 
 int cmd_predict(const std::vector<std::string>& args) {

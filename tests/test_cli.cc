@@ -236,7 +236,6 @@ TEST_CASE("cli: params, stages not built yet, usage", "[cli]") {
     wd.write("fields.h5", "");
     wd.write("law.json", "{}");
     for (const auto& args : std::vector<std::vector<std::string>>{
-             {"calibrate", "fields.h5", "--model", "mu_of_I"},
              {"predict", "s.prm", "--law", "law.json"},
              {"compare", "."},
              {"run", "s.prm"}}) {
@@ -250,6 +249,7 @@ TEST_CASE("cli: params, stages not built yet, usage", "[cli]") {
     CHECK(cli({"average", "missing"}).status == 2);
     CHECK(cli({"average", "."}).status == 2);  // a directory without snapshots
     CHECK(cli({"calibrate", "missing.h5"}).status == 2);
+    CHECK(cli({"calibrate", "fields.h5", "--model", "mu_of_I"}).status == 2);  // an empty file, not HDF5
     CHECK(cli({"calibrate", "fields.h5", "--model", "nonsense"}).status == 2);
     CHECK(cli({"predict", "s.prm"}).status == 2);  // no --law
     CHECK(cli({"predict", "s.prm", "--law", "nolaw.json"}).status == 2);
@@ -289,6 +289,6 @@ TEST_CASE("cli: the shearband binary's exit statuses and messages", "[cli]") {
   CHECK(wd.listing() == before);  // nothing written: no runs/bad/
   CHECK(r[1].status == 0);
   CHECK(contains(r[1].out, "set split radius = 0.085"));
-  CHECK(r[2].status == 3);
-  CHECK(contains(r[2].err, "shearband calibrate: not implemented yet"));
+  CHECK(r[2].status == 2);
+  CHECK(contains(r[2].err, "fields.h5: cannot open as an HDF5 file"));
 }

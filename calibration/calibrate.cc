@@ -1,0 +1,568 @@
+#include "calibration/calibrate.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <ostream>
+#include <sstream>
+
+#include "calibration/fit_models.h"
+#include "calibration/laws.h"
+#include "common/errors.h"
+#include "common/hdf5_file.h"
+
+namespace shearband::calibration {
+namespace {
+
+using nlohmann::json;
+
+const std::vector<std::string> families = {"stretched_exponential", "mu_of_I", "power_law", "rate_independent"};
+const std::vector<YieldForm> forms = {YieldForm::constant, YieldForm::linear, YieldForm::exponential};
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+json number(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+
+json parameters_json(const FitResult& r) {
+  json p = json::object();
+  for (std::size_t j = 0; j < r.names.size(); ++j) p[r.names[j]] = number(r.theta[j]);
+  return p;
+}
+
+json uncertainty_json(const FitResult& r) {
+  json u = json::object();
+  for (std::size_t j = 0; j < r.names.size(); ++j)
+    u[r.names[j]] = {{"stderr", number(r.stderr_[j])}, {"ci95", {number(r.lower[j]), number(r.upper[j])}}};
+  return u;
+}
+
+json correlation_json(const FitResult& r) {
+  json c = json::array();
+  for (Eigen::Index i = 0; i < r.covariance.rows(); ++i) {
+    json row = json::array();
+    for (Eigen::Index j = 0; j < r.covariance.cols(); ++j)
+      row.push_back(number(r.covariance(i, j) / std::sqrt(r.covariance(i, i) * r.covariance(j, j))));
+    c.push_back(row);
+  }
+  return c;
+}
+
+// One fitted candidate law.
+struct Candidate {
+  std::string model, form, status = "ok";
+  FitResult fit;
+  law::Law law;
+  json yield_forms = json::array();  // the forms tried, with their AIC
+  json extra = json::object();       // fixed parameters and notes
+  bool ok() const { return status == "ok"; }
+};
+
+// Weighted least squares of one spec, with its CV error.
+FitResult fit_spec(const ModelSpec& spec, const std::vector<double>& y, const std::vector<double>& w, int folds,
+                   bool cv) {
+  const FitProblem problem = spec.problem(y, w);
+  FitResult r = fit_least_squares(problem);
+  if (cv) r.cv_rmse = cross_validated_rmse(problem, folds);
+  return r;
+}
+
+// A law the law.json reader accepts (mu_max > 0, mu_2 >= mu_s, mu_max(0) > 0, ...).
+std::string law_check(const law::Law& l) {
+  try {
+    law::law_from_json(law::law_to_json(l), "fit");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// stretched_exponential or rate_independent: every yield form, the best by AIC.
+Candidate fit_with_forms(const std::string& model, const FitData& data, const std::vector<double>& y,
+                         const std::vector<double>& w, int folds) {
+  Candidate best;
+  best.model = model;
+  best.status = "";
+  std::vector<std::string> failures;
+  for (YieldForm form : forms) {
+    const ModelSpec spec = model == "rate_independent" ? yield_surface_model(data, form)
+                                                       : stretched_exponential_model(data, form);
+    json entry = {{"form", form_name(form)}};
+    try {
+      FitResult r = fit_spec(spec, y, w, folds, false);
+      const law::Law l = spec.to_law(r.theta);
+      const std::string bad = law_check(l);
+      if (!bad.empty()) throw NotIdentifiable(r.names[0], "the fitted law is not valid: " + bad);
+      entry["aic"] = r.aic;
+      entry["rmse"] = r.rmse;
+      entry["parameters"] = parameters_json(r);
+      entry["status"] = "ok";
+      if (best.status.empty() || r.aic < best.fit.aic) {
+        best.status = "ok";
+        best.form = form_name(form);
+        best.fit = r;
+        best.law = l;
+      }
+    } catch (const NotIdentifiable& e) {
+      entry["status"] = std::string("not identifiable: ") + e.what();
+      failures.push_back(e.what());
+    } catch (const FitFailed& e) {
+      entry["status"] = std::string("failed: ") + e.what();
+      failures.push_back(e.what());
+    }
+    best.yield_forms.push_back(entry);
+  }
+  if (best.status.empty()) {
+    best.status = failures.empty() ? "failed" : failures.front();
+    return best;
+  }
+  // The CV error of the chosen form.
+  const ModelSpec spec = model == "rate_independent"
+                             ? yield_surface_model(data, best.form == "constant" ? YieldForm::constant
+                                                         : best.form == "linear" ? YieldForm::linear
+                                                                                 : YieldForm::exponential)
+                             : stretched_exponential_model(data, best.form == "constant" ? YieldForm::constant
+                                                                 : best.form == "linear" ? YieldForm::linear
+                                                                                         : YieldForm::exponential);
+  best.fit.cv_rmse = cross_validated_rmse(spec.problem(y, w), folds);
+  return best;
+}
+
+Candidate fit_family(const std::string& model, const FitData& data, const std::vector<double>& y,
+                     const std::vector<double>& w, int folds) {
+  if (model == "stretched_exponential" || model == "rate_independent")
+    return fit_with_forms(model, data, y, w, folds);
+  Candidate c;
+  c.model = model;
+  const ModelSpec spec = model == "mu_of_I" ? mu_of_I_model(data) : power_law_model(data);
+  try {
+    c.fit = fit_spec(spec, y, w, folds, true);
+    c.law = spec.to_law(c.fit.theta);
+    const std::string bad = law_check(c.law);
+    if (!bad.empty()) throw NotIdentifiable(c.fit.names[0], "the fitted law is not valid: " + bad);
+    if (model == "power_law")
+      c.extra["gamma_dot_ref"] = {{"value", std::get<law::PowerLaw>(c.law).gamma_dot_ref},
+                                  {"note", "fixed at the geometric mean strain rate of the bins"}};
+  } catch (const NotIdentifiable& e) {
+    c.status = e.what();
+  } catch (const FitFailed& e) {
+    c.status = e.what();
+  }
+  return c;
+}
+
+json fit_json(const FitResult& r, const std::string& weights) {
+  return {{"rmse", number(r.rmse)},         {"aic", number(r.aic)},
+          {"cv_rmse", number(r.cv_rmse)},   {"n_points", r.n},
+          {"iterations", r.iterations},     {"residual_scale", number(std::sqrt(r.s2))},
+          {"weights", weights},             {"interval_method", r.interval_method},
+          {"correlation", correlation_json(r)}};
+}
+
+json candidate_json(const Candidate& c, const std::string& weights) {
+  json j = {{"model", c.model}, {"status", c.status}};
+  if (!c.form.empty() || !c.yield_forms.empty()) j["mu_max_form"] = c.form;
+  if (!c.yield_forms.empty()) j["yield_forms"] = c.yield_forms;
+  if (!c.ok()) return j;
+  j["parameters"] = law::parameters_to_json(c.law);
+  j["uncertainty"] = uncertainty_json(c.fit);
+  j["fit"] = fit_json(c.fit, weights);
+  for (const auto& [k, v] : c.extra.items()) j[k] = v;
+  return j;
+}
+
+// A quantile fit over the yield forms: the best by the check-loss AIC, bootstrapped.
+struct Envelope {
+  FitResult fit;
+  std::string form;
+  json forms = json::array();
+  ModelSpec spec;
+};
+
+Envelope upper_envelope(const FitData& data, const std::vector<double>& y, double tau, int bootstrap) {
+  Envelope best;
+  QuantileOptions q;
+  q.bootstrap = 0;
+  bool have = false;
+  for (YieldForm form : forms) {
+    const ModelSpec spec = yield_surface_model(data, form, "yield_surface");
+    json entry = {{"form", form_name(form)}};
+    try {
+      const FitResult r = fit_quantile(spec.problem(y, std::vector<double>(y.size(), 1.0)), tau, q);
+      entry["status"] = "ok";
+      entry["aic"] = r.aic;
+      entry["check_loss"] = r.check_loss;
+      entry["fraction_above"] = 1 - r.fraction_below;
+      entry["parameters"] = parameters_json(r);
+      if (!have || r.aic < best.fit.aic) best.fit = r, best.form = form_name(form), best.spec = spec, have = true;
+    } catch (const std::exception& e) {
+      entry["status"] = std::string("failed: ") + e.what();
+    }
+    best.forms.push_back(entry);
+  }
+  if (!have) throw FitFailed("upper envelope: no yield-surface form could be fitted");
+  q.bootstrap = bootstrap;
+  best.fit = fit_quantile(best.spec.problem(y, std::vector<double>(y.size(), 1.0)), tau, q);
+  return best;
+}
+
+std::vector<double> evaluate_spec(const ModelSpec& spec, const Eigen::VectorXd& theta, std::size_t n) {
+  std::vector<std::size_t> idx(n);
+  for (std::size_t i = 0; i < n; ++i) idx[i] = i;
+  Eigen::VectorXd f(n);
+  Eigen::MatrixXd J(n, theta.size());
+  spec.f(theta, idx, f, J);
+  return std::vector<double>(f.data(), f.data() + n);
+}
+
+json interval_json(double value, double lo, double hi) {
+  return {{"value", number(value)}, {"ci95", {number(lo), number(hi)}}};
+}
+
+}  // namespace
+
+TransientInput read_transient(const std::string& path) {
+  TransientInput in;
+  Hdf5File f(path, Hdf5File::Mode::read);
+  if (!f.exists("/transient")) {
+    in.status =
+        "missing: the fields file has no /transient group (time windows after the shear starts: "
+        "/transient/time, /transient/strain_rate, /transient/anisotropy); the averaging stage does not write "
+        "them yet, so beta is not calibrated";
+    return in;
+  }
+  auto read = [&](const char* name) {
+    const std::string p = std::string("/transient/") + name;
+    if (!f.exists(p)) return std::vector<double>{};
+    return f.read_double(p);
+  };
+  const auto a = read("anisotropy"), se = read("anisotropy_stderr");
+  if (a.empty()) throw InputError(path, "/transient/anisotropy", "missing (the windows' mean anisotropy)");
+  const auto strain = read("strain");
+  if (!strain.empty()) {
+    in.data = TransientData::from_strain(strain, a, se);
+  } else {
+    in.data.t = read("time");
+    in.data.gamma_dot = read("strain_rate");
+    in.data.a = a;
+    in.data.a_stderr = se;
+    if (in.data.t.empty() || in.data.gamma_dot.empty())
+      throw InputError(path, "/transient/time", "the windows need /transient/strain, or /transient/time and "
+                                                "/transient/strain_rate");
+  }
+  try {
+    in.data.check();
+  } catch (const std::invalid_argument& e) {
+    throw InputError(path, "/transient", e.what());
+  }
+  in.present = true;
+  in.status = "ok: " + std::to_string(in.data.size()) + " windows";
+  return in;
+}
+
+json calibrate(const FieldsData& fields, const TransientInput& transient, const CalibrationOptions& o,
+               const std::string& file, std::ostream& log) {
+  if (!o.model.empty() && o.model != "nonlocal_fluidity" &&
+      std::find(families.begin(), families.end(), o.model) == families.end())
+    throw InputError(file, "--model", "'" + o.model + "' is not a model; allowed: stretched_exponential, mu_of_I, "
+                                       "nonlocal_fluidity, power_law, rate_independent");
+  if (o.model == "nonlocal_fluidity")
+    throw NotImplemented("shearband calibrate: --model nonlocal_fluidity is not calibrated yet: mu_s and b follow "
+                         "from the local limit, but A (the nonlocal amplitude) needs a fit to the band widths, "
+                         "which is not implemented (issue #4)");
+
+  // 1. Selection and identifiability.
+  const Selection sel = select_bins(fields, o.selection, file);
+  log << "shearband calibrate: " << sel.report() << "\n";
+  const std::size_t n = sel.bins.size();
+  if (n < o.min_bins)
+    throw InputError(file, "parameters/mu_max",
+                     "too few bins: " + sel.report() + "; at least " + std::to_string(o.min_bins) +
+                         " are needed to fit a law");
+  const bool rate_models = o.model != "rate_independent";
+  const double rest = std::isnan(o.rest_strain_rate) ? 1e-6 * std::abs(fields.Omega) : o.rest_strain_rate;
+  double gmin = INFINITY, gmax = 0;
+  std::size_t moving = 0;
+  for (const auto& b : sel.bins)
+    if (b.gamma_dot > rest) ++moving, gmin = std::min(gmin, b.gamma_dot), gmax = std::max(gmax, b.gamma_dot);
+  if (rate_models && moving == 0) {
+    std::ostringstream s;
+    s << "all " << n << " selected bins are at rest (strain_rate <= " << rest
+      << " 1/s): the rate dependence (gamma_dot_0, alpha; I_0; n) cannot be identified";
+    throw InputError(file, "parameters/gamma_dot_0", s.str());
+  }
+  if (rate_models && gmax - gmin <= 1e-6 * gmax) {
+    std::ostringstream s;
+    s << "all " << moving << " moving bins have one strain rate (" << gmax
+      << " 1/s): the rate exponent cannot be identified";
+    throw InputError(file, "parameters/alpha", s.str());
+  }
+
+  FitData data;
+  data.d = fields.d_mean;
+  data.rho_p = fields.rho_p;
+  std::vector<double> mu, a, w;
+  for (const auto& b : sel.bins) {
+    data.gamma_dot.push_back(b.gamma_dot);
+    data.p.push_back(b.p);
+    data.I.push_back(b.I);
+    mu.push_back(b.mu);
+    a.push_back(b.a);
+    w.push_back(sel.mu_stderr ? 1 / (b.mu_stderr * b.mu_stderr) : 1.0);
+  }
+  const std::string weights = sel.mu_stderr ? "1/mu_stderr^2 (relative; scale from the residuals)"
+                                            : "equal (no mu_stderr in the file; scale from the residuals)";
+
+  // 2. The law families.
+  std::vector<Candidate> candidates;
+  const bool rate_data = moving > 0 && gmax - gmin > 1e-6 * gmax;
+  for (const auto& model : families) {
+    if (!rate_data && model != "rate_independent") {
+      Candidate c;
+      c.model = model;
+      c.status = "not fitted: the bins have no range of strain rates";
+      candidates.push_back(c);
+      continue;
+    }
+    if (model == "mu_of_I" && !(fields.rho_p > 0)) {
+      Candidate c;
+      c.model = model;
+      c.status = "rho_p: the fields file has no particle density (rho_p > 0), so I is unknown";
+      candidates.push_back(c);
+      continue;
+    }
+    candidates.push_back(fit_family(model, data, mu, w, o.folds));
+    const Candidate& c = candidates.back();
+    if (c.ok())
+      log << "shearband calibrate: " << c.model << (c.form.empty() ? "" : " (mu_max " + c.form + ")") << ": rmse "
+          << c.fit.rmse << ", cv_rmse " << c.fit.cv_rmse << ", aic " << c.fit.aic << ", " << c.fit.iterations
+          << " iterations\n";
+    else
+      log << "shearband calibrate: " << c.model << ": not fitted: " << c.status << "\n";
+  }
+  const Candidate* chosen = nullptr;
+  std::string best_by_cv;
+  double best_cv = INFINITY;
+  for (const auto& c : candidates)
+    if (c.ok() && c.fit.cv_rmse < best_cv) best_cv = c.fit.cv_rmse, best_by_cv = c.model;
+  const std::string wanted = o.model.empty() ? best_by_cv : o.model;
+  for (const auto& c : candidates)
+    if (c.model == wanted) chosen = &c;
+  if (!chosen || !chosen->ok()) {
+    // The model asked for (or every model) cannot be fitted: name its first parameter.
+    const Candidate& c = chosen ? *chosen : candidates.front();
+    const auto colon = c.status.find(':');
+    const std::string parameter = colon == std::string::npos ? "" : c.status.substr(0, colon);
+    throw InputError(file, "parameters/" + (parameter.empty() || parameter.find(' ') != std::string::npos
+                                                ? std::string("mu_max")
+                                                : parameter),
+                     c.model + " cannot be fitted to these bins: " + c.status);
+  }
+
+  // 3. Claims (DESIGN.md §4).
+  json claims = json::object();
+  const Envelope a_env = upper_envelope(data, a, o.tau_upper, o.bootstrap);
+  {
+    json j = {{"quantity", "anisotropy a = sigma_D / p against p"},
+              {"method", "quantile regression (IRLS on the check loss), tau = " + std::to_string(o.tau_upper) +
+                             "; forms by the asymmetric-Laplace AIC"},
+              {"forms", a_env.forms},
+              {"chosen", a_env.form},
+              {"nonlinear", a_env.form == "exponential"},
+              {"parameters", parameters_json(a_env.fit)},
+              {"uncertainty", uncertainty_json(a_env.fit)},
+              {"interval_method", a_env.fit.interval_method}};
+    double aic_linear = NAN, aic_exp = NAN;
+    for (const auto& f : a_env.forms) {
+      if (!f.contains("aic")) continue;
+      if (f["form"] == "linear") aic_linear = f["aic"].get<double>();
+      if (f["form"] == "exponential") aic_exp = f["aic"].get<double>();
+    }
+    j["aic_linear_minus_exponential"] = number(aic_linear - aic_exp);
+    claims["1_yield_surface"] = j;
+  }
+  const std::vector<double> a_max_at = evaluate_spec(a_env.spec, a_env.fit.theta, n);
+  {
+    // mu_macro(p): the upper envelope of mu against p.
+    const Envelope mu_env = upper_envelope(data, mu, o.tau_upper, 0);
+    const std::vector<double> mu_macro = evaluate_spec(mu_env.spec, mu_env.fit.theta, n);
+    std::size_t above = 0;
+    for (std::size_t i = 0; i < n; ++i) above += a[i] > mu_macro[i];
+    claims["2_anisotropy_below_mu_macro"] = {
+        {"mu_macro", "the upper envelope (quantile tau = " + std::to_string(o.tau_upper) +
+                         ") of mu = |tau| / p against p, form " + mu_env.form},
+        {"mu_macro_parameters", parameters_json(mu_env.fit)},
+        {"bins_above", above},
+        {"n", n},
+        {"fraction_above", double(above) / n},
+        {"reference_fraction_of_mu_above", 1 - mu_env.fit.fraction_below}};
+  }
+  const Candidate* stretched = nullptr;
+  for (const auto& c : candidates)
+    if (c.model == "stretched_exponential" && c.ok()) stretched = &c;
+  double lb_gamma_dot_0 = NAN, lb_lo = NAN, lb_hi = NAN;
+  {
+    const ModelSpec lb = lower_bound_model(data);
+    QuantileOptions q;
+    q.bootstrap = o.bootstrap;
+    json j = {{"quantity", "anisotropy a against gamma_dot"},
+              {"form", "a_lb = a_max [1 - exp(-(gamma_dot / gamma_dot_0)^alpha)]"},
+              {"method", "quantile regression (IRLS on the check loss), tau = " + std::to_string(o.tau_lower)}};
+    if (rate_data) {
+      try {
+        const FitResult r = fit_quantile(lb.problem(a, std::vector<double>(n, 1.0)), o.tau_lower, q);
+        j["parameters"] = parameters_json(r);
+        j["uncertainty"] = uncertainty_json(r);
+        j["interval_method"] = r.interval_method;
+        j["fraction_below"] = r.fraction_below;
+        j["alpha_below_1"] = r.upper[2] < 1;
+        double mean_amax = 0;
+        for (double v : a_max_at) mean_amax += v / n;
+        j["a_max_over_mean_yield_surface"] = r.theta[0] / mean_amax;
+        lb_gamma_dot_0 = r.theta[1], lb_lo = r.lower[1], lb_hi = r.upper[1];
+      } catch (const std::exception& e) {
+        j["status"] = std::string("not fitted: ") + e.what();
+      }
+    } else {
+      j["status"] = "not fitted: the bins have no range of strain rates";
+    }
+    if (stretched) {
+      const auto& f = stretched->fit;
+      const std::size_t k = f.names.size();
+      j["mu_law"] = {{"gamma_dot_0", interval_json(f.theta[k - 2], f.lower[k - 2], f.upper[k - 2])},
+                     {"alpha", interval_json(f.theta[k - 1], f.lower[k - 1], f.upper[k - 1])},
+                     {"alpha_below_1", f.upper[k - 1] < 1}};
+    }
+    claims["3_lower_envelope"] = j;
+  }
+  {
+    const double T = o.shearing_time;
+    json j = {{"definition",
+               "s_0 / d = gamma_dot_0 T: the relative displacement, in particle diameters, of two layers one "
+               "diameter apart sheared at the rate gamma_dot_0 for the time T since the shear started (T = the "
+               "end of the averaging window); from the evolution law: s_0 / d = 1 / beta"},
+              {"T", number(T)}};
+    if (std::isfinite(T)) {
+      j["from_lower_envelope"] = interval_json(lb_gamma_dot_0 * T, lb_lo * T, lb_hi * T);
+      if (stretched) {
+        const auto& f = stretched->fit;
+        const std::size_t k = f.names.size();
+        j["from_mu_law"] = interval_json(f.theta[k - 2] * T, f.lower[k - 2] * T, f.upper[k - 2] * T);
+      }
+    } else {
+      j["status"] = "T unknown: the fields file has no averaging_end_time and no scene end time was given";
+    }
+    claims["4_shear_path"] = j;
+  }
+  double beta = 0;
+  {
+    json j = {{"law", "da/dgamma = beta (a_ss - a), dgamma = gamma_dot dt"},
+              {"method", "CVODES (BDF, rtol 1e-10) with forward sensitivities; Gauss-Newton"},
+              {"status", transient.status}};
+    if (transient.present) {
+      try {
+        const FitResult r = fit_evolution(transient.data);
+        j["parameters"] = parameters_json(r);
+        j["uncertainty"] = uncertainty_json(r);
+        j["fit"] = fit_json(r, transient.data.a_stderr.empty() ? "equal" : "1/anisotropy_stderr^2");
+        j["shear_path_d"] = interval_json(1 / r.theta[0], 1 / r.upper[0], r.lower[0] > 0 ? 1 / r.lower[0] : NAN);
+        beta = r.theta[0];
+        claims["4_shear_path"]["from_evolution"] = j["shear_path_d"];
+        log << "shearband calibrate: evolution law: beta " << r.theta[0] << " +- " << r.stderr_[0] << " from "
+            << r.n << " windows, " << r.iterations << " Gauss-Newton iterations\n";
+      } catch (const NotIdentifiable& e) {
+        throw InputError(file, "parameters/" + e.parameter(), "the /transient windows: " + e.why());
+      }
+    } else {
+      log << "shearband calibrate: evolution law: " << transient.status << "\n";
+    }
+    claims["5_evolution"] = j;
+  }
+  {
+    std::vector<double> rz, tau;
+    for (const auto& b : sel.bins)
+      if (std::isfinite(b.sigma_rz) && std::isfinite(b.tau)) rz.push_back(std::abs(b.sigma_rz)), tau.push_back(b.tau);
+    json j = {{"definition", "median |sigma_rz| / median sqrt(sigma_rphi^2 + sigma_phiz^2) over the selected bins"}};
+    if (!rz.empty()) j["ratio"] = number(median(rz) / median(tau)), j["n"] = rz.size();
+    else j["status"] = "the fields file has no sigma_rz, sigma_rphi, sigma_phiz";
+    claims["6_sigma_rz"] = j;
+  }
+
+  // 4. The document.
+  law::Law law = chosen->law;
+  if (auto* s = std::get_if<law::StretchedExponential>(&law)) s->beta = beta;
+  json parameters = law::parameters_to_json(law);
+  parameters["d"] = fields.d_mean;
+  if (fields.rho_p > 0) parameters["rho_p"] = fields.rho_p;
+  json uncertainty = uncertainty_json(chosen->fit);
+  if (chosen->model == "stretched_exponential") {
+    if (transient.present) uncertainty["beta"] = claims["5_evolution"]["uncertainty"]["beta"];
+    else uncertainty["beta"] = {{"status", "not calibrated (beta = 0): " + transient.status}};
+  }
+  json cands = json::array();
+  for (const auto& c : candidates) cands.push_back(candidate_json(c, weights));
+  cands.push_back({{"model", "nonlocal_fluidity"},
+                   {"status", "not fitted: A needs a fit to the band widths (not implemented, issue #4)"}});
+  json selection = {{"used", n},
+                    {"total", sel.total},
+                    {"rejected", sel.rejected},
+                    {"wall_distance_d", o.selection.wall_distance},
+                    {"surface_distance_d", o.selection.surface_distance},
+                    {"min_samples", o.selection.min_samples},
+                    {"pressure_floor_Pa", sel.pressure_floor},
+                    {"rest_strain_rate", rest},
+                    {"weights", weights}};
+  json fit = fit_json(chosen->fit, weights);
+  fit["selected_by"] = o.model.empty() ? "lowest cv_rmse (" + std::to_string(o.folds) + "-fold)" : "--model";
+  fit["best_by_cv"] = best_by_cv;
+  log << "shearband calibrate: model " << chosen->model << " (" << fit["selected_by"].get<std::string>()
+      << "), " << n << " bins\n";
+  return {{"model", chosen->model},
+          {"parameters", parameters},
+          {"uncertainty", uncertainty},
+          {"fit", fit},
+          {"candidates", cands},
+          {"claims", claims},
+          {"source",
+           {{"program", o.program},
+            {"fields", file},
+            {"fields_source", fields.source},
+            {"geometry", fields.geometry},
+            {"coordinates", fields.coordinates},
+            {"selection", selection}}}};
+}
+
+void write_json_atomic(const std::string& path, const json& document) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp);
+    if (!out) throw RunError("shearband calibrate: cannot write " + tmp);
+    out << document.dump(2) << "\n";
+    if (!out) throw RunError("shearband calibrate: writing " + tmp + " failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw RunError("shearband calibrate: cannot rename " + tmp + " to " + path);
+  }
+}
+
+json calibrate_file(const std::string& fields_path, const std::string& law_path, const CalibrationOptions& options,
+                    std::ostream& log) {
+  const FieldsData fields = read_fields(fields_path);
+  CalibrationOptions o = options;
+  {
+    Hdf5File f(fields_path, Hdf5File::Mode::read);
+    if (f.has_attribute("averaging_end_time")) o.shearing_time = f.read_attribute_double("averaging_end_time");
+  }
+  const TransientInput transient = read_transient(fields_path);
+  const json document = calibrate(fields, transient, o, fields_path, log);
+  write_json_atomic(law_path, document);
+  log << "shearband calibrate: wrote " << law_path << "\n";
+  return document;
+}
+
+}  // namespace shearband::calibration

@@ -1,0 +1,41 @@
+// Synthetic fields files from a known law, for the calibration tests and the benchmark.
+//
+// A ring cell (rz) of n_r x n_z bins, z up to 1.2 H (bins above H have no data, like the
+// DEM's); in every bin the strain rate is drawn log-uniformly in [gamma_dot_min,
+// gamma_dot_max] (independent of p, so that the rate and pressure dependences are
+// separable), p falls linearly from p_bottom at z = 0 to p_top at z = H, and
+//   mu = law(gamma_dot, p) + N(0, mu_noise^2)              (mu_stderr = mu_noise)
+//   a  = a_lb(gamma_dot) (1 + a_scatter X),  X ~ Exp(1)    (the lower bound, scattered up)
+// with a_lb = a_max [1 - exp(-(gamma_dot / gamma_dot_0)^alpha)] of `anisotropy`. The tau
+// quantile of a at a given rate is then a_lb (1 - a_scatter ln(1 - tau)): the same
+// gamma_dot_0 and alpha, a_max scaled.
+#pragma once
+
+#include <string>
+
+#include "calibration/evolution.h"
+#include "calibration/laws.h"
+#include "common/fields_file.h"
+
+namespace shearband::calibration {
+
+struct SyntheticOptions {
+  std::size_t n_r = 24, n_z = 16;
+  double R_i = 0.0147, R_s = 0.085, R_o = 0.11, H = 0.04;
+  double d_mean = 0.0022, rho_p = 2000, Omega = 0.0628;
+  double gamma_dot_min = 1e-3, gamma_dot_max = 10;
+  double p_bottom = 600, p_top = 20;
+  double mu_noise = 0.01;
+  bool mu_stderr = true;  // write mu_stderr = mu_noise
+  double a_scatter = 0.1;
+  double a_max = 0.4, a_gamma_dot_0 = 0.05, a_alpha = 0.5;  // the anisotropy's lower bound
+  unsigned seed = 1;
+};
+
+FieldsData synthetic_fields(const law::Law& law, const SyntheticOptions& options);
+
+// Adds /transient/{time, strain_rate, anisotropy, anisotropy_stderr} to an existing
+// fields file (the layout calibration/README.md documents).
+void append_transient(const std::string& path, const TransientData& windows);
+
+}  // namespace shearband::calibration
