@@ -210,7 +210,7 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
   if (averager && averager->samples() > 0) {
     summary.averaging_samples = averager->samples();
     summary.averaging_seconds = averaging_seconds;
-    summary.fields_file = dir + "/fields.h5";
+    summary.fields_file = (fs::path(dir) / "fields.h5").string();
     FieldsData fields = averager->finish();
     if (windows) windows->add_windows(fields);
     write_fields(summary.fields_file, fields);
