@@ -7,6 +7,7 @@
 // Bad input writes nothing: everything is checked before any directory is
 // created.
 #include "app/cli.h"
+#include "app/pipeline.h"
 
 #include <cstdio>
 #include <cstdlib>
@@ -71,7 +72,7 @@ const char* const usage_text =
     "      continuum (finite-element) prediction -> DIR/prediction.h5\n"
     "  compare DIR\n"
     "      fields.h5 vs prediction.h5 -> summary.json and the report\n"
-    "  run SCENE.prm [-o DIR] [--set PATH=VALUE]...\n"
+    "  run SCENE.prm [-o DIR] [--set PATH=VALUE]... [--threads N]\n"
     "      all stages; a stage whose inputs are unchanged is not redone\n"
     "  params [SCENE.prm] [--set PATH=VALUE]...\n"
     "      every parameter with its default, range and documentation (with the\n"
@@ -361,14 +362,22 @@ int cmd_compare(const std::vector<std::string>& args) {
   const Args a = parse("compare", args, {}, {}, false);
   expect_positional("compare", a, 1, 1, "the run directory (shearband compare DIR)");
   require_exists(a.positional[0], "the run directory", true);
-  not_implemented("compare");
+  pipeline::compare(a.positional[0], out());
+  pipeline::report(a.positional[0], out());
+  return 0;
 }
 
 int cmd_run(const std::vector<std::string>& args) {
-  const Args a = parse("run", args, output_flag, {}, true);
+  auto valued = output_flag;
+  valued["--threads"] = "threads";
+  const Args a = parse("run", args, valued, {}, true);
   expect_positional("run", a, 1, 1, "the scene file (shearband run SCENE.prm)");
-  read_scene(a.positional[0], a.sets);
-  not_implemented("run");
+  pipeline::RunRequest request;
+  request.scene_file = a.positional[0];
+  request.sets = a.sets;
+  if (a.values.count("output")) request.output_directory = a.values.at("output");
+  if (a.values.count("threads")) request.threads = a.values.at("threads");
+  return pipeline::run(request, out(), *err_stream);
 }
 
 int cmd_params(const std::vector<std::string>& args) {
@@ -426,6 +435,12 @@ std::string prefixed(const std::string& what) {
 }  // namespace
 
 int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  // run() is re-entrant (shearband run calls the stages through it): restore the
+  // caller's streams on the way out.
+  struct Streams {
+    std::ostream *out, *err;
+    ~Streams() { out_stream = out; err_stream = err; }
+  } saved{out_stream, err_stream};
   out_stream = &out;
   err_stream = &err;
   try {

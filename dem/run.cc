@@ -207,6 +207,21 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
   if (!options.quiet)
     std::fprintf(stderr, "[dem] done: t = %.4g s, %lld steps in %.3g s, %.3g particle-steps/s\n",
                  summary.simulated_time, steps_done, summary.wall_seconds, summary.particle_steps_per_second);
+  // The run's figures for the pipeline's summary (plain JSON, tmp + rename).
+  {
+    const std::string tmp = (fs::path(dir) / "dem_summary.json.tmp").string();
+    if (FILE* f = std::fopen(tmp.c_str(), "w")) {
+      std::fprintf(f,
+                   "{\"simulated_time\": %.17g, \"steps_this_run\": %lld, \"mobile_particles\": %lld, "
+                   "\"glued_particles\": %lld, \"wall_seconds_this_run\": %.6g, \"particle_steps_per_second\": %.6g, "
+                   "\"time_step\": %.17g, \"threads\": %d, \"averaging_samples\": %zu, \"resumed\": %s}\n",
+                   summary.simulated_time, steps_done, summary.mobile_particles, summary.glued_particles,
+                   summary.wall_seconds, summary.particle_steps_per_second, sys.dt, sys.threads,
+                   averager ? averager->samples() : std::size_t(0), options.resume ? "true" : "false");
+      std::fclose(f);
+      fs::rename(tmp, fs::path(dir) / "dem_summary.json");
+    }
+  }
   if (averager && averager->samples() > 0) {
     summary.averaging_samples = averager->samples();
     summary.averaging_seconds = averaging_seconds;

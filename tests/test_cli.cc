@@ -231,19 +231,13 @@ TEST_CASE("cli: params, stages not built yet, usage", "[cli]") {
     CHECK(r.status == 2);
     CHECK(contains(r.err, "bad.prm:2: entry 'geometry/split radius'"));
   }
-  SECTION("stages not built yet exit 3 after checking their arguments") {
+  SECTION("stages check their arguments before doing anything") {
     wd.write("s.prm", "");
     wd.write("fields.h5", "");
     wd.write("law.json", "{}");
-    for (const auto& args : std::vector<std::vector<std::string>>{
-             {"compare", "."},
-             {"run", "s.prm"}}) {
-      const Result r = cli(args);
-      INFO(args[0] << ": " << r.err);
-      CHECK(r.status == 3);
-      CHECK(contains(r.err, "shearband " + args[0] + ": not implemented yet (stage "));
-      CHECK(contains(r.err, "of the pipeline, see issue #"));
-    }
+    const Result no_fields = cli({"compare", "."});
+    CHECK(no_fields.status == 2);
+    CHECK(contains(no_fields.err, "fields.h5"));  // here an empty file, not HDF5
     CHECK_FALSE(fs::exists(wd.path / "runs"));
     CHECK(cli({"average", "missing"}).status == 2);
     CHECK(cli({"average", "."}).status == 2);  // a directory without snapshots

@@ -1,0 +1,462 @@
+#include "app/pipeline.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "app/cli.h"
+#include "common/errors.h"
+#include "common/fields_file.h"
+#include "common/parameters.h"
+#include "common/scene.h"
+
+#ifndef SHEARBAND_VERSION
+#define SHEARBAND_VERSION "unknown"
+#endif
+#ifndef SHEARBAND_SOURCE_DIR
+#define SHEARBAND_SOURCE_DIR "."
+#endif
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace shearband::pipeline {
+
+const std::vector<std::string>& law_families() {
+  static const std::vector<std::string> families = {"stretched_exponential", "mu_of_I", "power_law",
+                                                    "rate_independent"};
+  return families;
+}
+
+namespace {
+
+// FNV-1a, 64 bit: enough to tell whether an input changed (not a security hash).
+struct Hash {
+  std::uint64_t h = 1469598103934665603ULL;
+  Hash& add(const std::string& bytes) {
+    for (unsigned char c : bytes) { h ^= c; h *= 1099511628211ULL; }
+    h ^= 0xff;  // a separator, so ("ab", "c") differs from ("a", "bc")
+    h *= 1099511628211ULL;
+    return *this;
+  }
+  Hash& add_file(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) throw RunError("cannot read " + path);
+    std::ostringstream s;
+    s << f.rdbuf();
+    return add(s.str());
+  }
+  std::string hex() const {
+    char b[17];
+    std::snprintf(b, sizeof b, "%016llx", (unsigned long long)h);
+    return b;
+  }
+};
+
+json read_json(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw InputError(path, "", "cannot be read");
+  try {
+    return json::parse(f);
+  } catch (const json::exception& e) {
+    throw InputError(path, "", std::string("not valid JSON: ") + e.what());
+  }
+}
+
+void write_json(const std::string& path, const json& j) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp);
+    f << j.dump(1) << "\n";
+    if (!f) throw RunError("cannot write " + tmp);
+  }
+  fs::rename(tmp, path);
+}
+
+std::string now_utc() {
+  const std::time_t t = std::time(nullptr);
+  char b[32];
+  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return b;
+}
+
+// The record of what was done: stage name -> {hash, status, wall_seconds, message}.
+class StageBook {
+ public:
+  explicit StageBook(const std::string& dir) : path_((fs::path(dir) / "stages.json").string()) {
+    if (fs::exists(path_)) book_ = read_json(path_);
+    if (!book_.is_object()) book_ = json::object();
+  }
+  bool up_to_date(const std::string& stage, const std::string& hash, const std::vector<std::string>& outputs) const {
+    if (!book_.contains(stage) || book_[stage].value("hash", "") != hash) return false;
+    for (const auto& o : outputs)
+      if (!fs::exists(o)) return false;
+    return true;
+  }
+  bool started_with(const std::string& stage, const std::string& hash) const {
+    return book_.contains(stage) && book_[stage].value("started_hash", "") == hash;
+  }
+  const json& entry(const std::string& stage) const { return book_.at(stage); }
+  bool has(const std::string& stage) const { return book_.contains(stage); }
+  void start(const std::string& stage, const std::string& hash) {
+    book_[stage]["started_hash"] = hash;
+    book_[stage]["hash"] = "";
+    save();
+  }
+  void finish(const std::string& stage, const std::string& hash, const std::string& status, double seconds,
+              const std::string& message) {
+    book_[stage]["hash"] = hash;
+    book_[stage]["status"] = status;
+    book_[stage]["wall_seconds"] = seconds;
+    book_[stage]["message"] = message;
+    book_[stage]["finished"] = now_utc();
+    save();
+  }
+  json all() const { return book_; }
+
+ private:
+  void save() const { write_json(path_, book_); }
+  std::string path_;
+  json book_;
+};
+
+struct StageResult {
+  int status;
+  std::string out, err;
+  double seconds;
+};
+
+// A stage is the same command a user would type, run in-process.
+StageResult run_command(const std::vector<std::string>& args, std::ostream& out) {
+  std::ostringstream o, e;
+  const auto t0 = std::chrono::steady_clock::now();
+  const int status = cli::run(args, o, e);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out << o.str();
+  return {status, o.str(), e.str(), seconds};
+}
+
+std::string last_line(const std::string& s) {
+  std::string t = s;
+  while (!t.empty() && t.back() == '\n') t.pop_back();
+  const auto k = t.rfind('\n');
+  return k == std::string::npos ? t : t.substr(k + 1);
+}
+
+}  // namespace
+
+int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
+  const Scene scene = read_scene(req.scene_file, req.sets);
+  const std::string dir = req.output_directory.empty() ? (fs::path("runs") / scene.name).string() : req.output_directory;
+  if (scene.geometry.type == GeometryType::box)
+    throw InputError(req.scene_file, "geometry/type", "shearband run needs a ring cell (split_bottom or couette); "
+                                                      "the box has no continuum prediction");
+  if (!scene.averaging.enabled)
+    throw InputError(req.scene_file, "averaging/enabled", "shearband run needs the averaged fields: set it to true");
+  fs::create_directories(dir);
+  StageBook book(dir);
+  const std::string canonical = scene_to_prm(scene);
+  std::vector<std::string> sets_args;
+  for (const auto& s : req.sets) { sets_args.push_back("--set"); sets_args.push_back(s); }
+  auto note = [&](const std::string& stage, const std::string& what) { out << "[run] " << stage << ": " << what << "\n"; };
+
+  // --- DEM, with the fields accumulated online.
+  const std::string fields = (fs::path(dir) / "fields.h5").string();
+  const std::string dem_hash = Hash().add(SHEARBAND_VERSION).add(canonical).hex();
+  if (book.up_to_date("dem", dem_hash, {fields, (fs::path(dir) / "dem_summary.json").string()})) {
+    note("dem", "up to date");
+  } else {
+    const bool resume = book.started_with("dem", dem_hash) && fs::exists(fs::path(dir) / "checkpoint.h5");
+    if (!resume) book.start("dem", dem_hash);
+    std::vector<std::string> args = {"dem", req.scene_file, "-o", dir};
+    args.insert(args.end(), sets_args.begin(), sets_args.end());
+    if (!req.threads.empty()) { args.push_back("--threads"); args.push_back(req.threads); }
+    if (resume) args.push_back("--resume");
+    note("dem", resume ? "resuming from the checkpoint" : "running");
+    const StageResult r = run_command(args, out);
+    if (r.status != 0) {
+      err << r.err;
+      book.finish("dem", "", "failed", r.seconds, last_line(r.err));
+      return r.status;
+    }
+    if (!fs::exists(fields)) {
+      err << "shearband run: the DEM run wrote no fields.h5 (is averaging/start time before dem/end time?)\n";
+      book.finish("dem", "", "failed", r.seconds, "no fields.h5");
+      return 1;
+    }
+    book.finish("dem", dem_hash, "done", r.seconds, last_line(r.out));
+  }
+  const std::string fields_hash = Hash().add_file(fields).hex();
+
+  // --- Calibration: every family, and the best (law.json).
+  fs::create_directories(fs::path(dir) / "laws");
+  std::vector<std::string> calibrated;
+  for (const auto& model : law_families()) {
+    const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
+    const std::string stage = "calibrate_" + model, hash = Hash().add(fields_hash).add(model).hex();
+    if (book.up_to_date(stage, hash, {}) && (book.entry(stage).value("status", "") != "done" || fs::exists(law))) {
+      note(stage, "up to date (" + book.entry(stage).value("status", "") + ")");
+    } else {
+      book.start(stage, hash);
+      fs::remove(law);
+      const StageResult r = run_command({"calibrate", fields, "-o", law, "--model", model}, out);
+      // A family the data cannot identify is a result, not a failure of the run.
+      if (r.status == 2) {
+        note(stage, "not identifiable: " + last_line(r.err));
+        book.finish(stage, hash, "not identifiable", r.seconds, last_line(r.err));
+      } else if (r.status != 0) {
+        err << r.err;
+        book.finish(stage, "", "failed", r.seconds, last_line(r.err));
+        return r.status;
+      } else {
+        book.finish(stage, hash, "done", r.seconds, last_line(r.out));
+      }
+    }
+    if (fs::exists(law)) calibrated.push_back(model);
+  }
+  if (calibrated.empty()) {
+    err << "shearband run: no law family could be calibrated on " << fields << " (see " << dir
+        << "/stages.json); nothing to predict\n";
+    return 2;
+  }
+
+  // --- Predictions.
+  for (const auto& model : calibrated) {
+    const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
+    const std::string pdir = (fs::path(dir) / "predictions" / model).string();
+    const std::string prediction = (fs::path(pdir) / "prediction.h5").string();
+    const std::string stage = "predict_" + model;
+    const std::string hash = Hash().add(SHEARBAND_VERSION).add(canonical).add_file(law).hex();
+    if (book.up_to_date(stage, hash, {}) && (book.entry(stage).value("status", "") != "done" || fs::exists(prediction))) {
+      note(stage, "up to date (" + book.entry(stage).value("status", "") + ")");
+      continue;
+    }
+    book.start(stage, hash);
+    std::vector<std::string> args = {"predict", req.scene_file, "--law", law, "-o", pdir};
+    args.insert(args.end(), sets_args.begin(), sets_args.end());
+    // continuum/pressure = dem reads this run's fields unless the scene names a file.
+    if (scene.continuum.pressure_file.empty()) args.push_back("--set"), args.push_back("continuum/pressure file=" + fields);
+    const StageResult r = run_command(args, out);
+    if (r.status != 0) {
+      // A law the solver cannot solve is reported, and the others go on.
+      note(stage, "failed: " + last_line(r.err));
+      book.finish(stage, hash, "failed", r.seconds, last_line(r.err));
+      fs::remove(prediction);
+    } else {
+      book.finish(stage, hash, "done", r.seconds, last_line(r.out));
+    }
+  }
+
+  // --- Compare and report.
+  Hash inputs;
+  inputs.add(fields_hash);
+  for (const auto& model : calibrated) {
+    const auto prediction = fs::path(dir) / "predictions" / model / "prediction.h5";
+    if (fs::exists(prediction)) inputs.add(model).add_file(prediction.string());
+  }
+  const std::string summary = (fs::path(dir) / "summary.json").string();
+  {
+    const std::string hash = inputs.hex();
+    if (book.up_to_date("compare", hash, {summary})) {
+      note("compare", "up to date");
+    } else {
+      const auto t0 = std::chrono::steady_clock::now();
+      book.start("compare", hash);
+      compare(dir, out);
+      book.finish("compare", hash, "done",
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), "");
+    }
+  }
+  {
+    const std::string index = (fs::path(dir) / "report" / "index.html").string();
+    const std::string hash = Hash().add_file(summary).add_file(std::string(SHEARBAND_SOURCE_DIR) + "/scripts/report.py").hex();
+    if (book.up_to_date("report", hash, {index})) {
+      note("report", "up to date");
+    } else {
+      const auto t0 = std::chrono::steady_clock::now();
+      book.start("report", hash);
+      report(dir, out);
+      book.finish("report", hash, "done", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), "");
+    }
+  }
+  out << "[run] done: " << summary << ", " << (fs::path(dir) / "report" / "index.html").string() << "\n";
+  return 0;
+}
+
+// ------------------------------------------------------------------ compare
+
+namespace {
+
+// The band fit of a fields file as JSON arrays (null where no band was fitted).
+json band_json(const FieldsData& f) {
+  auto arr = [](const std::vector<double>& v) {
+    json a = json::array();
+    for (double x : v) a.push_back(std::isfinite(x) ? json(x) : json(nullptr));
+    return a;
+  };
+  return {{"z", arr(f.band_z)}, {"R_c", arr(f.band_R_c)}, {"W", arr(f.band_W)},
+          {"R_c_stderr", arr(f.band_R_c_stderr)}, {"W_stderr", arr(f.band_W_stderr)},
+          {"residual", arr(f.band_residual)}};
+}
+
+// The highest height at which both have a band.
+int surface_index(const FieldsData& a, const FieldsData& b) {
+  for (std::size_t k = std::min(a.band_z.size(), b.band_z.size()); k-- > 0;)
+    if (std::isfinite(a.band_R_c[k]) && std::isfinite(b.band_R_c[k])) return int(k);
+  return -1;
+}
+
+}  // namespace
+
+std::string compare(const std::string& dir, std::ostream& out) {
+  const std::string fields_path = (fs::path(dir) / "fields.h5").string();
+  if (!fs::exists(fields_path)) throw InputError(dir, "", "no fields.h5 (run shearband dem or average first)");
+  const FieldsData dem = read_fields(fields_path);
+  // Predictions: DIR/predictions/MODEL/prediction.h5, or a single DIR/prediction.h5.
+  std::vector<std::pair<std::string, std::string>> predictions;
+  const fs::path pdir = fs::path(dir) / "predictions";
+  if (fs::is_directory(pdir))
+    for (const auto& model : law_families())
+      if (fs::exists(pdir / model / "prediction.h5")) predictions.emplace_back(model, (pdir / model / "prediction.h5").string());
+  if (fs::exists(fs::path(dir) / "prediction.h5"))
+    predictions.emplace_back("prediction", (fs::path(dir) / "prediction.h5").string());
+  if (predictions.empty())
+    throw InputError(dir, "", "no prediction (predictions/MODEL/prediction.h5 or prediction.h5; run shearband predict)");
+
+  json s;
+  s["scene"] = {{"name", fs::path(dir).filename().string()}, {"geometry", dem.geometry}, {"R_i", dem.R_i},
+                {"R_s", dem.R_s}, {"R_o", dem.R_o}, {"H", dem.H}, {"Omega", dem.Omega}, {"d_mean", dem.d_mean}};
+  s["source"] = {{"program", std::string("shearband ") + SHEARBAND_VERSION}, {"date", now_utc()}};
+  const double d = dem.d_mean;
+  // Fenistein & van Hecke: (R_s - R_c)/R_s = (H/R_s)^(5/2) at the surface.
+  s["fenistein_van_hecke_R_c_surface"] = dem.R_s * (1 - std::pow(dem.H / dem.R_s, 2.5));
+  s["dem"]["band"] = band_json(dem);
+  const auto dem_summary = fs::path(dir) / "dem_summary.json";
+  if (fs::exists(dem_summary)) s["dem"]["run"] = read_json(dem_summary.string());
+  for (const auto& key : {"samples", "blocks"})
+    if (dem.numbers.count(key)) s["dem"][key] = dem.numbers.at(key);
+  if (fs::exists(fs::path(dir) / "stages.json")) {
+    const json stages = read_json((fs::path(dir) / "stages.json").string());
+    for (auto it = stages.begin(); it != stages.end(); ++it)
+      s["stages"][it.key()] = {{"status", it.value().value("status", "")},
+                               {"wall_seconds", it.value().value("wall_seconds", 0.0)},
+                               {"message", it.value().value("message", "")}};
+  }
+  for (const auto& [model, path] : predictions) {
+    const FieldsData p = read_fields(path);
+    auto same_grid = [](const std::vector<double>& a, const std::vector<double>& b) {
+      if (a.size() != b.size()) return false;
+      for (std::size_t k = 0; k < a.size(); ++k)
+        if (std::abs(a[k] - b[k]) > 1e-9 * (std::abs(a[k]) + 1e-3)) return false;
+      return true;
+    };
+    if (!same_grid(p.r, dem.r) || !same_grid(p.z, dem.z))
+      throw InputError(path, "", "the prediction is not on the grid of fields.h5 (another scene or averaging grid?)");
+    json m;
+    m["file"] = path;
+    m["band"] = band_json(p);
+    for (const auto& key : {"newton_iterations", "picard_iterations", "continuation_steps", "final_residual",
+                            "n_dofs", "solve_seconds", "regularisation"})
+      if (p.numbers.count(key)) m["solver"][key] = p.numbers.at(key);
+    const auto law = fs::path(dir) / "laws" / (model + ".json");
+    if (fs::exists(law)) {
+      const json l = read_json(law.string());
+      m["parameters"] = l.value("parameters", json::object());
+      m["uncertainty"] = l.value("uncertainty", json::object());
+      m["fit"] = l.value("fit", json::object());
+    }
+    // Band differences per height (model - DEM), in particle diameters and percent.
+    json dRc = json::array(), dW = json::array();
+    double sum_rc = 0, sum_w = 0;
+    int heights = 0;
+    for (std::size_t k = 0; k < dem.band_z.size() && k < p.band_z.size(); ++k) {
+      const bool both = std::isfinite(dem.band_R_c[k]) && std::isfinite(p.band_R_c[k]);
+      dRc.push_back(both ? json((p.band_R_c[k] - dem.band_R_c[k]) / d) : json(nullptr));
+      dW.push_back(both ? json((p.band_W[k] - dem.band_W[k]) / d) : json(nullptr));
+      if (both) {
+        sum_rc += std::pow(p.band_R_c[k] - dem.band_R_c[k], 2);
+        sum_w += std::pow(p.band_W[k] - dem.band_W[k], 2);
+        ++heights;
+      }
+    }
+    m["R_c_minus_dem_diameters"] = dRc;
+    m["W_minus_dem_diameters"] = dW;
+    if (heights > 0) {
+      m["R_c_rms_error_diameters"] = std::sqrt(sum_rc / heights) / d;
+      m["W_rms_error_diameters"] = std::sqrt(sum_w / heights) / d;
+    }
+    const int k = surface_index(dem, p);
+    if (k >= 0) {
+      m["surface"] = {{"z", dem.band_z[k]},
+                      {"R_c_dem", dem.band_R_c[k]}, {"R_c_model", p.band_R_c[k]},
+                      {"R_c_error_diameters", (p.band_R_c[k] - dem.band_R_c[k]) / d},
+                      {"R_c_error_percent", 100 * (p.band_R_c[k] - dem.band_R_c[k]) / dem.band_R_c[k]},
+                      {"W_dem", dem.band_W[k]}, {"W_model", p.band_W[k]},
+                      {"W_error_diameters", (p.band_W[k] - dem.band_W[k]) / d},
+                      {"W_error_percent", 100 * (p.band_W[k] - dem.band_W[k]) / dem.band_W[k]}};
+    }
+    // Bin-wise omega/Omega error where the DEM has data below the fill height.
+    const auto& wd = dem.fields.at("omega_over_Omega");
+    const auto& wp = p.fields.at("omega_over_Omega");
+    double sum2 = 0, worst = 0;
+    int bins = 0;
+    for (std::size_t iz = 0; iz < dem.n_z(); ++iz) {
+      if (dem.z[iz] > dem.H) continue;
+      for (std::size_t ir = 0; ir < dem.n_r(); ++ir) {
+        const std::size_t b = iz * dem.n_r() + ir;
+        if (!std::isfinite(wd[b]) || !std::isfinite(wp[b])) continue;
+        sum2 += (wp[b] - wd[b]) * (wp[b] - wd[b]);
+        worst = std::max(worst, std::abs(wp[b] - wd[b]));
+        ++bins;
+      }
+    }
+    m["omega_over_Omega_error"] = {{"rms", bins ? std::sqrt(sum2 / bins) : NAN}, {"max", worst}, {"bins", bins}};
+    s["models"][model] = m;
+    char line[300];
+    if (k >= 0)
+      std::snprintf(line, sizeof line,
+                    "shearband compare: %-22s surface R_c %+.2f d (%+.1f %%), W %+.2f d (%+.1f %%); omega/Omega rms %.3f over %d bins\n",
+                    model.c_str(), m["surface"]["R_c_error_diameters"].get<double>(),
+                    m["surface"]["R_c_error_percent"].get<double>(), m["surface"]["W_error_diameters"].get<double>(),
+                    m["surface"]["W_error_percent"].get<double>(), bins ? std::sqrt(sum2 / bins) : NAN, bins);
+    else
+      std::snprintf(line, sizeof line, "shearband compare: %-22s no common band height\n", model.c_str());
+    out << line;
+  }
+  // The best model by the rms omega error.
+  std::string best;
+  double best_error = INFINITY;
+  for (auto it = s["models"].begin(); it != s["models"].end(); ++it) {
+    const auto& e = it.value()["omega_over_Omega_error"]["rms"];
+    if (e.is_number() && e.get<double>() < best_error) { best_error = e.get<double>(); best = it.key(); }
+  }
+  s["best_model_by_omega_error"] = best;
+  const std::string path = (fs::path(dir) / "summary.json").string();
+  write_json(path, s);
+  out << "shearband compare: " << path << "\n";
+  return path;
+}
+
+std::string report(const std::string& dir, std::ostream& out) {
+  const std::string script = std::string(SHEARBAND_SOURCE_DIR) + "/scripts/report.py";
+  const char* python = std::getenv("SHEARBAND_PYTHON");
+  const std::string interpreter = python && *python ? python : "/usr/bin/python3";
+  if (!fs::exists(script)) throw RunError("the report script " + script + " is missing");
+  const std::string command = "'" + interpreter + "' '" + script + "' '" + dir + "'";
+  const int status = std::system(command.c_str());
+  if (status != 0)
+    throw RunError("the report failed (" + command + " exited with " + std::to_string(status) +
+                   "; it needs Debian's python3-matplotlib and python3-h5py for /usr/bin/python3)");
+  const std::string index = (fs::path(dir) / "report" / "index.html").string();
+  out << "shearband report: " << index << "\n";
+  return index;
+}
+
+}  // namespace shearband::pipeline

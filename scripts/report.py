@@ -1,0 +1,279 @@
+#!/usr/bin/python3
+"""The validation report of a shearband run directory (issue #6).
+
+  /usr/bin/python3 scripts/report.py DIR
+
+Reads DIR/summary.json (shearband compare), DIR/fields.h5, the predictions it
+names and DIR/laws/*.json; writes DIR/report/index.html with PNG figures beside
+it (self-contained folder). Needs Debian's python3-matplotlib, -h5py, -numpy.
+"""
+import datetime
+import html
+import json
+import os
+import platform
+import sys
+
+import h5py
+import matplotlib
+import numpy as np
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def read_fields(path):
+    with h5py.File(path, "r") as f:
+        d = {"r": f["grid/r"][:], "z": f["grid/z"][:], "fields": {k: f["fields"][k][:] for k in f["fields"]}}
+        d["band"] = {k: f["band"][k][:] for k in f["band"]} if "band" in f else {}
+        d["windows"] = {k: f["windows"][k][:] for k in f["windows"]} if "windows" in f else {}
+        d["attrs"] = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+    return d
+
+
+def erf_profile(r, rc, w):
+    from math import erf
+    return np.array([0.5 + 0.5 * erf((x - rc) / w) for x in r])
+
+
+def fit_band(r, y):
+    """Least-squares erf fit (Gauss-Newton from a bracketing start) for the cost figure."""
+    ok = np.isfinite(y)
+    r, y = r[ok], y[ok]
+    if len(r) < 4 or y.min() > 0.4 or y.max() < 0.6:
+        return np.nan, np.nan
+    rc, w = r[np.argmin(np.abs(y - 0.5))], 0.1 * (r[-1] - r[0])
+    from math import erf, exp, pi, sqrt
+    for _ in range(50):
+        t = (r - rc) / w
+        f = np.array([0.5 + 0.5 * erf(x) for x in t]) - y
+        g = np.array([exp(-x * x) / sqrt(pi) for x in t])
+        J = np.stack([-g / w, -g * t / w], axis=1)
+        step, *_ = np.linalg.lstsq(J, -f, rcond=None)
+        rc, w = rc + step[0], abs(w + step[1])
+        if abs(step[0]) < 1e-12 and abs(step[1]) < 1e-12:
+            break
+    return rc, w
+
+
+def main():
+    if len(sys.argv) != 2:
+        raise SystemExit(__doc__)
+    run = sys.argv[1]
+    summary = json.load(open(os.path.join(run, "summary.json")))
+    dem = read_fields(os.path.join(run, "fields.h5"))
+    out = os.path.join(run, "report")
+    os.makedirs(out, exist_ok=True)
+    models = summary.get("models", {})
+    preds = {m: read_fields(v["file"]) for m, v in models.items()}
+    laws = {}
+    for m in models:
+        p = os.path.join(run, "laws", m + ".json")
+        if os.path.exists(p):
+            laws[m] = json.load(open(p))
+    best_law = os.path.join(run, "law.json")
+    figures = []
+    r, z = dem["r"], dem["z"]
+    d = dem["attrs"]["d_mean"]
+    H, Rs = dem["attrs"]["H"], dem["attrs"]["R_s"]
+    zmask = z <= H
+
+    def save(fig, name, caption):
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, name), dpi=90)
+        plt.close(fig)
+        figures.append((name, caption))
+
+    # 1. omega/Omega maps.
+    n = 1 + len(preds)
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.2), squeeze=False)
+    panels = [("DEM", dem)] + list(preds.items())
+    for ax, (name, f) in zip(axes[0], panels):
+        w = np.ma.masked_invalid(f["fields"]["omega_over_Omega"][zmask])
+        m = ax.pcolormesh(1e3 * r, 1e3 * z[zmask], w, vmin=0, vmax=1, shading="nearest", cmap="viridis")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("r [mm]")
+        ax.axvline(1e3 * Rs, color="w", lw=0.6, ls=":")
+    axes[0][0].set_ylabel("z [mm]")
+    fig.colorbar(m, ax=axes[0].tolist(), shrink=0.8, label="omega/Omega")
+    save(fig, "omega_maps.png", "omega/Omega in the (r, z) plane: DEM (left) and each calibrated model. "
+         "Dotted: the split radius R_s.")
+
+    # 2. Profiles at several heights with the erf fits.
+    heights = [k for k in range(len(z)) if z[k] <= H][:: max(1, int(np.sum(zmask)) // 4)][:4]
+    fig, axes = plt.subplots(1, len(heights), figsize=(3.3 * len(heights), 3.0), squeeze=False)
+    for ax, k in zip(axes[0], heights):
+        y = dem["fields"]["omega_over_Omega"][k]
+        e = dem["fields"].get("omega_over_Omega_stderr", np.zeros_like(dem["fields"]["omega_over_Omega"]))[k]
+        ax.errorbar(1e3 * r, y, yerr=e, fmt="o", ms=3, color="k", label="DEM")
+        rc, w = dem["band"]["R_c"][k], dem["band"]["W"][k]
+        rr = np.linspace(r[0], r[-1], 200)
+        if np.isfinite(rc):
+            ax.plot(1e3 * rr, erf_profile(rr, rc, w), "k--", lw=0.8, label="erf fit (DEM)")
+        for name, f in preds.items():
+            ax.plot(1e3 * r, f["fields"]["omega_over_Omega"][k], "-", lw=1, label=name)
+        ax.set_title(f"z = {1e3*z[k]:.1f} mm", fontsize=9)
+        ax.set_xlabel("r [mm]")
+        ax.set_ylim(-0.05, 1.05)
+    axes[0][0].set_ylabel("omega/Omega")
+    axes[0][-1].legend(fontsize=6)
+    save(fig, "profiles.png", "omega/Omega against r at four heights: DEM with block standard errors and its erf fit, "
+         "and each model.")
+
+    # 3. R_c(z) and W(z).
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(8, 3.4))
+    b = dem["band"]
+    a1.errorbar(1e3 * b["R_c"], 1e3 * b["z"], xerr=1e3 * b["R_c_stderr"], fmt="o", color="k", ms=3, label="DEM")
+    a2.errorbar(1e3 * b["W"], 1e3 * b["z"], xerr=1e3 * b["W_stderr"], fmt="o", color="k", ms=3, label="DEM")
+    for name, f in preds.items():
+        if f["band"]:
+            a1.plot(1e3 * f["band"]["R_c"], 1e3 * f["band"]["z"], "-", label=name)
+            a2.plot(1e3 * f["band"]["W"], 1e3 * f["band"]["z"], "-", label=name)
+    fvh = summary.get("fenistein_van_hecke_R_c_surface")
+    if fvh:
+        a1.plot([1e3 * fvh], [1e3 * H], "r*", ms=10, label="Fenistein & van Hecke (surface)")
+    for a, lab in ((a1, "R_c [mm]"), (a2, "W [mm]")):
+        a.set_xlabel(lab)
+        a.set_ylabel("z [mm]")
+        a.set_ylim(0, 1e3 * H * 1.05)
+    a1.legend(fontsize=6)
+    save(fig, "band.png", "Band centre R_c(z) and width W(z): DEM (erf fit per height, 1-sigma), each model, and "
+         "(R_s - R_c)/R_s = (H/R_s)^(5/2) at the surface.")
+
+    # 4. Calibration: mu and anisotropy against the strain rate, with the fitted laws.
+    F = dem["fields"]
+    if "mu" in F and "strain_rate" in F:
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(8, 3.4))
+        ok = np.isfinite(F["mu"]) & np.isfinite(F["strain_rate"]) & (F["strain_rate"] > 0) & (F["pressure"] > 0)
+        sc = a1.scatter(F["strain_rate"][ok], F["mu"][ok], c=F["pressure"][ok], s=6, cmap="plasma")
+        a2.scatter(F["strain_rate"][ok], F["anisotropy"][ok], c=F["pressure"][ok], s=6, cmap="plasma")
+        fig.colorbar(sc, ax=a2, label="p [Pa]")
+        g = np.logspace(np.log10(max(1e-4, np.nanmin(F["strain_rate"][ok]))), np.log10(np.nanmax(F["strain_rate"][ok])), 100)
+        p_med = float(np.median(F["pressure"][ok]))
+        for name, law in laws.items():
+            q = law.get("parameters", {})
+            mu = None
+            if name == "stretched_exponential" and "gamma_dot_0" in q:
+                mu = q.get("mu_max", np.nan) * (1 - np.exp(-(g / q["gamma_dot_0"]) ** q["alpha"]))
+            elif name == "power_law" and "mu_ref" in q:
+                mu = q["mu_ref"] * (g / q["gamma_dot_ref"]) ** q["n"]
+            elif name == "mu_of_I" and "mu_s" in q:
+                I = g * q.get("d", d) / np.sqrt(p_med / q.get("rho_p", dem["attrs"]["rho_p"]))
+                mu = q["mu_s"] + (q["mu_2"] - q["mu_s"]) / (1 + q["I_0"] / I)
+            elif name == "rate_independent" and "mu_max" in q:
+                mu = np.full_like(g, q["mu_max"])
+            if mu is not None:
+                a1.plot(g, mu, label=f"{name} (p = {p_med:.0f} Pa)")
+        for a, lab in ((a1, "mu = |tau|/p"), (a2, "anisotropy sigma_D/p")):
+            a.set_xscale("log")
+            a.set_xlabel("strain rate [1/s]")
+            a.set_ylabel(lab)
+        a1.legend(fontsize=6)
+        save(fig, "calibration.png", "The DEM bins (colour: pressure): mu and the anisotropy against the strain rate, "
+             "with the calibrated steady laws at the median pressure.")
+
+    # 5. DEM cost against the statistical error of the band (from the time windows).
+    W = dem["windows"]
+    run_info = summary.get("dem", {}).get("run", {})
+    cost_rows = []
+    if "omega_over_Omega" in W and "time" in W and len(W["time"]) > 3:
+        wt = W["time"]
+        t_start = dem["attrs"].get("averaging_start_time", 0.0)
+        use = np.where(wt >= t_start)[0]
+        k_top = max(k for k in range(len(z)) if z[k] <= H - 2 * d)
+        with np.errstate(all="ignore"):  # the reference: the same fit to the mean of all windows
+            ref_rc, ref_w = fit_band(r, np.nanmean(W["omega_over_Omega"][use, k_top, :], axis=0))
+        steps_per_s = run_info.get("particle_steps_per_second", np.nan) / max(1, run_info.get("mobile_particles", 1))
+        dt = run_info.get("time_step", np.nan)
+        window = dem["attrs"].get("window_interval", np.nan)
+        for m in range(1, len(use) + 1):
+            sub = W["omega_over_Omega"][use[-m:], k_top, :]
+            with np.errstate(all="ignore"):
+                y = np.nanmean(sub, axis=0) if np.any(np.isfinite(sub)) else np.full(sub.shape[1], np.nan)
+            rc, w = fit_band(r, y)
+            sim = m * window
+            cost_rows.append((sim, sim / dt / steps_per_s if steps_per_s > 0 else np.nan,
+                              abs(rc - ref_rc) / d, abs(w - ref_w) / d))
+        if cost_rows:
+            c = np.array(cost_rows)
+            fig, ax = plt.subplots(figsize=(4.5, 3.3))
+            known = np.all(np.isfinite(c[:, 1]))
+            x = c[:, 1] if known else c[:, 0]
+            ax.loglog(x, np.maximum(c[:, 2], 1e-3), "o-", label="|R_c - R_c(all)| [d]")
+            ax.loglog(x, np.maximum(c[:, 3], 1e-3), "s-", label="|W - W(all)| [d]")
+            ax.set_xlabel("DEM wall time of the averaging window [s]" if known
+                          else "simulated averaging time [s] (no dem_summary.json: wall time unknown)")
+            ax.set_ylabel("band error [particle diameters]")
+            ax.set_title(f"z = {1e3*z[k_top]:.1f} mm", fontsize=9)
+            ax.legend(fontsize=7)
+            save(fig, "dem_cost.png", "DEM cost against the statistical error of the band near the surface: the band "
+                 "fitted to the mean of the last m time windows against the same fit to all windows of the averaging "
+                 "interval (the reference; the last point is zero by construction).")
+
+    # The page.
+    def table(rows, head):
+        s = "<table><tr>" + "".join(f"<th>{html.escape(str(h))}</th>" for h in head) + "</tr>"
+        for row in rows:
+            s += "<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in row) + "</tr>"
+        return s + "</table>"
+
+    def fmt(x, digits=4):
+        return f"{x:.{digits}g}" if isinstance(x, (int, float)) else ("-" if x is None else str(x))
+
+    model_rows = []
+    for name, m in models.items():
+        s = m.get("surface", {})
+        e = m.get("omega_over_Omega_error", {})
+        model_rows.append([name, fmt(s.get("R_c_model")), fmt(s.get("R_c_error_diameters"), 3),
+                           fmt(s.get("R_c_error_percent"), 3), fmt(s.get("W_model")),
+                           fmt(s.get("W_error_diameters"), 3), fmt(s.get("W_error_percent"), 3),
+                           fmt(e.get("rms"), 3), fmt(m.get("solver", {}).get("newton_iterations")),
+                           fmt(m.get("solver", {}).get("solve_seconds"), 3)])
+    param_rows = []
+    for name, law in laws.items():
+        unc = law.get("uncertainty", {})
+        for k, v in law.get("parameters", {}).items():
+            u = unc.get(k, {})
+            ci = u.get("ci95") if isinstance(u, dict) else None
+            param_rows.append([name, k, fmt(v), fmt(ci[0]) + " .. " + fmt(ci[1]) if ci else "-"])
+    claims = {}
+    if os.path.exists(best_law):
+        claims = json.load(open(best_law)).get("claims", {})
+    claim_rows = [[k, json.dumps(v)[:160]] for k, v in claims.items()]
+    stage_rows = [[k, v.get("status", ""), fmt(v.get("wall_seconds"), 3)] for k, v in summary.get("stages", {}).items()]
+    failed = [[k, v.get("message", "")] for k, v in summary.get("stages", {}).items()
+              if v.get("status") not in ("done", "")]
+    page = f"""<!DOCTYPE html><html><head><meta charset="utf-8"><title>shearband report: {html.escape(summary['scene']['name'])}</title>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:1em auto}}table{{border-collapse:collapse;font-size:12px}}
+td,th{{border:1px solid #bbb;padding:2px 6px}}img{{max-width:100%}}</style></head><body>
+<h1>shearband validation report</h1>
+<p>Scene <b>{html.escape(summary['scene']['name'])}</b> ({html.escape(summary['scene']['geometry'])}, H = {1e3*H:.1f} mm,
+R_s = {1e3*Rs:.1f} mm, d = {1e3*d:.2f} mm); {html.escape(summary['source']['program'])}; summary of
+{html.escape(summary['source']['date'])}; report made {datetime.datetime.utcnow().strftime('%Y-%m-%d %H:%M UTC')} with Python
+{platform.python_version()}, matplotlib {matplotlib.__version__}, h5py {h5py.__version__}.</p>
+<h2>DEM</h2><p>{html.escape(json.dumps(run_info))}</p>
+<h2>Models against the DEM (at the highest common band height)</h2>
+{table(model_rows, ["model", "R_c [m]", "dR_c [d]", "dR_c [%]", "W [m]", "dW [d]", "dW [%]", "omega/Omega rms", "Newton its", "solve [s]"])}
+<p>Best model by the bin-wise omega/Omega error: <b>{html.escape(summary.get('best_model_by_omega_error', '-'))}</b>.</p>
+{('<h3>Stages that did not produce a model</h3>' + table(failed, ['stage', 'message'])) if failed else ''}
+"""
+    for name, caption in figures:
+        page += f'<figure><img src="{name}" alt="{html.escape(caption)}"><figcaption>{html.escape(caption)}</figcaption></figure>\n'
+    page += "<h2>Calibrated parameters (95 % intervals)</h2>" + table(param_rows, ["model", "parameter", "value", "95 % interval"])
+    page += "<h2>The seed's claims (law.json)</h2>" + (table(claim_rows, ["claim", "measured"]) if claim_rows else "<p>none recorded</p>")
+    if cost_rows:
+        page += "<h2>DEM cost against band error</h2>" + table(
+            [[fmt(a), fmt(b_, 3), fmt(c_, 3), fmt(e_, 3)] for a, b_, c_, e_ in cost_rows],
+            ["simulated averaging time [s]", "DEM wall time [s]", "|dR_c| [d]", "|dW| [d]"])
+    page += ("<h2>Not in this report yet</h2><p>Continuum cost against discretisation error (see bench/README.md), "
+             "calibrate-then-predict at other fill heights and the two-rotation-rate collapse (issue #6).</p>")
+    page += "<h2>Stages</h2>" + table(stage_rows, ["stage", "status", "wall time [s]"])
+    page += "</body></html>\n"
+    tmp = os.path.join(out, "index.html.tmp")
+    with open(tmp, "w") as fh:
+        fh.write(page)
+    os.replace(tmp, os.path.join(out, "index.html"))
+
+
+if __name__ == "__main__":
+    main()
