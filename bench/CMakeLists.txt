@@ -1,1 +1,8 @@
-# bench/: this stage is not built yet (see DESIGN.md §1); its targets will be declared here.
+# bench/: benchmarks (not tests); see README.md. The DEM benchmark is a script
+# (run_dem_bench.sh); the calibration benchmark needs this helper for synthetic files.
+add_executable(make_synthetic_fields make_synthetic_fields.cc)
+target_link_libraries(make_synthetic_fields PRIVATE shearband_calibration)
+target_compile_options(make_synthetic_fields PRIVATE ${SHEARBAND_WARNINGS})
+add_executable(calibration_coverage calibration_coverage.cc)
+target_link_libraries(calibration_coverage PRIVATE shearband_calibration)
+target_compile_options(calibration_coverage PRIVATE ${SHEARBAND_WARNINGS} -O2)

@@ -128,7 +128,11 @@ Candidate fit_with_forms(const std::string& model, const FitData& data, const st
                              : stretched_exponential_model(data, best.form == "constant" ? YieldForm::constant
                                                                  : best.form == "linear" ? YieldForm::linear
                                                                                          : YieldForm::exponential);
-  best.fit.cv_rmse = cross_validated_rmse(spec.problem(y, w), folds);
+  try {
+    best.fit.cv_rmse = cross_validated_rmse(spec.problem(y, w), folds);
+  } catch (const std::exception& e) {
+    best.extra["cv_status"] = std::string("cross-validation failed: ") + e.what();  // cv_rmse stays NaN
+  }
   return best;
 }
 
@@ -197,6 +201,11 @@ Envelope upper_envelope(const FitData& data, const std::vector<double>& y, doubl
       entry["aic"] = r.aic;
       entry["check_loss"] = r.check_loss;
       entry["fraction_above"] = 1 - r.fraction_below;
+      try {
+        entry["cv_check_loss"] = cross_validated_check_loss(spec.problem(y, std::vector<double>(y.size(), 1.0)), tau, 5);
+      } catch (const std::exception& e) {
+        entry["cv_check_loss"] = nullptr;
+      }
       entry["parameters"] = parameters_json(r);
       if (!have || r.aic < best.fit.aic) best.fit = r, best.form = form_name(form), best.spec = spec, have = true;
     } catch (const std::exception& e) {
