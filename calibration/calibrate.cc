@@ -81,6 +81,34 @@ std::string law_check(const law::Law& l) {
   return "";
 }
 
+// A rate (or I) scale the fit ran to, far outside the data, is not resolved by them:
+// the stretched exponential (or mu(I)) is then flat over the measured range.
+void check_scale(const FitResult& r, const std::string& name, const std::vector<double>& x) {
+  double lo = INFINITY, hi = 0;
+  for (double v : x)
+    if (v > 0) lo = std::min(lo, v), hi = std::max(hi, v);
+  for (std::size_t j = 0; j < r.names.size(); ++j) {
+    if (r.names[j] == "alpha" && r.theta[j] < 0.02) {
+      std::ostringstream m;
+      m << "the fit ran to alpha = " << r.theta[j] << ": the data show no rise with the rate";
+      throw NotIdentifiable("alpha", m.str());
+    }
+    if (r.names[j] != name) continue;
+    if (!(r.theta[j] >= lo / 10 && r.theta[j] <= 10 * hi)) {
+      std::ostringstream m;
+      m << "the fit ran to " << name << " = " << r.theta[j] << ", more than a factor 10 outside the measured range ["
+        << lo << ", " << hi << "]: the data do not resolve the rise of the stress ratio";
+      throw NotIdentifiable(name, m.str());
+    }
+  }
+}
+
+// Envelopes are yield surfaces: mu_max(p) > 0 at p = 0 (the laws' own check).
+void check_yield_surface(const ModelSpec& spec, const FitResult& r) {
+  const std::string bad = law_check(spec.to_law(r.theta));
+  if (!bad.empty()) throw NotIdentifiable(r.names[0], "not a valid yield surface: " + bad);
+}
+
 // stretched_exponential or rate_independent: every yield form, the best by AIC.
 Candidate fit_with_forms(const std::string& model, const FitData& data, const std::vector<double>& y,
                          const std::vector<double>& w, int folds) {
@@ -97,6 +125,7 @@ Candidate fit_with_forms(const std::string& model, const FitData& data, const st
       const law::Law l = spec.to_law(r.theta);
       const std::string bad = law_check(l);
       if (!bad.empty()) throw NotIdentifiable(r.names[0], "the fitted law is not valid: " + bad);
+      if (model == "stretched_exponential") check_scale(r, "gamma_dot_0", data.gamma_dot);
       entry["aic"] = r.aic;
       entry["rmse"] = r.rmse;
       entry["parameters"] = parameters_json(r);
@@ -112,12 +141,31 @@ Candidate fit_with_forms(const std::string& model, const FitData& data, const st
       failures.push_back(e.what());
     } catch (const FitFailed& e) {
       entry["status"] = std::string("failed: ") + e.what();
-      failures.push_back(e.what());
+      // Name the parameter that ran away, if one did.
+      std::string why = e.what();
+      if (model == "stretched_exponential" && e.last().size() == Eigen::Index(spec.names.size())) {
+        FitResult last;
+        last.names = spec.names;
+        last.theta = e.last();
+        try {
+          check_scale(last, "gamma_dot_0", data.gamma_dot);
+        } catch (const NotIdentifiable& ni) {
+          why = ni.what();
+          entry["status"] = std::string("not identifiable: ") + why + " (" + e.what() + ")";
+        }
+      }
+      failures.push_back(why);
     }
     best.yield_forms.push_back(entry);
   }
   if (best.status.empty()) {
+    // Prefer a failure that names its parameter ("NAME: why").
     best.status = failures.empty() ? "failed" : failures.front();
+    for (const auto& f : failures)
+      if (f.find(':') != std::string::npos && f.substr(0, f.find(':')).find(' ') == std::string::npos) {
+        best.status = f;
+        break;
+      }
     return best;
   }
   // The CV error of the chosen form.
@@ -148,6 +196,7 @@ Candidate fit_family(const std::string& model, const FitData& data, const std::v
     c.law = spec.to_law(c.fit.theta);
     const std::string bad = law_check(c.law);
     if (!bad.empty()) throw NotIdentifiable(c.fit.names[0], "the fitted law is not valid: " + bad);
+    if (model == "mu_of_I") check_scale(c.fit, "I_0", data.I);
     if (model == "power_law")
       c.extra["gamma_dot_ref"] = {{"value", std::get<law::PowerLaw>(c.law).gamma_dot_ref},
                                   {"note", "fixed at the geometric mean strain rate of the bins"}};
@@ -197,6 +246,7 @@ Envelope upper_envelope(const FitData& data, const std::vector<double>& y, doubl
     json entry = {{"form", form_name(form)}};
     try {
       const FitResult r = fit_quantile(spec.problem(y, std::vector<double>(y.size(), 1.0)), tau, q);
+      check_yield_surface(spec, r);
       entry["status"] = "ok";
       entry["aic"] = r.aic;
       entry["check_loss"] = r.check_loss;
@@ -288,8 +338,9 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
   const Selection sel = select_bins(fields, o.selection, file);
   log << "shearband calibrate: " << sel.report() << "\n";
   const std::size_t n = sel.bins.size();
+  const std::string first_parameter = o.model == "mu_of_I" ? "mu_s" : o.model == "power_law" ? "mu_ref" : "mu_max";
   if (n < o.min_bins)
-    throw InputError(file, "parameters/mu_max",
+    throw InputError(file, "parameters/" + first_parameter,
                      "too few bins: " + sel.report() + "; at least " + std::to_string(o.min_bins) +
                          " are needed to fit a law");
   const bool rate_models = o.model != "rate_independent";
@@ -367,7 +418,7 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
     const auto colon = c.status.find(':');
     const std::string parameter = colon == std::string::npos ? "" : c.status.substr(0, colon);
     throw InputError(file, "parameters/" + (parameter.empty() || parameter.find(' ') != std::string::npos
-                                                ? std::string("mu_max")
+                                                ? first_parameter
                                                 : parameter),
                      c.model + " cannot be fitted to these bins: " + c.status);
   }
@@ -424,6 +475,7 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
     if (rate_data) {
       try {
         const FitResult r = fit_quantile(lb.problem(a, std::vector<double>(n, 1.0)), o.tau_lower, q);
+        check_scale(r, "gamma_dot_0", data.gamma_dot);
         j["parameters"] = parameters_json(r);
         j["uncertainty"] = uncertainty_json(r);
         j["interval_method"] = r.interval_method;

@@ -149,7 +149,7 @@ VectorXd minimise(const FitProblem& p, const std::vector<std::size_t>& idx, cons
       std::ostringstream m;
       m << "fit of " << join(p.names) << ": no step lowers the cost after " << it << " iterations (cost " << e.cost
         << ", gradient " << g.norm() << ")";
-      throw FitFailed(m.str());
+      throw FitFailed(m.str(), to_theta(p, u));
     }
     const double decrease = e.cost - trial.cost;
     u += step;
@@ -162,7 +162,7 @@ VectorXd minimise(const FitProblem& p, const std::vector<std::size_t>& idx, cons
   std::ostringstream m;
   m << "fit of " << join(p.names) << ": no convergence in " << o.max_iterations << " iterations (cost " << e.cost
     << ")";
-  throw FitFailed(m.str());
+  throw FitFailed(m.str(), to_theta(p, u));
 }
 
 std::vector<double> weights_at(const FitProblem& p, const std::vector<std::size_t>& idx) {

@@ -83,10 +83,16 @@ class NotIdentifiable : public std::runtime_error {
   std::string parameter_, why_;
 };
 
-// A fit that did not converge (throws, with the iterations and the last cost).
+// A fit that did not converge (throws, with the iterations, the last cost and the last
+// iterate, so that the caller can say which parameter ran away).
 class FitFailed : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit FitFailed(const std::string& what, Eigen::VectorXd last = {})
+      : std::runtime_error(what), last_(std::move(last)) {}
+  const Eigen::VectorXd& last() const { return last_; }
+
+ private:
+  Eigen::VectorXd last_;
 };
 
 // All points when idx is empty.

@@ -551,6 +551,21 @@ TEST_CASE("calibration: degenerate and corrupt fields files give named errors, e
       if (std::isfinite(g)) g = 0.3;
     refused(f, "one_rate", "parameters/alpha", "one strain rate");
   }
+  SECTION("no rate dependence in the data: the stretched exponential's rate scale is named") {
+    law::RateIndependent ri;
+    ri.mu_max.mu_max = 0.3;
+    refused(synthetic_fields(ri, o), "flat", "parameters/gamma_dot_0", "", {"--model", "stretched_exponential"});
+    // and the lower envelope of a flat anisotropy is reported as not resolved, not as numbers
+    FieldsData f = synthetic_fields(ri, o);
+    for (auto& a : f.fields["anisotropy"])
+      if (std::isfinite(a)) a = 0.3 + 0.01 * double((&a - f.fields["anisotropy"].data()) % 7);
+    const std::string path = dir / "flat_a.h5";
+    write_fields(path, f);
+    std::ostringstream log;
+    const auto doc = calibrate(read_fields(path), TransientInput{}, CalibrationOptions{}, path, log);
+    INFO(doc["claims"]["3_lower_envelope"].dump());
+    CHECK(contains(doc["claims"]["3_lower_envelope"].value("status", ""), "not fitted"));
+  }
   SECTION("too few bins") {
     SyntheticOptions small = o;
     small.n_r = 4;  // 8 bins below the surface, all selected
