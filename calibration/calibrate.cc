@@ -130,7 +130,17 @@ Candidate fit_with_forms(const std::string& model, const FitData& data, const st
       entry["rmse"] = r.rmse;
       entry["parameters"] = parameters_json(r);
       entry["status"] = "ok";
-      if (best.status.empty() || r.aic < best.fit.aic) {
+      // The held-out error of this form (a form whose folds cannot be fitted is not chosen
+      // while another one can be).
+      try {
+        r.cv_rmse = cross_validated_rmse(spec.problem(y, w), folds);
+        entry["cv_rmse"] = r.cv_rmse;
+      } catch (const std::exception& e) {
+        entry["cv_rmse"] = nullptr;
+        entry["cv_status"] = std::string("cross-validation failed: ") + e.what();
+      }
+      const bool cv_ok = std::isfinite(r.cv_rmse), best_cv_ok = std::isfinite(best.fit.cv_rmse);
+      if (best.status.empty() || (cv_ok && !best_cv_ok) || (cv_ok == best_cv_ok && r.aic < best.fit.aic)) {
         best.status = "ok";
         best.form = form_name(form);
         best.fit = r;
@@ -167,19 +177,6 @@ Candidate fit_with_forms(const std::string& model, const FitData& data, const st
         break;
       }
     return best;
-  }
-  // The CV error of the chosen form.
-  const ModelSpec spec = model == "rate_independent"
-                             ? yield_surface_model(data, best.form == "constant" ? YieldForm::constant
-                                                         : best.form == "linear" ? YieldForm::linear
-                                                                                 : YieldForm::exponential)
-                             : stretched_exponential_model(data, best.form == "constant" ? YieldForm::constant
-                                                                 : best.form == "linear" ? YieldForm::linear
-                                                                                         : YieldForm::exponential);
-  try {
-    best.fit.cv_rmse = cross_validated_rmse(spec.problem(y, w), folds);
-  } catch (const std::exception& e) {
-    best.extra["cv_status"] = std::string("cross-validation failed: ") + e.what();  // cv_rmse stays NaN
   }
   return best;
 }
@@ -405,11 +402,15 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
       log << "shearband calibrate: " << c.model << ": not fitted: " << c.status << "\n";
   }
   const Candidate* chosen = nullptr;
-  std::string best_by_cv;
-  double best_cv = INFINITY;
-  for (const auto& c : candidates)
+  std::string best_by_cv, best_by_aic;
+  double best_cv = INFINITY, best_aic = INFINITY;
+  for (const auto& c : candidates) {
     if (c.ok() && c.fit.cv_rmse < best_cv) best_cv = c.fit.cv_rmse, best_by_cv = c.model;
-  const std::string wanted = o.model.empty() ? best_by_cv : o.model;
+    if (c.ok() && c.fit.aic < best_aic) best_aic = c.fit.aic, best_by_aic = c.model;
+  }
+  // No candidate could be cross-validated: the lowest AIC decides (and says so).
+  const bool by_aic = best_by_cv.empty() && !best_by_aic.empty();
+  const std::string wanted = !o.model.empty() ? o.model : by_aic ? best_by_aic : best_by_cv;
   for (const auto& c : candidates)
     if (c.model == wanted) chosen = &c;
   if (!chosen || !chosen->ok()) {
@@ -578,7 +579,9 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
                     {"rest_strain_rate", rest},
                     {"weights", weights}};
   json fit = fit_json(chosen->fit, weights);
-  fit["selected_by"] = o.model.empty() ? "lowest cv_rmse (" + std::to_string(o.folds) + "-fold)" : "--model";
+  fit["selected_by"] = !o.model.empty() ? "--model"
+                      : by_aic ? "lowest aic (no candidate could be cross-validated)"
+                               : "lowest cv_rmse (" + std::to_string(o.folds) + "-fold)";
   fit["best_by_cv"] = best_by_cv;
   log << "shearband calibrate: model " << chosen->model << " (" << fit["selected_by"].get<std::string>()
       << "), " << n << " bins\n";
