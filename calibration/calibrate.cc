@@ -97,7 +97,8 @@ void check_scale(const FitResult& r, const std::string& name, const std::vector<
     if (!(r.theta[j] >= lo / 10 && r.theta[j] <= 10 * hi)) {
       std::ostringstream m;
       m << "the fit ran to " << name << " = " << r.theta[j] << ", more than a factor 10 outside the measured range ["
-        << lo << ", " << hi << "]: the data do not resolve the rise of the stress ratio";
+        << lo << ", " << hi << "]: the data do not resolve "
+        << (name == "p_0" ? "the curvature of the yield surface" : "the rise of the stress ratio");
       throw NotIdentifiable(name, m.str());
     }
   }
@@ -126,6 +127,7 @@ Candidate fit_with_forms(const std::string& model, const FitData& data, const st
       const std::string bad = law_check(l);
       if (!bad.empty()) throw NotIdentifiable(r.names[0], "the fitted law is not valid: " + bad);
       if (model == "stretched_exponential") check_scale(r, "gamma_dot_0", data.gamma_dot);
+      if (form == YieldForm::exponential) check_scale(r, "p_0", data.p);
       entry["aic"] = r.aic;
       entry["rmse"] = r.rmse;
       entry["parameters"] = parameters_json(r);
@@ -153,12 +155,13 @@ Candidate fit_with_forms(const std::string& model, const FitData& data, const st
       entry["status"] = std::string("failed: ") + e.what();
       // Name the parameter that ran away, if one did.
       std::string why = e.what();
-      if (model == "stretched_exponential" && e.last().size() == Eigen::Index(spec.names.size())) {
+      if (e.last().size() == Eigen::Index(spec.names.size())) {
         FitResult last;
         last.names = spec.names;
         last.theta = e.last();
         try {
-          check_scale(last, "gamma_dot_0", data.gamma_dot);
+          if (model == "stretched_exponential") check_scale(last, "gamma_dot_0", data.gamma_dot);
+          if (form == YieldForm::exponential) check_scale(last, "p_0", data.p);
         } catch (const NotIdentifiable& ni) {
           why = ni.what();
           entry["status"] = std::string("not identifiable: ") + why + " (" + e.what() + ")";
@@ -244,6 +247,7 @@ Envelope upper_envelope(const FitData& data, const std::vector<double>& y, doubl
     try {
       const FitResult r = fit_quantile(spec.problem(y, std::vector<double>(y.size(), 1.0)), tau, q);
       check_yield_surface(spec, r);
+      if (form == YieldForm::exponential) check_scale(r, "p_0", data.p);
       entry["status"] = "ok";
       entry["aic"] = r.aic;
       entry["check_loss"] = r.check_loss;
@@ -255,6 +259,18 @@ Envelope upper_envelope(const FitData& data, const std::vector<double>& y, doubl
       }
       entry["parameters"] = parameters_json(r);
       if (!have || r.aic < best.fit.aic) best.fit = r, best.form = form_name(form), best.spec = spec, have = true;
+    } catch (const FitFailed& e) {
+      entry["status"] = std::string("failed: ") + e.what();
+      if (form == YieldForm::exponential && e.last().size() == 3) {
+        FitResult last;
+        last.names = spec.names;
+        last.theta = e.last();
+        try {
+          check_scale(last, "p_0", data.p);
+        } catch (const NotIdentifiable& ni) {
+          entry["status"] = std::string("not identifiable: ") + ni.what() + " (" + e.what() + ")";
+        }
+      }
     } catch (const std::exception& e) {
       entry["status"] = std::string("failed: ") + e.what();
     }
