@@ -479,6 +479,11 @@ std::vector<Param> make_table() {
   t.push_back(real("continuum/coarse cell size", S(continuum.coarse_cell_size), non_negative(),
                    "Size of the coarse mesh cells before continuum/refinements; 0 = min(H, "
                    "R_s - R_i, R_o - R_s) (R_o - R_i for couette) [m]"));
+  t.push_back(integer("continuum/adaptive cycles", S(continuum.adaptive_cycles), 0, 20,
+                      "Adaptive refinement cycles (Kelly indicator: around the slit and the "
+                      "band) after the solve on the uniformly refined mesh; 0 = uniform only [-]"));
+  t.push_back(real("continuum/refine fraction", S(continuum.refine_fraction), open_closed(0, 1),
+                   "Fraction of the cells refined in each adaptive cycle [-]"));
   t.push_back(text("continuum/pressure file", S(continuum.pressure_file),
                    "fields.h5 whose /fields/pressure is used when continuum/pressure = dem "
                    "(bilinear between bin centres); empty = fields.h5 in the output directory "

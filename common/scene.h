@@ -80,6 +80,8 @@ struct ContinuumConfig {
   double tolerance = 1e-10;        // Newton: max |delta omega| / Omega after a full step
   int max_newton_iterations = 30;  // per Newton solve, before continuation takes over
   double coarse_cell_size = 0.0;   // m; 0 = min(H, R_s - R_i, R_o - R_s)
+  int adaptive_cycles = 0;         // Kelly refinement cycles after the uniform solve
+  double refine_fraction = 0.3;    // fraction of the cells refined per cycle
   std::string pressure_file;       // fields.h5 for pressure = dem; empty = <output dir>/fields.h5
 };
 

@@ -54,6 +54,8 @@ struct ProblemData {
   double tolerance = 1e-10;           // Newton: max |delta omega| / Omega after a full step
   int max_newton_iterations = 30;
   int max_picard_iterations = 300;
+  int adaptive_cycles = 0;        // Kelly refinement cycles after the solve on the uniform mesh
+  double refine_fraction = 0.3;   // fraction of cells refined per cycle
   bool verbose = false;
 };
 

@@ -75,6 +75,8 @@ ProblemData problem_data(const Scene& scene, const std::string& directory) {
   d.tolerance = scene.continuum.tolerance;
   d.max_newton_iterations = scene.continuum.max_newton_iterations;
   d.coarse_cell_size = scene.continuum.coarse_cell_size;
+  d.adaptive_cycles = scene.continuum.adaptive_cycles;
+  d.refine_fraction = scene.continuum.refine_fraction;
   switch (scene.continuum.pressure) {
     case PressureModel::constant: {
       const double p = scene.continuum.constant_pressure;

@@ -46,6 +46,7 @@ struct Solver::Impl {
   void setup_system();
   void make_constraints();
   void apply_boundary_values(Vector<double>& w) const;
+  void refine_adaptively();
   void assemble(const Vector<double>& w, Vector<double>& residual, SparseMatrix<double>* matrix, bool picard) const;
   double dissipation(const Vector<double>& w) const;
   bool solve_linear(const Vector<double>& residual, Vector<double>& du) const;
@@ -61,7 +62,8 @@ struct Solver::Impl {
   DoFHandler<2> dof_handler;
   QGauss<2> quadrature;
   std::map<types::global_dof_index, double> boundary_values;
-  AffineConstraints<double> zero_constraints;
+  AffineConstraints<double> zero_constraints;      // hanging nodes + homogeneous Dirichlet (updates)
+  AffineConstraints<double> boundary_constraints;  // hanging nodes + the Dirichlet values (iterates)
   SparsityPattern sparsity;
   SparseMatrix<double> jacobian;
   Vector<double> solution;

@@ -17,7 +17,10 @@
 #include <deal.II/dofs/dof_tools.h>
 #include <deal.II/fe/fe_values.h>
 #include <deal.II/grid/grid_generator.h>
+#include <deal.II/grid/grid_refinement.h>
 #include <deal.II/lac/dynamic_sparsity_pattern.h>
+#include <deal.II/numerics/error_estimator.h>
+#include <deal.II/numerics/solution_transfer.h>
 #include <deal.II/lac/sparse_direct.h>
 #include <deal.II/numerics/vector_tools.h>
 
@@ -169,13 +172,37 @@ void Solver::Impl::make_constraints() {
     VectorTools::interpolate_boundary_values(dof_handler, 1, f, values);
   }
   boundary_values = values;
+  // Hanging nodes (adaptive meshes) first, then the Dirichlet dofs not already constrained.
   zero_constraints.clear();
-  for (const auto& [dof, v] : values) zero_constraints.add_line(dof);
+  DoFTools::make_hanging_node_constraints(dof_handler, zero_constraints);
+  boundary_constraints.clear();
+  boundary_constraints.merge(zero_constraints);
+  for (const auto& [dof, v] : values)
+    if (!zero_constraints.is_constrained(dof)) {
+      zero_constraints.add_line(dof);
+      boundary_constraints.add_line(dof);
+      boundary_constraints.set_inhomogeneity(dof, v);
+    }
   zero_constraints.close();
+  boundary_constraints.close();
 }
 
-void Solver::Impl::apply_boundary_values(Vector<double>& w) const {
-  for (const auto& [dof, v] : boundary_values) w[dof] = v;
+void Solver::Impl::apply_boundary_values(Vector<double>& w) const { boundary_constraints.distribute(w); }
+
+// Kelly's indicator (jumps of grad omega across faces) marks the top refine fraction of
+// cells - around the slit and in the band; omega moves to the new mesh by interpolation.
+void Solver::Impl::refine_adaptively() {
+  Vector<float> indicator(triangulation.n_active_cells());
+  KellyErrorEstimator<2>::estimate(dof_handler, QGauss<1>(fe.degree + 1), {}, solution, indicator);
+  GridRefinement::refine_and_coarsen_fixed_number(triangulation, indicator, data.refine_fraction, 0.0);
+  SolutionTransfer<2> transfer(dof_handler);
+  const Vector<double> old = solution;
+  triangulation.prepare_coarsening_and_refinement();
+  transfer.prepare_for_coarsening_and_refinement(old);
+  triangulation.execute_coarsening_and_refinement();
+  setup_system();
+  transfer.interpolate(old, solution);
+  apply_boundary_values(solution);
 }
 
 // ------------------------------------------------------------------ assembly
@@ -394,6 +421,18 @@ SolveReport Solver::Impl::run() {
                                                                          data.max_newton_iterations);
   }
   rheology = target;
+  // Adaptive cycles: refine by Kelly and continue Newton from the interpolated solution.
+  for (int cycle = 0; ok && cycle < data.adaptive_cycles; ++cycle) {
+    refine_adaptively();
+    const std::string stage = "adaptive cycle " + std::to_string(cycle + 1);
+    ok = iterate(stage, false, data.max_newton_iterations) ||
+         (iterate(stage + " picard", true, data.max_picard_iterations) &&
+          iterate(stage + " newton", false, data.max_newton_iterations));
+    path += " -> " + stage + " (" + std::to_string(triangulation.n_active_cells()) + " cells)";
+  }
+  rheology = target;
+  report.n_cells = triangulation.n_active_cells();
+  report.n_dofs = dof_handler.n_dofs();
   report.path = path;
   report.converged = ok;
   report.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -425,7 +464,7 @@ double Solver::jacobian_fd_error(unsigned seed, double relative_step) const {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (auto& x : v) x = u(rng) * m.data.Omega;
-  m.zero_constraints.set_zero(v);
+  m.zero_constraints.distribute(v);
   m.assemble(m.solution, r0, &m.jacobian, false);
   m.jacobian.vmult(jv, v);
   m.zero_constraints.set_zero(jv);

@@ -365,3 +365,33 @@ TEST_CASE("continuum: pressure = dem from a fields.h5 (bilinear between bin cent
   CHECK_THROWS_WITH(problem_data(scene, dir), Catch::Contains("entry 'continuum/pressure file'"));
   std::filesystem::remove_all(dir);
 }
+
+TEST_CASE("continuum: Kelly adaptive refinement", "[continuum]") {
+  SECTION("Couette n = 0.2 (exact solution): the L2 error falls with every cycle") {
+    const double n = 0.2;
+    double previous = 1e300;
+    for (int cycles = 0; cycles <= 3; ++cycles) {
+      ProblemData d = couette(1, 1);
+      d.adaptive_cycles = cycles;
+      Solver solver(d, law::PowerLaw{0.4, 1.0, n});
+      const SolveReport& rep = solver.run();
+      REQUIRE(rep.converged);
+      const double e = solver.l2_error([&](double r, double) { return exact_couette(d, n, r); }) / d.Omega;
+      std::cout << "adaptive couette cycles " << cycles << ": " << rep.n_cells << " cells, " << rep.n_dofs
+                << " dofs, L2 error/Omega " << e << "; " << rep.path << "\n";
+      CHECK(e < 0.7 * previous);
+      previous = e;
+    }
+  }
+  SECTION("split bottom: cells concentrate at the slit, Newton continues on each mesh") {
+    ProblemData d = split_bottom(2, 2);
+    d.adaptive_cycles = 3;
+    Solver solver(d, seed_law);
+    const SolveReport& rep = solver.run();
+    REQUIRE(rep.converged);
+    std::cout << "adaptive split bottom: " << rep.n_cells << " cells, " << rep.n_dofs << " dofs, newton "
+              << rep.newton_iterations << "; " << rep.path << "\n";
+    CHECK(rep.n_cells > 64);
+    CHECK(std::isfinite(solver.omega(d.R_s, 0.5 * d.H)));
+  }
+}
