@@ -484,6 +484,12 @@ std::vector<Param> make_table() {
                       "band) after the solve on the uniformly refined mesh; 0 = uniform only [-]"));
   t.push_back(real("continuum/refine fraction", S(continuum.refine_fraction), open_closed(0, 1),
                    "Fraction of the cells refined in each adaptive cycle [-]"));
+  t.push_back(text("continuum/mesh file", S(continuum.mesh_file),
+                   "Gmsh .msh coarse mesh of quadrilaterals in (r, z) for other geometries; the "
+                   "physical tags of its boundary lines are the boundary ids: 0 = at rest "
+                   "(omega = 0), 1 = rotating (omega = Omega), 2 = traction free (untagged = 0); "
+                   "empty = the built-in rectangle of the geometry [path]",
+                   true));
   t.push_back(text("continuum/pressure file", S(continuum.pressure_file),
                    "fields.h5 whose /fields/pressure is used when continuum/pressure = dem "
                    "(bilinear between bin centres); empty = fields.h5 in the output directory "

@@ -82,6 +82,7 @@ struct ContinuumConfig {
   double coarse_cell_size = 0.0;   // m; 0 = min(H, R_s - R_i, R_o - R_s)
   int adaptive_cycles = 0;         // Kelly refinement cycles after the uniform solve
   double refine_fraction = 0.3;    // fraction of the cells refined per cycle
+  std::string mesh_file;           // Gmsh .msh in (r, z); empty = the built-in rectangle
   std::string pressure_file;       // fields.h5 for pressure = dem; empty = <output dir>/fields.h5
 };
 

@@ -49,6 +49,9 @@ struct ProblemData {
   // Verification only (manufactured solutions): Dirichlet values on ids 0 and 1 from this
   // function instead of 0 / Omega, and a source f in the weak form int c grad w . grad psi = int f psi.
   std::function<double(double r, double z)> boundary_omega, source;
+  // A Gmsh .msh coarse mesh in (r, z) instead of the built-in rectangle (empty = built in):
+  // the physical tags of its boundary lines are the boundary ids 0/1/2 above (untagged = 0).
+  std::string mesh_file;
   double coarse_cell_size = 0;        // m; 0 = min(H, R_s - R_i, R_o - R_s) (R_o - R_i for Couette)
   double regularisation = 0;          // gamma_dot_eps [1/s]; 0 = 1e-3 Omega
   double tolerance = 1e-10;           // Newton: max |delta omega| / Omega after a full step

@@ -75,6 +75,7 @@ ProblemData problem_data(const Scene& scene, const std::string& directory) {
   d.tolerance = scene.continuum.tolerance;
   d.max_newton_iterations = scene.continuum.max_newton_iterations;
   d.coarse_cell_size = scene.continuum.coarse_cell_size;
+  d.mesh_file = scene.continuum.mesh_file;
   d.adaptive_cycles = scene.continuum.adaptive_cycles;
   d.refine_fraction = scene.continuum.refine_fraction;
   switch (scene.continuum.pressure) {

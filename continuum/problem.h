@@ -43,6 +43,7 @@ struct Solver::Impl {
   Impl(const ProblemData& data, const law::Law& law);
 
   void make_mesh();
+  void read_mesh();
   void setup_system();
   void make_constraints();
   void apply_boundary_values(Vector<double>& w) const;

@@ -17,6 +17,7 @@
 #include <deal.II/dofs/dof_tools.h>
 #include <deal.II/fe/fe_values.h>
 #include <deal.II/grid/grid_generator.h>
+#include <deal.II/grid/grid_in.h>
 #include <deal.II/grid/grid_refinement.h>
 #include <deal.II/lac/dynamic_sparsity_pattern.h>
 #include <deal.II/numerics/error_estimator.h>
@@ -25,6 +26,7 @@
 #include <deal.II/numerics/vector_tools.h>
 
 #include <chrono>
+#include <fstream>
 #include <cmath>
 #include <iomanip>
 #include <iostream>
@@ -113,6 +115,11 @@ Solver::Impl::Impl(const ProblemData& d, const law::Law& law)
 // The rectangle [R_i, R_o] x [0, H] with a vertex at the split (R_s, 0); cells about
 // square, of coarse size h0, then refined globally. Boundary ids 0/1/2 as in continuum.h.
 void Solver::Impl::make_mesh() {
+  if (!data.mesh_file.empty()) {
+    read_mesh();
+    triangulation.refine_global(data.refinements);
+    return;
+  }
   const bool split = data.geometry == GeometryType::split_bottom;
   double h0 = data.coarse_cell_size;
   if (!(h0 > 0))
@@ -142,6 +149,32 @@ void Solver::Impl::make_mesh() {
       face->set_boundary_id(id);
     }
   triangulation.refine_global(data.refinements);
+}
+
+// A user mesh: Gmsh .msh (deal.II's GridIn), coordinates (r, z) with r > 0, boundary ids
+// 0/1/2 from the physical tags of the boundary lines.
+void Solver::Impl::read_mesh() {
+  const std::string entry = "continuum/mesh file";
+  std::ifstream in(data.mesh_file);
+  if (!in) throw InputError(data.mesh_file, entry, "cannot open the mesh file");
+  GridIn<2> grid_in;
+  grid_in.attach_triangulation(triangulation);
+  try {
+    grid_in.read_msh(in);
+  } catch (const std::exception& e) {
+    std::string what = e.what();
+    throw InputError(data.mesh_file, entry, "not a readable Gmsh .msh mesh of quadrilaterals: " +
+                                                what.substr(0, std::min<std::size_t>(what.size(), 200)));
+  }
+  for (const auto& v : triangulation.get_vertices())
+    if (!(v[0] > 0))
+      throw InputError(data.mesh_file, entry, "a vertex has r = " + fmt(v[0]) + " m: the mesh is in (r, z) with r > 0");
+  for (const auto& cell : triangulation.active_cell_iterators())
+    for (const auto& face : cell->face_iterators())
+      if (face->at_boundary() && face->boundary_id() > 2)
+        throw InputError(data.mesh_file, entry,
+                         "boundary id " + std::to_string(face->boundary_id()) +
+                             " is not allowed; physical tags: 0 = at rest, 1 = rotating, 2 = traction free");
 }
 
 void Solver::Impl::setup_system() {
