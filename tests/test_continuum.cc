@@ -2,6 +2,7 @@
 // with its L2 convergence rates, and the Newton Jacobian against finite differences.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -447,4 +448,114 @@ TEST_CASE("continuum: a Gmsh user mesh with boundary ids from physical tags", "[
     CHECK_THROWS_WITH(Solver(d, law::PowerLaw{0.4, 1.0, n}), Catch::Contains("entry 'continuum/mesh file'"));
   }
   std::remove(path.c_str());
+}
+
+namespace {
+
+// The minimum-dissipation surface of a rate-independent material (Unger et al. 2004) with
+// constant mu and p = rho g (H - z): the curve r(z) from the slit (R_s, 0) to the surface
+// that minimises the transmitted torque int mu p r^2 ds ~ int (H - z) r^2 sqrt(1 + r'^2) dz,
+// as r = R_s + sum_j a_j (z/H)^j (j = 1..3), by Nelder-Mead; trapezoids on 400 intervals.
+struct MinimumDissipation {
+  double R_s, H;
+  std::vector<double> a = std::vector<double>(3, 0.0);
+  double r(double z) const {
+    double s = R_s, t = z / H, power = t;
+    for (const double c : a) {
+      s += c * power;
+      power *= t;
+    }
+    return s;
+  }
+  double torque(const std::vector<double>& coefficients) {
+    a = coefficients;
+    const int n = 400;
+    double sum = 0;
+    for (int k = 0; k < n; ++k) {
+      const double z0 = H * k / n, z1 = H * (k + 1) / n, r0 = r(z0), r1 = r(z1), rm = 0.5 * (r0 + r1);
+      sum += (H - 0.5 * (z0 + z1)) * rm * rm * std::hypot(z1 - z0, r1 - r0);
+    }
+    return sum;
+  }
+  void minimise() {
+    const int n = 3;
+    std::vector<std::vector<double>> x(n + 1, std::vector<double>(n, 0.0));
+    for (int i = 0; i < n; ++i) x[i + 1][i] = -0.01;
+    std::vector<double> f(n + 1);
+    for (int i = 0; i <= n; ++i) f[i] = torque(x[i]);
+    for (int it = 0; it < 4000; ++it) {
+      std::vector<int> order(n + 1);
+      for (int i = 0; i <= n; ++i) order[i] = i;
+      std::sort(order.begin(), order.end(), [&](int p, int q) { return f[p] < f[q]; });
+      const int best = order[0], worst = order[n], second = order[n - 1];
+      std::vector<double> centre(n, 0.0);
+      for (int i = 0; i <= n; ++i)
+        if (i != worst)
+          for (int j = 0; j < n; ++j) centre[j] += x[i][j] / n;
+      auto along = [&](double s) {
+        std::vector<double> y(n);
+        for (int j = 0; j < n; ++j) y[j] = centre[j] + s * (x[worst][j] - centre[j]);
+        return y;
+      };
+      const auto reflected = along(-1.0);
+      const double fr = torque(reflected);
+      if (fr < f[best]) {
+        const auto expanded = along(-2.0);
+        const double fe = torque(expanded);
+        x[worst] = fe < fr ? expanded : reflected;
+        f[worst] = std::min(fe, fr);
+      } else if (fr < f[second]) {
+        x[worst] = reflected;
+        f[worst] = fr;
+      } else {
+        const auto contracted = along(0.5);
+        const double fc = torque(contracted);
+        if (fc < f[worst]) {
+          x[worst] = contracted;
+          f[worst] = fc;
+        } else {
+          for (int i = 0; i <= n; ++i)
+            if (i != best) {
+              for (int j = 0; j < n; ++j) x[i][j] = 0.5 * (x[i][j] + x[best][j]);
+              f[i] = torque(x[i]);
+            }
+        }
+      }
+    }
+    int best = 0;
+    for (int i = 1; i <= n; ++i)
+      if (f[i] < f[best]) best = i;
+    torque(x[best]);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("continuum: the rate-independent band approaches the minimum-dissipation surface", "[continuum]") {
+  const law::Law law = law::RateIndependent{{law::YieldSurface::Form::constant, 0.35, 0, 0, 1}};
+  for (const double H : {0.024, 0.036}) {
+    MinimumDissipation md{0.085, H};
+    md.minimise();
+    ProblemData d = split_bottom(2, 3);
+    d.H = H;
+    d.pressure = [H](double, double z) { return 1200 * 9.81 * (H - z); };
+    d.adaptive_cycles = 2;
+    Solver solver(d, law);
+    const SolveReport& rep = solver.run();
+    REQUIRE(rep.converged);
+    // The band centre (omega = Omega/2) at two heights, by bisection in r.
+    for (const double fraction : {0.5, 0.9}) {
+      const double z = fraction * H;
+      double lo = d.R_i + 1e-6, hi = d.R_o - 1e-6;
+      for (int k = 0; k < 50; ++k) {
+        const double mid = 0.5 * (lo + hi);
+        (solver.omega(mid, z) < 0.5 * d.Omega ? lo : hi) = mid;
+      }
+      const double fe = 0.5 * (lo + hi), curve = md.r(z);
+      std::cout << "minimum dissipation H = " << H << ", z = " << z << ": FE R_c = " << fe << " m, curve " << curve
+                << " m (difference " << fe - curve << " m); " << rep.n_cells << " cells, newton "
+                << rep.newton_iterations << ", " << rep.wall_seconds << " s\n";
+      CHECK(std::abs(fe - curve) < 2.5e-4);  // measured 0.04-0.08 mm, band width ~ the cell size
+    }
+  }
 }
