@@ -9,8 +9,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <sstream>
 #include <vector>
 
+#include "app/cli.h"
 #include "calibration/laws.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
@@ -558,4 +560,43 @@ TEST_CASE("continuum: the rate-independent band approaches the minimum-dissipati
       CHECK(std::abs(fe - curve) < 2.5e-4);  // measured 0.04-0.08 mm, band width ~ the cell size
     }
   }
+}
+
+TEST_CASE("continuum: shearband predict on the command line", "[continuum][cli]") {
+  const std::string dir = "test_continuum_cli";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream scene(dir + "/s.prm");
+    scene << "subsection geometry\n set fill height = 0.024\nend\nsubsection continuum\n set refinements = 2\nend\n";
+    std::ofstream law(dir + "/law.json");
+    law << R"({"model": "power_law", "parameters": {"mu_ref": 0.4, "gamma_dot_ref": 1.0, "n": 0.3}})";
+  }
+  std::ostringstream out, err;
+  const int status = cli::run({"predict", dir + "/s.prm", "--law", dir + "/law.json", "-o", dir + "/out"}, out, err);
+  INFO(out.str() << err.str());
+  REQUIRE(status == 0);
+  CHECK_THAT(out.str(), Catch::Contains("shearband predict: power_law, lithostatic"));
+  CHECK_THAT(out.str(), Catch::Contains("R_c = "));
+  const FieldsData f = read_fields(dir + "/out/prediction.h5");
+  CHECK(f.source.find("shearband predict") == 0);
+  CHECK(f.fields.count("omega_over_Omega"));
+  CHECK(std::filesystem::exists(dir + "/out/prediction.pvd"));
+  CHECK(std::filesystem::exists(dir + "/out/prediction.vtu"));
+  // continuum/pressure = dem without a fields.h5: exit 2, and nothing written
+  std::ostringstream out2, err2;
+  CHECK(cli::run({"predict", dir + "/s.prm", "--law", dir + "/law.json", "-o", dir + "/dem", "--set",
+                  "continuum/pressure=dem"},
+                 out2, err2) == 2);
+  CHECK_THAT(err2.str(), Catch::Contains("continuum/pressure file"));
+  CHECK_FALSE(std::filesystem::exists(dir + "/dem"));
+  // the nonlocal model: exit 3 with the reason
+  {
+    std::ofstream law(dir + "/nonlocal.json");
+    law << R"({"model": "nonlocal_fluidity", "parameters": {"mu_s": 0.3819, "b": 0.9377, "A": 0.48, "d": 0.0022, "rho_p": 2000}})";
+  }
+  std::ostringstream out3, err3;
+  CHECK(cli::run({"predict", dir + "/s.prm", "--law", dir + "/nonlocal.json", "-o", dir + "/nl"}, out3, err3) == 3);
+  CHECK_THAT(err3.str(), Catch::Contains("nonlocal_fluidity"));
+  CHECK_FALSE(std::filesystem::exists(dir + "/nl"));
+  std::filesystem::remove_all(dir);
 }
