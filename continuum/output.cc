@@ -56,6 +56,14 @@ std::function<double(double, double)> pressure_from_fields(const FieldsData& f) 
   };
 }
 
+namespace {
+// The DEM fields the continuum may use: continuum/pressure file, else DIRECTORY/fields.h5.
+std::string fields_file(const Scene& scene, const std::string& directory) {
+  return !scene.continuum.pressure_file.empty() ? scene.continuum.pressure_file
+                                                : (std::filesystem::path(directory) / "fields.h5").string();
+}
+}  // namespace
+
 ProblemData problem_data(const Scene& scene, const std::string& directory) {
   const auto& g = scene.geometry;
   ProblemData d;
@@ -86,19 +94,40 @@ ProblemData problem_data(const Scene& scene, const std::string& directory) {
       break;
     }
     case PressureModel::lithostatic: {
-      // rho_b: continuum/bulk density, else random close packing 0.6 rho_p (no DEM fields here).
-      const double rho_b = scene.continuum.bulk_density > 0 ? scene.continuum.bulk_density
-                                                             : 0.6 * scene.particles.density;
+      // rho_b: continuum/bulk density; else the mean DEM density below 0.8 H (away from the
+      // dilated surface) of the fields file, if there is one; else 0.6 particles/density.
+      double rho_b = scene.continuum.bulk_density;
+      std::string source = "continuum/bulk density";
+      if (!(rho_b > 0)) {
+        const std::string file = fields_file(scene, directory);
+        if (std::filesystem::exists(file)) {
+          const FieldsData f = read_fields(file);
+          double sum = 0;
+          int n = 0;
+          if (f.fields.count("density"))
+            for (std::size_t iz = 0; iz < f.n_z(); ++iz)
+              for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
+                const double v = f.at("density", iz, ir);
+                if (f.z[iz] < 0.8 * f.H && std::isfinite(v) && v > 0) sum += v, ++n;
+              }
+          if (n > 0) {
+            rho_b = sum / n;
+            source = "mean DEM density below 0.8 H in " + file;
+          }
+        }
+      }
+      if (!(rho_b > 0)) {
+        rho_b = 0.6 * scene.particles.density;
+        source = "0.6 particles/density";
+      }
       const double weight = rho_b * scene.dem.gravity, H = g.fill_height;
       d.pressure = [weight, H](double, double z) { return weight * std::max(0.0, H - z); };
-      d.pressure_description = "lithostatic rho_b g (H - z), rho_b = " + std::to_string(rho_b) + " kg/m^3" +
-                               (scene.continuum.bulk_density > 0 ? "" : " (0.6 particles/density)");
+      d.pressure_description =
+          "lithostatic rho_b g (H - z), rho_b = " + std::to_string(rho_b) + " kg/m^3 (" + source + ")";
       break;
     }
     case PressureModel::dem: {
-      const std::string file = !scene.continuum.pressure_file.empty()
-                                   ? scene.continuum.pressure_file
-                                   : (std::filesystem::path(directory) / "fields.h5").string();
+      const std::string file = fields_file(scene, directory);
       if (!std::filesystem::exists(file))
         throw InputError(scene.file, "continuum/pressure file",
                          "'" + file + "' does not exist (continuum/pressure = dem needs a fields.h5 with "

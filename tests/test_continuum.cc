@@ -366,6 +366,21 @@ TEST_CASE("continuum: pressure = dem from a fields.h5 (bilinear between bin cent
   CHECK(std::abs(a.first - b.first) < 5e-4);
   CHECK(std::abs(a.second - b.second) < 5e-4);
 
+  // Lithostatic with continuum/bulk density = 0: rho_b from the DEM density below 0.8 H.
+  fields.add("density");
+  for (std::size_t iz = 0; iz < fields.n_z(); ++iz)
+    for (std::size_t ir = 0; ir < fields.n_r(); ++ir)
+      if (fields.z[iz] < fields.H) fields.at("density", iz, ir) = fields.z[iz] < 0.8 * fields.H ? 1300.0 : 900.0;
+  write_fields(dir + "/fields.h5", fields);
+  scene.continuum.pressure = PressureModel::lithostatic;
+  scene.continuum.bulk_density = 0;
+  const ProblemData from_fields = problem_data(scene, dir);
+  CHECK(from_fields.pressure(0.05, 0.004) == Approx(1300 * 9.81 * 0.02).epsilon(1e-12));
+  CHECK_THAT(from_fields.pressure_description, Catch::Contains("mean DEM density"));
+  CHECK(problem_data(scene, dir + "/nothing").pressure(0.05, 0.004) ==
+        Approx(0.6 * scene.particles.density * 9.81 * 0.02).epsilon(1e-12));
+
+  scene.continuum.pressure = PressureModel::dem;
   scene.continuum.pressure_file = dir + "/none.h5";
   CHECK_THROWS_WITH(problem_data(scene, dir), Catch::Contains("entry 'continuum/pressure file'"));
   std::filesystem::remove_all(dir);
