@@ -12,7 +12,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <limits>
+#include <sstream>
 
 #include "common/errors.h"
 #include "continuum/problem.h"
@@ -21,7 +23,11 @@ namespace shearband::continuum {
 
 namespace {
 constexpr double pi = 3.14159265358979323846;
-const double nan = std::numeric_limits<double>::quiet_NaN();
+std::string number(double x) {
+  std::ostringstream s;
+  s << std::setprecision(6) << x;
+  return s.str();
+}
 }  // namespace
 
 std::function<double(double, double)> pressure_from_fields(const FieldsData& f) {
@@ -90,7 +96,7 @@ ProblemData problem_data(const Scene& scene, const std::string& directory) {
     case PressureModel::constant: {
       const double p = scene.continuum.constant_pressure;
       d.pressure = [p](double, double) { return p; };
-      d.pressure_description = "constant " + std::to_string(p) + " Pa";
+      d.pressure_description = "constant " + number(p) + " Pa";
       break;
     }
     case PressureModel::lithostatic: {
@@ -123,7 +129,7 @@ ProblemData problem_data(const Scene& scene, const std::string& directory) {
       const double weight = rho_b * scene.dem.gravity, H = g.fill_height;
       d.pressure = [weight, H](double, double z) { return weight * std::max(0.0, H - z); };
       d.pressure_description =
-          "lithostatic rho_b g (H - z), rho_b = " + std::to_string(rho_b) + " kg/m^3 (" + source + ")";
+          "lithostatic rho_b g (H - z), rho_b = " + number(rho_b) + " kg/m^3 (" + source + ")";
       break;
     }
     case PressureModel::dem: {
@@ -141,8 +147,8 @@ ProblemData problem_data(const Scene& scene, const std::string& directory) {
       const double tol = 1e-6;
       if (std::abs(fields.R_i - d.R_i) > tol || std::abs(fields.R_o - d.R_o) > tol || std::abs(fields.H - d.H) > tol)
         throw InputError(file, "continuum/pressure file",
-                         "its cell (R_i, R_o, H) = (" + std::to_string(fields.R_i) + ", " + std::to_string(fields.R_o) +
-                             ", " + std::to_string(fields.H) + ") m differs from the scene's");
+                         "its cell (R_i, R_o, H) = (" + number(fields.R_i) + ", " + number(fields.R_o) +
+                             ", " + number(fields.H) + ") m differs from the scene's");
       try {
         d.pressure = pressure_from_fields(fields);
       } catch (const InputError&) {
