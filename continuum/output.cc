@@ -12,7 +12,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <limits>
+#include <sstream>
 
 #include "common/errors.h"
 #include "continuum/problem.h"
@@ -21,7 +23,11 @@ namespace shearband::continuum {
 
 namespace {
 constexpr double pi = 3.14159265358979323846;
-const double nan = std::numeric_limits<double>::quiet_NaN();
+std::string number(double x) {
+  std::ostringstream s;
+  s << std::setprecision(6) << x;
+  return s.str();
+}
 }  // namespace
 
 std::function<double(double, double)> pressure_from_fields(const FieldsData& f) {
@@ -56,6 +62,14 @@ std::function<double(double, double)> pressure_from_fields(const FieldsData& f) 
   };
 }
 
+namespace {
+// The DEM fields the continuum may use: continuum/pressure file, else DIRECTORY/fields.h5.
+std::string fields_file(const Scene& scene, const std::string& directory) {
+  return !scene.continuum.pressure_file.empty() ? scene.continuum.pressure_file
+                                                : (std::filesystem::path(directory) / "fields.h5").string();
+}
+}  // namespace
+
 ProblemData problem_data(const Scene& scene, const std::string& directory) {
   const auto& g = scene.geometry;
   ProblemData d;
@@ -75,27 +89,51 @@ ProblemData problem_data(const Scene& scene, const std::string& directory) {
   d.tolerance = scene.continuum.tolerance;
   d.max_newton_iterations = scene.continuum.max_newton_iterations;
   d.coarse_cell_size = scene.continuum.coarse_cell_size;
+  d.mesh_file = scene.continuum.mesh_file;
+  d.adaptive_cycles = scene.continuum.adaptive_cycles;
+  d.refine_fraction = scene.continuum.refine_fraction;
   switch (scene.continuum.pressure) {
     case PressureModel::constant: {
       const double p = scene.continuum.constant_pressure;
       d.pressure = [p](double, double) { return p; };
-      d.pressure_description = "constant " + std::to_string(p) + " Pa";
+      d.pressure_description = "constant " + number(p) + " Pa";
       break;
     }
     case PressureModel::lithostatic: {
-      // rho_b: continuum/bulk density, else random close packing 0.6 rho_p (no DEM fields here).
-      const double rho_b = scene.continuum.bulk_density > 0 ? scene.continuum.bulk_density
-                                                             : 0.6 * scene.particles.density;
+      // rho_b: continuum/bulk density; else the mean DEM density below 0.8 H (away from the
+      // dilated surface) of the fields file, if there is one; else 0.6 particles/density.
+      double rho_b = scene.continuum.bulk_density;
+      std::string source = "continuum/bulk density";
+      if (!(rho_b > 0)) {
+        const std::string file = fields_file(scene, directory);
+        if (std::filesystem::exists(file)) {
+          const FieldsData f = read_fields(file);
+          double sum = 0;
+          int n = 0;
+          if (f.fields.count("density"))
+            for (std::size_t iz = 0; iz < f.n_z(); ++iz)
+              for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
+                const double v = f.at("density", iz, ir);
+                if (f.z[iz] < 0.8 * f.H && std::isfinite(v) && v > 0) sum += v, ++n;
+              }
+          if (n > 0) {
+            rho_b = sum / n;
+            source = "mean DEM density below 0.8 H in " + file;
+          }
+        }
+      }
+      if (!(rho_b > 0)) {
+        rho_b = 0.6 * scene.particles.density;
+        source = "0.6 particles/density";
+      }
       const double weight = rho_b * scene.dem.gravity, H = g.fill_height;
       d.pressure = [weight, H](double, double z) { return weight * std::max(0.0, H - z); };
-      d.pressure_description = "lithostatic rho_b g (H - z), rho_b = " + std::to_string(rho_b) + " kg/m^3" +
-                               (scene.continuum.bulk_density > 0 ? "" : " (0.6 particles/density)");
+      d.pressure_description =
+          "lithostatic rho_b g (H - z), rho_b = " + number(rho_b) + " kg/m^3 (" + source + ")";
       break;
     }
     case PressureModel::dem: {
-      const std::string file = !scene.continuum.pressure_file.empty()
-                                   ? scene.continuum.pressure_file
-                                   : (std::filesystem::path(directory) / "fields.h5").string();
+      const std::string file = fields_file(scene, directory);
       if (!std::filesystem::exists(file))
         throw InputError(scene.file, "continuum/pressure file",
                          "'" + file + "' does not exist (continuum/pressure = dem needs a fields.h5 with "
@@ -109,8 +147,8 @@ ProblemData problem_data(const Scene& scene, const std::string& directory) {
       const double tol = 1e-6;
       if (std::abs(fields.R_i - d.R_i) > tol || std::abs(fields.R_o - d.R_o) > tol || std::abs(fields.H - d.H) > tol)
         throw InputError(file, "continuum/pressure file",
-                         "its cell (R_i, R_o, H) = (" + std::to_string(fields.R_i) + ", " + std::to_string(fields.R_o) +
-                             ", " + std::to_string(fields.H) + ") m differs from the scene's");
+                         "its cell (R_i, R_o, H) = (" + number(fields.R_i) + ", " + number(fields.R_o) +
+                             ", " + number(fields.H) + ") m differs from the scene's");
       try {
         d.pressure = pressure_from_fields(fields);
       } catch (const InputError&) {

@@ -17,11 +17,16 @@
 #include <deal.II/dofs/dof_tools.h>
 #include <deal.II/fe/fe_values.h>
 #include <deal.II/grid/grid_generator.h>
+#include <deal.II/grid/grid_in.h>
+#include <deal.II/grid/grid_refinement.h>
 #include <deal.II/lac/dynamic_sparsity_pattern.h>
+#include <deal.II/numerics/error_estimator.h>
+#include <deal.II/numerics/solution_transfer.h>
 #include <deal.II/lac/sparse_direct.h>
 #include <deal.II/numerics/vector_tools.h>
 
 #include <chrono>
+#include <fstream>
 #include <cmath>
 #include <iomanip>
 #include <iostream>
@@ -110,6 +115,11 @@ Solver::Impl::Impl(const ProblemData& d, const law::Law& law)
 // The rectangle [R_i, R_o] x [0, H] with a vertex at the split (R_s, 0); cells about
 // square, of coarse size h0, then refined globally. Boundary ids 0/1/2 as in continuum.h.
 void Solver::Impl::make_mesh() {
+  if (!data.mesh_file.empty()) {
+    read_mesh();
+    triangulation.refine_global(data.refinements);
+    return;
+  }
   const bool split = data.geometry == GeometryType::split_bottom;
   double h0 = data.coarse_cell_size;
   if (!(h0 > 0))
@@ -141,6 +151,32 @@ void Solver::Impl::make_mesh() {
   triangulation.refine_global(data.refinements);
 }
 
+// A user mesh: Gmsh .msh (deal.II's GridIn), coordinates (r, z) with r > 0, boundary ids
+// 0/1/2 from the physical tags of the boundary lines.
+void Solver::Impl::read_mesh() {
+  const std::string entry = "continuum/mesh file";
+  std::ifstream in(data.mesh_file);
+  if (!in) throw InputError(data.mesh_file, entry, "cannot open the mesh file");
+  GridIn<2> grid_in;
+  grid_in.attach_triangulation(triangulation);
+  try {
+    grid_in.read_msh(in);
+  } catch (const std::exception& e) {
+    std::string what = e.what();
+    throw InputError(data.mesh_file, entry, "not a readable Gmsh .msh mesh of quadrilaterals: " +
+                                                what.substr(0, std::min<std::size_t>(what.size(), 200)));
+  }
+  for (const auto& v : triangulation.get_vertices())
+    if (!(v[0] > 0))
+      throw InputError(data.mesh_file, entry, "a vertex has r = " + fmt(v[0]) + " m: the mesh is in (r, z) with r > 0");
+  for (const auto& cell : triangulation.active_cell_iterators())
+    for (const auto& face : cell->face_iterators())
+      if (face->at_boundary() && face->boundary_id() > 2)
+        throw InputError(data.mesh_file, entry,
+                         "boundary id " + std::to_string(face->boundary_id()) +
+                             " is not allowed; physical tags: 0 = at rest, 1 = rotating, 2 = traction free");
+}
+
 void Solver::Impl::setup_system() {
   dof_handler.distribute_dofs(fe);
   solution.reinit(dof_handler.n_dofs());
@@ -169,13 +205,37 @@ void Solver::Impl::make_constraints() {
     VectorTools::interpolate_boundary_values(dof_handler, 1, f, values);
   }
   boundary_values = values;
+  // Hanging nodes (adaptive meshes) first, then the Dirichlet dofs not already constrained.
   zero_constraints.clear();
-  for (const auto& [dof, v] : values) zero_constraints.add_line(dof);
+  DoFTools::make_hanging_node_constraints(dof_handler, zero_constraints);
+  boundary_constraints.clear();
+  boundary_constraints.merge(zero_constraints);
+  for (const auto& [dof, v] : values)
+    if (!zero_constraints.is_constrained(dof)) {
+      zero_constraints.add_line(dof);
+      boundary_constraints.add_line(dof);
+      boundary_constraints.set_inhomogeneity(dof, v);
+    }
   zero_constraints.close();
+  boundary_constraints.close();
 }
 
-void Solver::Impl::apply_boundary_values(Vector<double>& w) const {
-  for (const auto& [dof, v] : boundary_values) w[dof] = v;
+void Solver::Impl::apply_boundary_values(Vector<double>& w) const { boundary_constraints.distribute(w); }
+
+// Kelly's indicator (jumps of grad omega across faces) marks the top refine fraction of
+// cells - around the slit and in the band; omega moves to the new mesh by interpolation.
+void Solver::Impl::refine_adaptively() {
+  Vector<float> indicator(triangulation.n_active_cells());
+  KellyErrorEstimator<2>::estimate(dof_handler, QGauss<1>(fe.degree + 1), {}, solution, indicator);
+  GridRefinement::refine_and_coarsen_fixed_number(triangulation, indicator, data.refine_fraction, 0.0);
+  SolutionTransfer<2> transfer(dof_handler);
+  const Vector<double> old = solution;
+  triangulation.prepare_coarsening_and_refinement();
+  transfer.prepare_for_coarsening_and_refinement(old);
+  triangulation.execute_coarsening_and_refinement();
+  setup_system();
+  transfer.interpolate(old, solution);
+  apply_boundary_values(solution);
 }
 
 // ------------------------------------------------------------------ assembly
@@ -394,6 +454,18 @@ SolveReport Solver::Impl::run() {
                                                                          data.max_newton_iterations);
   }
   rheology = target;
+  // Adaptive cycles: refine by Kelly and continue Newton from the interpolated solution.
+  for (int cycle = 0; ok && cycle < data.adaptive_cycles; ++cycle) {
+    refine_adaptively();
+    const std::string stage = "adaptive cycle " + std::to_string(cycle + 1);
+    ok = iterate(stage, false, data.max_newton_iterations) ||
+         (iterate(stage + " picard", true, data.max_picard_iterations) &&
+          iterate(stage + " newton", false, data.max_newton_iterations));
+    path += " -> " + stage + " (" + std::to_string(triangulation.n_active_cells()) + " cells)";
+  }
+  rheology = target;
+  report.n_cells = triangulation.n_active_cells();
+  report.n_dofs = dof_handler.n_dofs();
   report.path = path;
   report.converged = ok;
   report.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -425,7 +497,7 @@ double Solver::jacobian_fd_error(unsigned seed, double relative_step) const {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (auto& x : v) x = u(rng) * m.data.Omega;
-  m.zero_constraints.set_zero(v);
+  m.zero_constraints.distribute(v);
   m.assemble(m.solution, r0, &m.jacobian, false);
   m.jacobian.vmult(jv, v);
   m.zero_constraints.set_zero(jv);

@@ -2,12 +2,17 @@
 // with its L2 convergence rates, and the Newton Jacobian against finite differences.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <sstream>
 #include <vector>
 
+#include "app/cli.h"
 #include "calibration/laws.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
@@ -361,7 +366,252 @@ TEST_CASE("continuum: pressure = dem from a fields.h5 (bilinear between bin cent
   CHECK(std::abs(a.first - b.first) < 5e-4);
   CHECK(std::abs(a.second - b.second) < 5e-4);
 
+  // Lithostatic with continuum/bulk density = 0: rho_b from the DEM density below 0.8 H.
+  fields.add("density");
+  for (std::size_t iz = 0; iz < fields.n_z(); ++iz)
+    for (std::size_t ir = 0; ir < fields.n_r(); ++ir)
+      if (fields.z[iz] < fields.H) fields.at("density", iz, ir) = fields.z[iz] < 0.8 * fields.H ? 1300.0 : 900.0;
+  write_fields(dir + "/fields.h5", fields);
+  scene.continuum.pressure = PressureModel::lithostatic;
+  scene.continuum.bulk_density = 0;
+  const ProblemData from_fields = problem_data(scene, dir);
+  CHECK(from_fields.pressure(0.05, 0.004) == Approx(1300 * 9.81 * 0.02).epsilon(1e-12));
+  CHECK_THAT(from_fields.pressure_description, Catch::Contains("mean DEM density"));
+  CHECK(problem_data(scene, dir + "/nothing").pressure(0.05, 0.004) ==
+        Approx(0.6 * scene.particles.density * 9.81 * 0.02).epsilon(1e-12));
+
+  scene.continuum.pressure = PressureModel::dem;
   scene.continuum.pressure_file = dir + "/none.h5";
   CHECK_THROWS_WITH(problem_data(scene, dir), Catch::Contains("entry 'continuum/pressure file'"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("continuum: Kelly adaptive refinement", "[continuum]") {
+  SECTION("Couette n = 0.2 (exact solution): the L2 error falls with every cycle") {
+    const double n = 0.2;
+    double previous = 1e300;
+    for (int cycles = 0; cycles <= 3; ++cycles) {
+      ProblemData d = couette(1, 1);
+      d.adaptive_cycles = cycles;
+      Solver solver(d, law::PowerLaw{0.4, 1.0, n});
+      const SolveReport& rep = solver.run();
+      REQUIRE(rep.converged);
+      const double e = solver.l2_error([&](double r, double) { return exact_couette(d, n, r); }) / d.Omega;
+      std::cout << "adaptive couette cycles " << cycles << ": " << rep.n_cells << " cells, " << rep.n_dofs
+                << " dofs, L2 error/Omega " << e << "; " << rep.path << "\n";
+      CHECK(e < 0.7 * previous);
+      previous = e;
+    }
+  }
+  SECTION("split bottom: cells concentrate at the slit, Newton continues on each mesh") {
+    ProblemData d = split_bottom(2, 2);
+    d.adaptive_cycles = 3;
+    Solver solver(d, seed_law);
+    const SolveReport& rep = solver.run();
+    REQUIRE(rep.converged);
+    std::cout << "adaptive split bottom: " << rep.n_cells << " cells, " << rep.n_dofs << " dofs, newton "
+              << rep.newton_iterations << "; " << rep.path << "\n";
+    CHECK(rep.n_cells > 64);
+    CHECK(std::isfinite(solver.omega(d.R_s, 0.5 * d.H)));
+  }
+}
+
+namespace {
+
+// A Gmsh 2.2 mesh of the Couette test rectangle: 4 x 1 quads, lines tagged (inner, outer,
+// bottom, top) = the given ids; r0 shifts the radii (r0 = -0.05 puts the inner wall at r = 0).
+void write_msh(const std::string& path, int inner, int outer, int bottom, int top, double r0 = 0.0) {
+  std::ofstream f(path);
+  f << "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n10\n";
+  for (int j = 0; j < 2; ++j)
+    for (int i = 0; i < 5; ++i) f << 1 + i + 5 * j << " " << r0 + 0.05 + 0.0125 * i << " " << 0.0125 * j << " 0\n";
+  f << "$EndNodes\n$Elements\n14\n";
+  int id = 1;
+  for (int i = 0; i < 4; ++i) f << id++ << " 3 2 7 1 " << 1 + i << " " << 2 + i << " " << 7 + i << " " << 6 + i << "\n";
+  for (int i = 0; i < 4; ++i) f << id++ << " 1 2 " << bottom << " 2 " << 1 + i << " " << 2 + i << "\n";
+  for (int i = 0; i < 4; ++i) f << id++ << " 1 2 " << top << " 3 " << 6 + i << " " << 7 + i << "\n";
+  f << id++ << " 1 2 " << inner << " 4 1 6\n";
+  f << id++ << " 1 2 " << outer << " 5 5 10\n";
+  f << "$EndElements\n";
+}
+
+}  // namespace
+
+TEST_CASE("continuum: a Gmsh user mesh with boundary ids from physical tags", "[continuum]") {
+  const std::string path = "test_continuum_mesh.msh";
+  const double n = 0.5;
+  SECTION("the Couette rectangle from a .msh gives the built-in mesh's solution") {
+    write_msh(path, 0, 1, 2, 2);
+    ProblemData built_in = couette(2, 3), user = couette(2, 3);
+    user.mesh_file = path;
+    Solver a(built_in, law::PowerLaw{0.4, 1.0, n}), b(user, law::PowerLaw{0.4, 1.0, n});
+    a.run();
+    const SolveReport& rep = b.run();
+    CHECK(rep.n_cells == a.report().n_cells);
+    const auto exact = [&](double r, double) { return exact_couette(built_in, n, r); };
+    const double ea = a.l2_error(exact), eb = b.l2_error(exact);
+    std::cout << "gmsh couette: L2 error/Omega " << eb / user.Omega << " (built-in mesh " << ea / built_in.Omega << ")\n";
+    CHECK(eb == Approx(ea).epsilon(1e-8));
+    CHECK(b.omega(0.07, 0.006) == Approx(exact(0.07, 0.0)).epsilon(1e-5));
+  }
+  SECTION("bad meshes are InputErrors naming continuum/mesh file") {
+    ProblemData d = couette(1, 0);
+    d.mesh_file = path;
+    write_msh(path, 0, 1, 5, 2);
+    CHECK_THROWS_WITH(Solver(d, law::PowerLaw{0.4, 1.0, n}), Catch::Contains("boundary id 5 is not allowed"));
+    write_msh(path, 0, 1, 2, 2, -0.05);
+    CHECK_THROWS_WITH(Solver(d, law::PowerLaw{0.4, 1.0, n}), Catch::Contains("r > 0"));
+    d.mesh_file = "no_such.msh";
+    CHECK_THROWS_WITH(Solver(d, law::PowerLaw{0.4, 1.0, n}), Catch::Contains("entry 'continuum/mesh file'"));
+  }
+  std::remove(path.c_str());
+}
+
+namespace {
+
+// The minimum-dissipation surface of a rate-independent material (Unger et al. 2004) with
+// constant mu and p = rho g (H - z): the curve r(z) from the slit (R_s, 0) to the surface
+// that minimises the transmitted torque int mu p r^2 ds ~ int (H - z) r^2 sqrt(1 + r'^2) dz,
+// as r = R_s + sum_j a_j (z/H)^j (j = 1..3), by Nelder-Mead; trapezoids on 400 intervals.
+struct MinimumDissipation {
+  double R_s, H;
+  std::vector<double> a = std::vector<double>(3, 0.0);
+  double r(double z) const {
+    double s = R_s, t = z / H, power = t;
+    for (const double c : a) {
+      s += c * power;
+      power *= t;
+    }
+    return s;
+  }
+  double torque(const std::vector<double>& coefficients) {
+    a = coefficients;
+    const int n = 400;
+    double sum = 0;
+    for (int k = 0; k < n; ++k) {
+      const double z0 = H * k / n, z1 = H * (k + 1) / n, r0 = r(z0), r1 = r(z1), rm = 0.5 * (r0 + r1);
+      sum += (H - 0.5 * (z0 + z1)) * rm * rm * std::hypot(z1 - z0, r1 - r0);
+    }
+    return sum;
+  }
+  void minimise() {
+    const int n = 3;
+    std::vector<std::vector<double>> x(n + 1, std::vector<double>(n, 0.0));
+    for (int i = 0; i < n; ++i) x[i + 1][i] = -0.01;
+    std::vector<double> f(n + 1);
+    for (int i = 0; i <= n; ++i) f[i] = torque(x[i]);
+    for (int it = 0; it < 4000; ++it) {
+      std::vector<int> order(n + 1);
+      for (int i = 0; i <= n; ++i) order[i] = i;
+      std::sort(order.begin(), order.end(), [&](int p, int q) { return f[p] < f[q]; });
+      const int best = order[0], worst = order[n], second = order[n - 1];
+      std::vector<double> centre(n, 0.0);
+      for (int i = 0; i <= n; ++i)
+        if (i != worst)
+          for (int j = 0; j < n; ++j) centre[j] += x[i][j] / n;
+      auto along = [&](double s) {
+        std::vector<double> y(n);
+        for (int j = 0; j < n; ++j) y[j] = centre[j] + s * (x[worst][j] - centre[j]);
+        return y;
+      };
+      const auto reflected = along(-1.0);
+      const double fr = torque(reflected);
+      if (fr < f[best]) {
+        const auto expanded = along(-2.0);
+        const double fe = torque(expanded);
+        x[worst] = fe < fr ? expanded : reflected;
+        f[worst] = std::min(fe, fr);
+      } else if (fr < f[second]) {
+        x[worst] = reflected;
+        f[worst] = fr;
+      } else {
+        const auto contracted = along(0.5);
+        const double fc = torque(contracted);
+        if (fc < f[worst]) {
+          x[worst] = contracted;
+          f[worst] = fc;
+        } else {
+          for (int i = 0; i <= n; ++i)
+            if (i != best) {
+              for (int j = 0; j < n; ++j) x[i][j] = 0.5 * (x[i][j] + x[best][j]);
+              f[i] = torque(x[i]);
+            }
+        }
+      }
+    }
+    int best = 0;
+    for (int i = 1; i <= n; ++i)
+      if (f[i] < f[best]) best = i;
+    torque(x[best]);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("continuum: the rate-independent band approaches the minimum-dissipation surface", "[continuum]") {
+  const law::Law law = law::RateIndependent{{law::YieldSurface::Form::constant, 0.35, 0, 0, 1}};
+  for (const double H : {0.024, 0.036}) {
+    MinimumDissipation md{0.085, H};
+    md.minimise();
+    ProblemData d = split_bottom(2, 3);
+    d.H = H;
+    d.pressure = [H](double, double z) { return 1200 * 9.81 * (H - z); };
+    d.adaptive_cycles = 2;
+    Solver solver(d, law);
+    const SolveReport& rep = solver.run();
+    REQUIRE(rep.converged);
+    // The band centre (omega = Omega/2) at two heights, by bisection in r.
+    for (const double fraction : {0.5, 0.9}) {
+      const double z = fraction * H;
+      double lo = d.R_i + 1e-6, hi = d.R_o - 1e-6;
+      for (int k = 0; k < 50; ++k) {
+        const double mid = 0.5 * (lo + hi);
+        (solver.omega(mid, z) < 0.5 * d.Omega ? lo : hi) = mid;
+      }
+      const double fe = 0.5 * (lo + hi), curve = md.r(z);
+      std::cout << "minimum dissipation H = " << H << ", z = " << z << ": FE R_c = " << fe << " m, curve " << curve
+                << " m (difference " << fe - curve << " m); " << rep.n_cells << " cells, newton "
+                << rep.newton_iterations << ", " << rep.wall_seconds << " s\n";
+      CHECK(std::abs(fe - curve) < 2.5e-4);  // measured 0.04-0.08 mm, band width ~ the cell size
+    }
+  }
+}
+
+TEST_CASE("continuum: shearband predict on the command line", "[continuum][cli]") {
+  const std::string dir = "test_continuum_cli";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream scene(dir + "/s.prm");
+    scene << "subsection geometry\n set fill height = 0.024\nend\nsubsection continuum\n set refinements = 2\nend\n";
+    std::ofstream law(dir + "/law.json");
+    law << R"({"model": "power_law", "parameters": {"mu_ref": 0.4, "gamma_dot_ref": 1.0, "n": 0.3}})";
+  }
+  std::ostringstream out, err;
+  const int status = cli::run({"predict", dir + "/s.prm", "--law", dir + "/law.json", "-o", dir + "/out"}, out, err);
+  INFO(out.str() << err.str());
+  REQUIRE(status == 0);
+  CHECK_THAT(out.str(), Catch::Contains("shearband predict: power_law, lithostatic"));
+  CHECK_THAT(out.str(), Catch::Contains("R_c = "));
+  const FieldsData f = read_fields(dir + "/out/prediction.h5");
+  CHECK(f.source.find("shearband predict") == 0);
+  CHECK(f.fields.count("omega_over_Omega"));
+  CHECK(std::filesystem::exists(dir + "/out/prediction.pvd"));
+  CHECK(std::filesystem::exists(dir + "/out/prediction.vtu"));
+  // continuum/pressure = dem without a fields.h5: exit 2, and nothing written
+  std::ostringstream out2, err2;
+  CHECK(cli::run({"predict", dir + "/s.prm", "--law", dir + "/law.json", "-o", dir + "/dem", "--set",
+                  "continuum/pressure=dem"},
+                 out2, err2) == 2);
+  CHECK_THAT(err2.str(), Catch::Contains("continuum/pressure file"));
+  CHECK_FALSE(std::filesystem::exists(dir + "/dem"));
+  // the nonlocal model: exit 3 with the reason
+  {
+    std::ofstream law(dir + "/nonlocal.json");
+    law << R"({"model": "nonlocal_fluidity", "parameters": {"mu_s": 0.3819, "b": 0.9377, "A": 0.48, "d": 0.0022, "rho_p": 2000}})";
+  }
+  std::ostringstream out3, err3;
+  CHECK(cli::run({"predict", dir + "/s.prm", "--law", dir + "/nonlocal.json", "-o", dir + "/nl"}, out3, err3) == 3);
+  CHECK_THAT(err3.str(), Catch::Contains("nonlocal_fluidity"));
+  CHECK_FALSE(std::filesystem::exists(dir + "/nl"));
   std::filesystem::remove_all(dir);
 }
