@@ -99,5 +99,36 @@ int main(int argc, char** argv) {
                   double(k) / (seeds - failed), z_sum[name] / (seeds - failed));
     if (failed) std::printf("| %s | (%d fits failed) | | | |\n", c.name.c_str(), failed);
   }
+  // The lower envelope of the anisotropy (quantile regression, tau = 0.05, pairs bootstrap
+  // with 100 replicates): a = a_lb (1 + 0.1 X), X ~ Exp(1), so the 0.05 quantile is
+  // a_lb (1 - 0.1 ln 0.95): a_max x 1.00513, gamma_dot_0 and alpha as generated.
+  const int qseeds = std::max(1, seeds / 4);
+  std::map<std::string, int> qcovered;
+  std::map<std::string, double> qtruth = {{"a_max", 0.4 * (1 - 0.1 * std::log(0.95))}, {"gamma_dot_0", 0.05},
+                                          {"alpha", 0.5}};
+  int qfailed = 0;
+  for (int s = 1; s <= qseeds; ++s) {
+    SyntheticOptions o;
+    o.seed = 5000 + s;
+    const Selection sel = select_bins(synthetic_fields(se, o), SelectionOptions{}, "synthetic");
+    FitData d;
+    std::vector<double> a;
+    for (const auto& b : sel.bins) d.gamma_dot.push_back(b.gamma_dot), d.p.push_back(b.p), a.push_back(b.a);
+    try {
+      const ModelSpec lb = lower_bound_model(d);
+      const FitResult r = fit_quantile(lb.problem(a, std::vector<double>(a.size(), 1.0)), 0.05);
+      for (std::size_t j = 0; j < r.names.size(); ++j)
+        qcovered[r.names[j]] += r.lower[j] <= qtruth[r.names[j]] && qtruth[r.names[j]] <= r.upper[j];
+    } catch (const std::exception& e) {
+      ++qfailed;
+      std::fprintf(stderr, "seed %d: %s\n", 5000 + s, e.what());
+    }
+  }
+  std::printf("\n| lower envelope (tau = 0.05, bootstrap percentile intervals) | parameter | truth | coverage (%d seeds) |\n",
+              qseeds);
+  std::printf("|---|---|---|---|\n");
+  for (const auto& [name, k] : qcovered)
+    std::printf("| a_lb | %s | %g | %.3f |\n", name.c_str(), qtruth[name], double(k) / (qseeds - qfailed));
+  if (qfailed) std::printf("| a_lb | (%d fits failed) | | |\n", qfailed);
   return 0;
 }

@@ -232,6 +232,7 @@ VectorXd quantile_minimise(const FitProblem& p, double tau, const std::vector<st
   inner.method = FitOptions::Method::gauss_newton;
   inner.max_iterations = 4;
   inner.throw_at_max_iterations = false;
+  std::vector<double> history;  // the check loss after each reweighting
   for (iterations = 1; iterations <= o.max_iterations; ++iterations) {
     std::vector<double> w(idx.size());
     for (std::size_t k = 0; k < idx.size(); ++k)
@@ -250,8 +251,12 @@ VectorXd quantile_minimise(const FitProblem& p, double tau, const std::vector<st
     theta = next;
     e = en;
     loss = ln;
+    history.push_back(loss);
     if (done) return theta;
   }
+  // IRLS converges linearly and can crawl: accept a loss that changed by less than 1e-6
+  // relative over the last 50 reweightings.
+  if (history.size() > 50 && history[history.size() - 51] - loss <= 1e-6 * loss) return theta;
   throw FitFailed("quantile fit (tau = " + std::to_string(tau) + ") of " + join(p.names) + ": no convergence in " +
                   std::to_string(o.max_iterations) + " reweightings");
 }

@@ -18,7 +18,8 @@
 // (|r_i| floored at eps = 1e-6 mean |r|); each reweighted problem gets a few damped
 // Gauss-Newton steps from the previous theta (exact in one step for linear models). Stops
 // when the check loss changes by < 1e-9 relative (checked against the exact L1/LP optimum
-// of a linear model in the tests). Intervals by a pairs
+// of a linear model in the tests); after 500 reweightings a loss that changed by < 1e-6
+// relative over the last 50 is accepted, otherwise FitFailed. Intervals by a pairs
 // bootstrap (percentiles 2.5 and 97.5). AIC of the asymmetric-Laplace likelihood:
 // 2n ln(L/n) + 2k with L the check loss (Koenker & Machado 1999).
 //
