@@ -52,7 +52,7 @@ struct Solver::Impl {
   double dissipation(const Vector<double>& w) const;
   bool solve_linear(const Vector<double>& residual, Vector<double>& du) const;
   void set_initial_guess();
-  bool iterate(const std::string& stage, bool picard, int max_iterations);
+  bool iterate(const std::string& stage, bool picard, int max_iterations, int stall_window = 0);
   SolveReport run();
 
   ProblemData data;

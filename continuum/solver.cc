@@ -338,8 +338,9 @@ void Solver::Impl::set_initial_guess() {
 
 // Newton (or Picard) with an Armijo line search on the dissipation. Returns true when
 // a full step changed omega by less than tolerance * Omega.
-bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterations) {
+bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterations, int stall_window) {
   Vector<double> residual, du, trial;
+  int damped = 0;  // consecutive steps the line search shortened
   for (int it = 0; it < max_iterations; ++it) {
     assemble(solution, residual, &jacobian, picard);
     const double r_norm = residual.l2_norm();
@@ -386,6 +387,8 @@ bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterat
     if (data.verbose)
       std::cout << "  " << stage << " " << it << ": |R| = " << std::setprecision(3) << r_norm << ", t = " << t
                 << ", |du|/Omega = " << update << "\n";
+    damped = t < 1.0 ? damped + 1 : 0;
+    if (stall_window > 0 && damped >= stall_window) return false;  // stalled: let continuation take over
     if (t == 1.0 && update < data.tolerance) {
       assemble(solution, residual, nullptr, false);
       report.final_residual = residual.l2_norm();
@@ -406,7 +409,9 @@ SolveReport Solver::Impl::run() {
   report.regularisation = target.regularisation;
   set_initial_guess();
   std::string path = "newton";
-  bool ok = iterate("newton", false, data.max_newton_iterations);
+  // Newton on the target; 10 damped steps in a row count as a stall (far from the
+  // quadratic range: the continuation below is cheaper than creeping on).
+  bool ok = iterate("newton", false, data.max_newton_iterations, 10);
 
   if (!ok) {
     path += " stalled -> continuation";
