@@ -107,7 +107,14 @@ ProblemData problem_data(const Scene& scene, const std::string& directory) {
       if (!(rho_b > 0)) {
         const std::string file = fields_file(scene, directory);
         if (std::filesystem::exists(file)) {
-          const FieldsData f = read_fields(file);
+          FieldsData f;
+          try {
+            f = read_fields(file);
+          } catch (const std::exception& e) {
+            throw InputError(file, "continuum/bulk density",
+                             std::string("is 0 (take it from the DEM fields), but the fields file cannot be read: ") +
+                                 e.what());
+          }
           double sum = 0;
           int n = 0;
           if (f.fields.count("density"))
