@@ -311,9 +311,16 @@ int cmd_calibrate(const std::vector<std::string>& args) {
   try {
     Hdf5File f(fields_path, Hdf5File::Mode::read);
     const std::string text = f.read_attribute_string("scene");
-    if (!text.empty()) options.shearing_time = read_scene_from_string(text, fields_path + " (scene)", {}).dem.end_time;
+    if (!text.empty()) {
+      const Scene scene = read_scene_from_string(text, fields_path + " (scene)", {});
+      options.shearing_time = scene.dem.end_time;
+      // The bin selection of the scene the fields were made with.
+      options.selection.wall_distance = scene.calibration.wall_distance;
+      options.selection.surface_distance = scene.calibration.surface_distance;
+      options.selection.min_samples = scene.calibration.min_samples;
+    }
   } catch (const std::exception&) {
-    // no usable scene in the file: the shear path is reported as unknown
+    // no usable scene in the file: the shear path is reported as unknown, the selection is the default
   }
   calibration::calibrate_file(fields_path, law_path, options, out());
   return 0;

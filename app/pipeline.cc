@@ -150,6 +150,8 @@ std::string last_line(const std::string& s) {
   return k == std::string::npos ? t : t.substr(k + 1);
 }
 
+json band_json(const FieldsData& f);
+
 }  // namespace
 
 int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
@@ -221,6 +223,20 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     }
     if (fs::exists(law)) calibrated.push_back(model);
   }
+  // The best family by held-out error (law.json, with the seed-claim numbers).
+  const std::string best_law = (fs::path(dir) / "law.json").string();
+  {
+    const std::string hash = Hash().add(fields_hash).add("best").hex();
+    if (book.up_to_date("calibrate", hash, {}) && (book.entry("calibrate").value("status", "") != "done" || fs::exists(best_law))) {
+      note("calibrate", "up to date (" + book.entry("calibrate").value("status", "") + ")");
+    } else {
+      book.start("calibrate", hash);
+      fs::remove(best_law);
+      const StageResult r = run_command({"calibrate", fields, "-o", best_law}, out);
+      book.finish("calibrate", hash, r.status == 0 ? "done" : "not identifiable", r.seconds,
+                  last_line(r.status == 0 ? r.out : r.err));
+    }
+  }
   if (calibrated.empty()) {
     err << "shearband run: no law family could be calibrated on " << fields << " (see " << dir
         << "/stages.json); nothing to predict\n";
@@ -254,9 +270,61 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     }
   }
 
+  // --- Continuum cost against discretisation error: the best model (or the first
+  // that was predicted) on meshes of 1..continuum/convergence refinements, Q1 and Q2.
+  std::string convergence_model;
+  if (fs::exists(best_law)) {
+    const json l = read_json(best_law);
+    const std::string m = l.value("model", "");
+    if (fs::exists(fs::path(dir) / "predictions" / m / "prediction.h5")) convergence_model = m;
+  }
+  for (const auto& m : calibrated)
+    if (convergence_model.empty() && fs::exists(fs::path(dir) / "predictions" / m / "prediction.h5")) convergence_model = m;
+  const std::string convergence = (fs::path(dir) / "convergence.json").string();
+  if (!convergence_model.empty() && scene.continuum.convergence_refinements > 0) {
+    const std::string law = (fs::path(dir) / "laws" / (convergence_model + ".json")).string();
+    const std::string hash = Hash().add(SHEARBAND_VERSION).add(canonical).add_file(law).hex();
+    if (book.up_to_date("convergence", hash, {convergence})) {
+      note("convergence", "up to date");
+    } else {
+      book.start("convergence", hash);
+      const auto t0 = std::chrono::steady_clock::now();
+      json rows = json::array();
+      for (int degree = 1; degree <= 2; ++degree)
+        for (int refinements = 1; refinements <= scene.continuum.convergence_refinements; ++refinements) {
+          const std::string cdir = (fs::path(dir) / "convergence" / ("q" + std::to_string(degree) + "_r" + std::to_string(refinements))).string();
+          std::vector<std::string> args = {"predict", req.scene_file, "--law", law, "-o", cdir};
+          args.insert(args.end(), sets_args.begin(), sets_args.end());
+          if (scene.continuum.pressure_file.empty()) args.push_back("--set"), args.push_back("continuum/pressure file=" + fields);
+          args.push_back("--set"), args.push_back("continuum/degree=" + std::to_string(degree));
+          args.push_back("--set"), args.push_back("continuum/refinements=" + std::to_string(refinements));
+          std::ostringstream quiet;
+          const StageResult r = run_command(args, quiet);
+          json row = {{"degree", degree}, {"refinements", refinements}, {"status", r.status}};
+          if (r.status == 0) {
+            const FieldsData p = read_fields((fs::path(cdir) / "prediction.h5").string());
+            row["n_dofs"] = p.numbers.count("n_dofs") ? p.numbers.at("n_dofs") : 0.0;
+            row["solve_seconds"] = p.numbers.count("solve_seconds") ? p.numbers.at("solve_seconds") : 0.0;
+            row["wall_seconds"] = r.seconds;
+            row["band"] = band_json(p);
+            row["file"] = (fs::path(cdir) / "prediction.h5").string();
+          } else {
+            row["message"] = last_line(r.err);
+          }
+          rows.push_back(row);
+          if (r.seconds > 5) break;  // the next mesh would cost 4-8 times more than this one
+        }
+      write_json(convergence, {{"model", convergence_model}, {"rows", rows}});
+      book.finish("convergence", hash, "done", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                  convergence_model);
+    }
+  }
+
   // --- Compare and report.
   Hash inputs;
   inputs.add(fields_hash);
+  if (fs::exists(convergence)) inputs.add_file(convergence);
+  if (fs::exists(best_law)) inputs.add_file(best_law);
   for (const auto& model : calibrated) {
     const auto prediction = fs::path(dir) / "predictions" / model / "prediction.h5";
     if (fs::exists(prediction)) inputs.add(model).add_file(prediction.string());
@@ -429,6 +497,38 @@ std::string compare(const std::string& dir, std::ostream& out) {
     else
       std::snprintf(line, sizeof line, "shearband compare: %-22s no common band height\n", model.c_str());
     out << line;
+  }
+  // Continuum cost against discretisation error: each mesh against the finest.
+  const auto convergence = fs::path(dir) / "convergence.json";
+  if (fs::exists(convergence)) {
+    json c = read_json(convergence.string());
+    const json* finest = nullptr;
+    double most = -1;
+    for (const auto& row : c["rows"])
+      if (row.value("status", 1) == 0 && row.value("n_dofs", 0.0) > most) { most = row.value("n_dofs", 0.0); finest = &row; }
+    if (finest) {
+      const FieldsData ref = read_fields((*finest)["file"].get<std::string>());
+      for (auto& row : c["rows"]) {
+        if (row.value("status", 1) != 0) continue;
+        const FieldsData p = read_fields(row["file"].get<std::string>());
+        const int k = surface_index(ref, p);
+        if (k >= 0) {
+          row["R_c_error_percent"] = 100 * std::abs(p.band_R_c[k] - ref.band_R_c[k]) / ref.band_R_c[k];
+          row["W_error_percent"] = 100 * std::abs(p.band_W[k] - ref.band_W[k]) / ref.band_W[k];
+          row["surface_z"] = ref.band_z[k];
+        }
+        double sum2 = 0;
+        int n = 0;
+        const auto& a = p.fields.at("omega_over_Omega");
+        const auto& b = ref.fields.at("omega_over_Omega");
+        for (std::size_t q = 0; q < a.size(); ++q)
+          if (std::isfinite(a[q]) && std::isfinite(b[q])) { sum2 += (a[q] - b[q]) * (a[q] - b[q]); ++n; }
+        row["omega_over_Omega_rms_error"] = n ? std::sqrt(sum2 / n) : NAN;
+        row.erase("band");
+      }
+      c["reference"] = {{"degree", (*finest)["degree"]}, {"refinements", (*finest)["refinements"]}};
+    }
+    s["continuum_convergence"] = c;
   }
   // The best model by the rms omega error.
   std::string best;

@@ -1,6 +1,7 @@
 #include "calibration/calibrate.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <ostream>
@@ -9,6 +10,7 @@
 #include "calibration/fit_models.h"
 #include "calibration/laws.h"
 #include "common/errors.h"
+#include "common/fields_file.h"
 #include "common/hdf5_file.h"
 
 namespace shearband::calibration {
@@ -297,14 +299,69 @@ json interval_json(double value, double lo, double hi) {
 
 }  // namespace
 
+namespace {
+// The DEM's time windows (/windows, per bin) reduced to one series: the mean over
+// the band bins (0.2 < omega/Omega < 0.8 in the whole-interval fields, two diameters
+// from the walls, below H - 2 d) of the anisotropy and the strain rate per window,
+// the anisotropy's standard error from the spread over those bins.
+TransientInput transient_from_windows(const FieldsData& d, const std::string& path) {
+  TransientInput in;
+  const std::size_t nw = d.window_time.size(), nb = d.r.size() * d.z.size();
+  for (const char* name : {"anisotropy", "strain_rate"})
+    if (!d.windows.count(name)) throw InputError(path, std::string("/windows/") + name, "missing");
+  if (!d.fields.count("omega_over_Omega")) throw InputError(path, "/fields/omega_over_Omega", "missing");
+  const auto& wa = d.windows.at("anisotropy");
+  const auto& wg = d.windows.at("strain_rate");
+  const auto& ratio = d.fields.at("omega_over_Omega");
+  std::vector<std::size_t> band;
+  for (std::size_t iz = 0; iz < d.z.size(); ++iz)
+    for (std::size_t ir = 0; ir < d.r.size(); ++ir) {
+      const std::size_t b = iz * d.r.size() + ir;
+      if (!(ratio[b] > 0.2 && ratio[b] < 0.8)) continue;
+      if (d.r[ir] < d.R_i + 2 * d.d_mean || d.r[ir] > d.R_o - 2 * d.d_mean || d.z[iz] > d.H - 2 * d.d_mean) continue;
+      band.push_back(b);
+    }
+  if (band.size() < 3) {
+    in.status = "the /windows have fewer than 3 band bins (0.2 < omega/Omega < 0.8); beta is not calibrated";
+    return in;
+  }
+  for (std::size_t w = 0; w < nw; ++w) {
+    double sa = 0, sa2 = 0, sg = 0;
+    int n = 0;
+    for (std::size_t b : band) {
+      const double a = wa[w * nb + b], g = wg[w * nb + b];
+      if (!std::isfinite(a) || !std::isfinite(g)) continue;
+      sa += a; sa2 += a * a; sg += g;
+      ++n;
+    }
+    if (n < 3) continue;
+    const double mean = sa / n, var = std::max(0.0, (sa2 - n * mean * mean) / (n - 1));
+    in.data.t.push_back(d.window_time[w]);
+    in.data.gamma_dot.push_back(sg / n);
+    in.data.a.push_back(mean);
+    in.data.a_stderr.push_back(std::max(1e-6, std::sqrt(var / n)));
+  }
+  try {
+    in.data.check();
+  } catch (const std::invalid_argument& e) {
+    throw InputError(path, "/windows", e.what());
+  }
+  in.present = in.data.size() >= 4;
+  in.status = in.present ? "ok: " + std::to_string(in.data.size()) + " windows of the DEM (/windows), mean over " +
+                               std::to_string(band.size()) + " band bins"
+                         : "fewer than 4 usable /windows; beta is not calibrated";
+  return in;
+}
+}  // namespace
+
 TransientInput read_transient(const std::string& path) {
   TransientInput in;
   Hdf5File f(path, Hdf5File::Mode::read);
+  if (!f.exists("/transient") && f.exists("/windows/time")) return transient_from_windows(read_fields(path), path);
   if (!f.exists("/transient")) {
     in.status =
-        "missing: the fields file has no /transient group (time windows after the shear starts: "
-        "/transient/time, /transient/strain_rate, /transient/anisotropy); the averaging stage does not write "
-        "them yet, so beta is not calibrated";
+        "missing: the fields file has neither /windows (averaging/window interval > 0 in the DEM scene) nor "
+        "/transient (/transient/time, /transient/strain_rate, /transient/anisotropy), so beta is not calibrated";
     return in;
   }
   auto read = [&](const char* name) {
@@ -537,6 +594,7 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
     claims["4_shear_path"] = j;
   }
   double beta = 0;
+  bool evolution_fitted = false;
   {
     json j = {{"law", "da/dgamma = beta (a_ss - a), dgamma = gamma_dot dt"},
               {"method", "CVODES (BDF, rtol 1e-10) with forward sensitivities; Gauss-Newton"},
@@ -552,8 +610,16 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
         claims["4_shear_path"]["from_evolution"] = j["shear_path_d"];
         log << "shearband calibrate: evolution law: beta " << r.theta[0] << " +- " << r.stderr_[0] << " from "
             << r.n << " windows, " << r.iterations << " Gauss-Newton iterations\n";
+        evolution_fitted = true;
       } catch (const NotIdentifiable& e) {
-        throw InputError(file, "parameters/" + e.parameter(), "the /transient windows: " + e.why());
+        // The steady law stands without it: record why beta is not known.
+        j["status"] = "not identifiable: parameters/" + e.parameter() + ": " + e.why();
+        log << "shearband calibrate: evolution law: " << j["status"].get<std::string>() << "\n";
+      } catch (const std::exception& e) {
+        // E.g. CVODES failing on a beta that runs away when the windows show no transient.
+        j["status"] = std::string("not identifiable: parameters/beta: the fit failed (") + e.what() +
+                      "); the windows may show no transient (the start-up is shorter than one window)";
+        log << "shearband calibrate: evolution law: " << j["status"].get<std::string>() << "\n";
       }
     } else {
       log << "shearband calibrate: evolution law: " << transient.status << "\n";
@@ -578,8 +644,8 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
   if (fields.rho_p > 0) parameters["rho_p"] = fields.rho_p;
   json uncertainty = uncertainty_json(chosen->fit);
   if (chosen->model == "stretched_exponential") {
-    if (transient.present) uncertainty["beta"] = claims["5_evolution"]["uncertainty"]["beta"];
-    else uncertainty["beta"] = {{"status", "not calibrated (beta = 0): " + transient.status}};
+    if (evolution_fitted) uncertainty["beta"] = claims["5_evolution"]["uncertainty"]["beta"];
+    else uncertainty["beta"] = {{"status", "not calibrated (beta = 0): " + claims["5_evolution"]["status"].get<std::string>()}};
   }
   json cands = json::array();
   for (const auto& c : candidates) cands.push_back(candidate_json(c, weights));

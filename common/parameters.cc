@@ -460,11 +460,24 @@ std::vector<Param> make_table() {
                    "When > 0, shearband dem also writes the fields of successive time windows of "
                    "this length from the start of the shear (the start-up transient that "
                    "calibrates the evolution law) to /windows in fields.h5; 0 = none [s]"));
+  // ---- calibration
+  t.push_back(real("calibration/wall distance", S(calibration.wall_distance), non_negative(),
+                   "Bins closer than this to the inner or outer wall are left out of the "
+                   "calibration [mean particle diameters]"));
+  t.push_back(real("calibration/surface distance", S(calibration.surface_distance), non_negative(),
+                   "Bins closer than this below the fill height are left out of the calibration "
+                   "[mean particle diameters]"));
+  t.push_back(real("calibration/min samples", S(calibration.min_samples), non_negative(),
+                   "Bins with fewer particle-samples are left out of the calibration [-]"));
   // ---- continuum
   t.push_back(integer("continuum/degree", S(continuum.degree), 1, 8,
                       "Polynomial degree of the finite elements [-]"));
   t.push_back(integer("continuum/refinements", S(continuum.refinements), 0, 15,
                       "Global refinements of the coarse mesh [-]"));
+  t.push_back(integer("continuum/convergence refinements", S(continuum.convergence_refinements), 0, 8,
+                      "shearband run: the cost-against-error study solves the best law on 1..this many "
+                      "refinements with Q1 and Q2 (a degree's sequence stops after a solve of more than "
+                      "5 s); 0 = no study [-]"));
   t.push_back(selection<PressureModel>(
       "continuum/pressure", S(continuum.pressure),
       {{"lithostatic", PressureModel::lithostatic},

@@ -76,6 +76,7 @@ struct AveragingConfig {
 struct ContinuumConfig {
   int degree = 2;
   int refinements = 3;
+  int convergence_refinements = 4;  // shearband run: meshes 1..this for Q1 and Q2 (0 = no study)
   PressureModel pressure = PressureModel::lithostatic;
   double constant_pressure = 100.0;
   double bulk_density = 0.0;  // 0 = from the DEM fields or phi*rho_p
@@ -89,6 +90,13 @@ struct ContinuumConfig {
   std::string pressure_file;       // fields.h5 for pressure = dem; empty = <output dir>/fields.h5
 };
 
+// Which averaged bins the calibration uses (see calibration/selection.h).
+struct CalibrationConfig {
+  double wall_distance = 2.0;     // mean particle diameters from the inner and outer walls
+  double surface_distance = 2.0;  // mean particle diameters below the fill height
+  double min_samples = 20;        // particle-samples per bin
+};
+
 struct Scene {
   std::string name;            // file stem
   std::string file;            // path as given
@@ -100,6 +108,7 @@ struct Scene {
   DemConfig dem;
   AveragingConfig averaging;
   ContinuumConfig continuum;
+  CalibrationConfig calibration;
   std::string output_directory;  // empty = runs/<name>
 };
 

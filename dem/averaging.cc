@@ -183,10 +183,11 @@ void Averager::add(const ParticleSample& s, const std::vector<ContactSegment>& c
   const double block = scene_.averaging.block_interval;
   const long index = block > 0 ? long(std::floor((time - scene_.averaging.start_time) / block + 0.01))
                                : (blocks_.empty() ? 0 : blocks_.back().index + 1);
-  if (blocks_.empty() || index > blocks_.back().index) blocks_.push_back({index, 0.0, 0, std::vector<double>(acc.size(), 0.0)});
+  if (blocks_.empty() || index > blocks_.back().index) blocks_.push_back({index, 0.0, time, 0, std::vector<double>(acc.size(), 0.0)});
   auto& current = blocks_.back();
   for (std::size_t k = 0; k < acc.size(); ++k) current.sums[k] += acc[k];
   current.time_sum += time;
+  current.last_time = current.samples == 0 ? time : std::max(current.last_time, time);
   ++current.samples;
 }
 
@@ -245,6 +246,7 @@ FieldsData Averager::finish_blocks(std::size_t first, std::size_t last, bool fit
   d.numbers["samples"] = double(n);
   d.numbers["blocks"] = double(used.size());
   d.numbers["averaging_start_time"] = scene_.averaging.start_time;
+  if (!used.empty()) d.numbers["averaging_end_time"] = used.back().last_time;  // the last sample's time
   if (gaussian_) d.numbers["kernel_width"] = width_;
 
   // The velocity names follow the coordinates: (v_r, v_phi, v_z) or (v_x, v_y, v_z).
@@ -461,16 +463,18 @@ void Averager::add_stress_fields(FieldsData& d, const std::vector<Block>& used) 
 void Averager::save(Hdf5File& f, const std::string& group) const {
   std::vector<double> meta = {double(r_.size()), double(z_.size()), double(quantities), double(blocks_.size()),
                               double(coordination_), double(stress_), double(fabric_)};
-  std::vector<double> starts, times, counts, sums;
+  std::vector<double> starts, times, lasts, counts, sums;
   for (const auto& b : blocks_) {
     starts.push_back(double(b.index));
     times.push_back(b.time_sum);
+    lasts.push_back(b.last_time);
     counts.push_back(double(b.samples));
     sums.insert(sums.end(), b.sums.begin(), b.sums.end());
   }
   f.write(group + "/meta", meta);
   f.write(group + "/block_index", starts);
   f.write(group + "/block_time_sum", times);
+  f.write(group + "/block_last_time", lasts);
   f.write(group + "/block_samples", counts);
   f.write(group + "/sums", sums);
 }
@@ -482,15 +486,15 @@ void Averager::load(const Hdf5File& f, const std::string& group) {
     throw InputError(f.path(), "averaging", "the stored averaging state was made with another grid; "
                                             "start a new run (without --resume)");
   const auto starts = f.read_double(group + "/block_index"), counts = f.read_double(group + "/block_samples");
-  const auto times = f.read_double(group + "/block_time_sum");
+  const auto times = f.read_double(group + "/block_time_sum"), lasts = f.read_double(group + "/block_last_time");
   const auto sums = f.read_double(group + "/sums");
   const std::size_t per = quantities * r_.size() * z_.size();
-  if (starts.size() != std::size_t(meta[3]) || counts.size() != starts.size() || times.size() != starts.size() ||
+  if (starts.size() != std::size_t(meta[3]) || counts.size() != starts.size() || times.size() != starts.size() || lasts.size() != starts.size() ||
       sums.size() != per * starts.size())
     throw InputError(f.path(), "averaging", "the stored averaging state is inconsistent (truncated file?)");
   blocks_.clear();
   for (std::size_t k = 0; k < starts.size(); ++k)
-    blocks_.push_back({long(starts[k]), times[k], std::size_t(counts[k]),
+    blocks_.push_back({long(starts[k]), times[k], lasts[k], std::size_t(counts[k]),
                        std::vector<double>(sums.begin() + k * per, sums.begin() + (k + 1) * per)});
   coordination_ = meta[4] != 0;
   stress_ = meta[5] != 0;

@@ -76,6 +76,7 @@ class Averager {
   struct Block {
     long index = 0;         // covers [t0 + index B, t0 + (index + 1) B), t0 = averaging/start time
     double time_sum = 0;    // of its samples' times
+    double last_time = 0;   // its latest sample's time
     std::size_t samples = 0;
     std::vector<double> sums;
   };

@@ -210,6 +210,25 @@ def main():
                  "fitted to the mean of the last m time windows against the same fit to all windows of the averaging "
                  "interval (the reference; the last point is zero by construction).")
 
+    # 6. Continuum cost against discretisation error.
+    conv = summary.get("continuum_convergence", {})
+    conv_rows = [row for row in conv.get("rows", []) if row.get("status") == 0 and "R_c_error_percent" in row]
+    if conv_rows:
+        fig, ax = plt.subplots(figsize=(4.8, 3.4))
+        for degree, marker in ((1, "o"), (2, "s")):
+            rows = [row for row in conv_rows if row["degree"] == degree and row.get("n_dofs", 0) < max(x["n_dofs"] for x in conv_rows)]
+            if not rows:
+                continue
+            t = [row["solve_seconds"] for row in rows]
+            ax.loglog(t, [max(row["R_c_error_percent"], 1e-4) for row in rows], marker + "-", label=f"Q{degree}: R_c")
+            ax.loglog(t, [max(row["W_error_percent"], 1e-4) for row in rows], marker + "--", label=f"Q{degree}: W")
+        ax.axhline(1.0, color="grey", lw=0.6, ls=":")
+        ax.set_xlabel("continuum solve time [s]")
+        ax.set_ylabel("error against the finest mesh [%]")
+        ax.legend(fontsize=7)
+        save(fig, "continuum_cost.png", f"Continuum cost against discretisation error ({conv.get('model')}): the surface "
+             "band of each mesh against the finest (Q2, most refinements); dotted: 1 %.")
+
     # The page.
     def table(rows, head):
         s = "<table><tr>" + "".join(f"<th>{html.escape(str(h))}</th>" for h in head) + "</tr>"
@@ -265,8 +284,14 @@ R_s = {1e3*Rs:.1f} mm, d = {1e3*d:.2f} mm); {html.escape(summary['source']['prog
         page += "<h2>DEM cost against band error</h2>" + table(
             [[fmt(a), fmt(b_, 3), fmt(c_, 3), fmt(e_, 3)] for a, b_, c_, e_ in cost_rows],
             ["simulated averaging time [s]", "DEM wall time [s]", "|dR_c| [d]", "|dW| [d]"])
-    page += ("<h2>Not in this report yet</h2><p>Continuum cost against discretisation error (see bench/README.md), "
-             "calibrate-then-predict at other fill heights and the two-rotation-rate collapse (issue #6).</p>")
+    if conv_rows:
+        page += "<h2>Continuum cost against discretisation error</h2>" + table(
+            [[row["degree"], row["refinements"], fmt(row.get("n_dofs")), fmt(row.get("solve_seconds"), 3),
+              fmt(row.get("R_c_error_percent"), 3), fmt(row.get("W_error_percent"), 3),
+              fmt(row.get("omega_over_Omega_rms_error"), 3)] for row in conv.get("rows", []) if row.get("status") == 0],
+            ["degree", "refinements", "dofs", "solve [s]", "R_c error [%]", "W error [%]", "omega/Omega rms"])
+    page += ("<h2>Not in this report yet</h2><p>Calibrate-then-predict at other fill heights and the "
+             "two-rotation-rate collapse (issue #6).</p>")
     page += "<h2>Stages</h2>" + table(stage_rows, ["stage", "status", "wall time [s]"])
     page += "</body></html>\n"
     tmp = os.path.join(out, "index.html.tmp")

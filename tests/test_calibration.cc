@@ -611,7 +611,7 @@ TEST_CASE("calibration: degenerate and corrupt fields files give named errors, e
     r = run_cli({"calibrate", path});
     INFO(r.err);
     CHECK(r.status == 0);
-    CHECK(contains(r.out, "evolution law: missing: the fields file has no /transient group"));
+    CHECK(contains(r.out, "evolution law: missing: the fields file has neither /windows"));
     CHECK(contains(r.out, "used "));
     CHECK(fs::exists(dir / "law.json"));
     CHECK(read_json(dir / "law.json")["parameters"]["beta"] == 0.0);

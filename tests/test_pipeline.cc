@@ -1,0 +1,173 @@
+// shearband run on the CI scene (issue #6): every stage's output exists and parses,
+// summary.json holds the key figures, a rerun redoes nothing, a run killed in the
+// middle and rerun ends with the same summary, and the report renders in Chromium.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <csignal>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include "app/cli.h"
+#include "common/fields_file.h"
+#include "dem_fixtures.h"
+
+using namespace shearband;
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+json load(const fs::path& p) {
+  std::ifstream f(p);
+  REQUIRE(f.good());
+  return json::parse(f);
+}
+
+// The summary without what legitimately differs between two runs of the same
+// inputs: wall times, dates, file paths and the "resumed" flag.
+json comparable(json s) {
+  s.erase("stages");
+  s.erase("source");
+  s["scene"].erase("name");  // the directory's name
+  if (s.contains("dem") && s["dem"].contains("run")) s["dem"].erase("run");
+  for (auto& [name, m] : s["models"].items()) {
+    m.erase("file");
+    if (m.contains("solver")) m["solver"].erase("solve_seconds");
+  }
+  if (s.contains("continuum_convergence"))
+    for (auto& row : s["continuum_convergence"]["rows"]) {
+      row.erase("solve_seconds");
+      row.erase("wall_seconds");
+      row.erase("file");
+    }
+  return s;
+}
+
+int run_shearband(const std::vector<std::string>& args, std::string* out = nullptr) {
+  std::ostringstream o, e;
+  const int status = cli::run(args, o, e);
+  if (out) *out = o.str();
+  INFO(e.str());
+  return status;
+}
+
+}  // namespace
+
+TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, report", "[pipeline]") {
+  const std::string scene = std::string(SHEARBAND_SOURCE_DIR) + "/inputs/split_bottom_ci.prm";
+  const fs::path dir = test::temp_dir("pipeline");
+  std::string text;
+  REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1"}, &text) == 0);
+
+  // Every stage's output exists and parses.
+  const FieldsData fields = read_fields((dir / "fields.h5").string());
+  CHECK(fields.fields.count("omega_over_Omega") == 1);
+  const json stages = load(dir / "stages.json");
+  for (const char* stage : {"dem", "calibrate", "compare", "report", "convergence"}) {
+    INFO(stage);
+    REQUIRE(stages.contains(stage));
+    CHECK(stages[stage]["status"] == "done");
+  }
+  int laws = 0, predictions = 0;
+  for (const auto& entry : fs::directory_iterator(dir / "laws")) {
+    const json law = load(entry.path());
+    CHECK(law.contains("model"));
+    CHECK(law.contains("parameters"));
+    ++laws;
+  }
+  for (const auto& entry : fs::directory_iterator(dir / "predictions")) {
+    const FieldsData p = read_fields((entry.path() / "prediction.h5").string());
+    CHECK(p.r.size() == fields.r.size());
+    ++predictions;
+  }
+  CHECK(laws >= 1);
+  CHECK(predictions == laws);
+  const json summary = load(dir / "summary.json");
+  for (const char* key : {"scene", "source", "dem", "stages", "models", "fenistein_van_hecke_R_c_surface",
+                          "best_model_by_omega_error", "continuum_convergence"})
+    CHECK(summary.contains(key));
+  CHECK(summary["dem"]["run"]["particle_steps_per_second"].get<double>() > 0);
+  for (const auto& [name, m] : summary["models"].items()) {
+    INFO(name);
+    CHECK(m.contains("parameters"));
+    CHECK(m["surface"].contains("R_c_error_diameters"));
+    CHECK(m["omega_over_Omega_error"]["bins"].get<int>() > 10);
+  }
+
+  // A rerun redoes nothing.
+  REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1"}, &text) == 0);
+  const std::regex up_to_date("up to date");
+  const int redone = int(std::count(text.begin(), text.end(), '\n')) -
+                     int(std::distance(std::sregex_iterator(text.begin(), text.end(), up_to_date), std::sregex_iterator()));
+  INFO(text);
+  CHECK(redone == 1);  // only the final "[run] done" line
+  CHECK(load(dir / "stages.json") == stages);
+
+  // Killed in the middle of the DEM, then rerun: the same summary (the DEM resumes
+  // bitwise from its checkpoint, so every later stage sees the same fields).
+  const fs::path killed = test::temp_dir("pipeline_killed");
+  const fs::path log = fs::path(test::temp_dir("pipeline_killed_log")) / "stderr.txt";
+  const pid_t child = fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    std::freopen("/dev/null", "w", stdout);
+    std::freopen(log.c_str(), "w", stderr);
+    execl(SHEARBAND_BINARY, SHEARBAND_BINARY, "run", scene.c_str(), "-o", killed.c_str(), "--threads", "1",
+          static_cast<char*>(nullptr));
+    std::_Exit(127);
+  }
+  // Kill it while it shears (after the settling, whose checkpoint it has written).
+  auto settled = [&] {
+    std::ifstream f(log);
+    std::stringstream t;
+    t << f.rdbuf();
+    return t.str().find("settled after") != std::string::npos;
+  };
+  for (int k = 0; k < 1200 && !settled(); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  kill(child, SIGKILL);
+  int status = 0;
+  waitpid(child, &status, 0);
+  CHECK(WIFSIGNALED(status));
+  CHECK_FALSE(fs::exists(killed / "summary.json"));
+  REQUIRE(run_shearband({"run", scene, "-o", killed.string(), "--threads", "1"}, &text) == 0);
+  CHECK(text.find("resuming from the checkpoint") != std::string::npos);
+  CHECK(comparable(load(killed / "summary.json")) == comparable(summary));
+
+  // The report: every figure it references exists; headless Chromium renders it.
+  std::ifstream page(dir / "report" / "index.html");
+  std::stringstream html;
+  html << page.rdbuf();
+  const std::string h = html.str();
+  int figures = 0;
+  const std::regex img("src=\"([^\"]+)\"");
+  for (auto it = std::sregex_iterator(h.begin(), h.end(), img); it != std::sregex_iterator(); ++it) {
+    INFO((*it)[1]);
+    CHECK(fs::exists(dir / "report" / (*it)[1].str()));
+    ++figures;
+  }
+  CHECK(figures >= 5);
+  if (fs::exists("/usr/bin/chromium")) {
+    const fs::path shot = dir / "report" / "screenshot.png";
+    const std::string command = "/usr/bin/chromium --headless --no-sandbox --disable-gpu --hide-scrollbars "
+                                "--window-size=1100,3000 --screenshot=" + shot.string() + " file://" +
+                                (dir / "report" / "index.html").string() + " > /dev/null 2>&1";
+    CHECK(std::system(command.c_str()) == 0);
+    REQUIRE(fs::exists(shot));
+    CHECK(fs::file_size(shot) > 20000);  // a rendered page with figures, not a blank one
+  } else {
+    WARN("chromium is not installed (scripts/install-deps.sh installs it): the report was not rendered");
+  }
+}
