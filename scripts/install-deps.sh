@@ -15,6 +15,8 @@ packages=(
   lammps
   # report and h5py checks: Debian's python (/usr/bin/python3), not pyenv's
   python3-numpy python3-h5py python3-matplotlib
+  # the report's rendering test (headless)
+  chromium
 )
 
 missing=()

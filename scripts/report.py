@@ -53,6 +53,8 @@ def fit_band(r, y):
         rc, w = rc + step[0], abs(w + step[1])
         if abs(step[0]) < 1e-12 and abs(step[1]) < 1e-12:
             break
+    if not (r[0] <= rc <= r[-1]) or not (0 < w < r[-1] - r[0]):
+        return np.nan, np.nan  # no band inside the cell (a failed fit, not a result)
     return rc, w
 
 
