@@ -72,7 +72,7 @@ const char* const usage_text =
     "      continuum (finite-element) prediction -> DIR/prediction.h5\n"
     "  compare DIR\n"
     "      fields.h5 vs prediction.h5 -> summary.json and the report\n"
-    "  run SCENE.prm [-o DIR] [--set PATH=VALUE]... [--threads N]\n"
+    "  run SCENE.prm [-o DIR] [--set PATH=VALUE]... [--threads N] [--transfer A.prm,B.prm]\n"
     "      all stages; a stage whose inputs are unchanged is not redone\n"
     "  params [SCENE.prm] [--set PATH=VALUE]...\n"
     "      every parameter with its default, range and documentation (with the\n"
@@ -377,6 +377,7 @@ int cmd_compare(const std::vector<std::string>& args) {
 int cmd_run(const std::vector<std::string>& args) {
   auto valued = output_flag;
   valued["--threads"] = "threads";
+  valued["--transfer"] = "transfer";
   const Args a = parse("run", args, valued, {}, true);
   expect_positional("run", a, 1, 1, "the scene file (shearband run SCENE.prm)");
   pipeline::RunRequest request;
@@ -384,6 +385,14 @@ int cmd_run(const std::vector<std::string>& args) {
   request.sets = a.sets;
   if (a.values.count("output")) request.output_directory = a.values.at("output");
   if (a.values.count("threads")) request.threads = a.values.at("threads");
+  if (a.values.count("transfer")) {  // comma-separated scene files
+    std::stringstream list(a.values.at("transfer"));
+    for (std::string item; std::getline(list, item, ',');)
+      if (!item.empty()) {
+        require_exists(item, "the transfer scene", false);
+        request.transfer_scenes.push_back(item);
+      }
+  }
   return pipeline::run(request, out(), *err_stream);
 }
 

@@ -53,6 +53,19 @@ struct Hash {
     s << f.rdbuf();
     return add(s.str());
   }
+  // The numbers of a fields/prediction file (not its bytes: HDF5 files carry
+  // metadata, such as object times, that differ between identical contents).
+  Hash& add_fields(const std::string& path) {
+    const FieldsData d = read_fields(path);
+    auto numbers = [&](const std::vector<double>& v) {
+      return add(std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double)));
+    };
+    numbers(d.r); numbers(d.z);
+    for (const auto& [name, v] : d.fields) add(name), numbers(v);
+    for (const auto& [name, v] : d.windows) add(name), numbers(v);
+    numbers(d.band_R_c); numbers(d.band_W);
+    return *this;
+  }
   std::string hex() const {
     char b[17];
     std::snprintf(b, sizeof b, "%016llx", (unsigned long long)h);
@@ -169,33 +182,40 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
   for (const auto& s : req.sets) { sets_args.push_back("--set"); sets_args.push_back(s); }
   auto note = [&](const std::string& stage, const std::string& what) { out << "[run] " << stage << ": " << what << "\n"; };
 
-  // --- DEM, with the fields accumulated online.
-  const std::string fields = (fs::path(dir) / "fields.h5").string();
-  const std::string dem_hash = Hash().add(SHEARBAND_VERSION).add(canonical).hex();
-  if (book.up_to_date("dem", dem_hash, {fields, (fs::path(dir) / "dem_summary.json").string()})) {
-    note("dem", "up to date");
-  } else {
-    const bool resume = book.started_with("dem", dem_hash) && fs::exists(fs::path(dir) / "checkpoint.h5");
-    if (!resume) book.start("dem", dem_hash);
-    std::vector<std::string> args = {"dem", req.scene_file, "-o", dir};
-    args.insert(args.end(), sets_args.begin(), sets_args.end());
+  // --- DEM, with the fields accumulated online (a stage, in DEM_DIR; 0 on success).
+  auto dem_stage = [&](const std::string& stage, const std::string& scene_file, const std::string& text,
+                       const std::vector<std::string>& sets, const std::string& dem_dir) -> int {
+    const std::string f = (fs::path(dem_dir) / "fields.h5").string();
+    const std::string hash = Hash().add(SHEARBAND_VERSION).add(text).hex();
+    if (book.up_to_date(stage, hash, {f, (fs::path(dem_dir) / "dem_summary.json").string()})) {
+      note(stage, "up to date");
+      return 0;
+    }
+    const bool resume = book.started_with(stage, hash) && fs::exists(fs::path(dem_dir) / "checkpoint.h5");
+    if (!resume) book.start(stage, hash);
+    std::vector<std::string> args = {"dem", scene_file, "-o", dem_dir};
+    args.insert(args.end(), sets.begin(), sets.end());
     if (!req.threads.empty()) { args.push_back("--threads"); args.push_back(req.threads); }
     if (resume) args.push_back("--resume");
-    note("dem", resume ? "resuming from the checkpoint" : "running");
+    note(stage, resume ? "resuming from the checkpoint" : "running");
     const StageResult r = run_command(args, out);
     if (r.status != 0) {
       err << r.err;
-      book.finish("dem", "", "failed", r.seconds, last_line(r.err));
+      book.finish(stage, "", "failed", r.seconds, last_line(r.err));
       return r.status;
     }
-    if (!fs::exists(fields)) {
-      err << "shearband run: the DEM run wrote no fields.h5 (is averaging/start time before dem/end time?)\n";
-      book.finish("dem", "", "failed", r.seconds, "no fields.h5");
+    if (!fs::exists(f)) {
+      err << "shearband run: the DEM run of " << scene_file
+          << " wrote no fields.h5 (is averaging/start time before dem/end time?)\n";
+      book.finish(stage, "", "failed", r.seconds, "no fields.h5");
       return 1;
     }
-    book.finish("dem", dem_hash, "done", r.seconds, last_line(r.out));
-  }
-  const std::string fields_hash = Hash().add_file(fields).hex();
+    book.finish(stage, hash, "done", r.seconds, last_line(r.out));
+    return 0;
+  };
+  const std::string fields = (fs::path(dir) / "fields.h5").string();
+  if (const int status = dem_stage("dem", req.scene_file, canonical, sets_args, dir)) return status;
+  const std::string fields_hash = Hash().add_fields(fields).hex();
 
   // --- Calibration: every family, and the best (law.json).
   fs::create_directories(fs::path(dir) / "laws");
@@ -243,22 +263,21 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     return 2;
   }
 
-  // --- Predictions.
-  for (const auto& model : calibrated) {
-    const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
-    const std::string pdir = (fs::path(dir) / "predictions" / model).string();
+  // --- Predictions (a stage: scene, law -> PDIR/prediction.h5; a failure is recorded).
+  auto predict_stage = [&](const std::string& stage, const std::string& scene_file, const Scene& sc,
+                           const std::string& text, const std::vector<std::string>& sets, const std::string& law,
+                           const std::string& pdir, const std::string& fields_file) {
     const std::string prediction = (fs::path(pdir) / "prediction.h5").string();
-    const std::string stage = "predict_" + model;
-    const std::string hash = Hash().add(SHEARBAND_VERSION).add(canonical).add_file(law).hex();
+    const std::string hash = Hash().add(SHEARBAND_VERSION).add(text).add_file(law).hex();
     if (book.up_to_date(stage, hash, {}) && (book.entry(stage).value("status", "") != "done" || fs::exists(prediction))) {
       note(stage, "up to date (" + book.entry(stage).value("status", "") + ")");
-      continue;
+      return;
     }
     book.start(stage, hash);
-    std::vector<std::string> args = {"predict", req.scene_file, "--law", law, "-o", pdir};
-    args.insert(args.end(), sets_args.begin(), sets_args.end());
-    // continuum/pressure = dem reads this run's fields unless the scene names a file.
-    if (scene.continuum.pressure_file.empty()) args.push_back("--set"), args.push_back("continuum/pressure file=" + fields);
+    std::vector<std::string> args = {"predict", scene_file, "--law", law, "-o", pdir};
+    args.insert(args.end(), sets.begin(), sets.end());
+    // continuum/pressure = dem (and the bulk density) read this run's fields unless the scene names a file.
+    if (sc.continuum.pressure_file.empty()) args.push_back("--set"), args.push_back("continuum/pressure file=" + fields_file);
     const StageResult r = run_command(args, out);
     if (r.status != 0) {
       // A law the solver cannot solve is reported, and the others go on.
@@ -268,6 +287,30 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     } else {
       book.finish(stage, hash, "done", r.seconds, last_line(r.out));
     }
+  };
+  for (const auto& model : calibrated)
+    predict_stage("predict_" + model, req.scene_file, scene, canonical, sets_args,
+                  (fs::path(dir) / "laws" / (model + ".json")).string(),
+                  (fs::path(dir) / "predictions" / model).string(), fields);
+
+  // --- Calibrate here, predict there: each transfer scene's DEM and the predictions
+  // with this scene's laws, compared in DIR/transfer/NAME/summary.json.
+  std::vector<std::string> transfer_dirs;
+  for (const auto& transfer_file : req.transfer_scenes) {
+    const Scene other = read_scene(transfer_file, {});
+    if (other.geometry.type == GeometryType::box || !other.averaging.enabled)
+      throw InputError(transfer_file, "geometry/type", "a transfer scene must be a ring cell with averaging/enabled");
+    const std::string tdir = (fs::path(dir) / "transfer" / other.name).string();
+    fs::create_directories(tdir);
+    const std::string text = scene_to_prm(other);
+    if (const int status = dem_stage("transfer_dem_" + other.name, transfer_file, text, {}, tdir)) return status;
+    for (const auto& model : calibrated)
+      predict_stage("transfer_predict_" + other.name + "_" + model, transfer_file, other, text, {},
+                    (fs::path(dir) / "laws" / (model + ".json")).string(),
+                    (fs::path(tdir) / "predictions" / model).string(), (fs::path(tdir) / "fields.h5").string());
+    std::ostringstream quiet;
+    compare(tdir, quiet);  // cheap: always redone
+    transfer_dirs.push_back(tdir);
   }
 
   // --- Continuum cost against discretisation error: the best model (or the first
@@ -324,10 +367,11 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
   Hash inputs;
   inputs.add(fields_hash);
   if (fs::exists(convergence)) inputs.add_file(convergence);
+  for (const auto& t : transfer_dirs) inputs.add_fields((fs::path(t) / "fields.h5").string()).add(t);
   if (fs::exists(best_law)) inputs.add_file(best_law);
   for (const auto& model : calibrated) {
     const auto prediction = fs::path(dir) / "predictions" / model / "prediction.h5";
-    if (fs::exists(prediction)) inputs.add(model).add_file(prediction.string());
+    if (fs::exists(prediction)) inputs.add(model).add_fields(prediction.string());
   }
   const std::string summary = (fs::path(dir) / "summary.json").string();
   {
@@ -530,6 +574,35 @@ std::string compare(const std::string& dir, std::ostream& out) {
     }
     s["continuum_convergence"] = c;
   }
+  // Transfer scenes (calibrated here, predicted there): their model errors, and for
+  // the same grid (another rotation rate) how far their DEM omega/Omega is from ours.
+  const fs::path tdir = fs::path(dir) / "transfer";
+  if (fs::is_directory(tdir))
+    for (const auto& entry : fs::directory_iterator(tdir)) {
+      const auto ts = entry.path() / "summary.json";
+      if (!fs::exists(ts)) continue;
+      const json t = read_json(ts.string());
+      json e;
+      e["H"] = t["scene"]["H"];
+      e["Omega"] = t["scene"]["Omega"];
+      e["dem_band"] = t["dem"]["band"];
+      for (auto it = t["models"].begin(); it != t["models"].end(); ++it)
+        e["models"][it.key()] = {{"surface", it.value().value("surface", json::object())},
+                                 {"omega_over_Omega_error", it.value()["omega_over_Omega_error"]},
+                                 {"R_c_rms_error_diameters", it.value().value("R_c_rms_error_diameters", json(nullptr))},
+                                 {"W_rms_error_diameters", it.value().value("W_rms_error_diameters", json(nullptr))}};
+      const FieldsData other = read_fields((entry.path() / "fields.h5").string());
+      if (other.r.size() == dem.r.size() && other.z.size() == dem.z.size() && std::abs(other.H - dem.H) < 1e-12) {
+        const auto& a = dem.fields.at("omega_over_Omega");
+        const auto& b = other.fields.at("omega_over_Omega");
+        double sum2 = 0;
+        int n = 0;
+        for (std::size_t q = 0; q < a.size(); ++q)
+          if (std::isfinite(a[q]) && std::isfinite(b[q])) { sum2 += (a[q] - b[q]) * (a[q] - b[q]); ++n; }
+        e["dem_omega_over_Omega_rms_vs_this_scene"] = n ? std::sqrt(sum2 / n) : NAN;
+      }
+      s["transfer"][entry.path().filename().string()] = e;
+    }
   // The best model by the rms omega error.
   std::string best;
   double best_error = INFINITY;

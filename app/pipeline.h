@@ -8,6 +8,7 @@
 //   checkpoint.h5, fields.h5, snapshots/, vtu/, dem_summary.json    the DEM stage
 //   laws/MODEL.json, law.json (the best by held-out error)          calibration
 //   predictions/MODEL/prediction.h5 (+ VTU)                         continuum
+//   transfer/NAME/{fields.h5,predictions/MODEL,summary.json}       --transfer scenes
 //   summary.json, report/index.html                                 compare, report
 //   stages.json                                                     what was done, with what
 #pragma once
@@ -26,6 +27,9 @@ struct RunRequest {
   std::vector<std::string> sets;  // --set PATH=VALUE
   std::string output_directory;   // empty: runs/<scene name>
   std::string threads;            // empty: the scene's
+  // Calibrate here, predict there: scenes (other fill heights, rotation rates) whose
+  // DEM runs in DIR/transfer/NAME/ and is predicted with this scene's laws.
+  std::vector<std::string> transfer_scenes;
 };
 
 // Runs every stage that is not up to date; returns the exit status.

@@ -86,6 +86,15 @@ def main():
         plt.close(fig)
         figures.append((name, caption))
 
+    def table(rows, head):
+        s = "<table><tr>" + "".join(f"<th>{html.escape(str(h))}</th>" for h in head) + "</tr>"
+        for row in rows:
+            s += "<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in row) + "</tr>"
+        return s + "</table>"
+
+    def fmt(x, digits=4):
+        return f"{x:.{digits}g}" if isinstance(x, (int, float)) else ("-" if x is None else str(x))
+
     # 1. omega/Omega maps.
     n = 1 + len(preds)
     fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.2), squeeze=False)
@@ -231,16 +240,36 @@ def main():
         save(fig, "continuum_cost.png", f"Continuum cost against discretisation error ({conv.get('model')}): the surface "
              "band of each mesh against the finest (Q2, most refinements); dotted: 1 %.")
 
+    # 7. Calibrate here, predict there (other fill heights, rotation rates).
+    transfer = summary.get("transfer", {})
+    transfer_rows = []
+    if transfer:
+        fig, ax = plt.subplots(figsize=(4.8, 3.6))
+        for k, (name, t) in enumerate(sorted(transfer.items())):
+            tb = t.get("dem_band", {})
+            zz = np.array([np.nan if v is None else v for v in tb.get("z", [])], dtype=float)
+            rc = np.array([np.nan if v is None else v for v in tb.get("R_c", [])], dtype=float)
+            ax.plot(1e3 * rc, 1e3 * zz, "o", ms=3, label=f"DEM {name}")
+            tdir = os.path.join(run, "transfer", name)
+            for m in t.get("models", {}):
+                pf = os.path.join(tdir, "predictions", m, "prediction.h5")
+                if os.path.exists(pf):
+                    pb = read_fields(pf)["band"]
+                    ax.plot(1e3 * pb["R_c"], 1e3 * pb["z"], "-", lw=0.8, label=f"{m} {name}")
+            for m, e in t.get("models", {}).items():
+                sfc = e.get("surface", {})
+                transfer_rows.append([name, fmt(1e3 * t["H"], 3), fmt(t["Omega"], 3), m,
+                                      fmt(sfc.get("R_c_error_diameters"), 3), fmt(sfc.get("R_c_error_percent"), 3),
+                                      fmt(sfc.get("W_error_diameters"), 3), fmt(sfc.get("W_error_percent"), 3),
+                                      fmt(e.get("omega_over_Omega_error", {}).get("rms"), 3),
+                                      fmt(t.get("dem_omega_over_Omega_rms_vs_this_scene"), 3)])
+        ax.set_xlabel("R_c [mm]")
+        ax.set_ylabel("z [mm]")
+        ax.legend(fontsize=5)
+        save(fig, "transfer.png", "Calibrated on this scene, predicted on the transfer scenes: DEM band centres "
+             "(points) and each model's (lines).")
+
     # The page.
-    def table(rows, head):
-        s = "<table><tr>" + "".join(f"<th>{html.escape(str(h))}</th>" for h in head) + "</tr>"
-        for row in rows:
-            s += "<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in row) + "</tr>"
-        return s + "</table>"
-
-    def fmt(x, digits=4):
-        return f"{x:.{digits}g}" if isinstance(x, (int, float)) else ("-" if x is None else str(x))
-
     model_rows = []
     for name, m in models.items():
         s = m.get("surface", {})
@@ -292,8 +321,16 @@ R_s = {1e3*Rs:.1f} mm, d = {1e3*d:.2f} mm); {html.escape(summary['source']['prog
               fmt(row.get("R_c_error_percent"), 3), fmt(row.get("W_error_percent"), 3),
               fmt(row.get("omega_over_Omega_rms_error"), 3)] for row in conv.get("rows", []) if row.get("status") == 0],
             ["degree", "refinements", "dofs", "solve [s]", "R_c error [%]", "W error [%]", "omega/Omega rms"])
-    page += ("<h2>Not in this report yet</h2><p>Calibrate-then-predict at other fill heights and the "
-             "two-rotation-rate collapse (issue #6).</p>")
+    if transfer_rows:
+        page += ("<h2>Calibrate here, predict there</h2><p>Errors of the predictions with this scene's laws on "
+                 "the transfer scenes (at their highest common band height); the last column: the rms difference "
+                 "of the transfer scene's DEM omega/Omega from this scene's (same grid only: the rotation-rate "
+                 "collapse).</p>" + table(transfer_rows, ["scene", "H [mm]", "Omega [1/s]", "model", "dR_c [d]",
+                                                          "dR_c [%]", "dW [d]", "dW [%]", "omega/Omega rms",
+                                                          "DEM rms vs this scene"]))
+    else:
+        page += ("<h2>Calibrate here, predict there</h2><p>No transfer scenes in this run "
+                 "(shearband run SCENE.prm --transfer OTHER.prm,...).</p>")
     page += "<h2>Stages</h2>" + table(stage_rows, ["stage", "status", "wall time [s]"])
     page += "</body></html>\n"
     tmp = os.path.join(out, "index.html.tmp")

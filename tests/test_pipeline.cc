@@ -41,6 +41,7 @@ json comparable(json s) {
   s.erase("stages");
   s.erase("source");
   s["scene"].erase("name");  // the directory's name
+  s.erase("transfer");       // the killed run has no transfer scene
   if (s.contains("dem") && s["dem"].contains("run")) s["dem"].erase("run");
   for (auto& [name, m] : s["models"].items()) {
     m.erase("file");
@@ -68,8 +69,15 @@ int run_shearband(const std::vector<std::string>& args, std::string* out = nullp
 TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, report", "[pipeline]") {
   const std::string scene = std::string(SHEARBAND_SOURCE_DIR) + "/inputs/split_bottom_ci.prm";
   const fs::path dir = test::temp_dir("pipeline");
+  // A transfer scene: the CI scene at twice the rotation rate (the later entry wins).
+  const fs::path faster = fs::path(test::temp_dir("pipeline_scene")) / "ci_f04.prm";
+  {
+    std::ifstream in(scene);
+    std::ofstream o(faster);
+    o << in.rdbuf() << "\nsubsection drive\n  set rotation rate = 0.04\nend\n";
+  }
   std::string text;
-  REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1"}, &text) == 0);
+  REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1", "--transfer", faster.string()}, &text) == 0);
 
   // Every stage's output exists and parses.
   const FieldsData fields = read_fields((dir / "fields.h5").string());
@@ -106,8 +114,16 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
     CHECK(m["omega_over_Omega_error"]["bins"].get<int>() > 10);
   }
 
+  // Calibrated here, predicted there: the transfer scene's DEM, predictions and errors.
+  REQUIRE(summary.contains("transfer"));
+  const json& t = summary["transfer"]["ci_f04"];
+  CHECK(t["Omega"].get<double>() == Approx(2 * summary["scene"]["Omega"].get<double>()).epsilon(1e-12));
+  CHECK(t["models"].size() == summary["models"].size());
+  CHECK(t["dem_omega_over_Omega_rms_vs_this_scene"].get<double>() >= 0);  // same grid: the collapse measure
+  CHECK(fs::exists(dir / "transfer" / "ci_f04" / "fields.h5"));
+
   // A rerun redoes nothing.
-  REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1"}, &text) == 0);
+  REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1", "--transfer", faster.string()}, &text) == 0);
   const std::regex up_to_date("up to date");
   const int redone = int(std::count(text.begin(), text.end(), '\n')) -
                      int(std::distance(std::sregex_iterator(text.begin(), text.end(), up_to_date), std::sregex_iterator()));
