@@ -174,17 +174,6 @@ std::string default_output(const Scene& scene) {
   return (fs::path("runs") / scene.name).string() + "/";
 }
 
-// The stages not built yet: their number in the pipeline and their issue.
-[[noreturn]] void not_implemented(const std::string& command) {
-  static const std::map<std::string, std::pair<int, int>> stage = {
-      {"average", {2, 3}}, {"calibrate", {3, 4}}, {"predict", {4, 5}},
-      {"compare", {5, 6}}, {"run", {5, 6}},
-  };
-  const auto& [n, k] = stage.at(command);
-  throw NotImplemented("shearband " + command + ": not implemented yet (stage " +
-                       std::to_string(n) + " of the pipeline, see issue #" + std::to_string(k) +
-                       ")");
-}
 
 const std::map<std::string, std::string> output_flag = {{"-o", "output"}, {"--output", "output"}};
 
