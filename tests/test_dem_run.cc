@@ -288,7 +288,7 @@ TEST_CASE("a settled packing at rest: sigma_zz(z) against the weight of the mate
   CHECK(f.fields.count("fabric_zz") == 1);
   CHECK(f.fields.count("coordination") == 1);
   const double dz = f.z[1] - f.z[0];
-  double worst = 0, sum = 0, sum2 = 0;
+  double worst = 0, sum = 0, sum2 = 0, p_ratio = 0;
   int bins = 0;
   for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
     if (f.r[ir] < scene.geometry.inner_radius + 0.01 || f.r[ir] > scene.geometry.outer_radius - 0.01) continue;
@@ -299,6 +299,7 @@ TEST_CASE("a settled packing at rest: sigma_zz(z) against the weight of the mate
       const double lithostatic = above * scene.dem.gravity;
       if (f.z[iz] > 0.6 * scene.geometry.fill_height) continue;  // the rough surface layer
       const double dev = f.at("sigma_zz", iz, ir) / lithostatic - 1;
+      p_ratio += f.at("pressure", iz, ir) / lithostatic;
       worst = std::max(worst, std::abs(dev));
       sum += dev;
       sum2 += dev * dev;
@@ -313,6 +314,12 @@ TEST_CASE("a settled packing at rest: sigma_zz(z) against the weight of the mate
   // particles of a static packing, whose force chains scatter by ~1/sqrt(20) ~ 0.2.
   CHECK(std::abs(sum / bins) < 0.05);
   CHECK(rms < 0.3);
+  // p = (s_rr + s_phiphi + s_zz)/3 against rho g (H - z): (1 + 2 K)/3 times the weight,
+  // K the ratio of horizontal to vertical stress at rest. Frictionless spheres hold no
+  // shear at rest, so K ~ 1 (measured: mean p ratio 0.998 over the interior bins).
+  const double p_mean = p_ratio / bins;
+  INFO("mean p / (rho g (H - z)) over the interior bins: " << p_mean);
+  CHECK(p_mean == Approx(1.0).margin(0.05));
 
   // Gaussian coarse graining of the same snapshots: the fields should barely depend
   // on the width for d/4 <= w <= d (the plateau). Compared at interior points (two
