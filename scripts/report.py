@@ -249,13 +249,14 @@ def main():
             tb = t.get("dem_band", {})
             zz = np.array([np.nan if v is None else v for v in tb.get("z", [])], dtype=float)
             rc = np.array([np.nan if v is None else v for v in tb.get("R_c", [])], dtype=float)
-            ax.plot(1e3 * rc, 1e3 * zz, "o", ms=3, label=f"DEM {name}")
+            colour = f"C{k}"  # one colour per scene, one line style per model
+            ax.plot(1e3 * rc, 1e3 * zz, "o", ms=3, color=colour, label=f"DEM {name}")
             tdir = os.path.join(run, "transfer", name)
-            for m in t.get("models", {}):
+            for style, m in zip(("-", "--", ":", "-."), t.get("models", {})):
                 pf = os.path.join(tdir, "predictions", m, "prediction.h5")
                 if os.path.exists(pf):
                     pb = read_fields(pf)["band"]
-                    ax.plot(1e3 * pb["R_c"], 1e3 * pb["z"], "-", lw=0.8, label=f"{m} {name}")
+                    ax.plot(1e3 * pb["R_c"], 1e3 * pb["z"], style, lw=0.8, color=colour, label=f"{m} {name}")
             for m, e in t.get("models", {}).items():
                 sfc = e.get("surface", {})
                 transfer_rows.append([name, fmt(1e3 * t["H"], 3), fmt(t["Omega"], 3), m,
