@@ -463,13 +463,7 @@ std::string compare(const std::string& dir, std::ostream& out) {
   }
   for (const auto& [model, path] : predictions) {
     const FieldsData p = read_fields(path);
-    auto same_grid = [](const std::vector<double>& a, const std::vector<double>& b) {
-      if (a.size() != b.size()) return false;
-      for (std::size_t k = 0; k < a.size(); ++k)
-        if (std::abs(a[k] - b[k]) > 1e-9 * (std::abs(a[k]) + 1e-3)) return false;
-      return true;
-    };
-    if (!same_grid(p.r, dem.r) || !same_grid(p.z, dem.z))
+    if (p.r != dem.r || p.z != dem.z)  // both sides use averaging_grid: equal, not close
       throw InputError(path, "", "the prediction is not on the grid of fields.h5 (another scene or averaging grid?)");
     json m;
     m["file"] = path;

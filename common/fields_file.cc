@@ -1,11 +1,13 @@
 #include "common/fields_file.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 #include "common/band_fit.h"
 #include "common/errors.h"
 #include "common/hdf5_file.h"
+#include "common/scene.h"
 
 namespace shearband {
 
@@ -13,6 +15,19 @@ std::vector<double>& FieldsData::add(const std::string& name) {
   auto& v = fields[name];
   v.assign(r.size() * z.size(), NAN);
   return v;
+}
+
+void averaging_grid(const Scene& scene, std::vector<double>& first, std::vector<double>& z) {
+  const auto& g = scene.geometry;
+  const bool box = g.type == GeometryType::box;
+  const double start = box ? 0.0 : g.inner_radius, span = box ? g.box_lx : g.outer_radius - g.inner_radius;
+  const int n = std::max(1, int(std::lround(span / scene.averaging.dr)));
+  const double h = span / n, dz = scene.averaging.dz;
+  const int n_z = std::max(1, int(std::ceil(1.3 * g.fill_height / dz)));
+  first.clear();
+  z.clear();
+  for (int k = 0; k < n; ++k) first.push_back(start + (k + 0.5) * h);
+  for (int k = 0; k < n_z; ++k) z.push_back((k + 0.5) * dz);
 }
 
 void FieldsData::fit_bands() {

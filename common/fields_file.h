@@ -13,6 +13,15 @@
 
 namespace shearband {
 
+struct Scene;
+
+// The averaging grid of a scene, shared by the DEM fields and the continuum
+// predictions so that they compare point by point: the first coordinate (r in
+// [R_i, R_o], or x in [0, L_x) for the box) in n = round(span / averaging/dr) equal
+// cells, z in ceil(1.3 H / averaging/dz) cells of averaging/dz (room for dilation);
+// the cell centres.
+void averaging_grid(const Scene& scene, std::vector<double>& first, std::vector<double>& z);
+
 struct FieldsData {
   std::vector<double> r, z;
   std::map<std::string, std::vector<double>> fields;  // row-major: index iz * n_r + ir

@@ -108,9 +108,7 @@ class Solver {
   std::unique_ptr<Impl> impl_;
 };
 
-// The averaging grid of the scene (dem/averaging's bin centres: n_r = round((R_o - R_i)/dr)
-// bins across, n_z = ceil(1.3 H / dz) bins from the bottom).
-void averaging_grid(const Scene& scene, std::vector<double>& r, std::vector<double>& z);
+// The predictions are sampled on shearband::averaging_grid (common/fields_file.h).
 
 // `shearband predict`: solve, sample on the averaging grid, fit the bands, write
 // DIR/prediction.h5 and DIR/prediction.{vtu,pvd}. Returns the fields written.

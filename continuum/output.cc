@@ -168,16 +168,6 @@ ProblemData problem_data(const Scene& scene, const std::string& directory) {
   return d;
 }
 
-void averaging_grid(const Scene& scene, std::vector<double>& r, std::vector<double>& z) {
-  const auto& g = scene.geometry;
-  const int n_r = std::max(1, int(std::lround((g.outer_radius - g.inner_radius) / scene.averaging.dr)));
-  const double dr = (g.outer_radius - g.inner_radius) / n_r, dz = scene.averaging.dz;
-  const int n_z = std::max(1, int(std::ceil(1.3 * g.fill_height / dz)));
-  r.clear();
-  z.clear();
-  for (int k = 0; k < n_r; ++k) r.push_back(g.inner_radius + (k + 0.5) * dr);
-  for (int k = 0; k < n_z; ++k) z.push_back((k + 0.5) * dz);
-}
 
 // ------------------------------------------------------------------ point values
 
@@ -311,7 +301,7 @@ FieldsData predict(const Scene& scene, const law::Law& law, const std::string& d
   const SolveReport report = solver.run();
   if (out) *out = report;
   std::vector<double> r, z;
-  averaging_grid(scene, r, z);
+  shearband::averaging_grid(scene, r, z);
   FieldsData d = solver.sample(r, z);
   d.d_mean = 2 * scene.particles.mean_radius;
   d.rho_p = scene.particles.density;

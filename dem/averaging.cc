@@ -35,14 +35,10 @@ Averager::Averager(const Scene& scene) : scene_(scene) {
   box_ = g.type == GeometryType::box;
   gaussian_ = scene.averaging.kernel == AveragingKernel::gaussian;
   // First coordinate: r in [R_i, R_o] for the ring cells, x in [0, L_x) for the box.
+  averaging_grid(scene, r_, z_);
   c0_ = box_ ? 0.0 : g.inner_radius;
-  const double span = box_ ? g.box_lx : g.outer_radius - g.inner_radius;
-  const int n_c = std::max(1, int(std::lround(span / scene.averaging.dr)));
-  dc_ = span / n_c;
+  dc_ = (box_ ? g.box_lx : g.outer_radius - g.inner_radius) / r_.size();
   dz_ = scene.averaging.dz;
-  const int n_z = std::max(1, int(std::ceil(1.3 * g.fill_height / dz_)));  // room for dilation
-  for (int k = 0; k < n_c; ++k) r_.push_back(c0_ + (k + 0.5) * dc_);
-  for (int k = 0; k < n_z; ++k) z_.push_back((k + 0.5) * dz_);
   sector_ = g.sector_angle >= 360 ? 2 * pi : g.sector_angle * pi / 180;
   extent_ = box_ ? g.box_ly : sector_;  // the averaged-over direction: length (box) or angle
   omega_drive_ = box_ ? 0.0 : 2 * pi * scene.drive.rotation_rate;

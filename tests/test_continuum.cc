@@ -151,7 +151,7 @@ TEST_CASE("continuum: predict writes prediction.h5 on the averaging grid; the su
     predict(scene, seed_law, dir, &rep);
     const FieldsData f = read_fields(dir + "/prediction.h5");
     std::vector<double> r, z;
-    averaging_grid(scene, r, z);
+    shearband::averaging_grid(scene, r, z);
     REQUIRE(f.r == r);
     REQUIRE(f.z == z);
     CHECK(f.geometry == "split_bottom");
@@ -337,7 +337,7 @@ TEST_CASE("continuum: pressure = dem from a fields.h5 (bilinear between bin cent
   Scene scene = small_scene(0.024);
   // A fields.h5 with a lithostatic p at its bin centres, NaN above the surface (no material).
   FieldsData fields;
-  averaging_grid(scene, fields.r, fields.z);
+  shearband::averaging_grid(scene, fields.r, fields.z);
   fields.R_i = scene.geometry.inner_radius;
   fields.R_s = scene.geometry.split_radius;
   fields.R_o = scene.geometry.outer_radius;
