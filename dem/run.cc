@@ -214,10 +214,15 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
       std::fprintf(f,
                    "{\"simulated_time\": %.17g, \"steps_this_run\": %lld, \"mobile_particles\": %lld, "
                    "\"glued_particles\": %lld, \"wall_seconds_this_run\": %.6g, \"particle_steps_per_second\": %.6g, "
-                   "\"time_step\": %.17g, \"threads\": %d, \"averaging_samples\": %zu, \"resumed\": %s}\n",
+                   "\"time_step\": %.17g, \"threads\": %d, \"averaging_samples\": %zu, \"resumed\": %s, "
+                   "\"list_builds\": %lld, \"list_build_seconds\": %.6g, \"pair_force_seconds_per_thread\": [",
                    summary.simulated_time, steps_done, summary.mobile_particles, summary.glued_particles,
                    summary.wall_seconds, summary.particle_steps_per_second, sys.dt, sys.threads,
-                   averager ? averager->samples() : std::size_t(0), options.resume ? "true" : "false");
+                   averager ? averager->samples() : std::size_t(0), options.resume ? "true" : "false",
+                   sys.timing.list_builds, sys.timing.list_seconds);
+      for (std::size_t t = 0; t < sys.timing.threads.size(); ++t)
+        std::fprintf(f, "%s%.6g", t ? ", " : "", sys.timing.threads[t].pair_seconds);
+      std::fprintf(f, "]}\n");
       std::fclose(f);
       fs::rename(tmp, fs::path(dir) / "dem_summary.json");
     }

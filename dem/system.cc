@@ -273,7 +273,20 @@ void System::refresh_ghosts(std::size_t begin, std::size_t end) {
   }
 }
 
+// Every thread of the enclosing parallel region calls this (or one thread outside
+// any region): the serial set-up and the final concatenation run in `single`
+// blocks, the pair search is split over the threads by rows. The list is the
+// same for any thread count: rows hold their partners sorted.
 void System::rebuild_list() {
+#pragma omp single
+  prepare_list_build();
+  search_rows(omp_get_thread_num(), omp_get_num_threads());
+#pragma omp barrier
+#pragma omp single
+  finish_list_build();
+}
+
+void System::prepare_list_build() {
   auto& p = particles;
   wrap_periodic();
   if (list.builds == 0 || list.steps_since_sort >= sort_interval) {
@@ -282,48 +295,76 @@ void System::rebuild_list() {
   }
   make_ghosts();
   refresh_ghosts();
-
   const double cutoff = 2 * radius_max + skin;
-  CellGrid grid(p, cutoff, cutoff);
-  std::vector<int> cell;
-  std::vector<std::uint32_t> start, order;
-  bin(grid, p, p.n_total, cell, start, order);
+  const CellGrid grid(p, cutoff, cutoff);
+  search_.nx = grid.nx; search_.ny = grid.ny; search_.nz = grid.nz;
+  bin(grid, p, p.n_total, search_.cell, search_.start, search_.order);
+  search_.rows.resize(std::max<std::size_t>(search_.rows.size(), std::size_t(std::max(1, threads))));
+}
 
-  list.row_start.assign(p.n_mobile + 1, 0);
-  list.partner.clear();
-  list.partner.reserve(p.n_mobile * 8);
-  for (std::size_t i = 0; i < p.n_mobile; ++i) {
+void System::search_rows(int thread, int team) {
+  auto& p = particles;
+  const std::size_t n = p.n_mobile;
+  const std::size_t begin = n * thread / team, end = n * (thread + 1) / team;
+  auto& out = search_.rows[thread];
+  out.first = begin;
+  out.count.assign(end - begin, 0);
+  out.partner.clear();
+  const int nx = search_.nx, ny = search_.ny, nz = search_.nz;
+  const int* cell = search_.cell.data();
+  const std::uint32_t* start = search_.start.data();
+  const std::uint32_t* order = search_.order.data();
+  const double *X = p.x.data(), *Y = p.y.data(), *Z = p.z.data(), *A = p.radius.data();
+  const std::int64_t* id = p.id.data();
+  for (std::size_t i = begin; i < end; ++i) {
+    const std::size_t row_begin = out.partner.size();
     const int ci = cell[i];
-    const int cx = ci % grid.nx, cy = (ci / grid.nx) % grid.ny, cz = ci / (grid.nx * grid.ny);
-    for (int dz = -1; dz <= 1; ++dz) {
-      const int z = cz + dz;
-      if (z < 0 || z >= grid.nz) continue;
-      for (int dy = -1; dy <= 1; ++dy) {
-        const int y = cy + dy;
-        if (y < 0 || y >= grid.ny) continue;
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int x = cx + dx;
-          if (x < 0 || x >= grid.nx) continue;
-          const int c = (z * grid.ny + y) * grid.nx + x;
-          for (std::uint32_t s = start[c]; s < start[c + 1]; ++s) {
-            const std::uint32_t j = order[s];
-            if (j == i || p.id[j] <= p.id[i]) continue;  // each pair once, in the smaller id's row
-            const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], rz = p.z[i] - p.z[j];
-            const double range = p.radius[i] + p.radius[j] + skin;
-            if (rx * rx + ry * ry + rz * rz < range * range) list.partner.push_back(j);
-          }
+    const int cx = ci % nx, cy = (ci / nx) % ny, cz = ci / (nx * ny);
+    const double xi = X[i], yi = Y[i], zi = Z[i], reach = A[i] + skin;
+    const std::int64_t idi = id[i];
+    for (int z = std::max(0, cz - 1); z <= std::min(nz - 1, cz + 1); ++z)
+      for (int y = std::max(0, cy - 1); y <= std::min(ny - 1, cy + 1); ++y) {
+        // The three cells along x are contiguous in `order`.
+        const int row = (z * ny + y) * nx;
+        const std::uint32_t s0 = start[row + std::max(0, cx - 1)], s1 = start[row + std::min(nx - 1, cx + 1) + 1];
+        for (std::uint32_t s = s0; s < s1; ++s) {
+          const std::uint32_t j = order[s];
+          if (id[j] <= idi) continue;  // each pair once, in the smaller id's row (j = i too)
+          const double rx = xi - X[j], ry = yi - Y[j], rz = zi - Z[j];
+          const double range = reach + A[j];
+          if (rx * rx + ry * ry + rz * rz < range * range) out.partner.push_back(j);
         }
       }
-    }
     // Sorted partners: the force sum order does not depend on the cell layout.
-    std::sort(list.partner.begin() + list.row_start[i], list.partner.end());
-    list.row_start[i + 1] = std::uint32_t(list.partner.size());
+    std::sort(out.partner.begin() + row_begin, out.partner.end());
+    out.count[i - begin] = std::uint32_t(out.partner.size() - row_begin);
   }
+}
+
+void System::finish_list_build() {
+  auto& p = particles;
+  list.row_start.assign(p.n_mobile + 1, 0);
+  std::size_t total = 0;
+  for (const auto& r : search_.rows) total += r.partner.size();
+  list.partner.resize(total);
+  std::size_t k = 0;
+  for (auto& r : search_.rows) {
+    if (r.count.empty()) continue;
+    std::copy(r.partner.begin(), r.partner.end(), list.partner.begin() + k);
+    for (std::size_t q = 0; q < r.count.size(); ++q) {
+      list.row_start[r.first + q] = std::uint32_t(k);
+      k += r.count[q];
+    }
+    r.count.clear();
+    r.partner.clear();
+  }
+  list.row_start[p.n_mobile] = std::uint32_t(k);
   balance_rows();
   list.x_built.assign(p.x.begin(), p.x.begin() + p.n_real);
   list.y_built.assign(p.y.begin(), p.y.begin() + p.n_real);
   list.z_built.assign(p.z.begin(), p.z.begin() + p.n_real);
   ++list.builds;
+  prepare_force_buffers();
 }
 
 void System::balance_rows() {
@@ -372,14 +413,15 @@ void System::pair_forces(int thread) {
   double *FX = p.fx.data(), *FY = p.fy.data(), *FZ = p.fz.data();
   double *TX = Friction ? p.tx.data() : nullptr, *TY = Friction ? p.ty.data() : nullptr,
          *TZ = Friction ? p.tz.data() : nullptr;
-  // Contributions to particles outside this thread's rows go to its remote buffer
-  // (thread 0 also owns glued particles and ghosts); no thread writes another's rows.
+  // Contributions to particles outside this thread's rows go to its remote buffer;
+  // no thread writes another's rows.
   const std::size_t n_mobile = p.n_mobile, n_real = p.n_real;
   const std::uint32_t* ghost_source = list.ghost_source.data();
   const std::uint8_t* ghost_image = list.ghost_image.data();
   RemoteForces* remote = Threaded ? &remote_[thread] : nullptr;
   const std::size_t m = p.n_total;
   double *RX = nullptr, *RY = nullptr, *RZ = nullptr, *RTX = nullptr, *RTY = nullptr, *RTZ = nullptr;
+  char* remote_flag = remote ? remote->flag.data() : nullptr;
   if (remote) {
     double* b = remote->f.data();
     RX = b; RY = b + m; RZ = b + 2 * m;
@@ -490,12 +532,14 @@ void System::pair_forces(int thread) {
         image.apply_inverse_vector(fx, fy);
         if constexpr (Friction) image.apply_inverse_vector(tjx, tjy);
       }
-      const bool direct = !Threaded || (jt >= row_begin && jt < row_end) || (thread == 0 && jt >= n_mobile);
+      // Glued particles move as the walls prescribe: no force on them is needed.
+      if (jt >= n_mobile && jt < n_real) continue;
+      const bool direct = !Threaded || (jt >= row_begin && jt < row_end);
       if (direct) {
         FX[jt] -= fx; FY[jt] -= fy; FZ[jt] -= fz;
         if constexpr (Friction) { TX[jt] -= tjx; TY[jt] -= tjy; TZ[jt] -= tjz; }
       } else {
-        if (!remote->flag[jt]) { remote->flag[jt] = 1; remote->touched.push_back(std::uint32_t(jt)); }
+        if (!remote_flag[jt]) { remote_flag[jt] = 1; remote->touched.push_back(std::uint32_t(jt)); }
         RX[jt] -= fx; RY[jt] -= fy; RZ[jt] -= fz;
         if constexpr (Friction) { RTX[jt] -= tjx; RTY[jt] -= tjy; RTZ[jt] -= tjz; }
       }
@@ -568,21 +612,22 @@ void System::prepare_force_buffers() {
     }
 }
 
-void System::add_remote_forces() {
-  // Serial, in thread order: the sum is the same for every run with this thread count.
+void System::add_remote_forces(int thread) {
+  // Thread `thread` takes from every buffer, in buffer order, what belongs to its
+  // rows: the sum is the same for every run with this thread count.
   auto& p = particles;
-  const std::size_t m = p.n_total;
-  std::vector<double>* f[6] = {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz};
+  const std::size_t m = p.n_total, begin = row_split_[thread], end = row_split_[thread + 1];
+  double* f[6] = {p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data()};
   const std::size_t width = p.rotations ? 6 : 3;
   for (auto& r : remote_) {
     for (const std::uint32_t j : r.touched) {
+      if (j < begin || j >= end) continue;
       for (std::size_t c = 0; c < width; ++c) {
-        (*f[c])[j] += r.f[c * m + j];
+        f[c][j] += r.f[c * m + j];
         r.f[c * m + j] = 0;
       }
       r.flag[j] = 0;
     }
-    r.touched.clear();
   }
 }
 
@@ -591,6 +636,7 @@ void System::fold_ghost_forces() {
   auto& p = particles;
   for (std::size_t g = 0; g < list.ghost_source.size(); ++g) {
     const std::size_t k = p.n_real + g, src = list.ghost_source[g];
+    if (src >= p.n_mobile) continue;  // glued: no force needed
     const ImageTransform& t = images[list.ghost_image[g]];
     double fx = p.fx[k], fy = p.fy[k];
     t.apply_inverse_vector(fx, fy);
@@ -685,12 +731,17 @@ Fault System::advance(long long steps) {
   Fault fault;
   bool stop = false;
   std::vector<char> moved(threads, 0);
+  bool rebuild = false;
+  overlap_message_.clear();
+  prepare_force_buffers();
+  if (timing.threads.size() < std::size_t(threads)) timing.threads.resize(threads);
   // One parallel region for all steps: the serial parts (list, faults) run in
   // `single` blocks, whose implicit barriers order the phases. No thread writes
   // the forces of another's rows (those go to its remote buffer).
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
     const int t = omp_get_thread_num();
+    bool overlapped = false;
     auto own = [&](std::size_t n) {  // an even split of [0, n) for the particle loops
       const std::size_t chunk = (n + threads - 1) / threads;
       return std::pair<std::size_t, std::size_t>{std::min(n, t * chunk), std::min(n, t * chunk + chunk)};
@@ -704,7 +755,7 @@ Fault System::advance(long long steps) {
         ++step;
         ++list.steps_since_sort;
         set_glued_kinematics();
-        bool rebuild = std::any_of(moved.begin(), moved.end(), [](char m) { return m != 0; });
+        rebuild = std::any_of(moved.begin(), moved.end(), [](char m) { return m != 0; });
         for (std::size_t k = p.n_mobile; k < p.n_real && !rebuild && shearing; ++k) {
           const double dx = p.x[k] - list.x_built[k], dy = p.y[k] - list.y_built[k];
           rebuild = !(dx * dx + dy * dy <= limit);
@@ -719,37 +770,48 @@ Fault System::advance(long long steps) {
               fault.message = os.str();
               stop = true;
             }
-          if (!stop) rebuild_list();
         }
-        if (!stop) prepare_force_buffers();
       }
       if (stop) break;
+      if (rebuild) {  // every thread takes part
+        const double t0 = omp_get_wtime();
+        rebuild_list();
+        if (t == 0) {
+          timing.list_seconds += omp_get_wtime() - t0;
+          ++timing.list_builds;
+        }
+      }
       {
         const auto [b, e] = own(list.ghost_source.size());
         refresh_ghosts(b, e);
         zero_forces(row_split_[t], row_split_[t + 1]);
-        if (t == 0) zero_forces(p.n_mobile, threads > 1 ? p.n_real : p.n_total);  // glued (and 1 thread: ghosts) are thread 0's
+        // Every thread has taken its entries from this buffer (barriers since).
+        if (threads > 1) remote_[t].touched.clear();
+        if (t == 0) zero_forces(p.n_mobile, threads > 1 ? p.n_real : p.n_total);  // glued (and 1 thread: ghost slots)
       }
 #pragma omp barrier
+      const double t0 = omp_get_wtime();
       if (threads == 1)
         p.rotations ? pair_forces<true, false>(t) : pair_forces<false, false>(t);
       else
         p.rotations ? pair_forces<true, true>(t) : pair_forces<false, true>(t);
+      timing.threads[t].pair_seconds += omp_get_wtime() - t0;
 #pragma omp barrier
-#pragma omp single
-      {
-        if (threads > 1) add_remote_forces();
-        else fold_ghost_forces();
-        if (!overlap_message_.empty()) {
-          fault.message = overlap_message_ + " at t = " + std::to_string(time()) + " s";
-          overlap_message_.clear();
-          worst_overlap_ = 0;
-          stop = true;
-        }
+      // Every thread reads the same overlap_message_ here: it is written only in
+      // pair_forces (before the barrier) and cleared only after the region.
+      if (!overlap_message_.empty()) {
+        overlapped = true;
+        break;
       }
-      if (stop) break;
+      if (threads > 1) add_remote_forces(t);  // into this thread's rows; the next kick needs only those
+      else fold_ghost_forces();
     }
-    if (!stop) kick(row_split_[t], row_split_[t + 1]);  // the last step's second half kick
+    if (!stop && !overlapped) kick(row_split_[t], row_split_[t + 1]);  // the last step's second half kick
+  }
+  if (!overlap_message_.empty()) {
+    fault.message = overlap_message_ + " at t = " + std::to_string(time()) + " s";
+    overlap_message_.clear();
+    worst_overlap_ = 0;
   }
   return fault;
 }

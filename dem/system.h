@@ -37,6 +37,15 @@ struct ContactRecord {
   double bx, by, bz;        // branch vector from i's centre to j's centre (or to the wall contact point)
 };
 
+// Where advance() spends its wall time (since construction), for dem_summary.json
+// and the thread-scaling analysis in bench/README.md.
+struct StepTiming {
+  struct alignas(64) PerThread { double pair_seconds = 0; };  // one cache line each
+  std::vector<PerThread> threads;
+  double list_seconds = 0;  // neighbour-list rebuilds (serial)
+  long long list_builds = 0;
+};
+
 // What stopped a step (empty message: none).
 struct Fault {
   std::string message;
@@ -64,6 +73,7 @@ class System {
   double speed_limit = 0;  // > 0: mobile speeds are capped (gentle settling)
   bool shearing = false;  // walls and glued particles move with Omega
   long long step = 0;     // steps since the current phase started
+  StepTiming timing;
   double time() const { return step * dt; }
 
   // Call once the particles are in place (or restored): builds the list and the
@@ -85,6 +95,9 @@ class System {
 
  private:
   void rebuild_list();
+  void prepare_list_build();
+  void search_rows(int thread, int team);
+  void finish_list_build();
   void wrap_periodic();
   void sort_by_cell();
   void make_ghosts();
@@ -106,13 +119,26 @@ class System {
   void balance_rows();
   std::vector<std::size_t> row_split_;  // rows [row_split_[t], row_split_[t+1]) belong to thread t
   std::vector<double> glue_x0_, glue_y0_;  // rotating glued particles at drive angle 0
-  struct RemoteForces {  // one per thread, for contributions outside its rows
+  // One per thread, for contributions outside its rows. Cache-line aligned: the
+  // threads write their own `touched` while reading the other members, and a shared
+  // line between two threads' buffers cost half the 2-thread speed-up.
+  struct alignas(64) RemoteForces {
     std::vector<double> f;                // fx, fy, fz (, tx, ty, tz) blocks of n_total
     std::vector<char> flag;               // index already in `touched`
     std::vector<std::uint32_t> touched;
   };
-  void add_remote_forces();
+  void add_remote_forces(int thread);
   std::vector<RemoteForces> remote_;
+  struct CellSearch {  // the cell index of one list build, and each thread's rows of it
+    int nx = 1, ny = 1, nz = 1;
+    std::vector<int> cell;
+    std::vector<std::uint32_t> start, order;
+    struct alignas(64) Rows {
+      std::size_t first = 0;
+      std::vector<std::uint32_t> count, partner;
+    };
+    std::vector<Rows> rows;
+  } search_;
   double worst_overlap_ = 0;
   std::string overlap_message_;
 };

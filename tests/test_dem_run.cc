@@ -182,8 +182,9 @@ TEST_CASE("same seed and threads: bitwise identical; 1 and 2 threads agree to ro
     for (auto i : by_id) out.insert(out.end(), {p.x[i], p.y[i], p.z[i], p.vx[i], p.vy[i], p.vz[i]});
     return out;
   };
-  const auto a = run_with(1, 5), b = run_with(1, 5), c = run_with(2, 5), d = run_with(1, 6);
+  const auto a = run_with(1, 5), b = run_with(1, 5), c = run_with(2, 5), c2 = run_with(2, 5), d = run_with(1, 6);
   CHECK(a == b);
+  CHECK(c == c2);  // the list search and the force sums split over threads in a fixed order
   REQUIRE(a.size() == c.size());
   double worst_x = 0, worst_v = 0;
   for (std::size_t k = 0; k < a.size(); k += 6)
@@ -211,6 +212,33 @@ TEST_CASE("guards: a particle leaving the domain or turning NaN stops the run, n
     CHECK(fault.message.find("particle 1 ") != std::string::npos);
     CHECK(fault.message.find(nan ? "NaN" : "outside the domain") != std::string::npos);
     CHECK(fault.message.find("at t = ") != std::string::npos);
+  }
+}
+
+TEST_CASE("guards: an overlap beyond the limit stops the run, naming both particles, on 1 and 2 threads",
+          "[dem][guards]") {
+  // Head-on at 1 m/s each with the seed's k = 100 N/m: the peak overlap would be
+  // v_rel sqrt(m_eff / k) = 41 % of the radius, far above the 5 % limit.
+  for (const int threads : {1, 2}) {
+    Scene scene = test::free_space_scene();
+    scene.dem.threads = threads;
+    dem::System sys(scene, dem::Geometry::from_scene(scene));
+    test::add_mobile(sys, 0.3, 0.3, 0.5, 1e-3, 2000, 1.0);
+    test::add_mobile(sys, 0.3022, 0.3, 0.5, 1e-3, 2000, -1.0);
+    test::finish(sys);
+    const auto fault = sys.advance(1000);
+    REQUIRE(fault);
+    INFO(fault.message);
+    CHECK(fault.message.find("overlap of ") != std::string::npos);
+    CHECK(fault.message.find("particle 0") != std::string::npos);
+    CHECK(fault.message.find("particle 1") != std::string::npos);
+    CHECK(fault.message.find("limit 5 %") != std::string::npos);
+    // Stopped at the first step beyond 5 %, not at the peak.
+    CHECK(sys.peak_overlap > 0.05);
+    CHECK(sys.peak_overlap < 0.10);
+    // The run can go on after the caller dealt with it (no stale message).
+    sys.overlap_limit = 1.0;
+    CHECK_FALSE(sys.advance(10));
   }
 }
 
