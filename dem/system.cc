@@ -368,18 +368,38 @@ void System::finish_list_build() {
 }
 
 void System::balance_rows() {
-  // Rows per thread so that each gets about the same number of pairs (plus a
-  // constant per row for the wall checks): a sorted packing is denser at the bottom.
-  const std::size_t n = particles.n_mobile;
+  // Rows per thread of about equal cost: a pair within the skin costs 1, one in
+  // contact 4 more (the force), a row 2 (the wall checks). The bottom of a packing
+  // is denser and more compressed; counting pairs alone left thread 0 ~15 % more work.
+  // Depends only on the positions at the build: the same split in every run.
+  const auto& p = particles;
+  const std::size_t n = p.n_mobile;
+  std::vector<double> cost(n + 1, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    double c = 2;
+    for (std::uint32_t k = list.row_start[i]; k < list.row_start[i + 1]; ++k) {
+      const std::uint32_t j = list.partner[k];
+      const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], rz = p.z[i] - p.z[j], sum = p.radius[i] + p.radius[j];
+      c += rx * rx + ry * ry + rz * rz < sum * sum ? 5 : 1;
+    }
+    cost[i + 1] = cost[i] + c;
+  }
   row_split_.assign(threads + 1, n);
   row_split_[0] = 0;
-  const double per_row = 2.0, total = list.row_start[n] + per_row * n;
   std::size_t i = 0;
   for (int t = 1; t < threads; ++t) {
-    const double target = total * t / threads;
-    while (i < n && list.row_start[i] + per_row * i < target) ++i;
+    const double target = cost[n] * t / threads;
+    while (i < n && cost[i] < target) ++i;
     row_split_[t] = i;
   }
+  // Ghosts are listed in the order of their sources (make_ghosts scans the real
+  // particles in order): each thread refreshes the images of its own rows, whose
+  // positions it has just written. Images of glued particles go to the last thread.
+  ghost_split_.assign(threads + 1, list.ghost_source.size());
+  ghost_split_[0] = 0;
+  for (int t = 1; t < threads; ++t)
+    ghost_split_[t] = std::size_t(std::lower_bound(list.ghost_source.begin(), list.ghost_source.end(),
+                                                   std::uint32_t(row_split_[t])) - list.ghost_source.begin());
 }
 
 void System::attach_restored_list() {
@@ -742,10 +762,6 @@ Fault System::advance(long long steps) {
   {
     const int t = omp_get_thread_num();
     bool overlapped = false;
-    auto own = [&](std::size_t n) {  // an even split of [0, n) for the particle loops
-      const std::size_t chunk = (n + threads - 1) / threads;
-      return std::pair<std::size_t, std::size_t>{std::min(n, t * chunk), std::min(n, t * chunk + chunk)};
-    };
     for (long long s = 0; s < steps; ++s) {
       // Each thread integrates the rows whose forces it wrote.
       moved[t] = kick_drift(row_split_[t], row_split_[t + 1], s > 0);
@@ -782,8 +798,7 @@ Fault System::advance(long long steps) {
         }
       }
       {
-        const auto [b, e] = own(list.ghost_source.size());
-        refresh_ghosts(b, e);
+        refresh_ghosts(ghost_split_[t], ghost_split_[t + 1]);
         zero_forces(row_split_[t], row_split_[t + 1]);
         // Every thread has taken its entries from this buffer (barriers since).
         if (threads > 1) remote_[t].touched.clear();

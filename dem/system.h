@@ -118,6 +118,7 @@ class System {
   void refresh_glue_cache();
   void balance_rows();
   std::vector<std::size_t> row_split_;  // rows [row_split_[t], row_split_[t+1]) belong to thread t
+  std::vector<std::size_t> ghost_split_;  // and the ghosts [ghost_split_[t], ghost_split_[t+1]) of those rows
   std::vector<double> glue_x0_, glue_y0_;  // rotating glued particles at drive angle 0
   // One per thread, for contributions outside its rows. Cache-line aligned: the
   // threads write their own `touched` while reading the other members, and a shared
