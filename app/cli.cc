@@ -307,6 +307,7 @@ int cmd_calibrate(const std::vector<std::string>& args) {
       options.selection.wall_distance = scene.calibration.wall_distance;
       options.selection.surface_distance = scene.calibration.surface_distance;
       options.selection.min_samples = scene.calibration.min_samples;
+      options.flowing_fraction = scene.calibration.flowing_fraction;
     }
   } catch (const std::exception&) {
     // no usable scene in the file: the shear path is reported as unknown, the selection is the default

@@ -113,8 +113,15 @@ void check_yield_surface(const ModelSpec& spec, const FitResult& r) {
 }
 
 // stretched_exponential or rate_independent: every yield form, the best by AIC.
+// TRAIN (indices, empty = all) are the points the fit uses; the held-out error is over
+// all points either way.
 Candidate fit_with_forms(const std::string& model, const FitData& data, const std::vector<double>& y,
-                         const std::vector<double>& w, int folds) {
+                         const std::vector<double>& w, int folds, const std::vector<std::size_t>& train = {}) {
+  std::vector<bool> trainable;
+  if (!train.empty()) {
+    trainable.assign(y.size(), false);
+    for (const std::size_t i : train) trainable[i] = true;
+  }
   Candidate best;
   best.model = model;
   best.status = "";
@@ -124,7 +131,7 @@ Candidate fit_with_forms(const std::string& model, const FitData& data, const st
                                                        : stretched_exponential_model(data, form);
     json entry = {{"form", form_name(form)}};
     try {
-      FitResult r = fit_spec(spec, y, w, folds, false);
+      FitResult r = fit_least_squares(spec.problem(y, w), {}, train);
       const law::Law l = spec.to_law(r.theta);
       const std::string bad = law_check(l);
       if (!bad.empty()) throw NotIdentifiable(r.names[0], "the fitted law is not valid: " + bad);
@@ -137,7 +144,7 @@ Candidate fit_with_forms(const std::string& model, const FitData& data, const st
       // The held-out error of this form (a form whose folds cannot be fitted is not chosen
       // while another one can be).
       try {
-        r.cv_rmse = cross_validated_rmse(spec.problem(y, w), folds);
+        r.cv_rmse = cross_validated_rmse(spec.problem(y, w), folds, 12345, {}, trainable);
         entry["cv_rmse"] = r.cv_rmse;
       } catch (const std::exception& e) {
         entry["cv_rmse"] = nullptr;
@@ -186,10 +193,43 @@ Candidate fit_with_forms(const std::string& model, const FitData& data, const st
   return best;
 }
 
+// rate_independent: mu = mu_max(p) is the stress ratio of flowing material (the yield
+// value), not the mean over bins that creep below it; it is fitted to the flowing bins,
+// those whose strain rate is at least FRACTION of the band's (the 95th percentile of
+// the selected bins' strain rates).
+Candidate fit_rate_independent(const FitData& data, const std::vector<double>& y, const std::vector<double>& w,
+                               int folds, double fraction, double rest) {
+  std::vector<double> rates = data.gamma_dot;
+  std::sort(rates.begin(), rates.end());
+  const double band = rates.empty() ? 0 : rates[std::min(rates.size() - 1, std::size_t(0.95 * rates.size()))];
+  const double threshold = std::max(fraction * band, rest);
+  std::vector<std::size_t> flowing;
+  for (std::size_t i = 0; i < data.gamma_dot.size(); ++i)
+    if (data.gamma_dot[i] > threshold) flowing.push_back(i);
+  const std::size_t needed = 6;  // the 3 parameters of the exponential form, with 3 degrees of freedom to spare
+  if (flowing.size() < needed) {
+    Candidate c;
+    c.model = "rate_independent";
+    std::ostringstream m;
+    m << "mu_max: only " << flowing.size() << " of " << data.gamma_dot.size() << " bins flow (strain rate > "
+      << threshold << " 1/s = " << fraction << " x the band's " << band << " 1/s, and above rest): at least "
+      << needed << " are needed for the yield value";
+    c.status = m.str();
+    return c;
+  }
+  Candidate c = fit_with_forms("rate_independent", data, y, w, folds, flowing);
+  c.extra["flowing_bins"] = {{"count", flowing.size()},
+                             {"strain_rate_min", threshold},
+                             {"band_strain_rate", band},
+                             {"fraction", fraction},
+                             {"note", "mu_max(p) is fitted to these bins only (the yield value); cv_rmse is "
+                                      "over all selected bins"}};
+  return c;
+}
+
 Candidate fit_family(const std::string& model, const FitData& data, const std::vector<double>& y,
                      const std::vector<double>& w, int folds) {
-  if (model == "stretched_exponential" || model == "rate_independent")
-    return fit_with_forms(model, data, y, w, folds);
+  if (model == "stretched_exponential") return fit_with_forms(model, data, y, w, folds);
   Candidate c;
   c.model = model;
   const ModelSpec spec = model == "mu_of_I" ? mu_of_I_model(data) : power_law_model(data);
@@ -465,7 +505,9 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
       candidates.push_back(c);
       continue;
     }
-    candidates.push_back(fit_family(model, data, mu, w, o.folds));
+    candidates.push_back(model == "rate_independent"
+                             ? fit_rate_independent(data, mu, w, o.folds, o.flowing_fraction, rest)
+                             : fit_family(model, data, mu, w, o.folds));
     const Candidate& c = candidates.back();
     if (c.ok())
       log << "shearband calibrate: " << c.model << (c.form.empty() ? "" : " (mu_max " + c.form + ")") << ": rmse "
@@ -665,8 +707,9 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
                       : by_aic ? "lowest aic (no candidate could be cross-validated)"
                                : "lowest cv_rmse (" + std::to_string(o.folds) + "-fold)";
   fit["best_by_cv"] = best_by_cv;
+  for (const auto& [k, v] : chosen->extra.items()) fit[k] = v;  // fixed parameters, the flowing bins
   log << "shearband calibrate: model " << chosen->model << " (" << fit["selected_by"].get<std::string>()
-      << "), " << n << " bins\n";
+      << "), fitted to " << chosen->fit.n << " of " << n << " selected bins\n";
   return {{"model", chosen->model},
           {"parameters", parameters},
           {"uncertainty", uncertainty},

@@ -6,7 +6,8 @@
 //      parameters/NAME and the reason);
 //   2. fit every law family to mu(gamma_dot, p) by weighted least squares (weights
 //      1/mu_stderr^2 when the file has mu_stderr for every selected bin, else equal),
-//      the yield-surface form of stretched_exponential and rate_independent chosen by AIC;
+//      the yield-surface form of stretched_exponential and rate_independent chosen by AIC
+//      (rate_independent on the flowing bins only: its mu_max(p) is the yield value);
 //      k-fold cross-validated RMSE for each; the best model by the held-out error
 //      (or the one asked for);
 //   3. the seed's claims (§4) as numbers: the upper envelope a_max(p) of the anisotropy
@@ -38,6 +39,8 @@ struct CalibrationOptions {
   int bootstrap = 100;                // replicates for the quantile-fit intervals
   std::size_t min_bins = 10;          // fewer selected bins: InputError
   double rest_strain_rate = NAN;      // 1/s; NaN: 1e-6 |Omega| (bins at or below are at rest)
+  double flowing_fraction = 0.1;      // rate_independent is fitted to the bins with a strain rate
+                                      // above this fraction of the band's (95th percentile)
   double shearing_time = NAN;         // s since the shear started, at the end of the averaging
                                       // (for the shear path); the file's averaging_end_time wins
   std::string program = "shearband calibrate";

@@ -325,14 +325,17 @@ FitResult fit_least_squares(const FitProblem& problem, const FitOptions& options
   return summarise(problem, idx, w, theta, iterations);
 }
 
-double cross_validated_rmse(const FitProblem& problem, int folds, unsigned seed, const FitOptions& options) {
+double cross_validated_rmse(const FitProblem& problem, int folds, unsigned seed, const FitOptions& options,
+                            const std::vector<bool>& trainable) {
   const auto parts = folds_of(problem.size(), folds, seed);
   double sum = 0;
   std::size_t count = 0;
   for (int f = 0; f < folds; ++f) {
     std::vector<std::size_t> train;
     for (int g = 0; g < folds; ++g)
-      if (g != f) train.insert(train.end(), parts[g].begin(), parts[g].end());
+      if (g != f)
+        for (const std::size_t i : parts[g])
+          if (trainable.empty() || trainable[i]) train.push_back(i);
     require_points(problem, train.size());
     int its = 0;
     const VectorXd theta = minimise(problem, train, weights_at(problem, train), problem.start, options, its);

@@ -103,8 +103,11 @@ FitResult fit_least_squares(const FitProblem& problem, const FitOptions& options
 // k-fold cross-validated RMSE (unweighted, in the units of y) of the least-squares fit:
 // points are assigned to folds by a fixed shuffle (seed), each fold is predicted by the fit
 // to the others.
+// With TRAINABLE (one flag per point) only the flagged points of the other folds train a
+// fold's fit, and every point of the fold is predicted: the held-out error over all the
+// data of a law fitted to a subset (rate_independent: the flowing bins).
 double cross_validated_rmse(const FitProblem& problem, int folds, unsigned seed = 12345,
-                            const FitOptions& options = {});
+                            const FitOptions& options = {}, const std::vector<bool>& trainable = {});
 
 struct QuantileOptions {
   int max_iterations = 500;

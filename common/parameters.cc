@@ -469,6 +469,10 @@ std::vector<Param> make_table() {
                    "[mean particle diameters]"));
   t.push_back(real("calibration/min samples", S(calibration.min_samples), non_negative(),
                    "Bins with fewer particle-samples are left out of the calibration [-]"));
+  t.push_back(real("calibration/flowing fraction", S(calibration.flowing_fraction), RealRange(0, true, 1, false),
+                   "The rate-independent law mu = mu_max(p) is fitted to the flowing bins only (its "
+                   "yield value): those whose strain rate exceeds this fraction of the band's, the "
+                   "95th percentile of the selected bins' strain rates [-]"));
   // ---- continuum
   t.push_back(integer("continuum/degree", S(continuum.degree), 1, 8,
                       "Polynomial degree of the finite elements [-]"));

@@ -95,6 +95,7 @@ struct CalibrationConfig {
   double wall_distance = 2.0;     // mean particle diameters from the inner and outer walls
   double surface_distance = 2.0;  // mean particle diameters below the fill height
   double min_samples = 20;        // particle-samples per bin
+  double flowing_fraction = 0.1;  // rate_independent: bins above this fraction of the band's strain rate
 };
 
 struct Scene {

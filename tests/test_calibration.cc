@@ -464,7 +464,14 @@ TEST_CASE("calibration: synthetic fields files from each law, recovery and cover
               3 * doc["uncertainty"][name]["stderr"].get<double>());
       }
       for (const char* key : {"rmse", "aic", "cv_rmse", "n_points"}) CHECK(doc["fit"].contains(key));
-      CHECK(doc["fit"]["n_points"] == sel.bins.size());
+      if (t.model == "rate_independent") {  // fitted to the flowing bins, the top of the rate range
+        const auto n_flowing = doc["fit"]["flowing_bins"]["count"].get<std::size_t>();
+        CHECK(doc["fit"]["n_points"] == n_flowing);
+        CHECK(n_flowing > sel.bins.size() / 5);
+        CHECK(n_flowing < sel.bins.size() / 2);
+      } else {
+        CHECK(doc["fit"]["n_points"] == sel.bins.size());
+      }
       CHECK(doc["fit"]["rmse"].get<double>() == Approx(o.mu_noise).epsilon(0.15));
       CHECK(doc["candidates"].size() == 5);
       CHECK(doc["source"]["selection"]["used"] == sel.bins.size());
@@ -538,12 +545,36 @@ TEST_CASE("calibration: degenerate and corrupt fields files give named errors, e
     for (auto& g : f.fields["strain_rate"])
       if (std::isfinite(g)) g = 0;
     refused(f, "rest", "parameters/gamma_dot_0", "at rest");
-    // ... which a rate-independent law does not need.
-    const std::string path = dir / "rest.h5";
-    const CliResult r = run_cli({"calibrate", path, "-o", dir / "rest_ri.json", "--model", "rate_independent"});
+    // ... nor the yield value of a rate-independent law: a packing at rest is below it.
+    refused(f, "rest_ri", "parameters/mu_max", "bins flow", {"--model", "rate_independent"});
+  }
+  SECTION("rate_independent on creeping data: mu_max is the flowing bins' stress ratio, not the mean") {
+    // Stretched-exponential data: mu -> 0.4 in the band, far below it where the bins creep.
+    const std::string path = dir / "se_for_ri.h5";
+    write_fields(path, synthetic_fields(se, o));
+    const CliResult r = run_cli({"calibrate", path, "-o", dir / "se_ri.json", "--model", "rate_independent"});
     INFO(r.err);
-    CHECK(r.status == 0);
-    CHECK(read_json(dir / "rest_ri.json")["model"] == "rate_independent");
+    REQUIRE(r.status == 0);
+    const auto doc = read_json(dir / "se_ri.json");
+    const double threshold = doc["fit"]["flowing_bins"]["strain_rate_min"].get<double>();
+    const Selection sel = select_bins(read_fields(path), SelectionOptions{}, path);
+    double flowing_sum = 0, all_sum = 0;
+    std::size_t flowing = 0;
+    for (const auto& b : sel.bins) {
+      all_sum += b.mu;
+      if (b.gamma_dot > threshold) flowing_sum += b.mu, ++flowing;
+    }
+    CHECK(flowing == doc["fit"]["flowing_bins"]["count"].get<std::size_t>());
+    const double mu_max = doc["parameters"]["mu_max"].get<double>();
+    const double at_median_p = mu_max + (doc["parameters"].contains("mu_max_slope")
+                                             ? doc["parameters"]["mu_max_slope"].get<double>() * 300 : 0.0);
+    INFO("mu_max " << mu_max << " (form " << doc["parameters"]["mu_max_form"] << "), flowing mean "
+                   << flowing_sum / flowing << ", all-bins mean " << all_sum / sel.bins.size());
+    // The flowing bins (gamma_dot > 0.1 x the band's ~ 5 /s, i.e. > 10 gamma_dot_0) sit at
+    // 0.4 (1 - exp(-sqrt(10))) = 0.383 and above; the mean over all bins is ~0.29.
+    CHECK(at_median_p == Approx(flowing_sum / flowing).epsilon(0.03));
+    CHECK(at_median_p > 0.37);
+    CHECK(all_sum / sel.bins.size() < 0.33);
   }
   SECTION("one strain rate only") {
     FieldsData f = synthetic_fields(se, o);
