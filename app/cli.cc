@@ -66,8 +66,9 @@ const char* const usage_text =
     "  average INPUT... [--scene SCENE.prm] [-o DIR] [--set PATH=VALUE]...\n"
     "      micro-macro averaging of a run directory or LAMMPS/MercuryDPM files\n"
     "      -> DIR/fields.h5\n"
-    "  calibrate FIELDS.h5 [-o LAW.json] [--model NAME]\n"
-    "      fit the constitutive laws to the fields -> law.json\n"
+    "  calibrate FIELDS.h5 [-o LAW.json] [--model NAME] [--scene SCENE.prm] [--set PATH=VALUE]...\n"
+    "      fit the constitutive laws to the fields -> law.json (the calibration/ entries\n"
+    "      of SCENE.prm, else of the scene stored in FIELDS.h5)\n"
     "  predict SCENE.prm --law LAW.json [-o DIR] [--set PATH=VALUE]...\n"
     "      continuum (finite-element) prediction -> DIR/prediction.h5\n"
     "  compare DIR\n"
@@ -275,7 +276,8 @@ int cmd_average(const std::vector<std::string>& args) {
 int cmd_calibrate(const std::vector<std::string>& args) {
   auto valued = output_flag;
   valued["--model"] = "model";
-  const Args a = parse("calibrate", args, valued, {}, false);
+  valued["--scene"] = "scene";
+  const Args a = parse("calibrate", args, valued, {}, true);
   expect_positional("calibrate", a, 1, 1, "the fields file (shearband calibrate DIR/fields.h5)");
   require_exists(a.positional[0], "the fields file", false);
   if (a.values.count("model")) {
@@ -295,22 +297,31 @@ int cmd_calibrate(const std::vector<std::string>& args) {
   calibration::CalibrationOptions options;
   if (a.values.count("model")) options.model = a.values.at("model");
   options.program = std::string("shearband ") + SHEARBAND_VERSION + " calibrate";
-  // The shearing time for the shear path: the scene's dem/end time (the file's
-  // averaging_end_time attribute, when there is one, wins inside calibrate_file).
-  try {
-    Hdf5File f(fields_path, Hdf5File::Mode::read);
-    const std::string text = f.read_attribute_string("scene");
-    if (!text.empty()) {
-      const Scene scene = read_scene_from_string(text, fields_path + " (scene)", {});
-      options.shearing_time = scene.dem.end_time;
-      // The bin selection of the scene the fields were made with.
-      options.selection.wall_distance = scene.calibration.wall_distance;
-      options.selection.surface_distance = scene.calibration.surface_distance;
-      options.selection.min_samples = scene.calibration.min_samples;
-      options.flowing_fraction = scene.calibration.flowing_fraction;
+  // The calibration/ entries (bin selection, flowing fraction) and dem/end time (for
+  // the shear path; the file's averaging_end_time attribute wins inside calibrate_file):
+  // from --scene, else from the scene the fields were made with. --scene lets a user
+  // (and shearband run) change the calibration without redoing the DEM.
+  auto apply = [&](const Scene& scene) {
+    options.shearing_time = scene.dem.end_time;
+    options.selection.wall_distance = scene.calibration.wall_distance;
+    options.selection.surface_distance = scene.calibration.surface_distance;
+    options.selection.min_samples = scene.calibration.min_samples;
+    options.flowing_fraction = scene.calibration.flowing_fraction;
+  };
+  if (a.values.count("scene")) {
+    apply(read_scene(a.values.at("scene"), a.sets));
+  } else {
+    std::string text;
+    try {
+      Hdf5File f(fields_path, Hdf5File::Mode::read);
+      text = f.read_attribute_string("scene");
+    } catch (const std::exception&) {
+      // no scene in the file: the shear path is reported as unknown, the selection is the default
     }
-  } catch (const std::exception&) {
-    // no usable scene in the file: the shear path is reported as unknown, the selection is the default
+    if (!text.empty()) apply(read_scene_from_string(text, fields_path + " (scene)", a.sets));
+    else if (!a.sets.empty())
+      throw UsageError("shearband calibrate: --set needs a scene: " + fields_path +
+                       " stores none, so give one with --scene SCENE.prm");
   }
   calibration::calibrate_file(fields_path, law_path, options, out());
   return 0;

@@ -156,6 +156,24 @@ StageResult run_command(const std::vector<std::string>& args, std::ostream& out)
   return {status, o.str(), e.str(), seconds};
 }
 
+// "path = value" lines of the scene's entries under PREFIXES (or, with EXCLUDE, of
+// all the others): what one stage depends on, for its hash.
+std::string scene_values(const Scene& scene, const std::vector<std::string>& prefixes, bool exclude = false) {
+  std::string text;
+  for (const auto& path : parameter_paths()) {
+    bool match = false;
+    for (const auto& prefix : prefixes) match = match || path.rfind(prefix, 0) == 0;
+    if (match != exclude) text += path + " = " + parameter_value(scene, path) + "\n";
+  }
+  return text;
+}
+
+// The DEM (and its online averaging) does not read the calibration, continuum or output
+// entries: changing those must not redo a DEM run.
+std::string dem_values(const Scene& scene) {
+  return scene_values(scene, {"calibration/", "continuum/", "output/"}, true);
+}
+
 std::string last_line(const std::string& s) {
   std::string t = s;
   while (!t.empty() && t.back() == '\n') t.pop_back();
@@ -214,7 +232,16 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     return 0;
   };
   const std::string fields = (fs::path(dir) / "fields.h5").string();
-  if (const int status = dem_stage("dem", req.scene_file, canonical, sets_args, dir)) return status;
+  if (const int status = dem_stage("dem", req.scene_file, dem_values(scene), sets_args, dir)) return status;
+  // The calibration reads its entries from this scene (not from the one stored in
+  // fields.h5), so that a change of calibration/ redoes the calibration and not the DEM.
+  const std::string calibration_values = scene_values(scene, {"calibration/"});
+  auto with_scene = [&](std::vector<std::string> args) {
+    args.push_back("--scene");
+    args.push_back(req.scene_file);
+    args.insert(args.end(), sets_args.begin(), sets_args.end());
+    return args;
+  };
   const std::string fields_hash = Hash().add_fields(fields).hex();
 
   // --- Calibration: every family, and the best (law.json).
@@ -222,13 +249,14 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
   std::vector<std::string> calibrated;
   for (const auto& model : law_families()) {
     const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
-    const std::string stage = "calibrate_" + model, hash = Hash().add(fields_hash).add(model).hex();
+    const std::string stage = "calibrate_" + model,
+                      hash = Hash().add(SHEARBAND_VERSION).add(fields_hash).add(model).add(calibration_values).hex();
     if (book.up_to_date(stage, hash, {}) && (book.entry(stage).value("status", "") != "done" || fs::exists(law))) {
       note(stage, "up to date (" + book.entry(stage).value("status", "") + ")");
     } else {
       book.start(stage, hash);
       fs::remove(law);
-      const StageResult r = run_command({"calibrate", fields, "-o", law, "--model", model}, out);
+      const StageResult r = run_command(with_scene({"calibrate", fields, "-o", law, "--model", model}), out);
       // A family the data cannot identify is a result, not a failure of the run.
       if (r.status == 2) {
         note(stage, "not identifiable: " + last_line(r.err));
@@ -252,7 +280,7 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     } else {
       book.start("calibrate", hash);
       fs::remove(best_law);
-      const StageResult r = run_command({"calibrate", fields, "-o", best_law}, out);
+      const StageResult r = run_command(with_scene({"calibrate", fields, "-o", best_law}), out);
       book.finish("calibrate", hash, r.status == 0 ? "done" : "not identifiable", r.seconds,
                   last_line(r.status == 0 ? r.out : r.err));
     }
@@ -303,7 +331,8 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     const std::string tdir = (fs::path(dir) / "transfer" / other.name).string();
     fs::create_directories(tdir);
     const std::string text = scene_to_prm(other);
-    if (const int status = dem_stage("transfer_dem_" + other.name, transfer_file, text, {}, tdir)) return status;
+    if (const int status = dem_stage("transfer_dem_" + other.name, transfer_file, dem_values(other), {}, tdir))
+      return status;
     for (const auto& model : calibrated)
       predict_stage("transfer_predict_" + other.name + "_" + model, transfer_file, other, text, {},
                     (fs::path(dir) / "laws" / (model + ".json")).string(),

@@ -131,6 +131,18 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
   CHECK(redone == 1);  // only the final "[run] done" line
   CHECK(load(dir / "stages.json") == stages);
 
+  // A calibration entry changed: the calibration is redone with it, the DEM is not.
+  REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1", "--transfer", faster.string(), "--set",
+                         "calibration/flowing fraction=0.3"},
+                        &text) == 0);
+  INFO(text);
+  CHECK(text.find("[run] dem: up to date") != std::string::npos);
+  const json restaged = load(dir / "stages.json");
+  CHECK(restaged["dem"] == stages["dem"]);
+  CHECK(restaged["calibrate_rate_independent"]["hash"] != stages["calibrate_rate_independent"]["hash"]);
+  if (restaged["calibrate_rate_independent"]["status"] == "done")
+    CHECK(load(dir / "laws" / "rate_independent.json")["fit"]["flowing_bins"]["fraction"].get<double>() == 0.3);
+
   // Killed in the middle of the DEM, then rerun: the same summary (the DEM resumes
   // bitwise from its checkpoint, so every later stage sees the same fields).
   const fs::path killed = test::temp_dir("pipeline_killed");
