@@ -939,6 +939,27 @@ void check(const Scene& s, const std::function<std::string(const std::string&)>&
     fail("dem/time step", buf);
   }
 
+  // Rotational periodicity with one image on each side: a particle near the inner wall
+  // must not reach across the whole sector (it would need two images of one neighbour,
+  // or meet its own).
+  if (g.type != GeometryType::box && g.sector_angle < 360) {
+    const double skin = s.dem.skin > 0 ? s.dem.skin : 0.2 * pa.mean_radius;
+    const double cutoff = 2 * pa.radius_max + skin;
+    const double phi = std::min(g.sector_angle, 90.0) * M_PI / 180;
+    const double across = g.inner_radius * std::sin(phi);
+    if (across < cutoff) {
+      char buf[500];
+      std::snprintf(buf, sizeof buf,
+                    "%s degrees is not allowed: at geometry/inner radius = %s m the sector is %.3g mm across, "
+                    "less than the neighbour cut-off 2 particles/radius max + dem/skin = %.3g mm (a particle "
+                    "would meet two images of one neighbour); allowed: at least %.3g degrees for these radii, "
+                    "or a larger inner radius",
+                    fmt(g.sector_angle).c_str(), fmt(g.inner_radius).c_str(), 1e3 * across, 1e3 * cutoff,
+                    cutoff < g.inner_radius ? std::asin(cutoff / g.inner_radius) * 180 / M_PI : 90.0);
+      fail("geometry/sector angle", buf);
+    }
+  }
+
   if (!(s.averaging.dr > 0)) fail("averaging/dr", "must be > 0 [m]");
   if (!(s.averaging.dz > 0)) fail("averaging/dz", "must be > 0 [m]");
 

@@ -265,6 +265,12 @@ TEST_CASE("params: bad input throws one-line InputError naming the file and the 
                          "geometry/sector angle");
     CHECK(contains(m, "0 < v <= 360"));
     CHECK(contains(m, "[degrees]"));
+    // The seed's R_i = 14.7 mm and a_max = 1.56 mm: the cut-off 2 a_max + skin = 3.34 mm
+    // needs R_i sin(phi) >= 3.34 mm, i.e. phi >= 13.1 degrees.
+    m = input_error("subsection geometry\n  set sector angle = 7.5\nend\n", "geometry/sector angle");
+    CHECK(contains(m, "1.92 mm across"));
+    CHECK(contains(m, "at least 13.1 degrees"));
+    CHECK_NOTHROW(read_scene_from_string("subsection geometry\n  set sector angle = 13.2\nend\n", "t.prm"));
     m = input_error("subsection geometry\n  set type = ring\nend\n", "geometry/type");
     CHECK(contains(m, "split_bottom, couette, box"));
     input_error("subsection dem\n  set threads = 0\nend\n", "dem/threads");
