@@ -193,6 +193,13 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
                                                       "the box has no continuum prediction");
   if (!scene.averaging.enabled)
     throw InputError(req.scene_file, "averaging/enabled", "shearband run needs the averaged fields: set it to true");
+  for (const double angle : size_study_angles(scene)) {  // each angle must make a valid scene, before anything runs
+    std::vector<std::string> sets = req.sets;
+    char set[80];
+    std::snprintf(set, sizeof set, "geometry/sector angle=%.17g", angle);
+    sets.push_back(set);
+    read_scene(req.scene_file, sets);
+  }
   fs::create_directories(dir);
   StageBook book(dir);
   const std::string canonical = scene_to_prm(scene);
@@ -392,9 +399,28 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     }
   }
 
+  // --- DEM size study: the same physics at other sector angles (more or fewer
+  // particles), for the report's DEM cost against the statistical error of the band.
+  std::vector<std::string> size_dirs;
+  for (const double angle : size_study_angles(scene)) {
+    Scene other = scene;
+    other.geometry.sector_angle = angle;
+    char name[64];
+    std::snprintf(name, sizeof name, "sector_%g", angle);
+    const std::string sdir = (fs::path(dir) / "size" / name).string();
+    fs::create_directories(sdir);
+    std::vector<std::string> sets = sets_args;
+    sets.push_back("--set");
+    sets.push_back("geometry/sector angle=" + parameter_value(other, "geometry/sector angle"));
+    if (const int status = dem_stage("size_dem_" + std::string(name), req.scene_file, dem_values(other), sets, sdir))
+      return status;
+    size_dirs.push_back(sdir);
+  }
+
   // --- Compare and report.
   Hash inputs;
   inputs.add(fields_hash);
+  for (const auto& d : size_dirs) inputs.add_fields((fs::path(d) / "fields.h5").string()).add(d);
   if (fs::exists(convergence)) inputs.add_file(convergence);
   for (const auto& t : transfer_dirs) inputs.add_fields((fs::path(t) / "fields.h5").string()).add(t);
   if (fs::exists(best_law)) inputs.add_file(best_law);
@@ -625,6 +651,17 @@ std::string compare(const std::string& dir, std::ostream& out) {
         e["dem_omega_over_Omega_rms_vs_this_scene"] = n ? std::sqrt(sum2 / n) : NAN;
       }
       s["transfer"][entry.path().filename().string()] = e;
+    }
+  // The DEM size study (the same scene at other sector angles): cost and band, for the
+  // report's DEM cost against the statistical error.
+  const fs::path sdir = fs::path(dir) / "size";
+  if (fs::is_directory(sdir))
+    for (const auto& entry : fs::directory_iterator(sdir)) {
+      const auto summary = entry.path() / "dem_summary.json", fields = entry.path() / "fields.h5";
+      if (!fs::exists(summary) || !fs::exists(fields)) continue;
+      const FieldsData f = read_fields(fields.string());
+      s["dem_size_study"][entry.path().filename().string()] = {
+          {"run", read_json(summary.string())}, {"sector_angle_degrees", read_scene_from_string(f.scene, fields.string() + " (scene)").geometry.sector_angle}, {"band", band_json(f)}};
     }
   // The best model by the rms omega error.
   std::string best;

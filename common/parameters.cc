@@ -528,6 +528,12 @@ std::vector<Param> make_table() {
                    "Output directory of the run; empty = runs/<scene name>/; the command "
                    "line's -o overrides it [path]",
                    false));
+  t.push_back(text("output/size study sectors", S(size_study_sectors),
+                   "shearband run: also runs the DEM of this scene at these sector angles "
+                   "(comma-separated, degrees; the same physics with more or fewer particles) "
+                   "into DIR/size/sector_ANGLE, for the report's DEM cost against the statistical "
+                   "error of the band; empty = none [degrees]",
+                   false));
   return t;
 }
 #undef S
@@ -960,6 +966,12 @@ void check(const Scene& s, const std::function<std::string(const std::string&)>&
     }
   }
 
+  for (const double angle : size_study_angles(s))
+    if (!(angle > 0 && angle <= 360) || g.type == GeometryType::box)
+      fail("output/size study sectors",
+           quote(s.size_study_sectors) + " is not allowed: a comma-separated list of sector angles in (0, 360] "
+           "degrees, for a ring cell");
+
   if (!(s.averaging.dr > 0)) fail("averaging/dr", "must be > 0 [m]");
   if (!(s.averaging.dz > 0)) fail("averaging/dz", "must be > 0 [m]");
 
@@ -1028,6 +1040,21 @@ Scene read_scene(const std::string& file, const std::vector<std::string>& overri
 void check_scene(const Scene& scene, const std::string& file) {
   const std::string f = file.empty() ? scene.file : file;
   check(scene, [&](const std::string&) { return f; });
+}
+
+std::vector<double> size_study_angles(const Scene& scene) {
+  std::vector<double> out;
+  std::stringstream in(scene.size_study_sectors);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    const auto b = item.find_first_not_of(" \t"), e = item.find_last_not_of(" \t");
+    if (b == std::string::npos) continue;
+    item = item.substr(b, e - b + 1);
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    out.push_back(end && *end == '\0' ? v : NAN);
+  }
+  return out;
 }
 
 std::string scene_to_prm(const Scene& scene) {

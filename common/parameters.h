@@ -38,6 +38,10 @@ namespace shearband {
 // contact/tangential stiffness 0 = 2/7 k_n, ...): nothing is resolved here.
 Scene read_scene(const std::string& file, const std::vector<std::string>& overrides = {});
 
+// The angles of output/size study sectors ("30, 45" -> {30, 45}); a malformed list gives
+// NaN entries (check_scene refuses them).
+std::vector<double> size_study_angles(const Scene& scene);
+
 // The same from text in memory (e.g. the `scene` attribute of a fields.h5).
 // FILE is used for messages and for Scene::file / Scene::name only; "include"
 // lines are resolved relative to the working directory.

@@ -111,6 +111,7 @@ struct Scene {
   ContinuumConfig continuum;
   CalibrationConfig calibration;
   std::string output_directory;  // empty = runs/<name>
+  std::string size_study_sectors;  // "30, 45": shearband run's DEM size study (degrees); empty = none
 };
 
 }  // namespace shearband

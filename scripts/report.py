@@ -183,43 +183,77 @@ def main():
         save(fig, "calibration.png", "The DEM bins (colour: pressure): mu and the anisotropy against the strain rate, "
              "with the calibrated steady laws at the median pressure.")
 
-    # 5. DEM cost against the statistical error of the band (from the time windows).
-    W = dem["windows"]
+    # 5. DEM cost against the statistical error of the band. The windows after the
+    # averaging start are split into non-overlapping groups of m consecutive windows; the
+    # scatter (sample standard deviation) of the band fitted to each group is the
+    # statistical error of an averaging time m x window. Every system (this scene and
+    # the size-study runs, other sector angles of the same physics) gives one curve.
     run_info = summary.get("dem", {}).get("run", {})
-    cost_rows = []
-    if "omega_over_Omega" in W and "time" in W and len(W["time"]) > 3:
-        wt = W["time"]
-        t_start = dem["attrs"].get("averaging_start_time", 0.0)
-        use = np.where(wt >= t_start)[0]
-        k_top = max(k for k in range(len(z)) if z[k] <= H - 2 * d)
-        with np.errstate(all="ignore"):  # the reference: the same fit to the mean of all windows
-            ref_rc, ref_w = fit_band(r, np.nanmean(W["omega_over_Omega"][use, k_top, :], axis=0))
-        steps_per_s = run_info.get("particle_steps_per_second", np.nan) / max(1, run_info.get("mobile_particles", 1))
-        dt = run_info.get("time_step", np.nan)
-        window = dem["attrs"].get("window_interval", np.nan)
-        for m in range(1, len(use) + 1):
-            sub = W["omega_over_Omega"][use[-m:], k_top, :]
-            with np.errstate(all="ignore"):
-                y = np.nanmean(sub, axis=0) if np.any(np.isfinite(sub)) else np.full(sub.shape[1], np.nan)
-            rc, w = fit_band(r, y)
+    scene_info = summary.get("scene", {})
+
+    def cost_curve(fields, info):
+        W = fields["windows"]
+        if "omega_over_Omega" not in W or "time" not in W:
+            return []
+        t_start = fields["attrs"].get("averaging_start_time", 0.0)
+        use = np.where(W["time"] >= t_start)[0]
+        zz, rr = fields["z"], fields["r"]
+        k_top = max(k for k in range(len(zz)) if zz[k] <= H - 2 * d)
+        n_mobile = max(1, info.get("mobile_particles", 1))
+        seconds_per_step = n_mobile / info.get("particle_steps_per_second", np.nan)
+        dt = info.get("time_step", np.nan)
+        window = fields["attrs"].get("window_interval", np.nan)
+        rows = []
+        for m in range(1, len(use) // 2 + 1):
+            groups = len(use) // m
+            if groups < 2 or (rows and groups == rows[-1]["groups"]):
+                continue
+            rc, w = [], []
+            for g in range(groups):
+                sub = W["omega_over_Omega"][use[g * m:(g + 1) * m], k_top, :]
+                with np.errstate(all="ignore"):
+                    a, b = fit_band(rr, np.nanmean(sub, axis=0))
+                if np.isfinite(a):
+                    rc.append(a)
+                    w.append(b)
+            if len(rc) < 2:
+                continue
             sim = m * window
-            cost_rows.append((sim, sim / dt / steps_per_s if steps_per_s > 0 else np.nan,
-                              abs(rc - ref_rc) / d, abs(w - ref_w) / d))
-        if cost_rows:
-            c = np.array(cost_rows)
-            fig, ax = plt.subplots(figsize=(4.5, 3.3))
-            known = np.all(np.isfinite(c[:, 1]))
-            x = c[:, 1] if known else c[:, 0]
-            ax.loglog(x, np.maximum(c[:, 2], 1e-3), "o-", label="|R_c - R_c(all)| [d]")
-            ax.loglog(x, np.maximum(c[:, 3], 1e-3), "s-", label="|W - W(all)| [d]")
-            ax.set_xlabel("DEM wall time of the averaging window [s]" if known
-                          else "simulated averaging time [s] (no dem_summary.json: wall time unknown)")
-            ax.set_ylabel("band error [particle diameters]")
-            ax.set_title(f"z = {1e3*z[k_top]:.1f} mm", fontsize=9)
-            ax.legend(fontsize=7)
-            save(fig, "dem_cost.png", "DEM cost against the statistical error of the band near the surface: the band "
-                 "fitted to the mean of the last m time windows against the same fit to all windows of the averaging "
-                 "interval (the reference; the last point is zero by construction).")
+            rows.append({"m": m, "groups": groups, "fitted": len(rc), "simulated_s": sim,
+                         "wall_s": sim / dt * seconds_per_step, "particles": n_mobile,
+                         "sigma_R_c_d": float(np.std(rc, ddof=1)) / d, "sigma_W_d": float(np.std(w, ddof=1)) / d})
+        return rows
+
+    systems = [(f"{scene_info.get('name', 'this scene')} ({run_info.get('mobile_particles', '?')} particles)",
+                cost_curve(dem, run_info))]
+    size_dir = os.path.join(run, "size")
+    if os.path.isdir(size_dir):
+        for name in sorted(os.listdir(size_dir)):
+            f, sj = os.path.join(size_dir, name, "fields.h5"), os.path.join(size_dir, name, "dem_summary.json")
+            if os.path.exists(f) and os.path.exists(sj):
+                info = json.load(open(sj))
+                systems.append((f"{name} ({info.get('mobile_particles', '?')} particles)", cost_curve(read_fields(f), info)))
+    cost_rows = [(label, row) for label, rows in systems for row in rows]
+    if cost_rows:
+        fig, ax = plt.subplots(figsize=(4.8, 3.4))
+        for k, (label, rows) in enumerate(systems):
+            if not rows:
+                continue
+            x = [row["wall_s"] for row in rows]
+            ax.loglog(x, [max(row["sigma_R_c_d"], 1e-3) for row in rows], "o-", color=f"C{k}", label=f"R_c, {label}")
+            ax.loglog(x, [max(row["sigma_W_d"], 1e-3) for row in rows], "s--", color=f"C{k}", label=f"W, {label}")
+        x0 = systems[0][1][0]["wall_s"] if systems[0][1] else None
+        if x0:
+            xs = np.array([x0, max(row["wall_s"] for _, row in cost_rows)])
+            ax.loglog(xs, systems[0][1][0]["sigma_R_c_d"] * np.sqrt(x0 / xs), ":", color="grey", lw=0.8,
+                      label="1/sqrt(cost)")
+        ax.set_xlabel("DEM wall time of the averaging [s]")
+        ax.set_ylabel("statistical error of the band [d]")
+        ax.set_title(f"near the surface (z <= H - 2 d)", fontsize=9)
+        ax.legend(fontsize=6)
+        save(fig, "dem_cost.png", "DEM cost against the statistical error of the band near the surface: the "
+             "standard deviation of the band fitted to non-overlapping groups of m time windows, against the DEM "
+             "wall time of m windows; one curve per system size (output/size study sectors).")
 
     # 6. Continuum cost against discretisation error.
     conv = summary.get("continuum_convergence", {})
@@ -313,9 +347,12 @@ R_s = {1e3*Rs:.1f} mm, d = {1e3*d:.2f} mm); {html.escape(summary['source']['prog
     page += "<h2>Calibrated parameters (95 % intervals)</h2>" + table(param_rows, ["model", "parameter", "value", "95 % interval"])
     page += "<h2>The seed's claims (law.json)</h2>" + (table(claim_rows, ["claim", "measured"]) if claim_rows else "<p>none recorded</p>")
     if cost_rows:
-        page += "<h2>DEM cost against band error</h2>" + table(
-            [[fmt(a), fmt(b_, 3), fmt(c_, 3), fmt(e_, 3)] for a, b_, c_, e_ in cost_rows],
-            ["simulated averaging time [s]", "DEM wall time [s]", "|dR_c| [d]", "|dW| [d]"])
+        page += "<h2>DEM cost against the statistical error of the band</h2>" + table(
+            [[html.escape(label), row["particles"], fmt(row["simulated_s"], 3), fmt(row["wall_s"], 3),
+              f"{row['fitted']} of {row['groups']}", fmt(row["sigma_R_c_d"], 3), fmt(row["sigma_W_d"], 3)]
+             for label, row in cost_rows],
+            ["system", "particles", "averaging time [s]", "DEM wall time [s]", "groups fitted", "sigma R_c [d]",
+             "sigma W [d]"])
     if conv_rows:
         page += "<h2>Continuum cost against discretisation error</h2>" + table(
             [[row["degree"], row["refinements"], fmt(row.get("n_dofs")), fmt(row.get("solve_seconds"), 3),

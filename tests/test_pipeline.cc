@@ -42,6 +42,7 @@ json comparable(json s) {
   s.erase("source");
   s["scene"].erase("name");  // the directory's name
   s.erase("transfer");       // the killed run has no transfer scene
+  s.erase("dem_size_study");  // nor a size study
   if (s.contains("dem") && s["dem"].contains("run")) s["dem"].erase("run");
   for (auto& [name, m] : s["models"].items()) {
     m.erase("file");
@@ -60,7 +61,7 @@ int run_shearband(const std::vector<std::string>& args, std::string* out = nullp
   std::ostringstream o, e;
   const int status = cli::run(args, o, e);
   if (out) *out = o.str();
-  INFO(e.str());
+  if (status != 0) WARN("shearband exited with " << status << ":\n" << e.str());
   return status;
 }
 
@@ -77,7 +78,11 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
     o << in.rdbuf() << "\nsubsection drive\n  set rotation rate = 0.04\nend\n";
   }
   std::string text;
-  REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1", "--transfer", faster.string()}, &text) == 0);
+  // With a DEM size study at 20 degrees (4/3 of the particles) for the report's cost figure.
+  const std::string size_study = "output/size study sectors=20";
+  REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1", "--transfer", faster.string(), "--set",
+                         size_study},
+                        &text) == 0);
 
   // Every stage's output exists and parses.
   const FieldsData fields = read_fields((dir / "fields.h5").string());
@@ -122,8 +127,17 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
   CHECK(t["dem_omega_over_Omega_rms_vs_this_scene"].get<double>() >= 0);  // same grid: the collapse measure
   CHECK(fs::exists(dir / "transfer" / "ci_f04" / "fields.h5"));
 
+  // The size study: the same physics on 4/3 of the sector, in the summary and the report.
+  REQUIRE(summary.contains("dem_size_study"));
+  const json& size = summary["dem_size_study"]["sector_20"];
+  CHECK(size["sector_angle_degrees"].get<double>() == 20);
+  CHECK(size["run"]["mobile_particles"].get<double>() ==
+        Approx(4.0 / 3 * summary["dem"]["run"]["mobile_particles"].get<double>()).epsilon(0.1));
+
   // A rerun redoes nothing.
-  REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1", "--transfer", faster.string()}, &text) == 0);
+  REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1", "--transfer", faster.string(), "--set",
+                         size_study},
+                        &text) == 0);
   const std::regex up_to_date("up to date");
   const int redone = int(std::count(text.begin(), text.end(), '\n')) -
                      int(std::distance(std::sregex_iterator(text.begin(), text.end(), up_to_date), std::sregex_iterator()));
@@ -133,7 +147,7 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
 
   // A calibration entry changed: the calibration is redone with it, the DEM is not.
   REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1", "--transfer", faster.string(), "--set",
-                         "calibration/flowing fraction=0.3"},
+                         size_study, "--set", "calibration/flowing fraction=0.3"},
                         &text) == 0);
   INFO(text);
   CHECK(text.find("[run] dem: up to date") != std::string::npos);
@@ -187,6 +201,9 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
     ++figures;
   }
   CHECK(figures >= 5);
+  // The DEM cost table holds both system sizes.
+  CHECK(h.find(summary["scene"]["name"].get<std::string>() + " (") != std::string::npos);
+  CHECK(h.find("sector_20 (") != std::string::npos);
   if (fs::exists("/usr/bin/chromium")) {
     const fs::path shot = dir / "report" / "screenshot.png";
     const std::string command = "/usr/bin/chromium --headless --no-sandbox --disable-gpu --hide-scrollbars "
