@@ -2,7 +2,7 @@
 # Dependencies (all Debian packages; scripts/install-deps.sh installs them):
 #   deal.II (libdeal.ii-dev), Eigen (libeigen3-dev), SUNDIALS (libsundials-dev),
 #   HDF5, the OpenMPI flavour deal.II links (libhdf5-openmpi-dev), Catch2 (catch2),
-#   nlohmann JSON (nlohmann-json3-dev).
+#   nlohmann JSON (nlohmann-json3-dev), zlib (zlib1g-dev).
 cmake_minimum_required(VERSION 3.16)
 
 function(shearband_require found what package)
@@ -60,6 +60,9 @@ shearband_require(OpenMP_CXX_FOUND "OpenMP" "g++ (libgomp)")
 find_package(nlohmann_json 3 QUIET)
 shearband_require(nlohmann_json_FOUND "nlohmann JSON 3" nlohmann-json3-dev)
 
+find_package(ZLIB QUIET)
+shearband_require(ZLIB_FOUND "zlib" zlib1g-dev)
+
 find_package(Catch2 2 QUIET)
 shearband_require(Catch2_FOUND "Catch2" catch2)
 
@@ -69,6 +72,7 @@ set(SHEARBAND_WARNINGS -Wall -Wextra -Wno-unused-parameter)
 
 add_subdirectory(common)
 add_subdirectory(dem)
+add_subdirectory(interop)
 add_subdirectory(calibration)
 add_subdirectory(continuum)
 add_subdirectory(app)

@@ -30,6 +30,8 @@
 #include "common/hdf5_file.h"
 #include "dem/averaging.h"
 #include "dem/run.h"
+#include "interop/export_lammps.h"
+#include "interop/import.h"
 
 #ifndef SHEARBAND_VERSION
 #define SHEARBAND_VERSION "unknown"
@@ -64,8 +66,12 @@ const char* const usage_text =
     "      run the DEM: prepare (generate and settle, or read particles/initial file),\n"
     "      shear until dem/end time; checkpoints, snapshots and VTU files go to DIR\n"
     "  average INPUT... [--scene SCENE.prm] [-o DIR] [--set PATH=VALUE]...\n"
-    "      micro-macro averaging of a run directory or LAMMPS/MercuryDPM files\n"
-    "      -> DIR/fields.h5\n"
+    "      micro-macro averaging of a run directory, or of LAMMPS/LIGGGHTS dumps\n"
+    "      (dump custom + dump local, gzip too) or MercuryDPM .data/.fstat files\n"
+    "      with the geometry of --scene -> DIR/fields.h5\n"
+    "  export-lammps SCENE.prm DIR [--set PATH=VALUE]...\n"
+    "      an input deck for LAMMPS (box) or LIGGGHTS (ring cells, mesh walls)\n"
+    "      of the same scene, whose dumps 'shearband average' reads back\n"
     "  calibrate FIELDS.h5 [-o LAW.json] [--model NAME]\n"
     "      fit the constitutive laws to the fields -> law.json\n"
     "  predict SCENE.prm --law LAW.json [-o DIR] [--set PATH=VALUE]...\n"
@@ -247,28 +253,49 @@ int cmd_average(const std::vector<std::string>& args) {
   const Args a = parse("average", args, valued, {}, true);
   expect_positional("average", a, 1, static_cast<std::size_t>(-1),
                     "the input (a run directory, LAMMPS dumps or MercuryDPM files)");
-  for (const auto& input : a.positional) {
-    std::error_code ec;
-    if (!fs::exists(input, ec)) throw InputError(input, "", "the input does not exist");
-    if (!fs::is_directory(input, ec))
-      throw NotImplemented("shearband average: reading LAMMPS/LIGGGHTS dumps and MercuryDPM files is not "
-                           "implemented yet (issue #7); give a run directory of shearband dem");
-  }
-  if (a.positional.size() != 1)
+  // A run directory of shearband dem, or files of other engines (interop/: LAMMPS or
+  // LIGGGHTS dumps, MercuryDPM .data/.fstat), which need --scene for the geometry.
+  std::vector<interop::InputKind> kinds;
+  for (const auto& input : a.positional) kinds.push_back(interop::classify_input(input));
+  const bool directory = kinds.front() == interop::InputKind::run_directory;
+  if (directory && a.positional.size() != 1)
     throw UsageError("shearband average: one run directory at a time");
-  const std::string dir = a.positional[0];
+  if (!directory && !a.values.count("scene"))
+    throw UsageError("shearband average: LAMMPS/LIGGGHTS and MercuryDPM files need --scene SCENE.prm "
+                     "(the geometry and the averaging grid)");
+  const std::string dir = directory ? a.positional[0] : fs::path(a.positional[0]).parent_path().string();
   // The scene: --scene, or the one the snapshots were written with.
   const Scene scene = a.values.count("scene")
                           ? read_scene(a.values.at("scene"), a.sets)
                           : read_scene_from_string(dem::snapshot_scene_text(dir), dir + "/snapshots (scene)", a.sets);
-  const FieldsData fields = dem::average_snapshots(scene, dir);
-  const std::string out_dir = a.values.count("output") ? a.values.at("output") : dir;
+  const FieldsData fields =
+      directory ? dem::average_snapshots(scene, dir) : interop::average_files(scene, a.positional);
+  const std::string out_dir = a.values.count("output") ? a.values.at("output") : (dir.empty() ? "." : dir);
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   const std::string path = (fs::path(out_dir) / "fields.h5").string();
   write_fields(path, fields);
   out() << "shearband average: " << fields.numbers.at("samples") << " snapshots, " << fields.n_r() << " x "
         << fields.n_z() << " bins; " << path << "\n";
+  return 0;
+}
+
+int cmd_export_lammps(const std::vector<std::string>& args) {
+  const Args a = parse("export-lammps", args, {}, {}, true);
+  expect_positional("export-lammps", a, 2, 2, "the scene file and the output directory (shearband export-lammps SCENE.prm DIR)");
+  // Everything is checked before anything is written.
+  const Scene scene = read_scene(a.positional[0], a.sets);
+  dem::validate(scene);
+  std::error_code ec;
+  if (fs::exists(a.positional[1], ec) && !fs::is_directory(a.positional[1], ec))
+    throw InputError(a.positional[1], "", "the output directory is a file");
+  const interop::ExportResult r = interop::export_lammps(scene, a.positional[1]);
+  std::string files;
+  for (const auto& f : r.files) files += " " + f;
+  char line[300];
+  std::snprintf(line, sizeof line, "shearband export-lammps: %s deck for %lld particles, dt = %.4g s, %lld steps, dumps every %lld steps:",
+                r.engine.c_str(), r.particles, r.time_step, r.steps, r.dump_every);
+  out() << line << files << " in " << a.positional[1] << "\nshearband export-lammps: run with: " << r.run_command << "\n";
   return 0;
 }
 
@@ -411,7 +438,7 @@ int dispatch(const std::vector<std::string>& args) {
   static const std::map<std::string, int (*)(const std::vector<std::string>&)> commands = {
       {"dem", cmd_dem},         {"average", cmd_average}, {"calibrate", cmd_calibrate},
       {"predict", cmd_predict}, {"compare", cmd_compare}, {"run", cmd_run},
-      {"params", cmd_params},
+      {"params", cmd_params},   {"export-lammps", cmd_export_lammps},
   };
   const auto it = commands.find(args[0]);
   if (it == commands.end())

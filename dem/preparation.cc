@@ -9,6 +9,7 @@
 
 #include "common/contact_law.h"
 #include "common/errors.h"
+#include "interop/lammps_dump.h"
 
 namespace shearband::dem {
 
@@ -164,48 +165,21 @@ long long mobile_count_for_fill_height(const Scene& scene) {
 }
 
 std::vector<DumpParticle> read_lammps_dump(const std::string& path) {
-  std::ifstream in(path);
+  // The general reader (interop/lammps_dump.h: any column order, radius or
+  // diameter, scaled coordinates, gzip); the last snapshot is the initial state.
   const std::string entry = "particles/initial file";
-  if (!in) throw InputError(path, entry, "cannot read the file");
-  std::string line;
+  const auto snapshots = interop::read_dump_file(path, entry);
+  const auto p = interop::particles_of(snapshots.back(), path, entry);
+  if (p.size() == 0) throw InputError(path, entry, "the last snapshot has no atoms");
   std::vector<DumpParticle> out;
-  long long expected = -1, lineno = 0;
-  bool any = false;
-  while (std::getline(in, line)) {
-    ++lineno;
-    if (line.rfind("ITEM: NUMBER OF ATOMS", 0) == 0) {
-      if (!std::getline(in, line)) break;
-      ++lineno;
-      expected = std::atoll(line.c_str());
-    } else if (line.rfind("ITEM: ATOMS", 0) == 0) {
-      any = true;
-      std::istringstream head(line.substr(11));
-      std::map<std::string, int> col;
-      std::string name;
-      for (int c = 0; head >> name; ++c) col[name] = c;
-      for (const char* need : {"id", "x", "y", "z", "radius"})
-        if (!col.count(need))
-          throw InputError(path, entry, std::string("line ") + std::to_string(lineno) + ": ITEM: ATOMS has no column '" + need + "'");
-      const bool has_v = col.count("vx") && col.count("vy") && col.count("vz");
-      if (expected < 0) throw InputError(path, entry, "no ITEM: NUMBER OF ATOMS before ITEM: ATOMS");
-      out.clear();
-      std::vector<double> v(col.size());
-      for (long long k = 0; k < expected; ++k) {
-        if (!std::getline(in, line))
-          throw InputError(path, entry, "truncated: " + std::to_string(k) + " of " + std::to_string(expected) + " atoms");
-        ++lineno;
-        std::istringstream row(line);
-        for (auto& x : v)
-          if (!(row >> x)) throw InputError(path, entry, "line " + std::to_string(lineno) + ": too few columns");
-        DumpParticle d{(long long)v[col["id"]], v[col["x"]], v[col["y"]], v[col["z"]], v[col["radius"]], 0, 0, 0};
-        if (has_v) { d.vx = v[col["vx"]]; d.vy = v[col["vy"]]; d.vz = v[col["vz"]]; }
-        if (!(d.radius > 0)) throw InputError(path, entry, "line " + std::to_string(lineno) + ": radius must be > 0");
-        out.push_back(d);
-      }
-    }
-  }
-  if (!any || out.empty()) throw InputError(path, entry, "no ITEM: ATOMS section (not a LAMMPS text dump)");
+  out.reserve(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i)
+    out.push_back({p.id[i], p.position[3 * i], p.position[3 * i + 1], p.position[3 * i + 2], p.radius[i],
+                   p.velocity[3 * i], p.velocity[3 * i + 1], p.velocity[3 * i + 2]});
   std::sort(out.begin(), out.end(), [](const DumpParticle& a, const DumpParticle& b) { return a.id < b.id; });
+  for (std::size_t i = 1; i < out.size(); ++i)
+    if (out[i].id == out[i - 1].id)
+      throw InputError(path, entry, "the last snapshot has particle id " + std::to_string(out[i].id) + " twice");
   return out;
 }
 
