@@ -11,6 +11,8 @@
 #include "common/contact_law.h"
 #include "common/errors.h"
 #include "dem/geometry.h"
+#include "dem/preparation.h"
+#include "dem/system.h"
 #include "interop/lammps_dump.h"
 
 namespace shearband::interop {
@@ -201,12 +203,226 @@ ExportResult export_box(const Scene& scene, const std::string& dir) {
 
 }  // namespace
 
+namespace {
+
+// ------------------------------------------------------------ LIGGGHTS (rings)
+
+// Triangulated surfaces in ASCII STL (LIGGGHTS fix mesh/surface reads them).
+struct Stl {
+  std::ostringstream out;
+  explicit Stl(const std::string& name) { out << "solid " << name << "\n"; }
+  void triangle(const double* a, const double* b, const double* c) {
+    // The normal of (a, b, c); LIGGGHTS' walls are two-sided, the orientation is informative only.
+    const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    double n[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+    const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    for (double& x : n) x /= len;
+    out << " facet normal " << num(n[0]) << " " << num(n[1]) << " " << num(n[2]) << "\n  outer loop\n";
+    for (const double* p : {a, b, c}) out << "   vertex " << num(p[0]) << " " << num(p[1]) << " " << num(p[2]) << "\n";
+    out << "  endloop\n endfacet\n";
+  }
+  void save(const std::string& path, const std::string& name) {
+    out << "endsolid " << name << "\n";
+    std::ofstream f(path);
+    f << out.str();
+    if (!f) throw RunError("export-lammps: cannot write " + path);
+  }
+};
+
+constexpr int stl_segments = 360;  // facets around the axis: chord error R (1 - cos(pi/360)) < 4e-6 R
+
+void write_cylinder(const std::string& path, double radius, double height) {
+  Stl stl("cylinder");
+  for (int k = 0; k < stl_segments; ++k) {
+    const double a0 = 2 * pi * k / stl_segments, a1 = 2 * pi * (k + 1) / stl_segments;
+    const double p0[3] = {radius * std::cos(a0), radius * std::sin(a0), 0}, p1[3] = {radius * std::cos(a1), radius * std::sin(a1), 0};
+    const double q0[3] = {p0[0], p0[1], height}, q1[3] = {p1[0], p1[1], height};
+    stl.triangle(p0, p1, q1);
+    stl.triangle(p0, q1, q0);
+  }
+  stl.save(path, "cylinder");
+}
+
+void write_annulus(const std::string& path, double r0, double r1) {
+  Stl stl("annulus");
+  for (int k = 0; k < stl_segments; ++k) {
+    const double a0 = 2 * pi * k / stl_segments, a1 = 2 * pi * (k + 1) / stl_segments;
+    const double p0[3] = {r0 * std::cos(a0), r0 * std::sin(a0), 0}, p1[3] = {r0 * std::cos(a1), r0 * std::sin(a1), 0};
+    const double q0[3] = {r1 * std::cos(a0), r1 * std::sin(a0), 0}, q1[3] = {r1 * std::cos(a1), r1 * std::sin(a1), 0};
+    stl.triangle(p0, q0, q1);
+    stl.triangle(p0, q1, p1);
+  }
+  stl.save(path, "annulus");
+}
+
+// A symmetric per-type-pair matrix for LIGGGHTS' fix property/global ... peratomtypepair 4:
+// types 1 mobile, 2 glued at rest, 3 glued rotating, 4 the mesh walls.
+std::string type_matrix(double particles, double walls) {
+  std::string m;
+  for (int i = 1; i <= 4; ++i)
+    for (int j = 1; j <= 4; ++j) m += " " + num(i == 4 || j == 4 ? walls : particles);
+  return m;
+}
+
+ExportResult export_ring(const Scene& scene, const std::string& dir) {
+  const auto& g = scene.geometry;
+  const auto& c = scene.contact;
+  const auto& pp = scene.particles;
+  ExportResult r;
+  r.engine = "LIGGGHTS";
+  // LIGGGHTS has no rotational periodicity: the embedded engine's initial state of
+  // the sector (the same glued wall particles and the same insertion lattice), turned
+  // by k Phi, k = 0 .. 360/Phi - 1, fills the full ring.
+  const double copies_real = 360.0 / g.sector_angle;
+  const int copies = int(std::lround(copies_real));
+  if (std::abs(copies_real - copies) > 1e-9)
+    throw InputError(scene.file, "geometry/sector angle",
+                     "LIGGGHTS has no rotational periodicity, so the full ring is exported: 360 / sector angle must be "
+                     "a whole number, it is " + num(copies_real));
+  dem::System sys(scene, dem::Geometry::from_scene(scene));
+  std::mt19937_64 rng(scene.dem.seed);
+  dem::populate(sys, scene, rng);
+  const auto& p = sys.particles;
+  struct Atom { int type; double d, x, y, z, vx, vy, vz; };
+  std::vector<Atom> atoms;
+  const double phi = g.sector_angle * pi / 180;
+  for (int k = 0; k < copies; ++k) {
+    const double cs = std::cos(k * phi), sn = std::sin(k * phi);
+    for (std::size_t i = 0; i < p.n_real; ++i) {
+      const int type = p.motion[i] == dem::Motion::mobile ? 1 : p.motion[i] == dem::Motion::wall_static ? 2 : 3;
+      atoms.push_back({type, 2 * p.radius[i], cs * p.x[i] - sn * p.y[i], sn * p.x[i] + cs * p.y[i], p.z[i],
+                       cs * p.vx[i] - sn * p.vy[i], sn * p.vx[i] + cs * p.vy[i], p.vz[i]});
+    }
+  }
+  r.particles = (long long)atoms.size();
+  const bool settled = !pp.initial_file.empty();
+  double z_max = 0;
+  for (const auto& a : atoms) z_max = std::max(z_max, a.z + 0.5 * a.d);
+  const double h_wall = std::max(1.25 * g.fill_height, z_max + 2 * pp.radius_max);
+  const double tc = scene_contact_duration(c.normal_stiffness, c.normal_damping, pp.mean_radius, pp.density);
+  const double dt = scene.dem.time_step > 0 ? scene.dem.time_step : tc / 50;
+  const double skin = scene.dem.skin > 0 ? scene.dem.skin : 0.2 * pp.mean_radius;
+  const long long every = std::max(1LL, std::llround(scene.averaging.sample_interval / dt));
+  const long long start = std::llround(scene.averaging.start_time / dt);
+  const long long steps = std::llround(scene.dem.end_time / dt);
+  if (steps <= start) throw InputError(scene.file, "dem/end time", "must exceed averaging/start time for the dumps");
+  const long long settle = std::llround(pp.settle_max_time / dt);
+  r.time_step = dt;
+  r.dump_every = every;
+  r.steps = steps;
+
+  const fs::path out(dir);
+  write_cylinder((out / "inner_cylinder.stl").string(), g.inner_radius, h_wall);
+  write_cylinder((out / "outer_cylinder.stl").string(), g.outer_radius, h_wall);
+  const bool split = g.type == GeometryType::split_bottom && g.bottom == BottomType::split;
+  if (split) {
+    write_annulus((out / "inner_disk.stl").string(), g.inner_radius, g.split_radius);
+    write_annulus((out / "outer_ring.stl").string(), g.split_radius, g.outer_radius);
+  } else {
+    write_annulus((out / "bottom.stl").string(), g.inner_radius, g.outer_radius);
+  }
+  {
+    std::ofstream f(out / "particles.data");
+    f << "LIGGGHTS data file written by shearband export-lammps (scene " << scene.name << ")\n\n"
+      << atoms.size() << " atoms\n4 atom types\n\n"
+      << num(-1.01 * g.outer_radius) << " " << num(1.01 * g.outer_radius) << " xlo xhi\n"
+      << num(-1.01 * g.outer_radius) << " " << num(1.01 * g.outer_radius) << " ylo yhi\n"
+      << num(-2 * pp.radius_max) << " " << num(h_wall + 2 * pp.radius_max) << " zlo zhi\n\nAtoms\n\n";
+    char line[256];
+    for (std::size_t i = 0; i < atoms.size(); ++i) {
+      std::snprintf(line, sizeof line, "%zu %d %.17g %.17g %.17g %.17g %.17g\n", i + 1, atoms[i].type, atoms[i].d,
+                    pp.density, atoms[i].x, atoms[i].y, atoms[i].z);
+      f << line;
+    }
+    f << "\nVelocities\n\n";
+    for (std::size_t i = 0; i < atoms.size(); ++i) {
+      std::snprintf(line, sizeof line, "%zu %.17g %.17g %.17g 0 0 0\n", i + 1, atoms[i].vx, atoms[i].vy, atoms[i].vz);
+      f << line;
+    }
+  }
+  const double kt = c.tangential_stiffness > 0 ? c.tangential_stiffness : 2.0 / 7.0 * c.normal_stiffness;
+  const double period = scene.drive.rotation_rate > 0 ? 1.0 / scene.drive.rotation_rate : 0;
+  std::ostringstream d;
+  d << "# LIGGGHTS input deck written by shearband export-lammps for the scene '" << scene.name << "' (" << scene.file
+    << ").\n"
+    << "# NOT TESTED HERE: Debian has no LIGGGHTS package, so this deck has never been run by shearband's tests.\n"
+    << "# Check against your LIGGGHTS version: the hooke/stiffness model with absolute_damping (gamma in kg/s)\n"
+    << "# and the columns of compute pair/gran/local id force (id1 id2 periodic-flag fx fy fz assumed).\n"
+    << "#\n"
+    << "# Geometry: " << (split ? "split-bottom" : "Couette") << " ring cell, R_i = " << num(g.inner_radius)
+    << " m, R_o = " << num(g.outer_radius) << " m" << (split ? ", R_s = " + num(g.split_radius) + " m" : std::string())
+    << ", mesh walls (STL, frictionless like shearband's smooth walls):\n"
+    << "#   inner_cylinder.stl at rest, outer_cylinder.stl rotating"
+    << (split ? ", inner_disk.stl (r < R_s) at rest, outer_ring.stl (r > R_s) rotating" : ", bottom.stl at rest") << ",\n"
+    << "#   Omega = 2 pi f_o, period " << num(period) << " s (fix move/mesh ... rotate). The roughness and the drive come\n"
+    << "#   from glued particles as in shearband: type 2 at rest, type 3 turning (fix move rotate); type 1 is mobile.\n"
+    << "# Sector: LIGGGHTS has no rotational periodicity, so the FULL RING is exported: the scene's sector of "
+    << num(g.sector_angle) << " degrees\n"
+    << "#   turned " << copies << " times (" << atoms.size() << " particles). Average with the full ring:\n"
+    << "#   shearband average particles.dump contacts.dump --scene SCENE.prm --set \"geometry/sector angle=360\"\n"
+    << "#   (glued particles are marked by the dump column v_glued; wall-mesh contacts are not in pair/gran/local.)\n"
+    << "# The dumps have no ITEM: TIME: shearband takes TIMESTEP x dem/time step (" << num(dt) << " s), counted from\n"
+    << "#   the start of shearing (reset_timestep 0 after settling).\n\n"
+    << "atom_style      sphere\n"
+    << "atom_modify     map array\n"
+    << "boundary        f f f\n"
+    << "newton          off\n"
+    << "communicate     single vel yes\n"
+    << "units           si\n"
+    << "read_data       particles.data\n"
+    << "neighbor        " << num(skin) << " bin\n"
+    << "neigh_modify    delay 0\n"
+    << "fix             m1 all property/global kn peratomtypepair 4" << type_matrix(c.normal_stiffness, c.normal_stiffness) << "\n"
+    << "fix             m2 all property/global kt peratomtypepair 4" << type_matrix(kt, kt) << "\n"
+    << "fix             m3 all property/global gamman_abs peratomtypepair 4" << type_matrix(c.normal_damping, c.normal_damping) << "\n"
+    << "fix             m4 all property/global gammat_abs peratomtypepair 4" << type_matrix(c.tangential_damping, c.tangential_damping) << "\n"
+    << "fix             m5 all property/global coefficientFriction peratomtypepair 4" << type_matrix(c.friction, 0.0) << "\n"
+    << "pair_style      gran model hooke/stiffness tangential history absolute_damping on\n"
+    << "pair_coeff      * *\n"
+    << "timestep        " << num(dt) << "\n"
+    << "fix             gravity all gravity " << num(scene.dem.gravity) << " vector 0.0 0.0 -1.0\n"
+    << "fix             inner all mesh/surface file inner_cylinder.stl type 4\n"
+    << "fix             outer all mesh/surface file outer_cylinder.stl type 4\n";
+  if (split)
+    d << "fix             disk all mesh/surface file inner_disk.stl type 4\n"
+      << "fix             ring all mesh/surface file outer_ring.stl type 4\n"
+      << "fix             walls all wall/gran model hooke/stiffness tangential history absolute_damping on mesh n_meshes 4 meshes inner outer disk ring\n";
+  else
+    d << "fix             bottom all mesh/surface file bottom.stl type 4\n"
+      << "fix             walls all wall/gran model hooke/stiffness tangential history absolute_damping on mesh n_meshes 3 meshes inner outer bottom\n";
+  d << "group           mobile type 1\n"
+    << "group           glued_turning type 3\n"
+    << "fix             integrate mobile nve/sphere\n"
+    << "thermo          " << std::max(1LL, steps / 10) << "\n";
+  if (!settled) d << "# settling with the walls at rest (particles/settle max time)\nrun             " << settle << "\n";
+  d << "reset_timestep  0\n"
+    << "fix             turn_outer all move/mesh mesh outer rotate origin 0. 0. 0. axis 0. 0. 1. period " << num(period) << "\n";
+  if (split) d << "fix             turn_ring all move/mesh mesh ring rotate origin 0. 0. 0. axis 0. 0. 1. period " << num(period) << "\n";
+  d << "fix             turn_glued glued_turning move rotate 0 0 0 0 0 1 " << num(period) << "\n";
+  if (start > 0) d << "run             " << start << "\n";
+  d << "variable        glued atom type>1\n"
+    << "compute         sb_pair all pair/gran/local id force\n"
+    << "dump            sb_particles all custom " << every << " particles.dump id x y z radius vx vy vz v_glued\n"
+    << "# columns: id1 id2 fx fy fz, the force on id1 (shearband reads this order)\n"
+    << "dump            sb_contacts all local " << every
+    << " contacts.dump c_sb_pair[1] c_sb_pair[2] c_sb_pair[4] c_sb_pair[5] c_sb_pair[6]\n"
+    << "run             " << steps - start << "\n";
+  std::ofstream(out / "in.liggghts") << d.str();
+  r.files = {"in.liggghts", "particles.data", "inner_cylinder.stl", "outer_cylinder.stl"};
+  if (split) { r.files.push_back("inner_disk.stl"); r.files.push_back("outer_ring.stl"); }
+  else r.files.push_back("bottom.stl");
+  r.run_command = "cd " + dir + " && mpirun -np 8 liggghts -in in.liggghts  (untested here: no LIGGGHTS on Debian)";
+  return r;
+}
+
+}  // namespace
+
 ExportResult export_lammps(const Scene& scene, const std::string& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw RunError("shearband export-lammps: cannot create '" + dir + "': " + ec.message());
   if (scene.geometry.type == GeometryType::box) return export_box(scene, dir);
-  throw NotImplemented("shearband export-lammps: the LIGGGHTS deck for the ring cells is not written yet");
+  return export_ring(scene, dir);
 }
 
 }  // namespace shearband::interop

@@ -169,7 +169,7 @@ dem::Frame frame_of(const DumpParticles& p, double time) {
   dem::Frame fr;
   fr.time = time;
   fr.id.assign(p.id.begin(), p.id.end());
-  fr.motion.assign(p.size(), 0);
+  fr.motion.assign(p.glued.begin(), p.glued.end());
   fr.radius = p.radius;
   fr.position = p.position;
   fr.velocity = p.velocity;

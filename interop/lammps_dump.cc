@@ -220,6 +220,7 @@ DumpParticles particles_of(const DumpSnapshot& s, const std::string& path, const
   const int v[3] = {s.column("vx"), s.column("vy"), s.column("vz")};
   const int w[3] = {s.column("omegax"), s.column("omegay"), s.column("omegaz")};
   const int type = s.column("type"), mass = s.column("mass");
+  const int glued = s.column("glued") >= 0 ? s.column("glued") : s.column("v_glued");
   auto all_or_none = [&](const int* c, const char* names) {
     const int k = (c[0] >= 0) + (c[1] >= 0) + (c[2] >= 0);
     if (k != 0 && k != 3) fail(std::string("ITEM: ATOMS has only some of the columns ") + names);
@@ -230,6 +231,7 @@ DumpParticles particles_of(const DumpSnapshot& s, const std::string& path, const
   p.has_omega = all_or_none(w, "omegax omegay omegaz");
   p.has_mass = mass >= 0;
   const std::size_t n = s.rows;
+  p.glued.assign(n, 0);
   p.id.resize(n); p.type.assign(n, 1); p.radius.resize(n); p.mass.assign(n, 0.0);
   p.position.resize(3 * n); p.velocity.assign(3 * n, 0.0); p.omega.assign(3 * n, 0.0);
   for (std::size_t i = 0; i < n; ++i) {
@@ -249,6 +251,7 @@ DumpParticles particles_of(const DumpSnapshot& s, const std::string& path, const
     if (!(p.radius[i] > 0))
       throw InputError(path, entry, "line " + std::to_string(line) + ": the radius must be > 0");
     if (p.has_mass) p.mass[i] = s.at(i, mass);
+    if (glued >= 0) p.glued[i] = s.at(i, glued) != 0;
   }
   return p;
 }

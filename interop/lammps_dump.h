@@ -45,13 +45,15 @@ DumpKind dump_kind(const std::string& path);
 
 // The particles of a `dump custom` snapshot, whatever the column order:
 // id; x y z (or xs ys zs scaled, or xu yu zu unwrapped); radius or diameter;
-// optional vx vy vz, omegax omegay omegaz, type, mass. Absent optional columns are 0
-// (has_velocity / has_omega / has_mass say which were there).
+// optional vx vy vz, omegax omegay omegaz, type, mass, and glued (or v_glued: non-zero
+// marks a glued wall particle, as export-lammps' LIGGGHTS deck writes it). Absent
+// optional columns are 0 (has_velocity / has_omega / has_mass say which were there).
 struct DumpParticles {
   std::vector<long long> id;
   std::vector<int> type;
   std::vector<double> position, velocity, omega;  // 3 per particle
   std::vector<double> radius, mass;
+  std::vector<unsigned char> glued;  // 1: a glued wall particle (not part of the flow)
   bool has_velocity = false, has_omega = false, has_mass = false;
   std::size_t size() const { return id.size(); }
 };
