@@ -87,8 +87,13 @@ class Parser {
         have = in_.next(line);
         if (!have) fail(in_.number() + 1, "the file ends after ITEM: TIME (truncated snapshot)");
       }
-      if (!starts_with(line, "ITEM: TIMESTEP"))
+      if (!starts_with(line, "ITEM: TIMESTEP")) {
+        if (!out.empty() && !starts_with(line, "ITEM:"))
+          fail(in_.number(), "more rows than the " + std::to_string(out.back().rows) + std::string(out.back().local ? " entries" : " atoms") +
+                                 " the ITEM: NUMBER OF line of the snapshot at TIMESTEP " +
+                                 std::to_string(out.back().timestep) + " announced");
         fail(in_.number(), "expected 'ITEM: TIMESTEP', found '" + shorten(line) + "' (not a LAMMPS text dump?)");
+      }
       s.timestep = (long long)std::llround(number_line("the time step after ITEM: TIMESTEP"));
       long long n = -1;
       // The header items up to the ATOMS/ENTRIES line, in any order.

@@ -258,7 +258,7 @@ TEST_CASE("interop: malformed dumps give exit 2 and one line naming the file and
                                   "subsection dem\n set time step = 1e-5\nend\n");
   const std::string head = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp fm\n0 0.01\n0 0.01\n0 0.02\n";
   struct Case { const char* name; std::string text; const char* line; const char* what; };
-  const std::vector<Case> cases = {
+  std::vector<Case> cases = {
       {"truncated", head + "ITEM: ATOMS id x y z radius\n1 0.001 0.001 0.001 0.001\n", "line 11", "truncated snapshot"},
       {"missing_column", head + "ITEM: ATOMS id x y z\n1 0.001 0.001 0.001\n2 0.003 0.001 0.001\n", "line 1",
        "no column 'radius'"},
@@ -269,6 +269,10 @@ TEST_CASE("interop: malformed dumps give exit 2 and one line naming the file and
       {"non_numeric", head + "ITEM: ATOMS id x y z radius\n1 0.001 0.001 0.001 0.001\n2 0.003 abc 0.001 0.001\n",
        "line 11", "column 'y': 'abc' is not a number"},
   };
+  cases.push_back({"too_many_rows",
+                   head + "ITEM: ATOMS id x y z radius\n1 0.001 0.001 0.001 0.001\n2 0.003 0.001 0.001 0.001\n"
+                          "3 0.005 0.001 0.001 0.001\n",
+                   "line 12", "more rows than the 2 atoms"});
   for (const auto& c : cases) {
     SECTION(c.name) {
       const std::string file = write(dir / (std::string(c.name) + ".dump"), c.text);
@@ -369,7 +373,10 @@ TEST_CASE("interop: export-lammps decks", "[interop]") {
     Scene s;
     s.name = "ring";
     s.geometry.sector_angle = 90;
-    s.geometry.fill_height = 0.01;
+    s.geometry.inner_radius = 0.01;  // a small cell: the wall roughness is placed in well under a second
+    s.geometry.split_radius = 0.02;
+    s.geometry.outer_radius = 0.03;
+    s.geometry.fill_height = 0.006;
     s.particles.number = 300;
     s.dem.end_time = 0.1;
     const auto r = interop::export_lammps(s, (dir / "ring").string());
