@@ -334,6 +334,30 @@ TEST_CASE("interop: round trip with LAMMPS on the box scene", "[interop][lammps]
     ++compared;
   }
   CHECK(compared >= 5);
+  // Independently of the embedded engine: the imported stress balances the weight. At
+  // rest sigma_zz(z) = g * integral of rho above z; with the bin densities (midpoint
+  // rule, bins of one diameter, layered packing) the two agree to a few per cent in
+  // the bulk (measured 2-4 %); 6 % allowed. Bins next to the free surface are left out.
+  std::size_t balanced = 0;
+  const double dz = a.z[1] - a.z[0];
+  for (std::size_t iz = 1; iz + 1 < a.n_z(); ++iz) {
+    double rho, se, rho_up, se_up, szz = 0;
+    row_mean(a, "density", iz, rho, se);
+    row_mean(a, "density", iz + 1, rho_up, se_up);
+    if (!(rho > 0.5 * 1340 && rho_up > 0.5 * 1340)) continue;
+    double weight = 0.5 * rho * dz;
+    for (std::size_t k = iz + 1; k < a.n_z(); ++k) {
+      double r, e;
+      row_mean(a, "density", k, r, e);
+      weight += r * dz;
+    }
+    weight *= 9.81;
+    for (std::size_t ir = 0; ir < a.n_r(); ++ir) szz += a.at("sigma_zz", iz, ir) / a.n_r();
+    INFO("z = " << a.z[iz] << ": imported sigma_zz " << szz << " Pa, weight above " << weight << " Pa");
+    CHECK(std::abs(szz - weight) <= 0.06 * weight);
+    ++balanced;
+  }
+  CHECK(balanced >= 4);
   // The bottom bin shows the missing wall contacts: the import's pressure there is lower.
   double p0a, s0a, p0b, s0b;
   row_mean(a, "pressure", 0, p0a, s0a);
