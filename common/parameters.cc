@@ -373,9 +373,10 @@ std::vector<Param> make_table() {
   t.push_back(real("particles/density", S(particles.density), positive(),
                    "Material density rho_p of the particles [kg/m^3]"));
   t.push_back(text("particles/initial file", S(particles.initial_file),
-                   "LAMMPS text dump to start from ('ITEM: ATOMS' with at least id x y z "
-                   "radius, optionally vx vy vz), relative to the working directory; empty = "
-                   "generate the particles and let them settle [path]",
+                   "LAMMPS text dump to start from, plain or gzip, its last snapshot "
+                   "('ITEM: ATOMS' in any column order with id, x y z (or xu yu zu, xs ys zs), "
+                   "radius or diameter, optionally vx vy vz), relative to the working "
+                   "directory; empty = generate the particles and let them settle [path]",
                    true));
   t.push_back(real("particles/settle energy fraction", S(particles.settle_energy_fraction),
                    positive(),
