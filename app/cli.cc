@@ -345,8 +345,14 @@ int cmd_calibrate(const std::vector<std::string>& args) {
     } catch (const std::exception&) {
       // no scene in the file: the shear path is reported as unknown, the selection is the default
     }
-    if (!text.empty()) apply(read_scene_from_string(text, fields_path + " (scene)", a.sets));
-    else if (!a.sets.empty())
+    if (!text.empty()) {
+      try {
+        apply(read_scene_from_string(text, fields_path + " (scene)", a.sets));
+      } catch (const InputError&) {
+        if (!a.sets.empty()) throw;  // the user's --set (or the scene they apply to) is wrong
+        // a stored scene this version cannot read: the selection is the default, the shear path unknown
+      }
+    } else if (!a.sets.empty())
       throw UsageError("shearband calibrate: --set needs a scene: " + fields_path +
                        " stores none, so give one with --scene SCENE.prm");
   }

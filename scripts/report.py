@@ -151,37 +151,74 @@ def main():
     save(fig, "band.png", "Band centre R_c(z) and width W(z): DEM (erf fit per height, 1-sigma), each model, and "
          "(R_s - R_c)/R_s = (H/R_s)^(5/2) at the surface.")
 
-    # 4. Calibration: mu and anisotropy against the strain rate, with the fitted laws.
+    # 4. Calibration: mu and anisotropy against the strain rate, with the fitted laws at
+    # three pressures (the quartiles of the bins), and the yield surface against p.
+    def yield_value(q, p):
+        form, m = q.get("mu_max_form", "constant"), q.get("mu_max", np.nan)
+        if form == "linear":
+            return m + q.get("mu_max_slope", 0.0) * p
+        if form == "exponential":
+            return m + q.get("mu_max_delta", 0.0) * np.exp(-p / q.get("p_0", np.inf))
+        return m + 0 * p
+
+    def law_mu(name, q, g, p):
+        if name == "stretched_exponential" and "gamma_dot_0" in q:
+            return yield_value(q, p) * (1 - np.exp(-(g / q["gamma_dot_0"]) ** q["alpha"]))
+        if name == "power_law" and "mu_ref" in q:
+            return q["mu_ref"] * (g / q["gamma_dot_ref"]) ** q["n"]
+        if name == "mu_of_I" and "mu_s" in q:
+            I = g * q.get("d", d) / np.sqrt(p / q.get("rho_p", dem["attrs"]["rho_p"]))
+            return q["mu_s"] + (q["mu_2"] - q["mu_s"]) / (1 + q["I_0"] / I)
+        if name == "rate_independent" and "mu_max" in q:
+            return yield_value(q, p) + 0 * g
+        return None
+
     F = dem["fields"]
     if "mu" in F and "strain_rate" in F:
-        fig, (a1, a2) = plt.subplots(1, 2, figsize=(8, 3.4))
+        fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(11, 3.4))
         ok = np.isfinite(F["mu"]) & np.isfinite(F["strain_rate"]) & (F["strain_rate"] > 0) & (F["pressure"] > 0)
-        sc = a1.scatter(F["strain_rate"][ok], F["mu"][ok], c=F["pressure"][ok], s=6, cmap="plasma")
-        a2.scatter(F["strain_rate"][ok], F["anisotropy"][ok], c=F["pressure"][ok], s=6, cmap="plasma")
+        p_ok = F["pressure"][ok]
+        norm = plt.Normalize(np.nanmin(p_ok), np.nanmax(p_ok))
+        sc = a1.scatter(F["strain_rate"][ok], F["mu"][ok], c=p_ok, s=6, cmap="plasma", norm=norm)
+        a2.scatter(F["strain_rate"][ok], F["anisotropy"][ok], c=p_ok, s=6, cmap="plasma", norm=norm)
+        a3.scatter(p_ok, F["mu"][ok], c="grey", s=5, label="mu, DEM bins")
+        a3.scatter(p_ok, F["anisotropy"][ok], c="C0", s=5, marker="x", label="anisotropy, DEM bins")
         fig.colorbar(sc, ax=a2, label="p [Pa]")
         g = np.logspace(np.log10(max(1e-4, np.nanmin(F["strain_rate"][ok]))), np.log10(np.nanmax(F["strain_rate"][ok])), 100)
-        p_med = float(np.median(F["pressure"][ok]))
+        quartiles = [float(np.percentile(p_ok, q)) for q in (25, 50, 75)]
+        styles = {"stretched_exponential": "-", "power_law": "--", "mu_of_I": "-.", "rate_independent": ":"}
+        pp = np.linspace(np.nanmin(p_ok), np.nanmax(p_ok), 100)
         for name, law in laws.items():
             q = law.get("parameters", {})
-            mu = None
-            if name == "stretched_exponential" and "gamma_dot_0" in q:
-                mu = q.get("mu_max", np.nan) * (1 - np.exp(-(g / q["gamma_dot_0"]) ** q["alpha"]))
-            elif name == "power_law" and "mu_ref" in q:
-                mu = q["mu_ref"] * (g / q["gamma_dot_ref"]) ** q["n"]
-            elif name == "mu_of_I" and "mu_s" in q:
-                I = g * q.get("d", d) / np.sqrt(p_med / q.get("rho_p", dem["attrs"]["rho_p"]))
-                mu = q["mu_s"] + (q["mu_2"] - q["mu_s"]) / (1 + q["I_0"] / I)
-            elif name == "rate_independent" and "mu_max" in q:
-                mu = np.full_like(g, q["mu_max"])
-            if mu is not None:
-                a1.plot(g, mu, label=f"{name} (p = {p_med:.0f} Pa)")
+            for k, p_q in enumerate(quartiles):
+                mu = law_mu(name, q, g, p_q)
+                if mu is not None:
+                    a1.plot(g, mu, styles.get(name, "-"), color=plt.cm.plasma(norm(p_q)), lw=1,
+                            label=name if k == 1 else None)
+            if name == "rate_independent" and "mu_max" in q:
+                a3.plot(pp, yield_value(q, pp), "k:", label=f"rate_independent mu_max(p) ({q.get('mu_max_form', 'constant')})")
+        claims = laws.get(next(iter(laws), ""), {}).get("claims", {}) if laws else {}
+        ys = claims.get("1_yield_surface", {})
+        if ys.get("parameters"):
+            q = dict(ys["parameters"])
+            q.setdefault("mu_max_form", ys.get("chosen", "constant"))
+            a3.plot(pp, yield_value(q, pp), "C0-", label=f"a_max(p), upper envelope ({q['mu_max_form']})")
+        mm = claims.get("2_anisotropy_below_mu_macro", {}).get("mu_macro_parameters")
+        if mm:
+            q = dict(mm)
+            a3.plot(pp, yield_value(q, pp), "k-", lw=0.8, label="mu_macro(p), upper envelope of mu")
         for a, lab in ((a1, "mu = |tau|/p"), (a2, "anisotropy sigma_D/p")):
             a.set_xscale("log")
             a.set_xlabel("strain rate [1/s]")
             a.set_ylabel(lab)
+        a3.set_xlabel("p [Pa]")
+        a3.set_ylabel("mu, anisotropy")
         a1.legend(fontsize=6)
+        a3.legend(fontsize=5)
         save(fig, "calibration.png", "The DEM bins (colour: pressure): mu and the anisotropy against the strain rate, "
-             "with the calibrated steady laws at the median pressure.")
+             "with each calibrated steady law at the quartile pressures " +
+             ", ".join(f"{x:.0f}" for x in quartiles) + " Pa (line colour: that pressure); right: the yield surface "
+             "against p (upper envelopes of the anisotropy and of mu, and the rate-independent mu_max(p)).")
 
     # 5. DEM cost against the statistical error of the band. The windows after the
     # averaging start are split into non-overlapping groups of m consecutive windows; the
