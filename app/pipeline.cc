@@ -412,8 +412,12 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     std::vector<std::string> sets = sets_args;
     sets.push_back("--set");
     sets.push_back("geometry/sector angle=" + parameter_value(other, "geometry/sector angle"));
-    if (const int status = dem_stage("size_dem_" + std::string(name), req.scene_file, dem_values(other), sets, sdir))
-      return status;
+    // A size-study run that fails (e.g. its overlap guard) costs the report one curve,
+    // not the run: it is recorded in stages.json and the run goes on.
+    if (const int status = dem_stage("size_dem_" + std::string(name), req.scene_file, dem_values(other), sets, sdir)) {
+      note("size_dem_" + std::string(name), "failed (exit " + std::to_string(status) + "): left out of the report");
+      continue;
+    }
     size_dirs.push_back(sdir);
   }
 
