@@ -22,6 +22,8 @@ struct IterationRecord {
   double residual = 0;     // l2 norm of the residual before the step
   double step_length = 0;  // line-search factor t
   double update = 0;       // max |t delta omega| / Omega
+  // nonlocal model only: l2 norm of the fluidity residual R_u, max |t delta u| (u = ln g)
+  double residual_fluidity = 0, update_fluidity = 0;
 };
 
 struct SolveReport {
@@ -29,6 +31,10 @@ struct SolveReport {
   std::string path;  // e.g. "newton" or "newton stalled -> continuation (5 steps) -> newton"
   int newton_iterations = 0, picard_iterations = 0, continuation_steps = 0;
   double initial_residual = 0, final_residual = 0, final_update = 0;
+  // nonlocal_fluidity: the coupled Newton iterations on [omega; ln g] (included in
+  // newton_iterations) and the final l2 norm of the fluidity residual
+  int nonlocal_iterations = 0;
+  double final_residual_fluidity = 0;
   double regularisation = 0;  // gamma_dot_eps used [1/s]
   unsigned n_cells = 0, n_dofs = 0;
   double wall_seconds = 0;
@@ -95,7 +101,14 @@ class Solver {
   // iterate, in a random direction v (zero on Dirichlet dofs): max_i |J v - FD|_i / max_i |J v|_i.
   double jacobian_fd_error(unsigned seed, double relative_step = 1e-6) const;
   // The current iterate: the linear (weighted Laplace) start, or the solution after run().
+  // For nonlocal_fluidity also ln g = ln(q / mu_local) from that omega.
   void set_initial_guess();
+  // nonlocal_fluidity: the coupled Jacobian d[R_omega; R_u]/d[omega; u] against central
+  // differences at the current iterate in a random direction (zero on constrained dofs):
+  // max_i |J v - FD|_i / max_i |J v|_i. Throws std::logic_error for a local law.
+  double nonlocal_jacobian_fd_error(unsigned seed, double relative_step = 1e-6) const;
+  // nonlocal_fluidity: the fluidity g [1/s] at (r, z) (NaN for a local law).
+  double fluidity(double r, double z) const;
 
   // Samples omega etc. at the grid points (n_z x n_r, NaN above the fill height).
   FieldsData sample(const std::vector<double>& r, const std::vector<double>& z) const;

@@ -1,6 +1,7 @@
 // From a scene to the problem data, and from the solution to prediction.h5 and VTU:
 // point evaluation, the L2 error, sampling on the averaging grid, the band fit.
 #include <deal.II/base/quadrature_lib.h>
+#include <deal.II/dofs/dof_tools.h>
 #include <deal.II/fe/fe_values.h>
 #include <deal.II/fe/mapping_q1.h>
 #include <deal.II/grid/grid_tools.h>
@@ -14,6 +15,8 @@
 #include <fstream>
 #include <iomanip>
 #include <limits>
+#include <map>
+#include <memory>
 #include <sstream>
 
 #include "common/errors.h"
@@ -181,6 +184,12 @@ double Solver::strain_rate(double r, double z) const {
   return 0.5 * r * f.gradient(Point<2>(r, z)).norm();
 }
 
+double Solver::fluidity(double r, double z) const {
+  if (!impl_->nonlocal) return std::numeric_limits<double>::quiet_NaN();
+  Functions::FEFieldFunction<2> f(impl_->dof_handler, impl_->log_fluidity);
+  return std::exp(f.value(Point<2>(r, z)));
+}
+
 double Solver::l2_error(const std::function<double(double, double)>& exact) const {
   const Impl& m = *impl_;
   const QGauss<2> q(m.fe.degree + 3);
@@ -208,7 +217,10 @@ FieldsData Solver::sample(const std::vector<double>& r, const std::vector<double
   d.z = z;
   for (const char* name : {"omega", "omega_over_Omega", "v_phi", "strain_rate", "pressure", "mu", "viscosity"})
     d.add(name);
+  if (m.nonlocal) d.add("fluidity");
   Functions::FEFieldFunction<2> f(m.dof_handler, m.solution);
+  std::unique_ptr<Functions::FEFieldFunction<2>> lg;
+  if (m.nonlocal) lg = std::make_unique<Functions::FEFieldFunction<2>>(m.dof_handler, m.log_fluidity);
   for (std::size_t iz = 0; iz < z.size(); ++iz)
     for (std::size_t ir = 0; ir < r.size(); ++ir) {
       const double rr = r[ir], zz = z[iz];
@@ -217,14 +229,21 @@ FieldsData Solver::sample(const std::vector<double>& r, const std::vector<double
       const double w = f.value(x);
       const Tensor<1, 2> g = f.gradient(x);
       const double p = m.data.pressure(rr, zz);
-      const PointState s = m.rheology.state(g, rr, p);
       d.at("omega", iz, ir) = w;
+      if (m.nonlocal) {  // mu = gamma_dot / g, eta = tau / gamma_dot = p / g
+        const double fl = std::exp(lg->value(x));
+        d.at("fluidity", iz, ir) = fl;
+        d.at("mu", iz, ir) = 0.5 * rr * g.norm() / fl;
+        d.at("viscosity", iz, ir) = p / fl;
+      } else {
+        const PointState s = m.rheology.state(g, rr, p);
+        d.at("mu", iz, ir) = s.mu;
+        d.at("viscosity", iz, ir) = s.mu * p / s.q;  // eta = tau / gamma_dot_eps [Pa s]
+      }
       d.at("omega_over_Omega", iz, ir) = w / m.data.Omega;
       d.at("v_phi", iz, ir) = rr * w;
       d.at("strain_rate", iz, ir) = 0.5 * rr * g.norm();
       d.at("pressure", iz, ir) = p;
-      d.at("mu", iz, ir) = s.mu;
-      d.at("viscosity", iz, ir) = s.mu * p / s.q;  // eta = tau / gamma_dot_eps [Pa s]
     }
   d.R_i = m.data.R_i;
   d.R_s = m.data.R_s;
@@ -236,20 +255,42 @@ FieldsData Solver::sample(const std::vector<double>& r, const std::vector<double
   return d;
 }
 
+Vector<double> Solver::Impl::nodal_strain_rate() const {
+  const Quadrature<2> support(fe.get_unit_support_points());
+  FEValues<2> fe_values(fe, support, update_gradients | update_quadrature_points);
+  std::vector<Tensor<1, 2>> gradients(support.size());
+  std::vector<types::global_dof_index> dofs(fe.n_dofs_per_cell());
+  Vector<double> sum(dof_handler.n_dofs()), count(dof_handler.n_dofs());
+  for (const auto& cell : dof_handler.active_cell_iterators()) {
+    fe_values.reinit(cell);
+    fe_values.get_function_gradients(solution, gradients);
+    cell->get_dof_indices(dofs);
+    for (unsigned k = 0; k < support.size(); ++k) {  // FE_Q: support point k belongs to dof k
+      sum[dofs[k]] += 0.5 * fe_values.quadrature_point(k)[0] * gradients[k].norm();
+      count[dofs[k]] += 1;
+    }
+  }
+  for (unsigned i = 0; i < sum.size(); ++i) sum[i] = count[i] > 0 ? sum[i] / count[i] : 0.0;
+  return sum;
+}
+
 // ------------------------------------------------------------------ VTU
 
 namespace {
 
 class DerivedFields : public DataPostprocessor<2> {
  public:
-  explicit DerivedFields(const Solver::Impl& m) : m_(m) {}
+  // with_law: mu and eta from the local law at the point (for the nonlocal model they come
+  // from the nodal fluidity instead, see write_vtu).
+  DerivedFields(const Solver::Impl& m, bool with_law) : m_(m), with_law_(with_law) {}
   std::vector<std::string> get_names() const override {
+    if (!with_law_) return {"omega_over_Omega", "v_phi", "strain_rate", "pressure"};
     return {"omega_over_Omega", "v_phi", "strain_rate", "pressure", "mu", "viscosity"};
   }
   std::vector<DataComponentInterpretation::DataComponentInterpretation> get_data_component_interpretation()
       const override {
     return std::vector<DataComponentInterpretation::DataComponentInterpretation>(
-        6, DataComponentInterpretation::component_is_scalar);
+        with_law_ ? 6 : 4, DataComponentInterpretation::component_is_scalar);
   }
   UpdateFlags get_needed_update_flags() const override {
     return update_values | update_gradients | update_quadrature_points;
@@ -259,11 +300,12 @@ class DerivedFields : public DataPostprocessor<2> {
     for (unsigned k = 0; k < in.solution_values.size(); ++k) {
       const Point<2>& x = in.evaluation_points[k];
       const double p = m_.data.pressure(x[0], x[1]);
-      const PointState s = m_.rheology.state(in.solution_gradients[k], x[0], p);
       out[k](0) = in.solution_values[k] / m_.data.Omega;
       out[k](1) = x[0] * in.solution_values[k];
       out[k](2) = 0.5 * x[0] * in.solution_gradients[k].norm();
       out[k](3) = p;
+      if (!with_law_) continue;
+      const PointState s = m_.rheology.state(in.solution_gradients[k], x[0], p);
       out[k](4) = s.mu;
       out[k](5) = s.mu * p / s.q;
     }
@@ -271,17 +313,37 @@ class DerivedFields : public DataPostprocessor<2> {
 
  private:
   const Solver::Impl& m_;
+  bool with_law_;
 };
 
 }  // namespace
 
 void Solver::write_vtu(const std::string& directory) const {
   const Impl& m = *impl_;
-  DerivedFields derived(m);
+  DerivedFields derived(m, !m.nonlocal);
   DataOut<2> out;
   out.attach_dof_handler(m.dof_handler);
   out.add_data_vector(m.solution, "omega");
   out.add_data_vector(m.solution, derived);
+  // Nonlocal model: g, mu = gamma_dot / g and eta = p / g as nodal interpolants (gamma_dot
+  // averaged over the cells at a node).
+  Vector<double> fluidity, mu, eta;
+  if (m.nonlocal) {
+    const Vector<double> rate = m.nodal_strain_rate();
+    std::map<types::global_dof_index, Point<2>> points;
+    DoFTools::map_dofs_to_support_points(MappingQ1<2>(), m.dof_handler, points);
+    fluidity.reinit(rate.size());
+    mu.reinit(rate.size());
+    eta.reinit(rate.size());
+    for (const auto& [dof, x] : points) {
+      fluidity[dof] = std::exp(m.log_fluidity[dof]);
+      mu[dof] = rate[dof] / fluidity[dof];
+      eta[dof] = std::max(0.0, m.data.pressure(x[0], x[1])) / fluidity[dof];
+    }
+    out.add_data_vector(fluidity, "fluidity");
+    out.add_data_vector(mu, "mu");
+    out.add_data_vector(eta, "viscosity");
+  }
   out.build_patches(m.fe.degree);
   const std::string name = "prediction.vtu";
   {
@@ -313,6 +375,10 @@ FieldsData predict(const Scene& scene, const law::Law& law, const std::string& d
   d.numbers["final_residual"] = report.final_residual;
   d.numbers["regularisation"] = report.regularisation;
   d.numbers["n_dofs"] = report.n_dofs;
+  if (std::holds_alternative<law::NonlocalFluidity>(law)) {
+    d.numbers["nonlocal_iterations"] = report.nonlocal_iterations;
+    d.numbers["final_residual_fluidity"] = report.final_residual_fluidity;
+  }
   d.numbers["solve_seconds"] = report.wall_seconds;
   d.fit_bands();
   std::filesystem::create_directories(directory);

@@ -12,6 +12,7 @@
 #include <deal.II/lac/vector.h>
 
 #include <map>
+#include <optional>
 
 #include "continuum/continuum.h"
 
@@ -55,6 +56,18 @@ struct Solver::Impl {
   bool iterate(const std::string& stage, bool picard, int max_iterations, int stall_window = 0);
   SolveReport run();
 
+  // The nonlocal fluidity model (continuum/nonlocal.cc): the log-fluidity u = ln(g [s])
+  // as a second field on the same DoFHandler (same FE_Q space as omega), the coupled
+  // residual [R_omega; R_u] of size 2 n_dofs, Newton with a line search on the residual.
+  void nonlocal_setup();
+  void nonlocal_initial_guess();  // u from the current (local-limit) omega: g = q / mu_local
+  void nonlocal_assemble(const Vector<double>& w, const Vector<double>& u, double A, Vector<double>& residual,
+                         SparseMatrix<double>* matrix) const;
+  bool nonlocal_iterate(const std::string& stage, double A, int max_iterations);
+  bool nonlocal_solve();  // Newton on the target A; continuation in A when it stalls
+  // Nodal gamma_dot = 1/2 r |grad omega| at the dof support points (cell average).
+  Vector<double> nodal_strain_rate() const;
+
   ProblemData data;
   Rheology rheology;
   double target_regularisation = 0;
@@ -69,6 +82,12 @@ struct Solver::Impl {
   SparseMatrix<double> jacobian;
   Vector<double> solution;
   SolveReport report;
+
+  std::optional<law::NonlocalFluidity> nonlocal;  // set (with A > 0) for the nonlocal model
+  Vector<double> log_fluidity;                    // u = ln(g [s]) at the dofs
+  AffineConstraints<double> nonlocal_constraints; // on [omega; u]: Dirichlet + hanging nodes, hanging nodes
+  SparsityPattern nonlocal_sparsity;
+  SparseMatrix<double> nonlocal_jacobian;
 };
 
 }  // namespace shearband::continuum

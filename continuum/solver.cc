@@ -30,6 +30,7 @@
 #include <cmath>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <random>
 #include <sstream>
 
@@ -53,12 +54,9 @@ std::string fmt(double x) {
 
 // ------------------------------------------------------------------ rheology
 
-Rheology::Rheology(const law::Law& target, double eps) : law(target), regularisation(eps) {
-  if (std::holds_alternative<law::NonlocalFluidity>(law))
-    throw NotImplemented(
-        "continuum: the nonlocal_fluidity model (the fluidity g as a second field) is not implemented in the "
-        "solver yet (issue #5); use stretched_exponential, mu_of_I, power_law or rate_independent");
-}
+// For nonlocal_fluidity the law evaluated here is its local limit mu = mu_s + b I (the
+// start of the coupled solve, and the whole model when A = 0); continuum/nonlocal.cc adds g.
+Rheology::Rheology(const law::Law& target, double eps) : law(target), regularisation(eps) {}
 
 double Rheology::exponent() const {
   if (const auto* p = std::get_if<law::PowerLaw>(&law)) return p->n;
@@ -80,6 +78,12 @@ PointState Rheology::state(const Tensor<1, 2>& g, double r, double p) const {
     s.mu = 0;
     return s;
   }
+  // The local limit mu_s + b I of the nonlocal model is unbounded at p = 0, but its stress
+  // p mu ~ sqrt(p) vanishes there: no flux (mu reported as NaN).
+  if (!(p > 0) && std::holds_alternative<law::NonlocalFluidity>(law)) {
+    s.mu = std::numeric_limits<double>::quiet_NaN();
+    return s;
+  }
   const law::MuValue m = law::evaluate(law, s.q, p);
   s.mu = m.mu;
   const double w = 2.0 * r * p * s.a;
@@ -92,6 +96,7 @@ double Rheology::dissipation_density(const Tensor<1, 2>& g, double r, double p) 
   const double a = 0.25 * r * r;
   const double q = std::sqrt(a * (g * g) + regularisation * regularisation);
   if (linear) return 0.5 * r * r * r * (g * g);
+  if (!(p > 0)) return 0.0;  // 2 r p Psi = 0 at p = 0 (also for the nonlocal model's local limit)
   double psi = 0.0;
   for (unsigned k = 0; k < psi_quadrature.size(); ++k) {
     const double u = psi_quadrature.point(k)[0];
@@ -108,6 +113,8 @@ Solver::Impl::Impl(const ProblemData& d, const law::Law& law)
   if (!data.pressure) throw InputError("", "continuum/pressure", "no pressure function given");
   target_regularisation = data.regularisation > 0 ? data.regularisation : 1e-3 * data.Omega;
   rheology.regularisation = target_regularisation;
+  if (const auto* l = std::get_if<law::NonlocalFluidity>(&law))
+    if (l->A > 0) nonlocal = *l;  // A = 0: the local limit, the omega problem alone
   make_mesh();
   setup_system();
 }
@@ -406,6 +413,7 @@ SolveReport Solver::Impl::run() {
   const Rheology target = rheology;
   report.history.clear();
   report.newton_iterations = report.picard_iterations = report.continuation_steps = 0;
+  report.nonlocal_iterations = 0;
   report.regularisation = target.regularisation;
   set_initial_guess();
   std::string path = "newton";
@@ -469,6 +477,12 @@ SolveReport Solver::Impl::run() {
     path += " -> " + stage + " (" + std::to_string(triangulation.n_active_cells()) + " cells)";
   }
   rheology = target;
+  // The nonlocal model: the coupled [omega; g] Newton on the final mesh, from the local limit.
+  if (ok && nonlocal) {
+    report.path = path;
+    ok = nonlocal_solve();
+    path = report.path;
+  }
   report.n_cells = triangulation.n_active_cells();
   report.n_dofs = dof_handler.n_dofs();
   report.path = path;
@@ -494,7 +508,36 @@ const SolveReport& Solver::run() {
   return impl_->report;
 }
 const SolveReport& Solver::report() const { return impl_->report; }
-void Solver::set_initial_guess() { impl_->set_initial_guess(); }
+void Solver::set_initial_guess() {
+  impl_->set_initial_guess();
+  if (impl_->nonlocal) impl_->nonlocal_initial_guess();
+}
+
+double Solver::nonlocal_jacobian_fd_error(unsigned seed, double relative_step) const {
+  Impl& m = *impl_;
+  if (!m.nonlocal) throw std::logic_error("nonlocal_jacobian_fd_error: the law is not nonlocal_fluidity with A > 0");
+  const unsigned N = m.dof_handler.n_dofs();
+  Vector<double> r0, rp, rm, v(2 * N), jv(2 * N);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (unsigned i = 0; i < N; ++i) v[i] = u(rng) * m.data.Omega, v[N + i] = u(rng);  // omega in Omega, u = ln g in 1
+  m.nonlocal_constraints.distribute(v);  // 0 on omega's Dirichlet dofs, hanging nodes consistent
+  const double A = m.nonlocal->A;
+  m.nonlocal_assemble(m.solution, m.log_fluidity, A, r0, &m.nonlocal_jacobian);
+  m.nonlocal_jacobian.vmult(jv, v);
+  m.nonlocal_constraints.set_zero(jv);
+  auto shifted = [&](double h, Vector<double>& R) {
+    Vector<double> w = m.solution, lg = m.log_fluidity;
+    for (unsigned i = 0; i < N; ++i) w[i] += h * v[i], lg[i] += h * v[N + i];
+    m.nonlocal_assemble(w, lg, A, R, nullptr);
+  };
+  shifted(relative_step, rp);
+  shifted(-relative_step, rm);
+  double max_diff = 0.0;
+  for (unsigned i = 0; i < 2 * N; ++i)
+    max_diff = std::max(max_diff, std::abs(jv[i] - (rp[i] - rm[i]) / (2.0 * relative_step)));
+  return max_diff / jv.linfty_norm();
+}
 
 double Solver::jacobian_fd_error(unsigned seed, double relative_step) const {
   Impl& m = *impl_;

@@ -263,14 +263,6 @@ TEST_CASE("continuum: hard cases converge (or stop with a clear message), never 
     hard_case("exponential mu_max(p)", split_bottom(2, 3),
               law::StretchedExponential{{law::YieldSurface::Form::exponential, 0.3, 0, 0.1, 150.0}, 0.5, 0.45, 10});
   }
-  SECTION("the nonlocal model is refused with a clear message") {
-    try {
-      Solver solver(split_bottom(2, 1), law::NonlocalFluidity{0.3819, 0.9377, 0.48, 2.2e-3, 2500});
-      FAIL("no exception");
-    } catch (const NotImplemented& e) {
-      CHECK_THAT(std::string(e.what()), Catch::Contains("nonlocal_fluidity"));
-    }
-  }
 }
 
 TEST_CASE("continuum: manufactured solution with the r^2 weighting and a non-linear law, L2 rates", "[continuum]") {
@@ -604,14 +596,25 @@ TEST_CASE("continuum: shearband predict on the command line", "[continuum][cli]"
                  out2, err2) == 2);
   CHECK_THAT(err2.str(), Catch::Contains("continuum/pressure file"));
   CHECK_FALSE(std::filesystem::exists(dir + "/dem"));
-  // the nonlocal model: exit 3 with the reason
+  // the nonlocal model: solved, the coupled stage in the reported path, g in prediction.h5
   {
     std::ofstream law(dir + "/nonlocal.json");
     law << R"({"model": "nonlocal_fluidity", "parameters": {"mu_s": 0.3819, "b": 0.9377, "A": 0.48, "d": 0.0022, "rho_p": 2000}})";
   }
   std::ostringstream out3, err3;
-  CHECK(cli::run({"predict", dir + "/s.prm", "--law", dir + "/nonlocal.json", "-o", dir + "/nl"}, out3, err3) == 3);
-  CHECK_THAT(err3.str(), Catch::Contains("nonlocal_fluidity"));
-  CHECK_FALSE(std::filesystem::exists(dir + "/nl"));
+  // 3 refinements (h = 3 mm, xi ~ 2.4 mm): on the 2-refinement mesh (h = 6 mm) Newton stalls (measured)
+  const int status3 = cli::run({"predict", dir + "/s.prm", "--law", dir + "/nonlocal.json", "-o", dir + "/nl",
+                                "--set", "continuum/refinements=3"},
+                               out3, err3);
+  INFO(out3.str() << err3.str());
+  std::cout << out3.str();
+  REQUIRE(status3 == 0);
+  CHECK_THAT(out3.str(), Catch::Contains("nonlocal newton"));
+  const FieldsData nl = read_fields(dir + "/nl/prediction.h5");
+  REQUIRE(nl.fields.count("fluidity"));
+  for (std::size_t iz = 0; iz < nl.n_z(); ++iz)
+    for (std::size_t ir = 0; ir < nl.n_r(); ++ir)
+      if (nl.z[iz] < nl.H) CHECK(nl.at("fluidity", iz, ir) > 0);  // g = e^u > 0 by construction, finite
+  CHECK(nl.numbers.at("nonlocal_iterations") > 0);
   std::filesystem::remove_all(dir);
 }
