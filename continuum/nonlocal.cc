@@ -77,7 +77,6 @@ Source fluidity_source(const law::NonlocalFluidity& law, double g, double gamma_
   const double distance = s.mu - law.mu_s;
   const double smooth = std::sqrt(distance * distance + kink_smoothing * kink_smoothing);
   const double sign = distance / smooth;
-  const double ratio = loc.value / g;
   s.F = smooth * (g - loc.value);
   const double dF_dmu = sign * (g - loc.value) - smooth * loc.d_dmu;  // at fixed g
   // d/du at fixed gamma_eps: dg/du = g, dmu/du = -mu.
