@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "common/scene.h"
+
 namespace shearband {
 
 constexpr double pi = 3.14159265358979323846;
@@ -41,5 +43,15 @@ inline double scene_contact_duration(double k, double gamma, double mean_radius,
   const double m = sphere_mass(mean_radius, density);
   return contact_duration(k, gamma, 0.5 * m);
 }
+
+// dem/time step and dem/skin with their defaults (0 = t_c/50; 0 = 0.1 mean diameter):
+// one definition for the engine, the scene checks and the LAMMPS export.
+inline double scene_time_step(const Scene& s) {
+  const auto& p = s.particles;
+  return s.dem.time_step > 0 ? s.dem.time_step
+                             : scene_contact_duration(s.contact.normal_stiffness, s.contact.normal_damping,
+                                                      p.mean_radius, p.density) / 50.0;
+}
+inline double scene_skin(const Scene& s) { return s.dem.skin > 0 ? s.dem.skin : 0.2 * s.particles.mean_radius; }
 
 }  // namespace shearband

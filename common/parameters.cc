@@ -950,7 +950,7 @@ void check(const Scene& s, const std::function<std::string(const std::string&)>&
   // must not reach across the whole sector (it would need two images of one neighbour,
   // or meet its own).
   if (g.type != GeometryType::box && g.sector_angle < 360) {
-    const double skin = s.dem.skin > 0 ? s.dem.skin : 0.2 * pa.mean_radius;
+    const double skin = scene_skin(s);
     const double cutoff = 2 * pa.radius_max + skin;
     const double phi = std::min(g.sector_angle, 90.0) * M_PI / 180;
     const double across = g.inner_radius * std::sin(phi);

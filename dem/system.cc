@@ -95,12 +95,10 @@ System::System(const Scene& scene, const Geometry& geo) : geometry(geo) {
   contact.kt = c.tangential_stiffness > 0 ? c.tangential_stiffness : 2.0 / 7.0 * c.normal_stiffness;
   contact.gamma_t = c.tangential_damping;
   particles.rotations = contact.friction > 0;
-  const double tc = scene_contact_duration(c.normal_stiffness, c.normal_damping,
-                                          scene.particles.mean_radius, scene.particles.density);
-  dt = scene.dem.time_step > 0 ? scene.dem.time_step : tc / 50.0;
+  dt = scene_time_step(scene);
   gravity = scene.dem.gravity;
   radius_max = scene.particles.radius_max;
-  skin = scene.dem.skin > 0 ? scene.dem.skin : 0.2 * scene.particles.mean_radius;
+  skin = scene_skin(scene);
   threads = std::max(1, scene.dem.threads);
   sort_interval = std::max(1, scene.dem.sort_interval);
   overlap_limit = scene.dem.overlap_limit;

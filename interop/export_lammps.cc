@@ -98,6 +98,27 @@ double lammps_wall_damping(const Scene& scene) {
 
 namespace {
 
+// The deck's time step, skin and step counts (the embedded engine's defaults), shared
+// by the box and the ring decks; fills the result's time_step, dump_every and steps.
+struct DeckSchedule {
+  double dt, skin;
+  long long every, start, steps, settle;
+};
+DeckSchedule schedule(const Scene& scene, ExportResult& r) {
+  DeckSchedule d;
+  d.dt = scene_time_step(scene);
+  d.skin = scene_skin(scene);
+  d.every = std::max(1LL, std::llround(scene.averaging.sample_interval / d.dt));
+  d.start = std::llround(scene.averaging.start_time / d.dt);
+  d.steps = std::llround(scene.dem.end_time / d.dt);
+  if (d.steps <= d.start) throw InputError(scene.file, "dem/end time", "must exceed averaging/start time for the dumps");
+  d.settle = std::llround(scene.particles.settle_max_time / d.dt);
+  r.time_step = d.dt;
+  r.dump_every = d.every;
+  r.steps = d.steps;
+  return d;
+}
+
 ExportResult export_box(const Scene& scene, const std::string& dir) {
   const auto& c = scene.contact;
   const auto& pp = scene.particles;
@@ -112,17 +133,9 @@ ExportResult export_box(const Scene& scene, const std::string& dir) {
   double z_max = 0;
   for (const auto& s : spheres) z_max = std::max(z_max, s.z + s.a);
   const double z_top = std::max(2 * scene.geometry.fill_height, z_max + 4 * pp.radius_max);
-  const double tc = scene_contact_duration(c.normal_stiffness, c.normal_damping, pp.mean_radius, pp.density);
-  const double dt = scene.dem.time_step > 0 ? scene.dem.time_step : tc / 50;
-  const double skin = scene.dem.skin > 0 ? scene.dem.skin : 0.2 * pp.mean_radius;  // as dem/system.cc
-  const long long every = std::max(1LL, std::llround(scene.averaging.sample_interval / dt));
-  const long long start = std::llround(scene.averaging.start_time / dt);
-  const long long steps = std::llround(scene.dem.end_time / dt);
-  if (steps <= start) throw InputError(scene.file, "dem/end time", "must exceed averaging/start time for the dumps");
-  const long long settle = std::llround(pp.settle_max_time / dt);
-  r.time_step = dt;
-  r.dump_every = every;
-  r.steps = steps;
+  const DeckSchedule sched = schedule(scene, r);
+  const double dt = sched.dt, skin = sched.skin;
+  const long long every = sched.every, start = sched.start, steps = sched.steps, settle = sched.settle;
 
   write_data_file((fs::path(dir) / "particles.data").string(), scene, spheres, z_top);
   const double gn = lammps_pair_damping(scene), gw = lammps_wall_damping(scene);
@@ -299,17 +312,9 @@ ExportResult export_ring(const Scene& scene, const std::string& dir) {
   double z_max = 0;
   for (const auto& a : atoms) z_max = std::max(z_max, a.z + 0.5 * a.d);
   const double h_wall = std::max(1.25 * g.fill_height, z_max + 2 * pp.radius_max);
-  const double tc = scene_contact_duration(c.normal_stiffness, c.normal_damping, pp.mean_radius, pp.density);
-  const double dt = scene.dem.time_step > 0 ? scene.dem.time_step : tc / 50;
-  const double skin = scene.dem.skin > 0 ? scene.dem.skin : 0.2 * pp.mean_radius;
-  const long long every = std::max(1LL, std::llround(scene.averaging.sample_interval / dt));
-  const long long start = std::llround(scene.averaging.start_time / dt);
-  const long long steps = std::llround(scene.dem.end_time / dt);
-  if (steps <= start) throw InputError(scene.file, "dem/end time", "must exceed averaging/start time for the dumps");
-  const long long settle = std::llround(pp.settle_max_time / dt);
-  r.time_step = dt;
-  r.dump_every = every;
-  r.steps = steps;
+  const DeckSchedule sched = schedule(scene, r);
+  const double dt = sched.dt, skin = sched.skin;
+  const long long every = sched.every, start = sched.start, steps = sched.steps, settle = sched.settle;
 
   const fs::path out(dir);
   write_cylinder((out / "inner_cylinder.stl").string(), g.inner_radius, h_wall);

@@ -17,6 +17,7 @@
 #include "common/errors.h"
 #include "common/fields_file.h"
 #include "continuum/continuum.h"
+#include "continuum_fixtures.h"
 
 using namespace shearband;
 using namespace shearband::continuum;
@@ -49,20 +50,7 @@ double exact_couette(const ProblemData& d, double n, double r) {
   return d.Omega * (1 - std::pow(r / d.R_i, -2 / n)) / (1 - std::pow(d.R_o / d.R_i, -2 / n));
 }
 
-// A small split-bottom cell (the seed's radii, H = 24 mm), lithostatic pressure.
-ProblemData split_bottom(int degree, int refinements) {
-  ProblemData d;
-  d.geometry = GeometryType::split_bottom;
-  d.R_i = 0.0147;
-  d.R_s = 0.085;
-  d.R_o = 0.110;
-  d.H = 0.024;
-  d.Omega = 2 * pi * 0.02;
-  d.pressure = [H = d.H](double, double z) { return 1200 * 9.81 * (H - z); };
-  d.degree = degree;
-  d.refinements = refinements;
-  return d;
-}
+ProblemData split_bottom(int degree, int refinements) { return test::split_bottom_seed(degree, refinements); }
 
 }  // namespace
 

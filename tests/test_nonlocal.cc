@@ -12,6 +12,7 @@
 #include "common/errors.h"
 #include "common/fields_file.h"
 #include "continuum/continuum.h"
+#include "continuum_fixtures.h"
 
 using namespace shearband;
 using namespace shearband::continuum;
@@ -42,20 +43,7 @@ ProblemData couette(int degree, int refinements) {
   return d;
 }
 
-// The seed's split-bottom cell (H = 24 mm), lithostatic pressure with rho_b = 1200 kg/m^3.
-ProblemData split_bottom(int degree, int refinements) {
-  ProblemData d;
-  d.geometry = GeometryType::split_bottom;
-  d.R_i = 0.0147;
-  d.R_s = 0.085;
-  d.R_o = 0.110;
-  d.H = 0.024;
-  d.Omega = 2 * pi * 0.02;
-  d.pressure = [H = d.H](double, double z) { return 1200 * 9.81 * (H - z); };
-  d.degree = degree;
-  d.refinements = refinements;
-  return d;
-}
+ProblemData split_bottom(int degree, int refinements) { return test::split_bottom_seed(degree, refinements); }
 
 std::vector<double> radii(const ProblemData& d, int n) {
   std::vector<double> r;
