@@ -271,17 +271,21 @@ void System::refresh_ghosts(std::size_t begin, std::size_t end) {
   }
 }
 
-// Every thread of the enclosing parallel region calls this (or one thread outside
-// any region): the serial set-up and the final concatenation run in `single`
-// blocks, the pair search is split over the threads by rows. The list is the
-// same for any thread count: rows hold their partners sorted.
+// Every thread of the team calls this: the serial set-up and the final
+// concatenation run on thread 0, the pair search is split over the threads by rows.
+// The list is the same for any thread count: rows hold their partners sorted.
+void System::rebuild_list(int thread, TeamBarrier& team) {
+  if (thread == 0) prepare_list_build();
+  team.wait();
+  search_rows(thread, team.size());
+  team.wait();
+  if (thread == 0) finish_list_build();
+  team.wait();
+}
+
 void System::rebuild_list() {
-#pragma omp single
-  prepare_list_build();
-  search_rows(omp_get_thread_num(), omp_get_num_threads());
-#pragma omp barrier
-#pragma omp single
-  finish_list_build();
+  TeamBarrier solo(1);
+  rebuild_list(0, solo);
 }
 
 void System::prepare_list_build() {
@@ -711,26 +715,65 @@ void System::kick(std::size_t b, std::size_t e) {
     }
 }
 
+namespace {
+
+// kick_drift's translational pass without the speed cap, on plain arrays so that
+// it vectorises (the capped loop's branch and sqrt kept it scalar: 5.5 ns a
+// particle, a quarter of the non-force time of a step). Pending is a template
+// argument: the two half kicks are the same operations, in the same order, as
+// kick() followed by the first half kick.
+template <bool Pending>
+int kick_drift_uncapped(std::size_t b, std::size_t e, double dt, double g, double limit,
+                        const double* __restrict fx, const double* __restrict fy, const double* __restrict fz,
+                        const double* __restrict inv_mass, double* __restrict vx, double* __restrict vy,
+                        double* __restrict vz, double* __restrict x, double* __restrict y, double* __restrict z,
+                        const double* __restrict xb, const double* __restrict yb, const double* __restrict zb) {
+  const double half = 0.5 * dt;
+  int far = 0;
+  for (std::size_t i = b; i < e; ++i) {
+    const double im = inv_mass[i];
+    const double ax = half * fx[i] * im, ay = half * fy[i] * im, az = half * (fz[i] * im - g);
+    double vxi = vx[i], vyi = vy[i], vzi = vz[i];
+    if (Pending) { vxi += ax; vyi += ay; vzi += az; }
+    vxi += ax; vyi += ay; vzi += az;
+    vx[i] = vxi; vy[i] = vyi; vz[i] = vzi;
+    const double xi = x[i] + dt * vxi, yi = y[i] + dt * vyi, zi = z[i] + dt * vzi;
+    x[i] = xi; y[i] = yi; z[i] = zi;
+    const double dx = xi - xb[i], dy = yi - yb[i], dz = zi - zb[i];
+    far |= !(dx * dx + dy * dy + dz * dz <= limit);  // also for NaN
+  }
+  return far;
+}
+
+}  // namespace
+
 // The previous step's second half kick (if `pending`), then this step's first
 // half kick and drift, in one pass; true if a particle moved beyond half the skin.
 bool System::kick_drift(std::size_t b, std::size_t e, bool pending) {
   auto& p = particles;
   const double half = 0.5 * dt, g = gravity, limit = 0.25 * skin * skin;
   bool far = false;
-  for (std::size_t i = b; i < e; ++i) {
-    const double im = p.inv_mass[i];
-    const double ax = half * p.fx[i] * im, ay = half * p.fy[i] * im, az = half * (p.fz[i] * im - g);
-    double vx = p.vx[i], vy = p.vy[i], vz = p.vz[i];
-    if (pending) {  // same operations, in the same order, as kick()
+  if (speed_limit <= 0) {
+    auto* fn = pending ? kick_drift_uncapped<true> : kick_drift_uncapped<false>;
+    far = fn(b, e, dt, g, limit, p.fx.data(), p.fy.data(), p.fz.data(), p.inv_mass.data(), p.vx.data(), p.vy.data(),
+             p.vz.data(), p.x.data(), p.y.data(), p.z.data(), list.x_built.data(), list.y_built.data(),
+             list.z_built.data()) != 0;
+  } else {
+    for (std::size_t i = b; i < e; ++i) {
+      const double im = p.inv_mass[i];
+      const double ax = half * p.fx[i] * im, ay = half * p.fy[i] * im, az = half * (p.fz[i] * im - g);
+      double vx = p.vx[i], vy = p.vy[i], vz = p.vz[i];
+      if (pending) {  // same operations, in the same order, as kick()
+        vx += ax; vy += ay; vz += az;
+        cap_speed(speed_limit, vx, vy, vz);
+      }
       vx += ax; vy += ay; vz += az;
-      cap_speed(speed_limit, vx, vy, vz);
+      p.vx[i] = vx; p.vy[i] = vy; p.vz[i] = vz;
+      const double x = p.x[i] + dt * vx, y = p.y[i] + dt * vy, z = p.z[i] + dt * vz;
+      p.x[i] = x; p.y[i] = y; p.z[i] = z;
+      const double dx = x - list.x_built[i], dy = y - list.y_built[i], dz = z - list.z_built[i];
+      far |= !(dx * dx + dy * dy + dz * dz <= limit);  // also true for NaN
     }
-    vx += ax; vy += ay; vz += az;
-    p.vx[i] = vx; p.vy[i] = vy; p.vz[i] = vz;
-    const double x = p.x[i] + dt * vx, y = p.y[i] + dt * vy, z = p.z[i] + dt * vz;
-    p.x[i] = x; p.y[i] = y; p.z[i] = z;
-    const double dx = x - list.x_built[i], dy = y - list.y_built[i], dz = z - list.z_built[i];
-    far |= !(dx * dx + dy * dy + dz * dz <= limit);  // also true for NaN
   }
   if (p.rotations)
     for (std::size_t i = b; i < e; ++i) {
@@ -753,9 +796,10 @@ Fault System::advance(long long steps) {
   overlap_message_.clear();
   prepare_force_buffers();
   if (timing.threads.size() < std::size_t(threads)) timing.threads.resize(threads);
-  // One parallel region for all steps: the serial parts (list, faults) run in
-  // `single` blocks, whose implicit barriers order the phases. No thread writes
-  // the forces of another's rows (those go to its remote buffer).
+  // One parallel region for all steps: the serial parts (list, faults) run on
+  // thread 0 between barriers of our own (team_barrier.h says why not OpenMP's).
+  // No thread writes the forces of another's rows (those go to its remote buffer).
+  TeamBarrier team(threads);
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
     const int t = omp_get_thread_num();
@@ -763,9 +807,8 @@ Fault System::advance(long long steps) {
     for (long long s = 0; s < steps; ++s) {
       // Each thread integrates the rows whose forces it wrote.
       moved[t] = kick_drift(row_split_[t], row_split_[t + 1], s > 0);
-#pragma omp barrier
-#pragma omp single
-      {
+      team.wait();
+      if (t == 0) {
         ++step;
         ++list.steps_since_sort;
         set_glued_kinematics();
@@ -786,10 +829,11 @@ Fault System::advance(long long steps) {
             }
         }
       }
+      team.wait();
       if (stop) break;
       if (rebuild) {  // every thread takes part
         const double t0 = omp_get_wtime();
-        rebuild_list();
+        rebuild_list(t, team);
         if (t == 0) {
           timing.list_seconds += omp_get_wtime() - t0;
           ++timing.list_builds;
@@ -802,14 +846,14 @@ Fault System::advance(long long steps) {
         if (threads > 1) remote_[t].touched.clear();
         if (t == 0) zero_forces(p.n_mobile, threads > 1 ? p.n_real : p.n_total);  // glued (and 1 thread: ghost slots)
       }
-#pragma omp barrier
+      team.wait();
       const double t0 = omp_get_wtime();
       if (threads == 1)
         p.rotations ? pair_forces<true, false>(t) : pair_forces<false, false>(t);
       else
         p.rotations ? pair_forces<true, true>(t) : pair_forces<false, true>(t);
       timing.threads[t].pair_seconds += omp_get_wtime() - t0;
-#pragma omp barrier
+      team.wait();
       // Every thread reads the same overlap_message_ here: it is written only in
       // pair_forces (before the barrier) and cleared only after the region.
       if (!overlap_message_.empty()) {

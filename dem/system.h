@@ -10,6 +10,7 @@
 #include "common/scene.h"
 #include "dem/geometry.h"
 #include "dem/particles.h"
+#include "dem/team_barrier.h"
 
 namespace shearband::dem {
 
@@ -94,7 +95,8 @@ class System {
   void attach_restored_list();
 
  private:
-  void rebuild_list();
+  void rebuild_list();  // by one thread outside a parallel region
+  void rebuild_list(int thread, TeamBarrier& team);  // by every thread of the team
   void prepare_list_build();
   void search_rows(int thread, int team);
   void finish_list_build();
