@@ -804,7 +804,13 @@ Fault System::advance(long long steps) {
   {
     const int t = omp_get_thread_num();
     bool overlapped = false;
-    for (long long s = 0; s < steps; ++s) {
+    // The rows and the barrier are for `threads` threads; a runtime that gives
+    // fewer (OMP_THREAD_LIMIT, nesting) must not start the loop (all threads see the same).
+    const bool full_team = omp_get_num_threads() == std::max(1, threads);
+    if (!full_team && t == 0) fault.message = "the OpenMP runtime gave " + std::to_string(omp_get_num_threads()) +
+                                              " threads for dem/threads = " + std::to_string(threads) +
+                                              " (OMP_THREAD_LIMIT?)";
+    for (long long s = 0; s < steps && full_team; ++s) {
       // Each thread integrates the rows whose forces it wrote.
       moved[t] = kick_drift(row_split_[t], row_split_[t + 1], s > 0);
       team.wait();
@@ -863,7 +869,7 @@ Fault System::advance(long long steps) {
       if (threads > 1) add_remote_forces(t);  // into this thread's rows; the next kick needs only those
       else fold_ghost_forces();
     }
-    if (!stop && !overlapped) kick(row_split_[t], row_split_[t + 1]);  // the last step's second half kick
+    if (full_team && !stop && !overlapped) kick(row_split_[t], row_split_[t + 1]);  // the last step's second half kick
   }
   if (!overlap_message_.empty()) {
     fault.message = overlap_message_ + " at t = " + std::to_string(time()) + " s";

@@ -1,0 +1,49 @@
+// The DEM's team barrier (dem/team_barrier.h): every write before wait() is seen
+// after it, on the spinning path and on the sleeping (futex) path.
+#include <omp.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <vector>
+
+#include "dem/team_barrier.h"
+
+using shearband::dem::TeamBarrier;
+
+namespace {
+
+// Rounds of: each thread writes its slot, barrier, each thread checks every slot,
+// barrier. Returns the number of stale reads (0 when the barrier orders them).
+long stale_reads(int team, std::chrono::nanoseconds spin, int rounds) {
+  TeamBarrier barrier(team, spin);
+  std::vector<long> slot(team * 16, -1);  // 16 apart: no two threads on one line
+  long stale = 0;
+#pragma omp parallel num_threads(team) reduction(+ : stale)
+  {
+    const int t = omp_get_thread_num();
+    for (int r = 0; r < rounds; ++r) {
+      slot[t * 16] = r;
+      barrier.wait();
+      for (int u = 0; u < team; ++u) stale += slot[u * 16] != r;
+      barrier.wait();
+    }
+  }
+  return stale;
+}
+
+}  // namespace
+
+TEST_CASE("DEM team barrier: writes before wait are seen after it, spinning and sleeping", "[dem][threads]") {
+  REQUIRE(omp_get_max_threads() >= 1);
+  // Spinning: the usual path on a quiet machine.
+  CHECK(stale_reads(2, std::chrono::microseconds(50), 20000) == 0);
+  // No spin at all: every waiter goes to FUTEX_WAIT (or finds the generation
+  // already changed); a lost wake-up would hang here, a missing fence would count.
+  CHECK(stale_reads(2, std::chrono::nanoseconds(0), 5000) == 0);
+  // More threads than the machine's two cores: waiters must sleep for progress.
+  CHECK(stale_reads(4, std::chrono::microseconds(5), 2000) == 0);
+  // A team of one never waits.
+  TeamBarrier solo(1);
+  solo.wait();
+  CHECK(solo.size() == 1);
+}
