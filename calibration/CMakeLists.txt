@@ -11,7 +11,7 @@ target_compile_options(shearband_laws PRIVATE ${SHEARBAND_WARNINGS})
 # The calibration (issue #4): fields.h5 -> law.json. No deal.II: Eigen, nlohmann_json,
 # SUNDIALS CVODES (the evolution law with forward sensitivities; cvodes, not cvode,
 # because deal.II pulls idas with the same N_Vector symbols, DESIGN.md §8).
-add_library(shearband_calibration STATIC least_squares.cc selection.cc fit_models.cc evolution.cc calibrate.cc
+add_library(shearband_calibration STATIC least_squares.cc selection.cc fit_models.cc evolution.cc fluidity.cc calibrate.cc
                                          synthetic.cc)
 target_include_directories(shearband_calibration PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(shearband_calibration SYSTEM PRIVATE ${SHEARBAND_CVODES_INCLUDE})

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "calibration/fit_models.h"
+#include "calibration/fluidity.h"
 #include "calibration/laws.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
@@ -193,37 +194,123 @@ Candidate fit_with_forms(const std::string& model, const FitData& data, const st
   return best;
 }
 
-// rate_independent: mu = mu_max(p) is the stress ratio of flowing material (the yield
-// value), not the mean over bins that creep below it; it is fitted to the flowing bins,
-// those whose strain rate is at least FRACTION of the band's (the 95th percentile of
-// the selected bins' strain rates).
-Candidate fit_rate_independent(const FitData& data, const std::vector<double>& y, const std::vector<double>& w,
-                               int folds, double fraction, double rest) {
+// The flowing bins: those whose strain rate is at least FRACTION of the band's (the 95th
+// percentile of the selected bins' strain rates) and above rest.
+struct FlowingBins {
+  std::vector<std::size_t> index;
+  double threshold = 0, band = 0, fraction = 0;
+  json to_json(const std::string& note) const {
+    return {{"count", index.size()}, {"strain_rate_min", threshold}, {"band_strain_rate", band},
+            {"fraction", fraction}, {"note", note}};
+  }
+  std::string shortfall(std::size_t total, std::size_t needed) const {
+    std::ostringstream m;
+    m << "only " << index.size() << " of " << total << " bins flow (strain rate > " << threshold << " 1/s = "
+      << fraction << " x the band's " << band << " 1/s, and above rest): at least " << needed << " are needed";
+    return m.str();
+  }
+};
+
+FlowingBins flowing_bins(const FitData& data, double fraction, double rest) {
+  FlowingBins f;
   std::vector<double> rates = data.gamma_dot;
   std::sort(rates.begin(), rates.end());
-  const double band = rates.empty() ? 0 : rates[std::min(rates.size() - 1, std::size_t(0.95 * rates.size()))];
-  const double threshold = std::max(fraction * band, rest);
-  std::vector<std::size_t> flowing;
+  f.band = rates.empty() ? 0 : rates[std::min(rates.size() - 1, std::size_t(0.95 * rates.size()))];
+  f.fraction = fraction;
+  f.threshold = std::max(fraction * f.band, rest);
   for (std::size_t i = 0; i < data.gamma_dot.size(); ++i)
-    if (data.gamma_dot[i] > threshold) flowing.push_back(i);
+    if (data.gamma_dot[i] > f.threshold) f.index.push_back(i);
+  return f;
+}
+
+// rate_independent: mu = mu_max(p) is the stress ratio of flowing material (the yield
+// value), not the mean over bins that creep below it; it is fitted to the flowing bins.
+Candidate fit_rate_independent(const FitData& data, const std::vector<double>& y, const std::vector<double>& w,
+                               int folds, double fraction, double rest) {
+  const FlowingBins flowing = flowing_bins(data, fraction, rest);
   const std::size_t needed = 6;  // the 3 parameters of the exponential form, with 3 degrees of freedom to spare
-  if (flowing.size() < needed) {
+  if (flowing.index.size() < needed) {
     Candidate c;
     c.model = "rate_independent";
-    std::ostringstream m;
-    m << "mu_max: only " << flowing.size() << " of " << data.gamma_dot.size() << " bins flow (strain rate > "
-      << threshold << " 1/s = " << fraction << " x the band's " << band << " 1/s, and above rest): at least "
-      << needed << " are needed for the yield value";
-    c.status = m.str();
+    c.status = "mu_max: " + flowing.shortfall(data.size(), needed) + " for the yield value";
     return c;
   }
-  Candidate c = fit_with_forms("rate_independent", data, y, w, folds, flowing);
-  c.extra["flowing_bins"] = {{"count", flowing.size()},
-                             {"strain_rate_min", threshold},
-                             {"band_strain_rate", band},
-                             {"fraction", fraction},
-                             {"note", "mu_max(p) is fitted to these bins only (the yield value); cv_rmse is "
-                                      "over all selected bins"}};
+  Candidate c = fit_with_forms("rate_independent", data, y, w, folds, flowing.index);
+  c.extra["flowing_bins"] = flowing.to_json("mu_max(p) is fitted to these bins only (the yield value); cv_rmse is "
+                                            "over all selected bins");
+  return c;
+}
+
+// nonlocal_fluidity (Henann & Kamrin 2013): mu_s, b and A together from the fluidity
+// equation at the stencil bins (calibration/fluidity.h), started from the exact linear
+// solution on a grid of mu_s. The local limit mu = mu_s + b I on the flowing bins is fitted
+// too and reported ("local_limit"), but it is not the law: in a quasi-static cell the flow
+// is dominated by the nonlocal term and the local limit misreads mu_s and b
+// (calibration/README.md).
+Candidate fit_nonlocal(const FieldsData& fields, const Selection& sel, const FitData& data,
+                       const std::vector<double>& mu, const std::vector<double>& w, int folds, double fraction,
+                       double rest, std::size_t min_stencil) {
+  Candidate c;
+  c.model = "nonlocal_fluidity";
+  const FlowingBins flowing = flowing_bins(data, fraction, rest);
+  json local = {{"law", "mu = mu_s + b I (A -> 0), fitted to the flowing bins"},
+                {"flowing_bins", flowing.to_json("the local limit is fitted to these bins")}};
+  try {
+    if (flowing.index.size() < 3) throw NotIdentifiable("b", flowing.shortfall(data.size(), 3));
+    const ModelSpec spec = local_limit_model(data);
+    const FitResult r = fit_least_squares(spec.problem(mu, w), {}, flowing.index);
+    local["parameters"] = parameters_json(r);
+    local["uncertainty"] = uncertainty_json(r);
+    local["fit"] = {{"rmse", number(r.rmse)}, {"aic", number(r.aic)}, {"n_points", r.n}};
+    local["status"] = "ok";
+  } catch (const std::exception& e) {
+    local["status"] = std::string("not fitted: ") + e.what();
+  }
+  c.extra["local_limit"] = local;
+
+  const FluidityStencil stencil = fluidity_stencil(fields, sel, rest);
+  try {
+    const FluidityData& d = stencil.data;
+    if (d.size() < min_stencil) {
+      std::ostringstream m;
+      m << "only " << d.size() << " of the " << stencil.candidates << " flowing selected bins have their four "
+        << "neighbours selected and flowing (the finite-difference Laplacian of g needs them): at least "
+        << min_stencil << " are needed";
+      throw NotIdentifiable("A", m.str());
+    }
+    // x = d^2 lap g / g, the coefficient of A^2: no curvature, or no spread of it, leaves A free.
+    double sx = 0, sxx = 0;
+    for (std::size_t i = 0; i < d.size(); ++i) {
+      const double x = d.d * d.d * d.laplacian[i] / d.g[i];
+      sx += x, sxx += x * x;
+    }
+    const double rms = std::sqrt(sxx / d.size()), spread = std::sqrt(std::max(0.0, sxx / d.size() - sx * sx / (d.size() * d.size())));
+    if (!(rms > 1e-12) || !(spread > 1e-6 * rms)) {
+      std::ostringstream m;
+      m << "d^2 lap g / g at the " << d.size() << " stencil bins has rms " << rms << " and spread " << spread
+        << ": g = gamma_dot / mu shows no curvature to set the cooperativity length xi = A d / sqrt|mu - mu_s|";
+      throw NotIdentifiable("A", m.str());
+    }
+    const ModelSpec spec = fluidity_model(d);
+    c.fit = fit_spec(spec, std::vector<double>(d.size(), 0.0), std::vector<double>(d.size(), 1.0), folds, true);
+    c.law = spec.to_law(c.fit.theta);
+    const std::string bad = law_check(c.law);
+    if (!bad.empty()) throw NotIdentifiable("A", "the fitted law is not valid: " + bad);
+  } catch (const NotIdentifiable& e) {
+    c.status = e.what();
+  } catch (const FitFailed& e) {
+    c.status = std::string("A: ") + e.what();
+  }
+  c.extra["fluidity_equation"] = {
+      {"residual", "|mu - mu_s| (1 - g_loc / g) - A^2 d^2 lap g / g at each stencil bin (the equation xi^2 lap g "
+                   "= g - g_loc times |mu - mu_s| / g), equal weights; rmse, aic and cv_rmse are of this residual"},
+      {"stencil_bins", stencil.data.size()},
+      {"flowing_selected_bins", stencil.candidates},
+      {"laplacian", "finite differences on the bin grid, axisymmetric (1/r) d/dr (r dg/dr) + d2g/dz2; only bins "
+                    "whose four neighbours are selected"},
+      {"cv_comparable", false},
+      {"note", "the residual is in the fluidity equation, not in mu: cv_rmse does not compare with the mu "
+               "families', so nonlocal_fluidity is not chosen by the held-out error (only by --model)"}};
   return c;
 }
 
@@ -262,11 +349,11 @@ json candidate_json(const Candidate& c, const std::string& weights) {
   json j = {{"model", c.model}, {"status", c.status}};
   if (!c.form.empty() || !c.yield_forms.empty()) j["mu_max_form"] = c.form;
   if (!c.yield_forms.empty()) j["yield_forms"] = c.yield_forms;
+  for (const auto& [k, v] : c.extra.items()) j[k] = v;  // also when not fitted (the local limit, the stencil)
   if (!c.ok()) return j;
   j["parameters"] = law::parameters_to_json(c.law);
   j["uncertainty"] = uncertainty_json(c.fit);
   j["fit"] = fit_json(c.fit, weights);
-  for (const auto& [k, v] : c.extra.items()) j[k] = v;
   return j;
 }
 
@@ -439,16 +526,13 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
       std::find(families.begin(), families.end(), o.model) == families.end())
     throw InputError(file, "--model", "'" + o.model + "' is not a model; allowed: stretched_exponential, mu_of_I, "
                                        "nonlocal_fluidity, power_law, rate_independent");
-  if (o.model == "nonlocal_fluidity")
-    throw NotImplemented("shearband calibrate: --model nonlocal_fluidity is not calibrated yet: mu_s and b follow "
-                         "from the local limit, but A (the nonlocal amplitude) needs a fit to the band widths, "
-                         "which is not implemented (issue #4)");
 
   // 1. Selection and identifiability.
   const Selection sel = select_bins(fields, o.selection, file);
   log << "shearband calibrate: " << sel.report() << "\n";
   const std::size_t n = sel.bins.size();
-  const std::string first_parameter = o.model == "mu_of_I" ? "mu_s" : o.model == "power_law" ? "mu_ref" : "mu_max";
+  const std::string first_parameter =
+      o.model == "mu_of_I" || o.model == "nonlocal_fluidity" ? "mu_s" : o.model == "power_law" ? "mu_ref" : "mu_max";
   if (n < o.min_bins)
     throw InputError(file, "parameters/" + first_parameter,
                      "too few bins: " + sel.report() + "; at least " + std::to_string(o.min_bins) +
@@ -516,10 +600,25 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
     else
       log << "shearband calibrate: " << c.model << ": not fitted: " << c.status << "\n";
   }
+  {
+    Candidate c;
+    c.model = "nonlocal_fluidity";
+    if (!rate_data) c.status = "not fitted: the bins have no range of strain rates";
+    else if (!(fields.rho_p > 0)) c.status = "rho_p: the fields file has no particle density (rho_p > 0), so g_loc is unknown";
+    else c = fit_nonlocal(fields, sel, data, mu, w, o.folds, o.flowing_fraction, rest, o.min_stencil_bins);
+    if (c.ok())
+      log << "shearband calibrate: nonlocal_fluidity: mu_s " << c.fit.theta[0] << ", b " << c.fit.theta[1] << ", A "
+          << c.fit.theta[2] << " from " << c.fit.n << " stencil bins (fluidity-equation rmse " << c.fit.rmse
+          << ", cv_rmse " << c.fit.cv_rmse << ", not comparable with the mu families')\n";
+    else
+      log << "shearband calibrate: nonlocal_fluidity: not fitted: " << c.status << "\n";
+    candidates.push_back(c);
+  }
   const Candidate* chosen = nullptr;
   std::string best_by_cv, best_by_aic;
   double best_cv = INFINITY, best_aic = INFINITY;
   for (const auto& c : candidates) {
+    if (c.model == "nonlocal_fluidity") continue;  // its residual is not in mu (fit.cv_comparable)
     if (c.ok() && c.fit.cv_rmse < best_cv) best_cv = c.fit.cv_rmse, best_by_cv = c.model;
     if (c.ok() && c.fit.aic < best_aic) best_aic = c.fit.aic, best_by_aic = c.model;
   }
@@ -691,8 +790,6 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
   }
   json cands = json::array();
   for (const auto& c : candidates) cands.push_back(candidate_json(c, weights));
-  cands.push_back({{"model", "nonlocal_fluidity"},
-                   {"status", "not fitted: A needs a fit to the band widths (not implemented, issue #4)"}});
   json selection = {{"used", n},
                     {"total", sel.total},
                     {"rejected", sel.rejected},

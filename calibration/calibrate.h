@@ -38,6 +38,7 @@ struct CalibrationOptions {
   double tau_lower = 0.05;            // quantile of the lower envelope of a(gamma_dot)
   int bootstrap = 100;                // replicates for the quantile-fit intervals
   std::size_t min_bins = 10;          // fewer selected bins: InputError
+  std::size_t min_stencil_bins = 10;  // nonlocal_fluidity: fewer bins with a Laplacian of g name A
   double rest_strain_rate = NAN;      // 1/s; NaN: 1e-6 |Omega| (bins at or below are at rest)
   double flowing_fraction = 0.1;      // rate_independent is fitted to the bins with a strain rate
                                       // above this fraction of the band's (95th percentile)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 namespace shearband::calibration {
 namespace {
@@ -359,6 +360,99 @@ ModelSpec power_law_model(const FitData& data) {
   };
   m.to_law = [gref](const VectorXd& t) -> law::Law { return law::PowerLaw{t[0], gref, t[1]}; };
   m.form = "";
+  return m;
+}
+
+ModelSpec local_limit_model(const FitData& data) {
+  ModelSpec m;
+  m.model = "nonlocal_fluidity";
+  m.form = "local_limit";
+  m.names = {"mu_s", "b"};
+  m.positive = {true, true};
+  const FitData* d = &data;
+  m.f = [d](const VectorXd& t, const std::vector<std::size_t>& idx, VectorXd& f, MatrixXd& J) {
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      const double I = d->I[idx[k]];
+      f[k] = t[0] + t[1] * I;
+      J(k, 0) = 1;
+      J(k, 1) = I;
+    }
+  };
+  m.start = [d](const std::vector<double>& y, const std::vector<double>& w) {
+    // Linear in (mu_s, b): the exact solution, kept positive for the log parametrisation.
+    MatrixXd B(d->size(), 2);
+    for (std::size_t i = 0; i < d->size(); ++i) B(i, 0) = 1, B(i, 1) = d->I[i];
+    const VectorXd c = linear_fit(B, y, w).first;
+    const double scale = std::abs(quantile_of(y, 0.5)) + 1e-3;
+    return VectorXd(Eigen::Vector2d(c[0] > 0 ? c[0] : scale, c[1] > 0 ? c[1] : 1e-3));
+  };
+  const double dd = data.d, rho = data.rho_p;
+  m.to_law = [dd, rho](const VectorXd& t) -> law::Law { return law::NonlocalFluidity{t[0], t[1], 0.0, dd, rho}; };
+  return m;
+}
+
+// The fluidity equation xi^2 lap g = g - g_loc times |mu - mu_s| / g (the form the solver
+// uses, regular at mu = mu_s where xi diverges; per unit g because g spans decades between
+// the band and the creeping zone):
+//   f = |mu - mu_s| (1 - g_loc(mu, p) / g) - A^2 d^2 lap g / g,  to be 0 at every bin.
+// For mu > mu_s, |mu - mu_s| g_loc = sqrt(p / rho_p) (mu - mu_s)^2 / (b d mu).
+ModelSpec fluidity_model(const FluidityData& data) {
+  ModelSpec m;
+  m.model = "nonlocal_fluidity";
+  m.names = {"mu_s", "b", "A"};
+  m.positive = {true, true, true};
+  const FluidityData* d = &data;
+  m.f = [d](const VectorXd& t, const std::vector<std::size_t>& idx, VectorXd& f, MatrixXd& J) {
+    const law::NonlocalFluidity law{t[0], t[1], t[2], d->d, d->rho_p};
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      const std::size_t i = idx[k];
+      const double mu = d->mu[i], g = d->g[i], distance = std::abs(mu - t[0]);
+      const double g_loc = law.g_loc(mu, d->p[i]).value, curvature = d->d * d->d * d->laplacian[i] / g;
+      f[k] = distance * (1 - g_loc / g) - t[2] * t[2] * curvature;
+      // d g_loc / d mu_s = -sqrt(p / rho_p) / (b d mu), d g_loc / d b = -g_loc / b (mu > mu_s)
+      const double c = std::sqrt(d->p[i] / d->rho_p) / (t[1] * d->d * mu);
+      J(k, 0) = mu > t[0] ? -(1 - g_loc / g) + distance * c / g : 1.0;
+      J(k, 1) = mu > t[0] ? distance * g_loc / (g * t[1]) : 0.0;
+      J(k, 2) = -2 * t[2] * curvature;
+    }
+  };
+  m.start = [d](const std::vector<double>&, const std::vector<double>& w) {
+    // For a given mu_s the equation is linear in (1/b, A^2):
+    //   |mu - mu_s| = (1/b) |mu - mu_s| sqrt(p / rho_p) (1 - mu_s / mu)+ / (d g) + A^2 d^2 lap g / g.
+    // Solved exactly on a grid of mu_s (quantiles of the measured mu); the best point with
+    // both coefficients positive starts LM.
+    VectorXd best;
+    double best_cost = std::numeric_limits<double>::infinity(), a2_at_best_any = NAN, any_cost = best_cost;
+    double inv_b_at_best_any = NAN;
+    for (int q = 1; q < 20; ++q) {
+      const double mu_s = quantile_of(d->mu, 0.05 * q);
+      if (!(mu_s > 0)) continue;
+      MatrixXd B(d->size(), 2);
+      std::vector<double> y(d->size());
+      for (std::size_t i = 0; i < d->size(); ++i) {
+        const double mu = d->mu[i], distance = std::abs(mu - mu_s);
+        y[i] = distance;
+        B(i, 0) = mu > mu_s ? distance * std::sqrt(d->p[i] / d->rho_p) * (1 - mu_s / mu) / (d->d * d->g[i]) : 0.0;
+        B(i, 1) = d->d * d->d * d->laplacian[i] / d->g[i];
+      }
+      const auto [c, cost] = linear_fit(B, y, w);
+      if (cost < any_cost) any_cost = cost, inv_b_at_best_any = c[0], a2_at_best_any = c[1];
+      if (!(c[0] > 0 && c[1] > 0 && cost < best_cost)) continue;
+      best_cost = cost;
+      best = Eigen::Vector3d(mu_s, 1 / c[0], std::sqrt(c[1]));
+    }
+    if (!std::isfinite(best_cost)) {
+      std::ostringstream m;
+      m << "at no mu_s between the 5th and 95th percentile of mu are both 1/b and A^2 of the fluidity equation "
+           "positive (at the best mu_s: 1/b = "
+        << inv_b_at_best_any << ", A^2 = " << a2_at_best_any
+        << "): the curvature of g = gamma_dot / mu does not follow xi^2 lap g = g - g_loc";
+      throw NotIdentifiable(a2_at_best_any > 0 ? "b" : "A", m.str());
+    }
+    return best;
+  };
+  const double dd = data.d, rho = data.rho_p;
+  m.to_law = [dd, rho](const VectorXd& t) -> law::Law { return law::NonlocalFluidity{t[0], t[1], t[2], dd, rho}; };
   return m;
 }
 

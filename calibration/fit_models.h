@@ -11,9 +11,13 @@
 //   power_law                 mu_ref (gamma_dot / gamma_dot_ref)^n, gamma_dot_ref fixed at the
 //                             geometric mean rate of the bins (it is not separately identifiable)
 //   rate_independent          mu_max(p)
+//   local_limit               mu_s + b I (the nonlocal fluidity model's local limit, A -> 0)
+//   fluidity                  the nonlocal fluidity equation per unit g at the stencil bins
+//                             (FluidityData): |mu - mu_s| (1 - g_loc / g) - A^2 d^2 lap g / g = 0
 //
 // Start values: the parameters that enter linearly are solved for exactly on a small grid
-// of the non-linear ones (gamma_dot_0, alpha; I_0; p_0), and the best grid point starts LM.
+// of the non-linear ones (gamma_dot_0, alpha; I_0; p_0; mu_s of the fluidity equation, which
+// is linear in 1/b and A^2), and the best grid point starts LM.
 #pragma once
 
 #include <functional>
@@ -54,5 +58,17 @@ ModelSpec lower_bound_model(const FitData& data);
 ModelSpec stretched_exponential_model(const FitData& data, YieldForm form);
 ModelSpec mu_of_I_model(const FitData& data);
 ModelSpec power_law_model(const FitData& data);
+ModelSpec local_limit_model(const FitData& data);
+
+// The bins where the nonlocal fluidity equation is evaluated (calibration/fluidity.h): the
+// measured mu, the fluidity g = gamma_dot / mu, its Laplacian, p; d and rho_p.
+struct FluidityData {
+  std::vector<double> mu, g, laplacian, p;
+  double d = 0, rho_p = 0;
+  std::size_t size() const { return mu.size(); }
+};
+// Parameters mu_s, b, A (law.json's names); the data y are zeros (the equation's residual
+// is the model value), the residual is per unit g, so it is dimensionless like mu.
+ModelSpec fluidity_model(const FluidityData& data);
 
 }  // namespace shearband::calibration

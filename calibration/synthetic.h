@@ -34,6 +34,31 @@ struct SyntheticOptions {
 
 FieldsData synthetic_fields(const law::Law& law, const SyntheticOptions& options);
 
+// A manufactured solution of the nonlocal fluidity model (Henann & Kamrin 2013) on the same
+// grid and pressure: a band-like fluidity whose centre moves inward with height,
+//   g(r, z) = g_0 [floor + exp(-u^2)],  u = (r - R_c(z)) / width,  R_c(z) = R_s - slope z,
+// with its Laplacian in closed form, (1/r) d/dr (r dg/dr) + d2g/dz2 =
+//   g_0 exp(-u^2) [(4u^2 - 2)(1 + slope^2) / width^2 - 2u / (width r)],
+// and in every bin the mu that solves xi(mu)^2 lap g = g - g_loc(mu, p) for the law's
+// mu_s, b, A (nonlocal_mu), gamma_dot = g mu. Then mu gets N(0, mu_noise^2) (mu_stderr =
+// mu_noise) and anisotropy = mu; gamma_dot is exact.
+struct NonlocalBand {
+  double g_0 = 2.0;        // 1/s
+  double floor = 0.05;     // the creeping background, relative to g_0
+  double width = 0.012;    // m
+  double slope = 0.8;      // -dR_c/dz
+};
+FieldsData synthetic_nonlocal_fields(const law::NonlocalFluidity& law, const SyntheticOptions& options,
+                                     const NonlocalBand& band = {});
+
+// The mu of one bin: the root of (mu - mu_s)(g - g_loc(mu, p)) = A^2 d^2 lap g, i.e. of the
+// fluidity equation times |mu - mu_s|. lap g < 0: the one root above g_loc^-1(g) (mu > mu_s).
+// lap g >= 0: the root between the maximum of the left side and g_loc^-1(g), the branch
+// continuous with lap g < 0, when the maximum reaches A^2 d^2 lap g; else the creeping root
+// mu = mu_s - A^2 d^2 lap g / g < mu_s. Throws std::invalid_argument when g >= sqrt(p/rho_p)/(b d)
+// (no mu has g_loc = g) or the creeping root is not positive.
+double nonlocal_mu(const law::NonlocalFluidity& law, double g, double laplacian, double p);
+
 // Adds /transient/{time, strain_rate, anisotropy, anisotropy_stderr} to an existing
 // fields file (the layout calibration/README.md documents).
 void append_transient(const std::string& path, const TransientData& windows);
