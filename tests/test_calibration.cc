@@ -747,6 +747,17 @@ TEST_CASE("calibration: nonlocal fluidity from a manufactured solution", "[calib
       CHECK(covered[j] >= 6);  // 95 %: P(X <= 5 | n = 8) = 0.6 %
     }
   }
+  SECTION("the errors-in-variables limit: noisy mu makes lap g noise, b runs up and A down") {
+    // g = gamma_dot / mu carries the noise of mu, and the 5-point Laplacian multiplies it by
+    // ~4.5 / h^2: at 2.6 % relative noise in mu (0.01) it swamps the band's curvature. The
+    // fit then reads the noise as "no local rheology" (b large) and "less cooperativity"
+    // (A small): the signature of the quick scene's DEM fields (15 % relative noise).
+    FluidityStencil st;
+    const FitResult r = fit_fluidity(synthetic_nonlocal_fields(truth, nonlocal_grid(0.01, 1)), st);
+    WARN("mu noise 0.01: mu_s " << r.theta[0] << ", b " << r.theta[1] << ", A " << r.theta[2]);
+    CHECK(r.lower[1] > 10 * truth.b);
+    CHECK(r.upper[2] < truth.A);
+  }
   TempDir dir;
   SECTION("fields.h5 -> law.json: --model nonlocal_fluidity; a candidate, not chosen by the held-out error") {
     const std::string path = dir / "nonlocal.h5";
