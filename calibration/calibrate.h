@@ -9,7 +9,9 @@
 //      the yield-surface form of stretched_exponential and rate_independent chosen by AIC
 //      (rate_independent on the flowing bins only: its mu_max(p) is the yield value);
 //      k-fold cross-validated RMSE for each; the best model by the held-out error
-//      (or the one asked for);
+//      (or the one asked for); nonlocal_fluidity (mu_s, b, A) from the fluidity equation
+//      at the bins with a finite-difference Laplacian of g = gamma_dot / mu, a candidate
+//      whose residual is not in mu, so chosen only by --model;
 //   3. the seed's claims (§4) as numbers: the upper envelope a_max(p) of the anisotropy
 //      (quantile regression, forms by AIC), the fraction of bins with a above mu_macro
 //      (the upper envelope of mu), the lower envelope of a against gamma_dot (quantile
