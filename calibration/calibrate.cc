@@ -62,6 +62,7 @@ struct Candidate {
   law::Law law;
   json yield_forms = json::array();  // the forms tried, with their AIC
   json extra = json::object();       // fixed parameters and notes
+  std::string weights;                // "" = the mu weights of the file
   bool ok() const { return status == "ok"; }
 };
 
@@ -252,6 +253,7 @@ Candidate fit_nonlocal(const FieldsData& fields, const Selection& sel, const Fit
                        double rest, std::size_t min_stencil) {
   Candidate c;
   c.model = "nonlocal_fluidity";
+  c.weights = "equal (the fluidity equation per unit g; scale from the residuals)";
   const FlowingBins flowing = flowing_bins(data, fraction, rest);
   json local = {{"law", "mu = mu_s + b I (A -> 0), fitted to the flowing bins"},
                 {"flowing_bins", flowing.to_json("the local limit is fitted to these bins")}};
@@ -353,7 +355,7 @@ json candidate_json(const Candidate& c, const std::string& weights) {
   if (!c.ok()) return j;
   j["parameters"] = law::parameters_to_json(c.law);
   j["uncertainty"] = uncertainty_json(c.fit);
-  j["fit"] = fit_json(c.fit, weights);
+  j["fit"] = fit_json(c.fit, c.weights.empty() ? weights : c.weights);
   return j;
 }
 
@@ -799,7 +801,7 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
                     {"pressure_floor_Pa", sel.pressure_floor},
                     {"rest_strain_rate", rest},
                     {"weights", weights}};
-  json fit = fit_json(chosen->fit, weights);
+  json fit = fit_json(chosen->fit, chosen->weights.empty() ? weights : chosen->weights);
   fit["selected_by"] = !o.model.empty() ? "--model"
                       : by_aic ? "lowest aic (no candidate could be cross-validated)"
                                : "lowest cv_rmse (" + std::to_string(o.folds) + "-fold)";

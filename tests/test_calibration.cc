@@ -781,6 +781,7 @@ TEST_CASE("calibration: nonlocal fluidity from a manufactured solution", "[calib
     CHECK(fit["fluidity_equation"]["cv_comparable"] == false);
     CHECK(std::isfinite(fit["cv_rmse"].get<double>()));
     CHECK(fit["selected_by"] == "--model");
+    CHECK(contains(fit["weights"].get<std::string>(), "equal"));
     // The local limit is reported; in this quasi-static band (I < 1e-2) it misreads mu_s and b.
     const auto& local = fit["local_limit"];
     REQUIRE(local["status"] == "ok");
