@@ -9,7 +9,9 @@
 //      the yield-surface form of stretched_exponential and rate_independent chosen by AIC
 //      (rate_independent on the flowing bins only: its mu_max(p) is the yield value);
 //      k-fold cross-validated RMSE for each; the best model by the held-out error
-//      (or the one asked for);
+//      (or the one asked for); nonlocal_fluidity (mu_s, b, A) from the fluidity equation
+//      at the bins with a finite-difference Laplacian of g = gamma_dot / mu, a candidate
+//      whose residual is not in mu, so chosen only by --model;
 //   3. the seed's claims (§4) as numbers: the upper envelope a_max(p) of the anisotropy
 //      (quantile regression, forms by AIC), the fraction of bins with a above mu_macro
 //      (the upper envelope of mu), the lower envelope of a against gamma_dot (quantile
@@ -38,6 +40,7 @@ struct CalibrationOptions {
   double tau_lower = 0.05;            // quantile of the lower envelope of a(gamma_dot)
   int bootstrap = 100;                // replicates for the quantile-fit intervals
   std::size_t min_bins = 10;          // fewer selected bins: InputError
+  std::size_t min_stencil_bins = 10;  // nonlocal_fluidity: fewer bins with a Laplacian of g name A
   double rest_strain_rate = NAN;      // 1/s; NaN: 1e-6 |Omega| (bins at or below are at rest)
   double flowing_fraction = 0.1;      // rate_independent is fitted to the bins with a strain rate
                                       // above this fraction of the band's (95th percentile)
