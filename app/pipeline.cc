@@ -658,15 +658,27 @@ std::string compare(const std::string& dir, std::ostream& out) {
     }
   // The DEM size study (the same scene at other sector angles): cost and band, for the
   // report's DEM cost against the statistical error.
+  // A run here counts only if its scene is this run's but for the sector angle: a
+  // directory left from a run with other settings (another seed, fill, time) is stale.
   const fs::path sdir = fs::path(dir) / "size";
-  if (fs::is_directory(sdir))
+  if (fs::is_directory(sdir)) {
+    const Scene this_scene = read_scene_from_string(dem.scene, fields_path + " (scene)");
     for (const auto& entry : fs::directory_iterator(sdir)) {
       const auto summary = entry.path() / "dem_summary.json", fields = entry.path() / "fields.h5";
       if (!fs::exists(summary) || !fs::exists(fields)) continue;
       const FieldsData f = read_fields(fields.string());
+      const Scene size_scene = read_scene_from_string(f.scene, fields.string() + " (scene)");
+      Scene expected = this_scene;
+      expected.geometry.sector_angle = size_scene.geometry.sector_angle;
+      if (dem_values(expected) != dem_values(size_scene)) {
+        out << "shearband compare: " << entry.path().string()
+            << " left out of the size study: its scene differs from this run's in more than the sector angle\n";
+        continue;
+      }
       s["dem_size_study"][entry.path().filename().string()] = {
-          {"run", read_json(summary.string())}, {"sector_angle_degrees", read_scene_from_string(f.scene, fields.string() + " (scene)").geometry.sector_angle}, {"band", band_json(f)}};
+          {"run", read_json(summary.string())}, {"sector_angle_degrees", size_scene.geometry.sector_angle}, {"band", band_json(f)}};
     }
+  }
   // The best model by the rms omega error.
   std::string best;
   double best_error = INFINITY;

@@ -54,6 +54,7 @@ struct Solver::Impl {
   bool solve_linear(const Vector<double>& residual, Vector<double>& du) const;
   void set_initial_guess();
   bool iterate(const std::string& stage, bool picard, int max_iterations, int stall_window = 0);
+  double line_search(const Vector<double>& du, double slope, bool picard, Vector<double>& trial) const;  // t, 0 = none
   SolveReport run();
 
   // The nonlocal fluidity model (continuum/nonlocal.cc): the log-fluidity u = ln(g [s])

@@ -343,6 +343,86 @@ void Solver::Impl::set_initial_guess() {
   rheology.linear = false;
 }
 
+// The step length t along du from the iterate `solution`; trial = solution + t du.
+// Armijo on D itself first: D(w + t du) <= D(w) + 1e-4 t slope, backtracking by
+// quadratic interpolation (at most to t/10 per trial). D's Psi is a 12-point
+// quadrature, and for a law with a sharp rise (a stretched exponential with alpha > 1,
+// from a DEM calibration) its error exceeds the decrease near the solution: Armijo then
+// accepts only tiny steps (seen: t ~ 1e-6 at |R| = 7e-7, and a stall). When Armijo gives
+// no step or one below 0.01, the step comes from the exact directional derivative
+// phi'(t) = R(w + t du) . du instead (D is convex along the line, so phi' increases):
+// t = 1 if |phi'(1)| <= 0.25 |phi'(0)| or phi'(1) <= 0, else regula falsi (Illinois) on
+// [0, 1] down to |phi'(t)| <= 0.25 |phi'(0)| (the strong Wolfe curvature condition).
+double Solver::Impl::line_search(const Vector<double>& du, double slope, bool picard, Vector<double>& trial) const {
+  const double D0 = dissipation(solution);
+  double t = 1.0;
+  bool accepted = false;
+  for (int k = 0; k < 40; ++k) {
+    trial = solution;
+    trial.add(t, du);
+    const double D = dissipation(trial);
+    if (std::isfinite(D) && D <= D0 + 1e-4 * t * slope) {
+      accepted = true;
+      break;
+    }
+    // Below the resolution of D (rounding of the sum): the Newton step stands.
+    if (std::isfinite(D) && std::abs(slope) * t < 1e-12 * std::abs(D0) && !picard && t == 1.0) {
+      accepted = true;
+      break;
+    }
+    const double t_quadratic = std::isfinite(D) ? -slope * t * t / (2.0 * (D - D0 - slope * t)) : 0.1 * t;
+    t = std::max(0.1 * t, std::min(0.5 * t, t_quadratic));
+    if (t < 1e-10) break;
+  }
+  if (accepted && t >= 0.01) return t;
+
+  Vector<double> residual;
+  Vector<double> candidate;
+  auto derivative = [&](double s) {
+    candidate = solution;
+    candidate.add(s, du);
+    assemble(candidate, residual, nullptr, false);
+    const double d = residual * du;
+    return std::isfinite(d) ? d : INFINITY;
+  };
+  const double wolfe = 0.25 * std::abs(slope);
+  double a = 0.0, fa = slope, b = 1.0, fb = derivative(1.0);
+  double found = 0.0;
+  if (fb <= wolfe) {
+    found = 1.0;
+  } else if (std::isfinite(fb)) {
+    int side = 0;
+    for (int k = 0; k < 30; ++k) {
+      const double s = a - fa * (b - a) / (fb - fa);
+      const double fs = derivative(s);
+      if (std::abs(fs) <= wolfe) {
+        found = s;
+        break;
+      }
+      if (fs < 0) {
+        a = s, fa = fs;
+        if (side == -1) fb *= 0.5;
+        side = -1;
+      } else {
+        b = s, fb = fs;
+        if (side == 1) fa *= 0.5;
+        side = 1;
+      }
+    }
+  }
+  if (found > 0 && (!accepted || found > t)) {
+    trial = solution;
+    trial.add(found, du);
+    return found;
+  }
+  if (accepted) {  // Armijo's short step (trial holds it)
+    trial = solution;
+    trial.add(t, du);
+    return t;
+  }
+  return 0.0;
+}
+
 // Newton (or Picard) with an Armijo line search on the dissipation. Returns true when
 // a full step changed omega by less than tolerance * Omega.
 bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterations, int stall_window) {
@@ -363,29 +443,8 @@ bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterat
       slope = residual * du;
       if (!(slope < 0)) return false;
     }
-    // Armijo on D: D(w + t du) <= D(w) + 1e-4 t slope; backtrack by quadratic
-    // interpolation, at most to t/10 per trial.
-    const double D0 = dissipation(solution);
-    double t = 1.0;
-    bool accepted = false;
-    for (int k = 0; k < 40; ++k) {
-      trial = solution;
-      trial.add(t, du);
-      const double D = dissipation(trial);
-      if (std::isfinite(D) && D <= D0 + 1e-4 * t * slope) {
-        accepted = true;
-        break;
-      }
-      // Below the resolution of D (rounding of the sum): the Newton step stands.
-      if (std::isfinite(D) && std::abs(slope) * t < 1e-12 * std::abs(D0) && !picard && t == 1.0) {
-        accepted = true;
-        break;
-      }
-      const double t_quadratic = std::isfinite(D) ? -slope * t * t / (2.0 * (D - D0 - slope * t)) : 0.1 * t;
-      t = std::max(0.1 * t, std::min(0.5 * t, t_quadratic));
-      if (t < 1e-10) break;
-    }
-    if (!accepted) return false;
+    const double t = line_search(du, slope, picard, trial);
+    if (!(t > 0)) return false;
     solution = trial;
     const double update = t * du.linfty_norm() / data.Omega;
     report.final_update = update;

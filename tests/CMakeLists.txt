@@ -7,7 +7,9 @@ target_link_libraries(shearband_tests PRIVATE shearband_dem shearband_interop sh
 target_compile_options(shearband_tests PRIVATE ${SHEARBAND_WARNINGS})
 # The command-line tests run the real program.
 target_compile_definitions(shearband_tests PRIVATE SHEARBAND_BINARY="$<TARGET_FILE:shearband>"
-                                                   SHEARBAND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+                                                   SHEARBAND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                   SHEARBAND_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
 add_dependencies(shearband_tests shearband)
 
 include(Catch)

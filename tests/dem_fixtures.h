@@ -42,8 +42,21 @@ inline void finish(dem::System& sys) {
   sys.initialise();
 }
 
+// Scratch directories live in the build tree (SHEARBAND_TEST_TMP), not in /tmp:
+// two build trees (git worktrees, CI next to a developer) running the suite at once
+// would otherwise share and clobber the same directories.
+inline std::filesystem::path scratch_root() {
+#ifdef SHEARBAND_TEST_TMP
+  const std::filesystem::path root = SHEARBAND_TEST_TMP;
+  std::filesystem::create_directories(root);
+  return root;
+#else
+  return std::filesystem::temp_directory_path();
+#endif
+}
+
 inline std::string temp_dir(const std::string& name) {
-  const auto d = std::filesystem::temp_directory_path() / ("shearband_test_" + name);
+  const auto d = scratch_root() / ("shearband_test_" + name);
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d.string();

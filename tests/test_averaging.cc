@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <random>
 
+#include "dem_fixtures.h"
 #include "common/contact_law.h"
 #include "common/errors.h"
 #include "dem/averaging.h"
@@ -117,7 +118,7 @@ TEST_CASE("averaging: mass, rigid rotation, linear shear, band, block errors", "
       CHECK(f.band_W[iz] == Approx(w).margin(1e-8));
     }
     // fields.h5 round trip: what is written is read back unchanged.
-    const std::string path = (std::filesystem::temp_directory_path() / "shearband_test_fields.h5").string();
+    const std::string path = (shearband::test::scratch_root() / "shearband_test_fields.h5").string();
     write_fields(path, f);
     const FieldsData back = read_fields(path);
     CHECK(back.r == f.r);

@@ -16,6 +16,7 @@
 #include "calibration/laws.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
+#include "common/parameters.h"
 #include "continuum/continuum.h"
 #include "continuum_fixtures.h"
 
@@ -246,6 +247,19 @@ TEST_CASE("continuum: hard cases converge (or stop with a clear message), never 
       const SolveReport rep = hard_case("4 cells across, degree " + std::to_string(degree), d, seed_law, 0.06).report;
       CHECK(rep.n_cells == 4 * 1);
     }
+  }
+  SECTION("a compressed exponential, alpha = 2.58 (fitted to the CI scene's DEM fields)") {
+    // mu rises from 0 to mu_max within a factor ~3 in the rate: the 12-point quadrature
+    // of Psi in D is then less accurate than D's decrease near the solution, and the
+    // Armijo search on D alone took t ~ 1e-6 steps at |R| ~ 7e-7 until every fallback
+    // failed (2 min 22 s). The exact derivative search converges (continuation, ~3 s).
+    const Scene ci = read_scene(std::string(SHEARBAND_SOURCE_DIR) + "/inputs/split_bottom_ci.prm");
+    ProblemData d = continuum::problem_data(ci);
+    d.refinements = 3;
+    const auto res = hard_case("compressed exponential alpha = 2.58, CI cell", d,
+                               law::StretchedExponential{{law::YieldSurface::Form::constant, 0.19988, 0, 0, 1},
+                                                         0.045546, 2.5757, 0});
+    CHECK(res.report.newton_iterations < 100);
   }
   SECTION("non-linear mu_max(p) = 0.3 + 0.1 exp(-p / 150 Pa)") {
     hard_case("exponential mu_max(p)", split_bottom(2, 3),

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "dem_fixtures.h"
 #include "app/cli.h"
 #include "common/contact_law.h"
 #include "common/errors.h"
@@ -30,7 +31,7 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("shearband_interop_" + name);
+  const fs::path d = shearband::test::scratch_root() / ("shearband_interop_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

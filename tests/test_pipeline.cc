@@ -20,6 +20,8 @@
 #include <nlohmann/json.hpp>
 
 #include "app/cli.h"
+#include "app/pipeline.h"
+#include "common/parameters.h"
 #include "common/fields_file.h"
 #include "dem_fixtures.h"
 
@@ -156,6 +158,27 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
   CHECK(restaged["calibrate_rate_independent"]["hash"] != stages["calibrate_rate_independent"]["hash"]);
   if (restaged["calibrate_rate_independent"]["status"] == "done")
     CHECK(load(dir / "laws" / "rate_independent.json")["fit"]["flowing_bins"]["fraction"].get<double>() == 0.3);
+
+  // A size-study directory from a run with other settings is left out of the comparison.
+  {
+    const fs::path stale = dir / "size" / "sector_stale";
+    fs::remove_all(stale);
+    fs::copy(dir / "size" / "sector_20", stale, fs::copy_options::recursive);
+    FieldsData f = read_fields((stale / "fields.h5").string());
+    Scene other = read_scene_from_string(f.scene, "stale");
+    other.dem.seed += 1;
+    f.scene = scene_to_prm(other);
+    write_fields((stale / "fields.h5").string(), f);
+    std::ostringstream out;
+    pipeline::compare(dir.string(), out);
+    INFO(out.str());
+    CHECK(out.str().find("sector_stale left out of the size study") != std::string::npos);
+    const json compared = load(dir / "summary.json");
+    CHECK_FALSE(compared["dem_size_study"].contains("sector_stale"));
+    CHECK(compared["dem_size_study"].contains("sector_20"));
+    fs::remove_all(stale);
+    pipeline::compare(dir.string(), out);  // the summary as the run left it
+  }
 
   // Killed in the middle of the DEM, then rerun: the same summary (the DEM resumes
   // bitwise from its checkpoint, so every later stage sees the same fields).
