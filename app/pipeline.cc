@@ -30,8 +30,10 @@ using nlohmann::json;
 namespace shearband::pipeline {
 
 const std::vector<std::string>& law_families() {
+  // nonlocal_fluidity last: its fit needs curvature of g = gamma_dot/mu that a small
+  // scene may not resolve (then "not identifiable", like any family).
   static const std::vector<std::string> families = {"stretched_exponential", "mu_of_I", "power_law",
-                                                    "rate_independent"};
+                                                    "rate_independent", "nonlocal_fluidity"};
   return families;
 }
 

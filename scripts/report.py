@@ -171,6 +171,9 @@ def main():
             return q["mu_s"] + (q["mu_2"] - q["mu_s"]) / (1 + q["I_0"] / I)
         if name == "rate_independent" and "mu_max" in q:
             return yield_value(q, p) + 0 * g
+        if name == "nonlocal_fluidity" and "mu_s" in q:  # its local limit mu_s + b I
+            I = g * q.get("d", d) / np.sqrt(p / q.get("rho_p", dem["attrs"]["rho_p"]))
+            return q["mu_s"] + q["b"] * I
         return None
 
     F = dem["fields"]
@@ -186,14 +189,15 @@ def main():
         fig.colorbar(sc, ax=a2, label="p [Pa]")
         g = np.logspace(np.log10(max(1e-4, np.nanmin(F["strain_rate"][ok]))), np.log10(np.nanmax(F["strain_rate"][ok])), 100)
         quartiles = [float(np.percentile(p_ok, q)) for q in (25, 50, 75)]
-        styles = {"stretched_exponential": "-", "power_law": "--", "mu_of_I": "-.", "rate_independent": ":"}
+        styles = {"stretched_exponential": "-", "power_law": "--", "mu_of_I": "-.", "rate_independent": ":",
+                  "nonlocal_fluidity": (0, (1, 1, 3, 1))}
         pp = np.linspace(np.nanmin(p_ok), np.nanmax(p_ok), 100)
         for name, law in laws.items():
             q = law.get("parameters", {})
             for k, p_q in enumerate(quartiles):
                 mu = law_mu(name, q, g, p_q)
                 if mu is not None:
-                    a1.plot(g, mu, styles.get(name, "-"), color=plt.cm.plasma(norm(p_q)), lw=1,
+                    a1.plot(g, mu, linestyle=styles.get(name, "-"), color=plt.cm.plasma(norm(p_q)), lw=1,
                             label=name if k == 1 else None)
             if name == "rate_independent" and "mu_max" in q:
                 a3.plot(pp, yield_value(q, pp), "k:", label=f"rate_independent mu_max(p) ({q.get('mu_max_form', 'constant')})")

@@ -95,6 +95,10 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
     REQUIRE(stages.contains(stage));
     CHECK(stages[stage]["status"] == "done");
   }
+  // Every family is tried, the nonlocal fluidity model too (on this small scene its A is
+  // not identifiable, which is a status, not a failure).
+  REQUIRE(stages.contains("calibrate_nonlocal_fluidity"));
+  CHECK(stages["calibrate_nonlocal_fluidity"]["status"] != "failed");
   int laws = 0, predictions = 0;
   for (const auto& entry : fs::directory_iterator(dir / "laws")) {
     const json law = load(entry.path());
