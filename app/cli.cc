@@ -379,13 +379,14 @@ int cmd_predict(const std::vector<std::string>& args) {
 
   continuum::SolveReport rep;
   const FieldsData f = continuum::predict(scene, law, dir, &rep);
-  char line[600];
+  char line[2000];
   std::snprintf(line, sizeof line,
                 "shearband predict: %s, %s; %u cells, %u dofs (FE_Q(%d)), regularisation %.3g 1/s; %s: %d Newton, "
-                "%d Picard iterations, %d continuation steps, final |R| %.3g, last update %.3g Omega; %.3g s\n",
+                "%d Picard, %d KINSOL iterations, %d continuation steps, %d sequencing levels, final |R| %.3g, "
+                "last update %.3g Omega; %.3g s\n",
                 law::model_name(law).c_str(), data.pressure_description.c_str(), rep.n_cells, rep.n_dofs,
                 data.degree, rep.regularisation, rep.path.c_str(), rep.newton_iterations, rep.picard_iterations,
-                rep.continuation_steps, rep.final_residual, rep.final_update, rep.wall_seconds);
+                rep.kinsol_iterations, rep.continuation_steps, rep.sequencing_levels, rep.final_residual, rep.final_update, rep.wall_seconds);
   out() << line;
   // The band at the highest height with a fit (the surface band).
   for (std::size_t k = f.band_z.size(); k-- > 0;)

@@ -325,6 +325,23 @@ Param box_size() {
   return p;
 }
 
+// continuum/fallback order: a comma-separated list of continuation, sequencing, picard
+// (each at most once), the strategies tried in turn when the first solve stalls.
+Param fallback_order() {
+  Param p;
+  p.path = "continuum/fallback order";
+  p.pattern = std::make_shared<P::List>(P::Selection("continuation|sequencing|picard"), 0, 3, ",");
+  p.allowed = "a comma-separated list of continuation, sequencing, picard (each at most once), or empty";
+  p.doc = "Strategies tried in turn when the first solve (continuum/nonlinear solver) stalls: "
+          "continuation (in the rate exponent and the strain-rate regularisation), sequencing "
+          "(mesh sequencing: solve on the coarse mesh, then Newton on each finer level from the "
+          "interpolated solution) and picard (Picard from the linear start, then Newton); empty = "
+          "none, a stall is an error [-]";
+  p.get = [](const Scene& s) { return s.continuum.fallback_order; };
+  p.set = [](Scene& s, const std::string& v) { s.continuum.fallback_order = trim(v); };
+  return p;
+}
+
 std::vector<Param> make_table() {
   std::vector<Param> t;
   // ---- geometry
@@ -524,6 +541,15 @@ std::vector<Param> make_table() {
                    "(bilinear between bin centres); empty = fields.h5 in the output directory "
                    "[path]",
                    false));
+  t.push_back(selection<NonlinearSolver>(
+      "continuum/nonlinear solver", S(continuum.nonlinear_solver),
+      {{"newton", NonlinearSolver::newton}, {"kinsol", NonlinearSolver::kinsol}},
+      "First solve of the local-law problem: newton (ours: direct solve, Armijo line search "
+      "on the dissipation) or kinsol (SUNDIALS KINSOL with its line search on |F|, on the same "
+      "residual and Newton matrix; its result is accepted only when our own check passes: the "
+      "Newton correction at it is below continuum/tolerance x Omega; otherwise the fallbacks "
+      "run) [-]"));
+  t.push_back(fallback_order());
   // ---- output
   t.push_back(text("output/directory", S(output_directory),
                    "Output directory of the run; empty = runs/<scene name>/; the command "
@@ -992,6 +1018,17 @@ void check(const Scene& s, const std::function<std::string(const std::string&)>&
            "directory); allowed: a readable LAMMPS text dump, or empty to generate the "
            "particles");
   }
+
+  // Each fallback strategy at most once (the pattern checks the names).
+  std::vector<std::string> seen;
+  if (!trim(s.continuum.fallback_order).empty())
+    for (const auto& part : split(s.continuum.fallback_order, ',')) {
+      const std::string name = trim(part);
+      if (std::find(seen.begin(), seen.end(), name) != seen.end())
+        fail("continuum/fallback order", quote(s.continuum.fallback_order) + " is not allowed: '" + name +
+                                             "' appears twice; each of continuation, sequencing, picard at most once");
+      seen.push_back(name);
+    }
 }
 
 Scene finish(Reader& r, const std::string& file) {

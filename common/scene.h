@@ -12,6 +12,7 @@ enum class GeometryType { split_bottom, couette, box };
 enum class BottomType { split, rough, free };
 enum class AveragingKernel { bins, gaussian };
 enum class PressureModel { lithostatic, dem, constant };
+enum class NonlinearSolver { newton, kinsol };
 
 struct GeometryConfig {
   GeometryType type = GeometryType::split_bottom;
@@ -88,6 +89,10 @@ struct ContinuumConfig {
   double refine_fraction = 0.3;    // fraction of the cells refined per cycle
   std::string mesh_file;           // Gmsh .msh in (r, z); empty = the built-in rectangle
   std::string pressure_file;       // fields.h5 for pressure = dem; empty = <output dir>/fields.h5
+  NonlinearSolver nonlinear_solver = NonlinearSolver::newton;  // the first solve on the target law
+  // What runs, in this order, when the first solve stalls: "continuation", "sequencing"
+  // (mesh sequencing), "picard", comma-separated, each at most once.
+  std::string fallback_order = "continuation, sequencing, picard";
 };
 
 // Which averaged bins the calibration uses (see calibration/selection.h).

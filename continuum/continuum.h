@@ -30,6 +30,11 @@ struct SolveReport {
   bool converged = false;
   std::string path;  // e.g. "newton" or "newton stalled -> continuation (5 steps) -> newton"
   int newton_iterations = 0, picard_iterations = 0, continuation_steps = 0;
+  // continuum/nonlinear solver = kinsol: KINSOL's non-linear iterations (its own count;
+  // not included in newton_iterations)
+  int kinsol_iterations = 0;
+  // mesh sequencing: the levels solved on the way to the target mesh (0 = not taken)
+  int sequencing_levels = 0;
   double initial_residual = 0, final_residual = 0, final_update = 0;
   // nonlocal_fluidity: the coupled Newton iterations on [omega; ln g] (included in
   // newton_iterations) and the final l2 norm of the fluidity residual
@@ -63,6 +68,11 @@ struct ProblemData {
   double tolerance = 1e-10;           // Newton: max |delta omega| / Omega after a full step
   int max_newton_iterations = 30;
   int max_picard_iterations = 300;
+  // The first solve on the target law: our Newton or SUNDIALS KINSOL (continuum/nonlinear solver).
+  NonlinearSolver nonlinear_solver = NonlinearSolver::newton;
+  // Tried in turn when the first solve stalls (continuum/fallback order): "continuation",
+  // "sequencing", "picard".
+  std::vector<std::string> fallback_order = {"continuation", "sequencing", "picard"};
   int adaptive_cycles = 0;        // Kelly refinement cycles after the solve on the uniform mesh
   double refine_fraction = 0.3;   // fraction of cells refined per cycle
   bool verbose = false;

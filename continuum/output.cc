@@ -95,6 +95,16 @@ ProblemData problem_data(const Scene& scene, const std::string& directory) {
   d.mesh_file = scene.continuum.mesh_file;
   d.adaptive_cycles = scene.continuum.adaptive_cycles;
   d.refine_fraction = scene.continuum.refine_fraction;
+  d.nonlinear_solver = scene.continuum.nonlinear_solver;
+  d.fallback_order.clear();
+  {
+    std::istringstream list(scene.continuum.fallback_order);
+    std::string item;
+    while (std::getline(list, item, ',')) {
+      const auto first = item.find_first_not_of(" \t"), last = item.find_last_not_of(" \t");
+      if (first != std::string::npos) d.fallback_order.push_back(item.substr(first, last - first + 1));
+    }
+  }
   switch (scene.continuum.pressure) {
     case PressureModel::constant: {
       const double p = scene.continuum.constant_pressure;
@@ -372,6 +382,8 @@ FieldsData predict(const Scene& scene, const law::Law& law, const std::string& d
   d.numbers["newton_iterations"] = report.newton_iterations;
   d.numbers["picard_iterations"] = report.picard_iterations;
   d.numbers["continuation_steps"] = report.continuation_steps;
+  d.numbers["kinsol_iterations"] = report.kinsol_iterations;
+  d.numbers["sequencing_levels"] = report.sequencing_levels;
   d.numbers["final_residual"] = report.final_residual;
   d.numbers["regularisation"] = report.regularisation;
   d.numbers["n_dofs"] = report.n_dofs;

@@ -54,6 +54,17 @@ struct Solver::Impl {
   bool solve_linear(const Vector<double>& residual, Vector<double>& du) const;
   void set_initial_guess();
   bool iterate(const std::string& stage, bool picard, int max_iterations, int stall_window = 0);
+  // SUNDIALS KINSOL (line search on |F|) on the same residual and Newton matrix, from the
+  // current iterate; true when our own check passes (see solver.cc).
+  bool kinsol_iterate(const std::string& stage);
+  // The strategies of run(): each appends what it did to `path` and returns success.
+  bool first_solve(const std::string& stage, std::string& path);  // kinsol or newton, on this mesh
+  bool continuation(std::string& path);
+  bool picard_then_newton(std::string& path);
+  bool mesh_sequencing(std::string& path);
+  // Refines the cells flagged (refine_adaptively: Kelly; mesh sequencing: all) and moves
+  // omega to the new mesh by interpolation.
+  void refine_and_transfer();
   SolveReport run();
 
   // The nonlocal fluidity model (continuum/nonlocal.cc): the log-fluidity u = ln(g [s])

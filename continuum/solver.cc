@@ -24,6 +24,7 @@
 #include <deal.II/numerics/solution_transfer.h>
 #include <deal.II/lac/sparse_direct.h>
 #include <deal.II/numerics/vector_tools.h>
+#include <deal.II/sundials/kinsol.h>
 
 #include <chrono>
 #include <fstream>
@@ -235,6 +236,10 @@ void Solver::Impl::refine_adaptively() {
   Vector<float> indicator(triangulation.n_active_cells());
   KellyErrorEstimator<2>::estimate(dof_handler, QGauss<1>(fe.degree + 1), {}, solution, indicator);
   GridRefinement::refine_and_coarsen_fixed_number(triangulation, indicator, data.refine_fraction, 0.0);
+  refine_and_transfer();
+}
+
+void Solver::Impl::refine_and_transfer() {
   SolutionTransfer<2> transfer(dof_handler);
   const Vector<double> old = solution;
   triangulation.prepare_coarsening_and_refinement();
@@ -405,66 +410,236 @@ bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterat
   return false;
 }
 
-// Newton on the target; when it stalls, continuation from an easy problem (rate
-// exponent 1, regularisation 10 Omega) to the target along theta in [0, 1] with an
-// adaptive step, each step by Newton with Picard as its fallback.
+// SUNDIALS KINSOL through deal.II's wrapper, on our residual and our Newton matrix
+// (factorised by UMFPACK in setup_jacobian, a fresh one every iteration: maximum_setup_calls
+// = 1, i.e. full Newton), with KINSOL's own line search (KIN_LINESEARCH: backtracking with
+// the alpha/beta conditions on |F|^2 / 2, not on the dissipation). Scaling: omega by 1/Omega,
+// F by 1/|F(start)|_inf, so its stopping tests are relative; scaled step tolerance
+// 0.1 x continuum/tolerance. KINSOL's failure codes are not reported in a Release build of
+// deal.II 9.4 (DESIGN §8), so the result is checked here: one Newton correction at KINSOL's
+// final iterate must be below continuum/tolerance x Omega (the criterion of our Newton);
+// it is applied. Returns false (the fallbacks run) otherwise.
+bool Solver::Impl::kinsol_iterate(const std::string& stage) {
+  using KINSOL = SUNDIALS::KINSOL<Vector<double>>;
+  const unsigned N = dof_handler.n_dofs();
+  KINSOL::AdditionalData options(KINSOL::AdditionalData::linesearch, data.max_newton_iterations,
+                                 /*function_tolerance=*/1e-13, /*step_tolerance=*/0.1 * data.tolerance,
+                                 /*no_init_setup=*/false, /*maximum_setup_calls=*/1);
+  KINSOL kinsol(options);
+  Vector<double> residual, u_scale(N), f_scale(N), u = solution;
+  assemble(u, residual, nullptr, false);
+  const double f0 = residual.linfty_norm();
+  if (!std::isfinite(f0)) return false;
+  u_scale = 1.0 / data.Omega;
+  f_scale = f0 > 0 ? 1.0 / f0 : 1.0;
+  if (report.history.empty()) report.initial_residual = residual.l2_norm();
+  SparseDirectUMFPACK direct;
+  int setups = 0;
+  kinsol.reinit_vector = [N](Vector<double>& v) { v.reinit(N); };
+  kinsol.get_solution_scaling = [&]() -> Vector<double>& { return u_scale; };
+  kinsol.get_function_scaling = [&]() -> Vector<double>& { return f_scale; };
+  // Return codes (9.4): 0 ok, > 0 recoverable (KINSOL shortens the step), < 0 fatal.
+  kinsol.residual = [&](const Vector<double>& w, Vector<double>& F) -> int {
+    assemble(w, F, nullptr, false);
+    return std::isfinite(F.l2_norm()) ? 0 : 1;
+  };
+  kinsol.setup_jacobian = [&](const Vector<double>& w, const Vector<double>& F) -> int {
+    Vector<double> r;
+    assemble(w, r, &jacobian, false);
+    report.history.push_back({stage, setups++, F.l2_norm(), 0.0, 0.0});
+    if (data.verbose) std::cout << "  " << stage << " " << setups - 1 << ": |R| = " << F.l2_norm() << "\n";
+    try {
+      direct.initialize(jacobian);
+    } catch (const std::exception&) {
+      return -1;  // singular: nothing KINSOL can do about it
+    }
+    return 0;
+  };
+  kinsol.solve_with_jacobian = [&](const Vector<double>& rhs, Vector<double>& dst, double) -> int {
+    dst = rhs;
+    direct.solve(dst);
+    zero_constraints.distribute(dst);
+    for (const double v : dst)
+      if (!std::isfinite(v)) return 1;
+    return 0;
+  };
+  unsigned iterations = 0;
+  try {
+    iterations = kinsol.solve(u);
+  } catch (const std::exception&) {
+    return false;
+  }
+  report.kinsol_iterations += iterations;
+  for (const double v : u)
+    if (!std::isfinite(v)) return false;
+  // Our check: the residual and one Newton correction at KINSOL's answer.
+  solution = u;
+  assemble(solution, residual, &jacobian, false);
+  report.final_residual = residual.l2_norm();
+  Vector<double> du;
+  if (!solve_linear(residual, du)) return false;
+  report.final_update = du.linfty_norm() / data.Omega;
+  if (!(report.final_update < data.tolerance)) return false;
+  solution += du;
+  assemble(solution, residual, nullptr, false);
+  report.final_residual = residual.l2_norm();
+  return true;
+}
+
+// The first solve on the current mesh from the current iterate: KINSOL or our Newton (10
+// damped steps in a row count as a stall: far from the quadratic range the fallbacks are
+// cheaper than creeping on). A KINSOL failure falls back to our Newton from the same start.
+bool Solver::Impl::first_solve(const std::string& stage, std::string& path) {
+  if (data.nonlinear_solver == NonlinearSolver::kinsol) {
+    const Vector<double> start = solution;
+    const int before = report.kinsol_iterations;
+    const bool ok = kinsol_iterate(stage.empty() ? "kinsol" : stage + " kinsol");
+    path += "kinsol (" + std::to_string(report.kinsol_iterations - before) + " iterations)";
+    if (ok) return true;
+    path += " failed (correction " + fmt(report.final_update) + " Omega, |R| " + fmt(report.final_residual) +
+            ") -> ";
+    solution = start;
+  }
+  const int before = report.newton_iterations;
+  const bool ok = iterate(stage.empty() ? "newton" : stage + " newton", false, data.max_newton_iterations, 10);
+  path += "newton (" + std::to_string(report.newton_iterations - before) + (ok ? ")" : ", stalled)");
+  return ok;
+}
+
+// Continuation along theta in [0, 1] from an easy problem (rate exponent 1, regularisation
+// 10 Omega) to the target, geometrically in both, with an adaptive step, each step by
+// Newton with Picard as its fallback.
+bool Solver::Impl::continuation(std::string& path) {
+  const Rheology target = rheology;
+  path += "continuation";
+  const int steps_before = report.continuation_steps;
+  const double e_target = target.exponent(), eps_target = target.regularisation;
+  const double eps_easy = std::max(eps_target, 10.0 * data.Omega);
+  auto set_theta = [&](double theta) {
+    rheology = target;
+    rheology.set_exponent(std::exp((1.0 - theta) * std::log(std::max(1.0, e_target)) + theta * std::log(e_target)));
+    rheology.regularisation = std::exp((1.0 - theta) * std::log(eps_easy) + theta * std::log(eps_target));
+  };
+  set_initial_guess();
+  set_theta(0.0);
+  bool ok = iterate("continuation theta=0", false, data.max_newton_iterations) ||
+            iterate("continuation theta=0 picard", true, data.max_picard_iterations);
+  double theta = 0.0, dtheta = 0.25;
+  Vector<double> last = solution;
+  while (ok && theta < 1.0) {
+    const double next = std::min(1.0, theta + dtheta);
+    set_theta(next);
+    const std::string stage = "continuation theta=" + fmt(next);
+    bool step_ok = iterate(stage, false, data.max_newton_iterations);
+    if (!step_ok) {
+      solution = last;
+      step_ok = iterate(stage + " picard", true, data.max_picard_iterations);
+    }
+    if (step_ok) {
+      theta = next;
+      last = solution;
+      dtheta *= 1.5;
+      ++report.continuation_steps;
+    } else {
+      solution = last;
+      dtheta *= 0.5;
+      if (dtheta < 1e-3) ok = false;
+    }
+  }
+  rheology = target;
+  path += " (" + std::to_string(report.continuation_steps - steps_before) + " steps)";
+  if (!ok) path += " failed";
+  return ok;
+}
+
+bool Solver::Impl::picard_then_newton(std::string& path) {
+  path += "picard";
+  set_initial_guess();
+  const bool ok = iterate("picard", true, data.max_picard_iterations) &&
+                  iterate("newton after picard", false, data.max_newton_iterations);
+  if (!ok) path += " failed";
+  return ok;
+}
+
+// Mesh sequencing: coarsen back to the coarse mesh (level 0), solve there (the first solve,
+// then continuation and Picard as its fallbacks: cheap on few cells), then refine all cells
+// once, interpolate omega and run Newton from it, level by level up to continuum/refinements.
+// On the finer levels the interpolated solution is already close (in the quadratic range in
+// the tests), so Newton there has no fallback. On failure the mesh is rebuilt at the target
+// level for the strategies after this one.
+bool Solver::Impl::mesh_sequencing(std::string& path) {
+  path += "mesh sequencing";
+  const int levels = triangulation.n_global_levels() - 1;
+  if (levels <= 0) {
+    path += " (no coarser mesh) failed";
+    return false;
+  }
+  auto to_level = [&](int level) {  // uniform meshes only (sequencing runs before the adaptive cycles)
+    while (int(triangulation.n_global_levels()) - 1 > level) {
+      for (const auto& cell : triangulation.active_cell_iterators()) cell->set_coarsen_flag();
+      triangulation.execute_coarsening_and_refinement();
+    }
+    while (int(triangulation.n_global_levels()) - 1 < level) triangulation.refine_global(1);
+    setup_system();
+  };
+  to_level(0);
+  set_initial_guess();
+  path += " [level 0: ";
+  bool ok = first_solve("sequencing level 0", path);
+  if (!ok) {
+    path += " -> ";
+    ok = continuation(path);
+  }
+  if (!ok) {
+    path += " -> ";
+    ok = picard_then_newton(path);
+  }
+  path += "]";
+  int level = 0;
+  while (ok && level < levels) {
+    ++level;
+    for (const auto& cell : triangulation.active_cell_iterators()) cell->set_refine_flag();
+    refine_and_transfer();
+    const std::string stage = "sequencing level " + std::to_string(level);
+    const int before = report.newton_iterations;
+    ok = iterate(stage, false, data.max_newton_iterations);
+    path += " -> level " + std::to_string(level) + " (" + std::to_string(report.newton_iterations - before) +
+            " newton" + (ok ? ")" : ", stalled)");
+  }
+  report.sequencing_levels = level + 1;
+  if (!ok) {
+    path += " failed";
+    to_level(levels);
+    set_initial_guess();
+  }
+  return ok;
+}
+
+// The first solve on the target law; when it stalls, the strategies of continuum/fallback
+// order in turn (default: continuation, mesh sequencing, Picard).
 SolveReport Solver::Impl::run() {
   const auto start = std::chrono::steady_clock::now();
   const Rheology target = rheology;
   report.history.clear();
   report.newton_iterations = report.picard_iterations = report.continuation_steps = 0;
+  report.kinsol_iterations = report.sequencing_levels = 0;
   report.nonlocal_iterations = 0;
   report.regularisation = target.regularisation;
   set_initial_guess();
-  std::string path = "newton";
-  // Newton on the target; 10 damped steps in a row count as a stall (far from the
-  // quadratic range: the continuation below is cheaper than creeping on).
-  bool ok = iterate("newton", false, data.max_newton_iterations, 10);
-
-  if (!ok) {
-    path += " stalled -> continuation";
-    const double e_target = target.exponent(), eps_target = target.regularisation;
-    const double eps_easy = std::max(eps_target, 10.0 * data.Omega);
-    auto set_theta = [&](double theta) {
-      rheology = target;
-      rheology.set_exponent(std::exp((1.0 - theta) * std::log(std::max(1.0, e_target)) + theta * std::log(e_target)));
-      rheology.regularisation = std::exp((1.0 - theta) * std::log(eps_easy) + theta * std::log(eps_target));
-    };
-    set_initial_guess();
-    set_theta(0.0);
-    ok = iterate("continuation theta=0", false, data.max_newton_iterations) ||
-         iterate("continuation theta=0 picard", true, data.max_picard_iterations);
-    double theta = 0.0, dtheta = 0.25;
-    Vector<double> last = solution;
-    while (ok && theta < 1.0) {
-      const double next = std::min(1.0, theta + dtheta);
-      set_theta(next);
-      const std::string stage = "continuation theta=" + fmt(next);
-      bool step_ok = iterate(stage, false, data.max_newton_iterations);
-      if (!step_ok) {
-        solution = last;
-        step_ok = iterate(stage + " picard", true, data.max_picard_iterations);
-      }
-      if (step_ok) {
-        theta = next;
-        last = solution;
-        dtheta *= 1.5;
-        ++report.continuation_steps;
-      } else {
-        solution = last;
-        dtheta *= 0.5;
-        if (dtheta < 1e-3) ok = false;
-      }
-    }
+  std::string path;
+  bool ok = first_solve("", path);
+  for (const std::string& strategy : data.fallback_order) {
+    if (ok) break;
+    path += " -> ";
     rheology = target;
-    path += " (" + std::to_string(report.continuation_steps) + " steps)";
-    if (!ok) path += " failed";
-  }
-  if (!ok) {
-    path += " -> picard";
-    set_initial_guess();
-    ok = iterate("picard", true, data.max_picard_iterations) && iterate("newton after picard", false,
-                                                                         data.max_newton_iterations);
+    if (strategy == "continuation")
+      ok = continuation(path);
+    else if (strategy == "sequencing")
+      ok = mesh_sequencing(path);
+    else if (strategy == "picard")
+      ok = picard_then_newton(path);
+    else
+      throw std::logic_error("continuum: unknown fallback strategy '" + strategy + "'");
   }
   rheology = target;
   // Adaptive cycles: refine by Kelly and continue Newton from the interpolated solution.

@@ -606,3 +606,55 @@ TEST_CASE("continuum: shearband predict on the command line", "[continuum][cli]"
   CHECK(nl.numbers.at("nonlocal_iterations") > 0);
   std::filesystem::remove_all(dir);
 }
+
+namespace {
+
+// max |omega_a - omega_b| / Omega on a 40 x 12 grid of the cell.
+double max_difference(const Solver& a, const Solver& b, const ProblemData& d) {
+  double m = 0;
+  for (int i = 0; i < 40; ++i)
+    for (int k = 0; k < 12; ++k) {
+      const double r = d.R_i + (i + 0.5) * (d.R_o - d.R_i) / 40, z = (k + 0.5) * d.H / 12;
+      m = std::max(m, std::abs(a.omega(r, z) - b.omega(r, z)));
+    }
+  return m / d.Omega;
+}
+
+}  // namespace
+
+TEST_CASE("continuum: KINSOL agrees with our Newton, a KINSOL failure falls back and is reported",
+          "[continuum][kinsol]") {
+  struct Case {
+    std::string name;
+    ProblemData data;
+    law::Law law;
+  };
+  const std::vector<Case> cases = {{"couette power law n = 0.5", couette(2, 3), law::PowerLaw{0.4, 1.0, 0.5}},
+                                   {"seed split bottom, stretched exponential", split_bottom(2, 3), seed_law}};
+  for (const auto& c : cases) {
+    ProblemData k = c.data;
+    k.nonlinear_solver = NonlinearSolver::kinsol;
+    Solver newton(c.data, c.law), kinsol(k, c.law);
+    const SolveReport& a = newton.run();
+    const SolveReport& b = kinsol.run();
+    const double diff = max_difference(newton, kinsol, c.data);
+    std::cout << "kinsol " << c.name << ": path " << b.path << ", " << b.kinsol_iterations << " KINSOL iterations, |R| "
+              << b.initial_residual << " -> " << b.final_residual << ", " << b.wall_seconds << " s; newton: "
+              << a.newton_iterations << " iterations, " << a.wall_seconds << " s; max |diff|/Omega " << diff << "\n";
+    CHECK(b.path.find("kinsol") == 0);
+    CHECK(b.path.find("failed") == std::string::npos);
+    CHECK(b.kinsol_iterations > 0);
+    CHECK(b.newton_iterations == 0);
+    CHECK(diff < 1e-8);
+  }
+  SECTION("rate independent (mu = 0.35): KINSOL's line search on |F| stalls, our Newton path takes over") {
+    ProblemData d = split_bottom(2, 3);
+    d.nonlinear_solver = NonlinearSolver::kinsol;
+    Solver solver(d, law::RateIndependent{{law::YieldSurface::Form::constant, 0.35, 0, 0, 1}});
+    const SolveReport& rep = solver.run();
+    std::cout << "kinsol rate independent: path " << rep.path << "; kinsol " << rep.kinsol_iterations << ", newton "
+              << rep.newton_iterations << ", continuation " << rep.continuation_steps << "\n";
+    CHECK(rep.converged);
+    CHECK_THAT(rep.path, Catch::StartsWith("kinsol") && Catch::Contains("failed") && Catch::Contains("-> newton ("));
+  }
+}

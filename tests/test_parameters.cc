@@ -279,6 +279,16 @@ TEST_CASE("params: bad input throws one-line InputError naming the file and the 
     input_error("subsection averaging\n  set dr = 0\nend\n", "averaging/dr");
     input_error("subsection averaging\n  set dz = -1\nend\n", "averaging/dz");
     input_error("subsection contact\n  set friction = abc\nend\n", "contact/friction");
+    input_error("subsection continuum\n  set nonlinear solver = ida\nend\n", "continuum/nonlinear solver");
+    input_error("subsection continuum\n  set fallback order = continuation, bisection\nend\n",
+                "continuum/fallback order");
+    m = input_error("subsection continuum\n  set fallback order = picard, sequencing, picard\nend\n",
+                    "continuum/fallback order");
+    CHECK(contains(m, "'picard' appears twice"));
+    const Scene s = read_scene_from_string(
+        "subsection continuum\n  set nonlinear solver = kinsol\n  set fallback order = sequencing\nend\n", "t.prm");
+    CHECK(s.continuum.nonlinear_solver == NonlinearSolver::kinsol);
+    CHECK(s.continuum.fallback_order == "sequencing");
   }
   SECTION("a negative radius") {
     const auto m = input_error("subsection geometry\n  set inner radius = -0.01\nend\n",
