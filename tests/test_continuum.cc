@@ -658,3 +658,25 @@ TEST_CASE("continuum: KINSOL agrees with our Newton, a KINSOL failure falls back
     CHECK_THAT(rep.path, Catch::StartsWith("kinsol") && Catch::Contains("failed") && Catch::Contains("-> newton ("));
   }
 }
+
+TEST_CASE("continuum: mesh sequencing when Newton stalls gives the direct solve's solution", "[continuum][sequencing]") {
+  // Power law n = 0.05 on the seed cell: Newton from the linear start stalls (10 damped steps).
+  const law::Law law = law::PowerLaw{0.4, 1.0, 0.05};
+  ProblemData direct = split_bottom(2, 3), sequenced = split_bottom(2, 3);
+  direct.fallback_order = {"continuation"};
+  sequenced.fallback_order = {"sequencing", "continuation"};
+  Solver a(direct, law), b(sequenced, law);
+  const SolveReport& ra = a.run();
+  const SolveReport& rb = b.run();
+  const double diff = max_difference(a, b, direct);
+  std::cout << "sequencing: path " << rb.path << "; " << rb.sequencing_levels << " levels, newton "
+            << rb.newton_iterations << ", continuation " << rb.continuation_steps << ", " << rb.wall_seconds
+            << " s; direct: " << ra.path << ", newton " << ra.newton_iterations << ", " << ra.wall_seconds
+            << " s; max |diff|/Omega " << diff << "\n";
+  REQUIRE(rb.converged);
+  CHECK_THAT(rb.path, Catch::StartsWith("newton (") && Catch::Contains("stalled) -> mesh sequencing [level 0: ") &&
+                         Catch::Contains("-> level 3 (") && !Catch::Contains("failed"));
+  CHECK(rb.sequencing_levels == 4);
+  CHECK(rb.n_cells == ra.n_cells);
+  CHECK(diff < 1e-8);
+}
