@@ -379,14 +379,15 @@ int cmd_predict(const std::vector<std::string>& args) {
 
   continuum::SolveReport rep;
   const FieldsData f = continuum::predict(scene, law, dir, &rep);
+  if (continuum::mpi_rank() != 0) return 0;  // under mpirun: rank 0 reports
   char line[2000];
   std::snprintf(line, sizeof line,
                 "shearband predict: %s, %s; %u cells, %u dofs (FE_Q(%d)), regularisation %.3g 1/s; %s: %d Newton, "
                 "%d Picard, %d KINSOL iterations, %d continuation steps, %d sequencing levels, final |R| %.3g, "
-                "last update %.3g Omega; %.3g s\n",
+                "last update %.3g Omega; %d MPI ranks; %.3g s\n",
                 law::model_name(law).c_str(), data.pressure_description.c_str(), rep.n_cells, rep.n_dofs,
                 data.degree, rep.regularisation, rep.path.c_str(), rep.newton_iterations, rep.picard_iterations,
-                rep.kinsol_iterations, rep.continuation_steps, rep.sequencing_levels, rep.final_residual, rep.final_update, rep.wall_seconds);
+                rep.kinsol_iterations, rep.continuation_steps, rep.sequencing_levels, rep.final_residual, rep.final_update, continuum::mpi_size(), rep.wall_seconds);
   out() << line;
   // The band at the highest height with a fit (the surface band).
   for (std::size_t k = f.band_z.size(); k-- > 0;)

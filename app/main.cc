@@ -6,8 +6,11 @@
 #include <vector>
 
 #include "app/cli.h"
+#include "continuum/continuum.h"
 
 int main(int argc, char** argv) {
-  return shearband::cli::run(std::vector<std::string>(argv + 1, argv + argc), std::cout,
-                             std::cerr);
+  const int status = shearband::cli::run(std::vector<std::string>(argv + 1, argv + argc),
+                                         std::cout, std::cerr);
+  shearband::continuum::finalize_mpi();  // if predict started MPI
+  return status;
 }

@@ -131,6 +131,15 @@ class Solver {
   std::unique_ptr<Impl> impl_;
 };
 
+// MPI: the solver runs on MPI_COMM_WORLD (one rank without mpirun). MPI is initialised on
+// first use (a Solver, or these functions); main calls finalize_mpi() before it returns
+// (a no-op when MPI was never started). All Solvers must be gone by then.
+void ensure_mpi();
+void finalize_mpi();
+int mpi_rank();
+int mpi_size();
+void mpi_barrier();
+
 // The predictions are sampled on shearband::averaging_grid (common/fields_file.h).
 
 // `shearband predict`: solve, sample on the averaging grid, fit the bands, write

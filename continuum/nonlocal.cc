@@ -119,13 +119,15 @@ void Solver::Impl::nonlocal_setup() {
 // dof (quadrature points only: p > 0 there, also under a free surface with p = 0).
 void Solver::Impl::nonlocal_initial_guess() {
   nonlocal_setup();
+  nl_omega.reinit(dof_handler.n_dofs());
+  for (const auto i : locally_owned_dofs) nl_omega[i] = solution[i];  // one rank: every dof
   FEValues<2> fe_values(fe, quadrature, update_gradients | update_quadrature_points);
   std::vector<Tensor<1, 2>> gradients(quadrature.size());
   std::vector<types::global_dof_index> dofs(fe.n_dofs_per_cell());
   Vector<double> sum(dof_handler.n_dofs()), count(dof_handler.n_dofs());
   for (const auto& cell : dof_handler.active_cell_iterators()) {
     fe_values.reinit(cell);
-    fe_values.get_function_gradients(solution, gradients);
+    fe_values.get_function_gradients(nl_omega, gradients);
     double mean = 0;
     int points = 0;
     for (unsigned k = 0; k < quadrature.size(); ++k) {
@@ -225,14 +227,14 @@ bool Solver::Impl::nonlocal_iterate(const std::string& stage, double A, int max_
     for (unsigned i = second ? N : 0; i < (second ? 2 * N : N); ++i) s += R[i] * R[i];
     return std::sqrt(s);
   };
-  nonlocal_assemble(solution, log_fluidity, A, residual, &nonlocal_jacobian);
+  nonlocal_assemble(nl_omega, log_fluidity, A, residual, &nonlocal_jacobian);
   const double s_w = std::max(block_norm(residual, false), 1e-300), s_u = std::max(block_norm(residual, true), 1e-300);
   auto merit = [&](const Vector<double>& R) {
     const double a = block_norm(R, false) / s_w, b = block_norm(R, true) / s_u;
     return a * a + b * b;
   };
   for (int it = 0; it < max_iterations; ++it) {
-    if (it > 0) nonlocal_assemble(solution, log_fluidity, A, residual, &nonlocal_jacobian);
+    if (it > 0) nonlocal_assemble(nl_omega, log_fluidity, A, residual, &nonlocal_jacobian);
     const double r_w = block_norm(residual, false), r_u = block_norm(residual, true);
     if (!std::isfinite(r_w) || !std::isfinite(r_u)) return false;
     report.final_residual = r_w;
@@ -259,12 +261,12 @@ bool Solver::Impl::nonlocal_iterate(const std::string& stage, double A, int max_
     // Or: omega's correction below tolerance and both residual blocks 1e12 below their start
     // (ln g in the creeping zone, under eta = p / g_min, can stay noisy above 100 x tolerance).
     if (dw_max < data.tolerance * data.Omega && (du_max < tolerance_u || m0 < 1e-24)) {
-      for (unsigned i = 0; i < N; ++i) solution[i] += dx[i], log_fluidity[i] += dx[N + i];
+      for (unsigned i = 0; i < N; ++i) nl_omega[i] += dx[i], log_fluidity[i] += dx[N + i];
       report.final_update = dw_max / data.Omega;
       report.history.push_back({stage, it, r_w, 1.0, dw_max / data.Omega, r_u, du_max});
       ++report.newton_iterations;
       ++report.nonlocal_iterations;
-      nonlocal_assemble(solution, log_fluidity, A, residual, nullptr);
+      nonlocal_assemble(nl_omega, log_fluidity, A, residual, nullptr);
       report.final_residual = block_norm(residual, false);
       report.final_residual_fluidity = block_norm(residual, true);
       return true;
@@ -276,7 +278,7 @@ bool Solver::Impl::nonlocal_iterate(const std::string& stage, double A, int max_
     double t = std::min(1.0, 5.0 / std::max(du_max, 1e-300));
     bool accepted = false;
     for (int k = 0; k < 30; ++k) {
-      w_trial = solution;
+      w_trial = nl_omega;
       u_trial = log_fluidity;
       for (unsigned i = 0; i < N; ++i) w_trial[i] += t * dx[i], u_trial[i] += t * dx[N + i];
       nonlocal_assemble(w_trial, u_trial, A, trial_residual, nullptr);
@@ -294,7 +296,7 @@ bool Solver::Impl::nonlocal_iterate(const std::string& stage, double A, int max_
       t *= 0.5;
     }
     if (!accepted) return false;
-    solution = w_trial;
+    nl_omega = w_trial;
     log_fluidity = u_trial;
     const double update = t * dw_max / data.Omega;
     report.final_update = update;
@@ -306,7 +308,7 @@ bool Solver::Impl::nonlocal_iterate(const std::string& stage, double A, int max_
                 << ", |R_u| = " << r_u << ", t = " << t << ", |d omega|/Omega = " << update
                 << ", |d u| = " << t * du_max << "\n";
     if (t == 1.0 && dw_max < data.tolerance * data.Omega && du_max < tolerance_u) {
-      nonlocal_assemble(solution, log_fluidity, A, residual, nullptr);
+      nonlocal_assemble(nl_omega, log_fluidity, A, residual, nullptr);
       report.final_residual = block_norm(residual, false);
       report.final_residual_fluidity = block_norm(residual, true);
       return true;
@@ -322,17 +324,17 @@ bool Solver::Impl::nonlocal_iterate(const std::string& stage, double A, int max_
 // geometrically with an adaptive step (as for the local laws), each step Newton from the last.
 bool Solver::Impl::nonlocal_solve() {
   const double A_target = nonlocal->A;
-  // The start (the local limit) is far from the nonlocal solution where g spreads into the
+  // The start (the local limit) is far from the nonlocal nl_omega where g spreads into the
   // creeping zone: the damped phase takes some 30 iterations (measured), hence 4x.
   const int max_nonlocal_iterations = 4 * data.max_newton_iterations;
   nonlocal_initial_guess();
-  const Vector<double> w0 = solution, u0 = log_fluidity;
+  const Vector<double> w0 = nl_omega, u0 = log_fluidity;
   std::string path = " -> nonlocal newton";
   bool ok = nonlocal_iterate("nonlocal newton A=" + fmt(A_target), A_target, max_nonlocal_iterations);
   double A_start = A_target;
   for (int k = 1; !ok && k <= 4; ++k) {
     A_start = A_target * std::pow(2.0, k);
-    solution = w0;
+    nl_omega = w0;
     log_fluidity = u0;
     ok = nonlocal_iterate("nonlocal start A=" + fmt(A_start), A_start, max_nonlocal_iterations);
   }
@@ -340,18 +342,18 @@ bool Solver::Impl::nonlocal_solve() {
     path += " stalled -> from A = " + fmt(A_start);
     auto A_of = [&](double theta) { return std::exp((1 - theta) * std::log(A_start) + theta * std::log(A_target)); };
     double theta = 0, dtheta = 0.25;
-    Vector<double> last_w = solution, last_u = log_fluidity;
+    Vector<double> last_w = nl_omega, last_u = log_fluidity;
     int steps = 0;
     while (ok && theta < 1) {
       const double next = std::min(1.0, theta + dtheta);
       if (nonlocal_iterate("nonlocal continuation A=" + fmt(A_of(next)), A_of(next), max_nonlocal_iterations)) {
         theta = next;
-        last_w = solution;
+        last_w = nl_omega;
         last_u = log_fluidity;
         dtheta *= 1.5;
         ++steps;
       } else {
-        solution = last_w;
+        nl_omega = last_w;
         log_fluidity = last_u;
         dtheta *= 0.5;
         if (dtheta < 1e-3) ok = false;
@@ -362,6 +364,10 @@ bool Solver::Impl::nonlocal_solve() {
     if (!ok) path += " failed";
   }
   report.path += path + " (" + std::to_string(report.nonlocal_iterations) + " iterations)";
+  VectorType owned = owned_vector();
+  for (const auto i : locally_owned_dofs) owned[i] = nl_omega[i];
+  owned.compress(VectorOperation::insert);
+  solution = owned;
   return ok;
 }
 

@@ -1,5 +1,6 @@
 // From a scene to the problem data, and from the solution to prediction.h5 and VTU:
 // point evaluation, the L2 error, sampling on the averaging grid, the band fit.
+#include <deal.II/base/mpi.h>
 #include <deal.II/base/quadrature_lib.h>
 #include <deal.II/dofs/dof_tools.h>
 #include <deal.II/fe/fe_values.h>
@@ -184,19 +185,66 @@ ProblemData problem_data(const Scene& scene, const std::string& directory) {
 
 // ------------------------------------------------------------------ point values
 
+void Solver::Impl::point_values(const VectorType& v, const std::vector<Point<2>>& points,
+                                std::vector<double>& values, std::vector<Tensor<1, 2>>& gradients,
+                                std::vector<bool>& found) const {
+  const std::size_t n = points.size();
+  // per point: value, d/dr, d/dz, count (summed over the ranks)
+  std::vector<double> local(4 * n, 0.0), global(4 * n, 0.0);
+  const MappingQ1<2> mapping;
+  for (std::size_t k = 0; k < n; ++k) {
+    std::pair<DoFHandler<2>::active_cell_iterator, Point<2>> at;
+    try {
+      at = GridTools::find_active_cell_around_point(mapping, dof_handler, points[k]);
+    } catch (const std::exception&) {
+      continue;  // outside the mesh, or in this rank's artificial part
+    }
+    if (at.first == dof_handler.end() || at.first->is_artificial()) continue;
+    const Quadrature<2> q(GeometryInfo<2>::project_to_unit_cell(at.second));
+    FEValues<2> fe_values(mapping, fe, q, update_values | update_gradients);
+    fe_values.reinit(at.first);
+    std::vector<double> value(1);
+    std::vector<Tensor<1, 2>> gradient(1);
+    fe_values.get_function_values(v, value);
+    fe_values.get_function_gradients(v, gradient);
+    local[4 * k] = value[0];
+    local[4 * k + 1] = gradient[0][0];
+    local[4 * k + 2] = gradient[0][1];
+    local[4 * k + 3] = 1;
+  }
+  MPI_Allreduce(local.data(), global.data(), int(4 * n), MPI_DOUBLE, MPI_SUM, mpi_communicator);
+  values.assign(n, std::numeric_limits<double>::quiet_NaN());
+  gradients.assign(n, Tensor<1, 2>());
+  found.assign(n, false);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double c = global[4 * k + 3];
+    if (!(c > 0)) continue;
+    found[k] = true;
+    values[k] = global[4 * k] / c;
+    gradients[k][0] = global[4 * k + 1] / c;
+    gradients[k][1] = global[4 * k + 2] / c;
+  }
+}
+
 double Solver::omega(double r, double z) const {
-  Functions::FEFieldFunction<2> f(impl_->dof_handler, impl_->solution);
-  return f.value(Point<2>(r, z));
+  std::vector<double> v;
+  std::vector<Tensor<1, 2>> g;
+  std::vector<bool> found;
+  impl_->point_values(impl_->solution, {Point<2>(r, z)}, v, g, found);
+  return v[0];
 }
 
 double Solver::strain_rate(double r, double z) const {
-  Functions::FEFieldFunction<2> f(impl_->dof_handler, impl_->solution);
-  return 0.5 * r * f.gradient(Point<2>(r, z)).norm();
+  std::vector<double> v;
+  std::vector<Tensor<1, 2>> g;
+  std::vector<bool> found;
+  impl_->point_values(impl_->solution, {Point<2>(r, z)}, v, g, found);
+  return 0.5 * r * g[0].norm();
 }
 
 double Solver::fluidity(double r, double z) const {
   if (!impl_->nonlocal) return std::numeric_limits<double>::quiet_NaN();
-  Functions::FEFieldFunction<2> f(impl_->dof_handler, impl_->log_fluidity);
+  Functions::FEFieldFunction<2> f(impl_->dof_handler, impl_->log_fluidity);  // one rank
   return std::exp(f.value(Point<2>(r, z)));
 }
 
@@ -207,6 +255,7 @@ double Solver::l2_error(const std::function<double(double, double)>& exact) cons
   std::vector<double> values(q.size());
   double sum = 0.0;
   for (const auto& cell : m.dof_handler.active_cell_iterators()) {
+    if (!cell->is_locally_owned()) continue;
     fe_values.reinit(cell);
     fe_values.get_function_values(m.solution, values);
     for (unsigned k = 0; k < q.size(); ++k) {
@@ -215,11 +264,12 @@ double Solver::l2_error(const std::function<double(double, double)>& exact) cons
       sum += e * e * fe_values.JxW(k);
     }
   }
-  return std::sqrt(sum);
+  return std::sqrt(Utilities::MPI::sum(sum, m.mpi_communicator));
 }
 
 // ------------------------------------------------------------------ sampling
 
+// Collective: every rank gets the same fields (point_values reduces over the ranks).
 FieldsData Solver::sample(const std::vector<double>& r, const std::vector<double>& z) const {
   const Impl& m = *impl_;
   FieldsData d;
@@ -228,33 +278,46 @@ FieldsData Solver::sample(const std::vector<double>& r, const std::vector<double
   for (const char* name : {"omega", "omega_over_Omega", "v_phi", "strain_rate", "pressure", "mu", "viscosity"})
     d.add(name);
   if (m.nonlocal) d.add("fluidity");
-  Functions::FEFieldFunction<2> f(m.dof_handler, m.solution);
-  std::unique_ptr<Functions::FEFieldFunction<2>> lg;
-  if (m.nonlocal) lg = std::make_unique<Functions::FEFieldFunction<2>>(m.dof_handler, m.log_fluidity);
+  std::vector<Point<2>> points;
+  std::vector<std::pair<std::size_t, std::size_t>> where;
   for (std::size_t iz = 0; iz < z.size(); ++iz)
     for (std::size_t ir = 0; ir < r.size(); ++ir) {
       const double rr = r[ir], zz = z[iz];
       if (zz > m.data.H || rr < m.data.R_i || rr > m.data.R_o || zz < 0) continue;  // no material: NaN
-      const Point<2> x(rr, zz);
-      const double w = f.value(x);
-      const Tensor<1, 2> g = f.gradient(x);
-      const double p = m.data.pressure(rr, zz);
-      d.at("omega", iz, ir) = w;
-      if (m.nonlocal) {  // mu = gamma_dot / g, eta = tau / gamma_dot = p / g
-        const double fl = std::exp(lg->value(x));
-        d.at("fluidity", iz, ir) = fl;
-        d.at("mu", iz, ir) = 0.5 * rr * g.norm() / fl;
-        d.at("viscosity", iz, ir) = p / fl;
-      } else {
-        const PointState s = m.rheology.state(g, rr, p);
-        d.at("mu", iz, ir) = s.mu;
-        d.at("viscosity", iz, ir) = s.mu * p / s.q;  // eta = tau / gamma_dot_eps [Pa s]
-      }
-      d.at("omega_over_Omega", iz, ir) = w / m.data.Omega;
-      d.at("v_phi", iz, ir) = rr * w;
-      d.at("strain_rate", iz, ir) = 0.5 * rr * g.norm();
-      d.at("pressure", iz, ir) = p;
+      points.emplace_back(rr, zz);
+      where.emplace_back(iz, ir);
     }
+  std::vector<double> values, log_g;
+  std::vector<Tensor<1, 2>> gradients, unused;
+  std::vector<bool> found;
+  m.point_values(m.solution, points, values, gradients, found);
+  if (m.nonlocal) {  // one rank: u = ln g in a serial vector
+    Functions::FEFieldFunction<2> lg(m.dof_handler, m.log_fluidity);
+    for (const auto& x : points) log_g.push_back(lg.value(x));
+  }
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    if (!found[k]) continue;
+    const auto [iz, ir] = where[k];
+    const double rr = points[k][0], zz = points[k][1];
+    const double w = values[k];
+    const Tensor<1, 2> g = gradients[k];
+    const double p = m.data.pressure(rr, zz);
+    d.at("omega", iz, ir) = w;
+    if (m.nonlocal) {  // mu = gamma_dot / g, eta = tau / gamma_dot = p / g
+      const double fl = std::exp(log_g[k]);
+      d.at("fluidity", iz, ir) = fl;
+      d.at("mu", iz, ir) = 0.5 * rr * g.norm() / fl;
+      d.at("viscosity", iz, ir) = p / fl;
+    } else {
+      const PointState s = m.rheology.state(g, rr, p);
+      d.at("mu", iz, ir) = s.mu;
+      d.at("viscosity", iz, ir) = s.mu * p / s.q;  // eta = tau / gamma_dot_eps [Pa s]
+    }
+    d.at("omega_over_Omega", iz, ir) = w / m.data.Omega;
+    d.at("v_phi", iz, ir) = rr * w;
+    d.at("strain_rate", iz, ir) = 0.5 * rr * g.norm();
+    d.at("pressure", iz, ir) = p;
+  }
   d.R_i = m.data.R_i;
   d.R_s = m.data.R_s;
   d.R_o = m.data.R_o;
@@ -354,12 +417,33 @@ void Solver::write_vtu(const std::string& directory) const {
     out.add_data_vector(mu, "mu");
     out.add_data_vector(eta, "viscosity");
   }
+  // Each rank its own cells: one rank writes prediction.vtu; several write
+  // prediction_RANK.vtu and rank 0 the prediction.pvtu that lists them (ParaView opens either
+  // through prediction.pvd). The directory exists (predict makes it on rank 0 first).
+  Vector<float> subdomain(m.triangulation.n_active_cells());
+  const unsigned rank = Utilities::MPI::this_mpi_process(m.mpi_communicator);
+  const unsigned ranks = Utilities::MPI::n_mpi_processes(m.mpi_communicator);
+  if (ranks > 1) {
+    for (auto& x : subdomain) x = float(rank);
+    out.add_data_vector(subdomain, "rank");
+  }
   out.build_patches(m.fe.degree);
-  const std::string name = "prediction.vtu";
+  auto piece = [ranks](unsigned k) {
+    return ranks == 1 ? std::string("prediction.vtu") : "prediction_" + std::to_string(k) + ".vtu";
+  };
   {
-    std::ofstream f((std::filesystem::path(directory) / name).string());
-    if (!f) throw RunError("continuum: cannot write " + directory + "/" + name);
+    std::ofstream f((std::filesystem::path(directory) / piece(rank)).string());
+    if (!f) throw RunError("continuum: cannot write " + directory + "/" + piece(rank));
     out.write_vtu(f);
+  }
+  if (rank != 0) return;
+  std::string name = piece(0);
+  if (ranks > 1) {
+    std::vector<std::string> pieces;
+    for (unsigned k = 0; k < ranks; ++k) pieces.push_back(piece(k));
+    name = "prediction.pvtu";
+    std::ofstream f((std::filesystem::path(directory) / name).string());
+    out.write_pvtu_record(f, pieces);
   }
   std::ofstream pvd((std::filesystem::path(directory) / "prediction.pvd").string());
   DataOutBase::write_pvd_record(pvd, std::vector<std::pair<double, std::string>>{{0.0, name}});
@@ -392,10 +476,16 @@ FieldsData predict(const Scene& scene, const law::Law& law, const std::string& d
     d.numbers["final_residual_fluidity"] = report.final_residual_fluidity;
   }
   d.numbers["solve_seconds"] = report.wall_seconds;
+  d.numbers["mpi_ranks"] = mpi_size();
   d.fit_bands();
-  std::filesystem::create_directories(directory);
-  write_fields((std::filesystem::path(directory) / "prediction.h5").string(), d);
+  // prediction.h5 by rank 0 (every rank holds the sampled fields); the VTU pieces by each.
+  if (mpi_rank() == 0) {
+    std::filesystem::create_directories(directory);
+    write_fields((std::filesystem::path(directory) / "prediction.h5").string(), d);
+  }
+  mpi_barrier();
   solver.write_vtu(directory);
+  mpi_barrier();
   return d;
 }
 

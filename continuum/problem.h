@@ -5,8 +5,12 @@
 #include <deal.II/base/tensor.h>
 #include <deal.II/dofs/dof_handler.h>
 #include <deal.II/fe/fe_q.h>
+#include <deal.II/base/index_set.h>
+#include <deal.II/distributed/tria.h>
 #include <deal.II/grid/tria.h>
 #include <deal.II/lac/affine_constraints.h>
+#include <deal.II/lac/trilinos_sparse_matrix.h>
+#include <deal.II/lac/trilinos_vector.h>
 #include <deal.II/lac/sparse_matrix.h>
 #include <deal.II/lac/sparsity_pattern.h>
 #include <deal.II/lac/vector.h>
@@ -19,6 +23,13 @@
 namespace shearband::continuum {
 
 using namespace dealii;
+
+// The local-law problem runs on a parallel::distributed::Triangulation with Trilinos
+// matrices and vectors on MPI_COMM_WORLD: the same code for one rank (no mpirun) and many.
+// Ghosted vectors (locally relevant dofs) hold iterates that are read on cells; owned
+// (locally owned dofs) vectors hold residuals and updates.
+using VectorType = TrilinosWrappers::MPI::Vector;
+using MatrixType = TrilinosWrappers::SparseMatrix;
 
 // The law at one point: the regularised rate q, mu(q, p), the flux coefficient
 // c = 2 r p a mu / q (flux = c grad omega) and dc/dq; a = r^2 / 4.
@@ -47,11 +58,18 @@ struct Solver::Impl {
   void read_mesh();
   void setup_system();
   void make_constraints();
-  void apply_boundary_values(Vector<double>& w) const;
+  void apply_boundary_values(VectorType& w) const;  // w ghosted: the Dirichlet values and hanging nodes
   void refine_adaptively();
-  void assemble(const Vector<double>& w, Vector<double>& residual, SparseMatrix<double>* matrix, bool picard) const;
-  double dissipation(const Vector<double>& w) const;
-  bool solve_linear(const Vector<double>& residual, Vector<double>& du) const;
+  // w ghosted; residual owned (reinitialised here)
+  void assemble(const VectorType& w, VectorType& residual, MatrixType* matrix, bool picard) const;
+  double dissipation(const VectorType& w) const;  // summed over the ranks
+  bool solve_linear(const VectorType& residual, VectorType& du) const;  // J du = -R, du owned
+  VectorType owned_vector() const;
+  // Values and gradients of a ghosted vector at points, on every rank (collective): each
+  // rank evaluates the points in its non-artificial cells, then the mean over the ranks that
+  // found a point. found[k] = false for a point outside the mesh.
+  void point_values(const VectorType& v, const std::vector<Point<2>>& points, std::vector<double>& values,
+                    std::vector<Tensor<1, 2>>& gradients, std::vector<bool>& found) const;
   void set_initial_guess();
   bool iterate(const std::string& stage, bool picard, int max_iterations, int stall_window = 0);
   // SUNDIALS KINSOL (line search on |F|) on the same residual and Newton matrix, from the
@@ -82,19 +100,23 @@ struct Solver::Impl {
   ProblemData data;
   Rheology rheology;
   double target_regularisation = 0;
-  Triangulation<2> triangulation;
+  MPI_Comm mpi_communicator;
+  parallel::distributed::Triangulation<2> triangulation;
   FE_Q<2> fe;
   DoFHandler<2> dof_handler;
   QGauss<2> quadrature;
+  IndexSet locally_owned_dofs, locally_relevant_dofs;
   std::map<types::global_dof_index, double> boundary_values;
   AffineConstraints<double> zero_constraints;      // hanging nodes + homogeneous Dirichlet (updates)
   AffineConstraints<double> boundary_constraints;  // hanging nodes + the Dirichlet values (iterates)
-  SparsityPattern sparsity;
-  SparseMatrix<double> jacobian;
-  Vector<double> solution;
+  MatrixType jacobian;
+  VectorType solution;  // ghosted
   SolveReport report;
 
+  // The nonlocal model runs on one MPI rank (refused on more), in serial vectors:
+  // nl_omega is omega while the coupled Newton runs (copied from and back to solution).
   std::optional<law::NonlocalFluidity> nonlocal;  // set (with A > 0) for the nonlocal model
+  Vector<double> nl_omega;
   Vector<double> log_fluidity;                    // u = ln(g [s]) at the dofs
   AffineConstraints<double> nonlocal_constraints; // on [omega; u]: Dirichlet + hanging nodes, hanging nodes
   SparsityPattern nonlocal_sparsity;

@@ -1,6 +1,8 @@
 // The axisymmetric omega(r, z) problem of DESIGN.md §5 in the style of deal.II's
-// step-15: a class with make_mesh, setup_system, assemble, solve and the Newton
-// loop, plus the strategy (continuation, Picard) that runs when Newton stalls.
+// step-15 (and step-40 for the MPI side: p4est triangulation, Trilinos vectors and matrix,
+// owned cells only): a class with make_mesh, setup_system, assemble, solve and the Newton
+// loop (or KINSOL), plus the strategies (continuation, mesh sequencing, Picard) that run
+// when the first solve stalls.
 //
 // Equations (r, z the meridional coordinates, g = grad omega):
 //   gamma_dot   = 1/2 r |g|, regularised  q = sqrt(r^2 |g|^2 / 4 + eps^2)
@@ -13,6 +15,11 @@
 #include "continuum/problem.h"
 
 #include <deal.II/base/function.h>
+#include <deal.II/base/mpi.h>
+#include <deal.II/distributed/grid_refinement.h>
+#include <deal.II/distributed/solution_transfer.h>
+#include <deal.II/lac/sparsity_tools.h>
+#include <deal.II/lac/trilinos_solver.h>
 #include <deal.II/base/quadrature_lib.h>
 #include <deal.II/dofs/dof_tools.h>
 #include <deal.II/fe/fe_values.h>
@@ -21,12 +28,12 @@
 #include <deal.II/grid/grid_refinement.h>
 #include <deal.II/lac/dynamic_sparsity_pattern.h>
 #include <deal.II/numerics/error_estimator.h>
-#include <deal.II/numerics/solution_transfer.h>
 #include <deal.II/lac/sparse_direct.h>
 #include <deal.II/numerics/vector_tools.h>
 #include <deal.II/sundials/kinsol.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <cmath>
 #include <iomanip>
@@ -109,13 +116,24 @@ double Rheology::dissipation_density(const Tensor<1, 2>& g, double r, double p) 
 // ------------------------------------------------------------------ set-up
 
 Solver::Impl::Impl(const ProblemData& d, const law::Law& law)
-    : data(d), rheology(law, 0.0), fe(d.degree), dof_handler(triangulation), quadrature(d.degree + 2) {
+    : data(d),
+      rheology(law, 0.0),
+      mpi_communicator((ensure_mpi(), MPI_COMM_WORLD)),
+      triangulation(mpi_communicator),
+      fe(d.degree),
+      dof_handler(triangulation),
+      quadrature(d.degree + 2) {
   if (!(data.Omega > 0)) throw InputError("", "drive/rotation rate", "must be > 0 for the continuum solver");
   if (!data.pressure) throw InputError("", "continuum/pressure", "no pressure function given");
   target_regularisation = data.regularisation > 0 ? data.regularisation : 1e-3 * data.Omega;
   rheology.regularisation = target_regularisation;
   if (const auto* l = std::get_if<law::NonlocalFluidity>(&law))
-    if (l->A > 0) nonlocal = *l;  // A = 0: the local limit, the omega problem alone
+    if (l->A > 0) {
+      nonlocal = *l;  // A = 0: the local limit, the omega problem alone
+      if (Utilities::MPI::n_mpi_processes(mpi_communicator) > 1)
+        throw InputError("", "model", "nonlocal_fluidity runs on one MPI rank only (its coupled [omega; g] "
+                                      "system is serial); run shearband predict without mpirun");
+    }
   make_mesh();
   setup_system();
 }
@@ -187,13 +205,15 @@ void Solver::Impl::read_mesh() {
 
 void Solver::Impl::setup_system() {
   dof_handler.distribute_dofs(fe);
-  solution.reinit(dof_handler.n_dofs());
+  locally_owned_dofs = dof_handler.locally_owned_dofs();
+  DoFTools::extract_locally_relevant_dofs(dof_handler, locally_relevant_dofs);
+  solution.reinit(locally_owned_dofs, locally_relevant_dofs, mpi_communicator);
   make_constraints();
-  DynamicSparsityPattern dsp(dof_handler.n_dofs());
+  DynamicSparsityPattern dsp(locally_relevant_dofs);
   DoFTools::make_sparsity_pattern(dof_handler, dsp, zero_constraints, false);
-  sparsity.copy_from(dsp);
-  jacobian.reinit(sparsity);
-  report.n_cells = triangulation.n_active_cells();
+  SparsityTools::distribute_sparsity_pattern(dsp, locally_owned_dofs, mpi_communicator, locally_relevant_dofs);
+  jacobian.reinit(locally_owned_dofs, locally_owned_dofs, dsp, mpi_communicator);
+  report.n_cells = triangulation.n_global_active_cells();
   report.n_dofs = dof_handler.n_dofs();
 }
 
@@ -213,11 +233,14 @@ void Solver::Impl::make_constraints() {
     VectorTools::interpolate_boundary_values(dof_handler, 1, f, values);
   }
   boundary_values = values;
-  // Hanging nodes (adaptive meshes) first, then the Dirichlet dofs not already constrained.
+  // Hanging nodes (adaptive meshes) first, then the Dirichlet dofs not already constrained
+  // (on each rank its locally relevant dofs: the maps above hold those of its non-artificial cells).
   zero_constraints.clear();
+  zero_constraints.reinit(locally_relevant_dofs);
   DoFTools::make_hanging_node_constraints(dof_handler, zero_constraints);
   boundary_constraints.clear();
-  boundary_constraints.merge(zero_constraints);
+  boundary_constraints.reinit(locally_relevant_dofs);
+  DoFTools::make_hanging_node_constraints(dof_handler, boundary_constraints);
   for (const auto& [dof, v] : values)
     if (!zero_constraints.is_constrained(dof)) {
       zero_constraints.add_line(dof);
@@ -228,34 +251,42 @@ void Solver::Impl::make_constraints() {
   boundary_constraints.close();
 }
 
-void Solver::Impl::apply_boundary_values(Vector<double>& w) const { boundary_constraints.distribute(w); }
+void Solver::Impl::apply_boundary_values(VectorType& w) const {
+  VectorType owned = owned_vector();
+  owned = w;
+  boundary_constraints.distribute(owned);
+  w = owned;
+}
+
+VectorType Solver::Impl::owned_vector() const { return VectorType(locally_owned_dofs, mpi_communicator); }
 
 // Kelly's indicator (jumps of grad omega across faces) marks the top refine fraction of
 // cells - around the slit and in the band; omega moves to the new mesh by interpolation.
 void Solver::Impl::refine_adaptively() {
   Vector<float> indicator(triangulation.n_active_cells());
   KellyErrorEstimator<2>::estimate(dof_handler, QGauss<1>(fe.degree + 1), {}, solution, indicator);
-  GridRefinement::refine_and_coarsen_fixed_number(triangulation, indicator, data.refine_fraction, 0.0);
+  parallel::distributed::GridRefinement::refine_and_coarsen_fixed_number(triangulation, indicator,
+                                                                        data.refine_fraction, 0.0);
   refine_and_transfer();
 }
 
 void Solver::Impl::refine_and_transfer() {
-  SolutionTransfer<2> transfer(dof_handler);
-  const Vector<double> old = solution;
+  parallel::distributed::SolutionTransfer<2, VectorType> transfer(dof_handler);
   triangulation.prepare_coarsening_and_refinement();
-  transfer.prepare_for_coarsening_and_refinement(old);
+  transfer.prepare_for_coarsening_and_refinement(solution);
   triangulation.execute_coarsening_and_refinement();
   setup_system();
-  transfer.interpolate(old, solution);
-  apply_boundary_values(solution);
+  VectorType owned = owned_vector();
+  transfer.interpolate(owned);
+  boundary_constraints.distribute(owned);
+  solution = owned;
 }
 
 // ------------------------------------------------------------------ assembly
 
 // Residual R = dD/domega (zero on Dirichlet dofs) and, if wanted, the Jacobian:
 // the full Newton matrix, or Picard's frozen-coefficient one (the c term only, SPD).
-void Solver::Impl::assemble(const Vector<double>& w, Vector<double>& residual, SparseMatrix<double>* matrix,
-                            bool picard) const {
+void Solver::Impl::assemble(const VectorType& w, VectorType& residual, MatrixType* matrix, bool picard) const {
   FEValues<2> fe_values(fe, quadrature,
                         update_values | update_gradients | update_quadrature_points | update_JxW_values);
   const unsigned n = fe.n_dofs_per_cell();
@@ -263,10 +294,11 @@ void Solver::Impl::assemble(const Vector<double>& w, Vector<double>& residual, S
   Vector<double> cell_residual(n);
   std::vector<types::global_dof_index> dofs(n);
   std::vector<Tensor<1, 2>> gradients(quadrature.size());
-  residual.reinit(dof_handler.n_dofs());
+  residual.reinit(locally_owned_dofs, mpi_communicator);
   if (matrix) *matrix = 0;
 
   for (const auto& cell : dof_handler.active_cell_iterators()) {
+    if (!cell->is_locally_owned()) continue;
     fe_values.reinit(cell);
     fe_values.get_function_gradients(w, gradients);
     cell_matrix = 0;
@@ -295,15 +327,18 @@ void Solver::Impl::assemble(const Vector<double>& w, Vector<double>& residual, S
     else
       zero_constraints.distribute_local_to_global(cell_residual, dofs, residual);
   }
+  residual.compress(VectorOperation::add);
+  if (matrix) matrix->compress(VectorOperation::add);
 }
 
-double Solver::Impl::dissipation(const Vector<double>& w) const {
+double Solver::Impl::dissipation(const VectorType& w) const {
   FEValues<2> fe_values(fe, quadrature,
                         update_values | update_gradients | update_quadrature_points | update_JxW_values);
   std::vector<Tensor<1, 2>> gradients(quadrature.size());
   std::vector<double> values(quadrature.size());
   double D = 0.0;
   for (const auto& cell : dof_handler.active_cell_iterators()) {
+    if (!cell->is_locally_owned()) continue;
     fe_values.reinit(cell);
     fe_values.get_function_gradients(w, gradients);
     if (data.source) fe_values.get_function_values(w, values);
@@ -313,24 +348,24 @@ double Solver::Impl::dissipation(const Vector<double>& w) const {
       D += (rheology.dissipation_density(gradients[k], x[0], data.pressure(x[0], x[1])) - work) * fe_values.JxW(k);
     }
   }
-  return D;
+  return Utilities::MPI::sum(D, mpi_communicator);
 }
 
-// J du = -R with UMFPACK (2D, a few 10^4 dofs at most here).
-bool Solver::Impl::solve_linear(const Vector<double>& residual, Vector<double>& du) const {
-  SparseDirectUMFPACK direct;
+// J du = -R by a direct solve: Trilinos Amesos (KLU), distributed over the ranks (2D, a few
+// 10^4 dofs at most here; exact to rounding, so one and several ranks agree to rounding).
+bool Solver::Impl::solve_linear(const VectorType& residual, VectorType& du) const {
+  SolverControl control(1, 0);
+  TrilinosWrappers::SolverDirect direct(control, TrilinosWrappers::SolverDirect::AdditionalData(false, "Amesos_Klu"));
+  VectorType rhs = residual;
+  rhs *= -1.0;
+  du.reinit(locally_owned_dofs, mpi_communicator);
   try {
-    direct.initialize(jacobian);
+    direct.solve(jacobian, du, rhs);
   } catch (const std::exception&) {
     return false;  // singular matrix
   }
-  du = residual;
-  du *= -1.0;
-  direct.solve(du);
   zero_constraints.distribute(du);
-  for (const double v : du)
-    if (!std::isfinite(v)) return false;
-  return true;
+  return std::isfinite(du.l2_norm());
 }
 
 // ------------------------------------------------------------------ iterations
@@ -338,20 +373,22 @@ bool Solver::Impl::solve_linear(const Vector<double>& residual, Vector<double>& 
 // The weighted Laplace problem int r^3 grad omega . grad psi = 0 (the power law with
 // n = 1): linear, one solve; the non-zero start of every non-linear solve.
 void Solver::Impl::set_initial_guess() {
-  solution = 0;
-  apply_boundary_values(solution);
+  VectorType owned = owned_vector();
+  boundary_constraints.distribute(owned);
+  solution = owned;
   rheology.linear = true;
-  Vector<double> residual, du;
+  VectorType residual, du;
   assemble(solution, residual, &jacobian, false);
   if (!solve_linear(residual, du)) throw RunError("continuum: the linear start problem is singular");
-  solution += du;
+  owned += du;
+  solution = owned;
   rheology.linear = false;
 }
 
 // Newton (or Picard) with an Armijo line search on the dissipation. Returns true when
 // a full step changed omega by less than tolerance * Omega.
 bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterations, int stall_window) {
-  Vector<double> residual, du, trial;
+  VectorType residual, du, trial(solution), owned = owned_vector();
   int damped = 0;  // consecutive steps the line search shortened
   for (int it = 0; it < max_iterations; ++it) {
     assemble(solution, residual, &jacobian, picard);
@@ -374,8 +411,9 @@ bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterat
     double t = 1.0;
     bool accepted = false;
     for (int k = 0; k < 40; ++k) {
-      trial = solution;
-      trial.add(t, du);
+      owned = solution;
+      owned.add(t, du);
+      trial = owned;
       const double D = dissipation(trial);
       if (std::isfinite(D) && D <= D0 + 1e-4 * t * slope) {
         accepted = true;
@@ -411,7 +449,7 @@ bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterat
 }
 
 // SUNDIALS KINSOL through deal.II's wrapper, on our residual and our Newton matrix
-// (factorised by UMFPACK in setup_jacobian, a fresh one every iteration: maximum_setup_calls
+// (factorised by Amesos KLU in setup_jacobian, a fresh one every iteration: maximum_setup_calls
 // = 1, i.e. full Newton), with KINSOL's own line search (KIN_LINESEARCH: backtracking with
 // the alpha/beta conditions on |F|^2 / 2, not on the dissipation). Scaling: omega by 1/Omega,
 // F by 1/|F(start)|_inf, so its stopping tests are relative; scaled step tolerance
@@ -420,32 +458,37 @@ bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterat
 // final iterate must be below continuum/tolerance x Omega (the criterion of our Newton);
 // it is applied. Returns false (the fallbacks run) otherwise.
 bool Solver::Impl::kinsol_iterate(const std::string& stage) {
-  using KINSOL = SUNDIALS::KINSOL<Vector<double>>;
-  const unsigned N = dof_handler.n_dofs();
+  using KINSOL = SUNDIALS::KINSOL<VectorType>;
   KINSOL::AdditionalData options(KINSOL::AdditionalData::linesearch, data.max_newton_iterations,
                                  /*function_tolerance=*/1e-13, /*step_tolerance=*/0.1 * data.tolerance,
                                  /*no_init_setup=*/false, /*maximum_setup_calls=*/1);
-  KINSOL kinsol(options);
-  Vector<double> residual, u_scale(N), f_scale(N), u = solution;
-  assemble(u, residual, nullptr, false);
+  KINSOL kinsol(options, mpi_communicator);
+  VectorType residual, u_scale = owned_vector(), f_scale = owned_vector(), u = owned_vector();
+  VectorType ghosted(solution);  // KINSOL's iterates (owned) for the assembly, which reads cells
+  u = solution;
+  assemble(solution, residual, nullptr, false);
   const double f0 = residual.linfty_norm();
   if (!std::isfinite(f0)) return false;
   u_scale = 1.0 / data.Omega;
   f_scale = f0 > 0 ? 1.0 / f0 : 1.0;
   if (report.history.empty()) report.initial_residual = residual.l2_norm();
-  SparseDirectUMFPACK direct;
+  // The factorisation (Amesos KLU) is done in setup_jacobian, once per Newton iteration.
+  SolverControl control(1, 0);
+  TrilinosWrappers::SolverDirect direct(control, TrilinosWrappers::SolverDirect::AdditionalData(false, "Amesos_Klu"));
   int setups = 0;
-  kinsol.reinit_vector = [N](Vector<double>& v) { v.reinit(N); };
-  kinsol.get_solution_scaling = [&]() -> Vector<double>& { return u_scale; };
-  kinsol.get_function_scaling = [&]() -> Vector<double>& { return f_scale; };
+  kinsol.reinit_vector = [this](VectorType& v) { v.reinit(locally_owned_dofs, mpi_communicator); };
+  kinsol.get_solution_scaling = [&]() -> VectorType& { return u_scale; };
+  kinsol.get_function_scaling = [&]() -> VectorType& { return f_scale; };
   // Return codes (9.4): 0 ok, > 0 recoverable (KINSOL shortens the step), < 0 fatal.
-  kinsol.residual = [&](const Vector<double>& w, Vector<double>& F) -> int {
-    assemble(w, F, nullptr, false);
+  kinsol.residual = [&](const VectorType& w, VectorType& F) -> int {
+    ghosted = w;
+    assemble(ghosted, F, nullptr, false);
     return std::isfinite(F.l2_norm()) ? 0 : 1;
   };
-  kinsol.setup_jacobian = [&](const Vector<double>& w, const Vector<double>& F) -> int {
-    Vector<double> r;
-    assemble(w, r, &jacobian, false);
+  kinsol.setup_jacobian = [&](const VectorType& w, const VectorType& F) -> int {
+    VectorType r;
+    ghosted = w;
+    assemble(ghosted, r, &jacobian, false);
     report.history.push_back({stage, setups++, F.l2_norm(), 0.0, 0.0});
     if (data.verbose) std::cout << "  " << stage << " " << setups - 1 << ": |R| = " << F.l2_norm() << "\n";
     try {
@@ -455,13 +498,14 @@ bool Solver::Impl::kinsol_iterate(const std::string& stage) {
     }
     return 0;
   };
-  kinsol.solve_with_jacobian = [&](const Vector<double>& rhs, Vector<double>& dst, double) -> int {
-    dst = rhs;
-    direct.solve(dst);
+  kinsol.solve_with_jacobian = [&](const VectorType& rhs, VectorType& dst, double) -> int {
+    try {
+      direct.solve(dst, rhs);
+    } catch (const std::exception&) {
+      return 1;
+    }
     zero_constraints.distribute(dst);
-    for (const double v : dst)
-      if (!std::isfinite(v)) return 1;
-    return 0;
+    return std::isfinite(dst.l2_norm()) ? 0 : 1;
   };
   unsigned iterations = 0;
   try {
@@ -470,17 +514,17 @@ bool Solver::Impl::kinsol_iterate(const std::string& stage) {
     return false;
   }
   report.kinsol_iterations += iterations;
-  for (const double v : u)
-    if (!std::isfinite(v)) return false;
+  if (!std::isfinite(u.l2_norm())) return false;
   // Our check: the residual and one Newton correction at KINSOL's answer.
   solution = u;
   assemble(solution, residual, &jacobian, false);
   report.final_residual = residual.l2_norm();
-  Vector<double> du;
+  VectorType du;
   if (!solve_linear(residual, du)) return false;
   report.final_update = du.linfty_norm() / data.Omega;
   if (!(report.final_update < data.tolerance)) return false;
-  solution += du;
+  u += du;
+  solution = u;
   assemble(solution, residual, nullptr, false);
   report.final_residual = residual.l2_norm();
   return true;
@@ -491,7 +535,7 @@ bool Solver::Impl::kinsol_iterate(const std::string& stage) {
 // cheaper than creeping on). A KINSOL failure falls back to our Newton from the same start.
 bool Solver::Impl::first_solve(const std::string& stage, std::string& path) {
   if (data.nonlinear_solver == NonlinearSolver::kinsol) {
-    const Vector<double> start = solution;
+    const VectorType start = solution;
     const int before = report.kinsol_iterations;
     const bool ok = kinsol_iterate(stage.empty() ? "kinsol" : stage + " kinsol");
     path += "kinsol (" + std::to_string(report.kinsol_iterations - before) + " iterations)";
@@ -525,7 +569,7 @@ bool Solver::Impl::continuation(std::string& path) {
   bool ok = iterate("continuation theta=0", false, data.max_newton_iterations) ||
             iterate("continuation theta=0 picard", true, data.max_picard_iterations);
   double theta = 0.0, dtheta = 0.25;
-  Vector<double> last = solution;
+  VectorType last = solution;
   while (ok && theta < 1.0) {
     const double next = std::min(1.0, theta + dtheta);
     set_theta(next);
@@ -576,7 +620,8 @@ bool Solver::Impl::mesh_sequencing(std::string& path) {
   }
   auto to_level = [&](int level) {  // uniform meshes only (sequencing runs before the adaptive cycles)
     while (int(triangulation.n_global_levels()) - 1 > level) {
-      for (const auto& cell : triangulation.active_cell_iterators()) cell->set_coarsen_flag();
+      for (const auto& cell : triangulation.active_cell_iterators())
+        if (cell->is_locally_owned()) cell->set_coarsen_flag();
       triangulation.execute_coarsening_and_refinement();
     }
     while (int(triangulation.n_global_levels()) - 1 < level) triangulation.refine_global(1);
@@ -598,7 +643,8 @@ bool Solver::Impl::mesh_sequencing(std::string& path) {
   int level = 0;
   while (ok && level < levels) {
     ++level;
-    for (const auto& cell : triangulation.active_cell_iterators()) cell->set_refine_flag();
+    for (const auto& cell : triangulation.active_cell_iterators())
+      if (cell->is_locally_owned()) cell->set_refine_flag();
     refine_and_transfer();
     const std::string stage = "sequencing level " + std::to_string(level);
     const int before = report.newton_iterations;
@@ -649,7 +695,7 @@ SolveReport Solver::Impl::run() {
     ok = iterate(stage, false, data.max_newton_iterations) ||
          (iterate(stage + " picard", true, data.max_picard_iterations) &&
           iterate(stage + " newton", false, data.max_newton_iterations));
-    path += " -> " + stage + " (" + std::to_string(triangulation.n_active_cells()) + " cells)";
+    path += " -> " + stage + " (" + std::to_string(triangulation.n_global_active_cells()) + " cells)";
   }
   rheology = target;
   // The nonlocal model: the coupled [omega; g] Newton on the final mesh, from the local limit.
@@ -658,7 +704,7 @@ SolveReport Solver::Impl::run() {
     ok = nonlocal_solve();
     path = report.path;
   }
-  report.n_cells = triangulation.n_active_cells();
+  report.n_cells = triangulation.n_global_active_cells();
   report.n_dofs = dof_handler.n_dofs();
   report.path = path;
   report.converged = ok;
@@ -698,11 +744,11 @@ double Solver::nonlocal_jacobian_fd_error(unsigned seed, double relative_step) c
   for (unsigned i = 0; i < N; ++i) v[i] = u(rng) * m.data.Omega, v[N + i] = u(rng);  // omega in Omega, u = ln g in 1
   m.nonlocal_constraints.distribute(v);  // 0 on omega's Dirichlet dofs, hanging nodes consistent
   const double A = m.nonlocal->A;
-  m.nonlocal_assemble(m.solution, m.log_fluidity, A, r0, &m.nonlocal_jacobian);
+  m.nonlocal_assemble(m.nl_omega, m.log_fluidity, A, r0, &m.nonlocal_jacobian);
   m.nonlocal_jacobian.vmult(jv, v);
   m.nonlocal_constraints.set_zero(jv);
   auto shifted = [&](double h, Vector<double>& R) {
-    Vector<double> w = m.solution, lg = m.log_fluidity;
+    Vector<double> w = m.nl_omega, lg = m.log_fluidity;
     for (unsigned i = 0; i < N; ++i) w[i] += h * v[i], lg[i] += h * v[N + i];
     m.nonlocal_assemble(w, lg, A, R, nullptr);
   };
@@ -716,23 +762,76 @@ double Solver::nonlocal_jacobian_fd_error(unsigned seed, double relative_step) c
 
 double Solver::jacobian_fd_error(unsigned seed, double relative_step) const {
   Impl& m = *impl_;
-  Vector<double> r0, rp, rm, v(m.dof_handler.n_dofs()), jv(m.dof_handler.n_dofs());
+  VectorType r0, rp, rm, v = m.owned_vector(), jv = m.owned_vector(), w = m.owned_vector();
+  VectorType ghosted(m.solution);
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (auto& x : v) x = u(rng) * m.data.Omega;
+  for (types::global_dof_index i = 0; i < m.dof_handler.n_dofs(); ++i) {  // the same v on every rank
+    const double x = u(rng) * m.data.Omega;
+    if (m.locally_owned_dofs.is_element(i)) v[i] = x;
+  }
+  v.compress(VectorOperation::insert);
   m.zero_constraints.distribute(v);
   m.assemble(m.solution, r0, &m.jacobian, false);
   m.jacobian.vmult(jv, v);
   m.zero_constraints.set_zero(jv);
-  Vector<double> w = m.solution;
+  w = m.solution;
   w.add(relative_step, v);
-  m.assemble(w, rp, nullptr, false);
+  ghosted = w;
+  m.assemble(ghosted, rp, nullptr, false);
   w.add(-2.0 * relative_step, v);
-  m.assemble(w, rm, nullptr, false);
-  double max_diff = 0.0;
-  for (unsigned i = 0; i < v.size(); ++i)
-    max_diff = std::max(max_diff, std::abs(jv[i] - (rp[i] - rm[i]) / (2.0 * relative_step)));
-  return max_diff / jv.linfty_norm();
+  ghosted = w;
+  m.assemble(ghosted, rm, nullptr, false);
+  VectorType fd = rp;
+  fd.add(-1.0, rm);
+  fd *= 1.0 / (2.0 * relative_step);
+  fd.add(-1.0, jv);
+  return fd.linfty_norm() / jv.linfty_norm();
+}
+
+// ------------------------------------------------------------------ MPI
+
+namespace {
+// Deleted by finalize_mpi() (main), not by a static destructor: MPI_InitFinalize's destructor
+// releases deal.II's static vector pools, which may be gone at static destruction (a crash
+// at exit, measured).
+Utilities::MPI::MPI_InitFinalize* mpi_session = nullptr;
+}  // namespace
+
+// MPI (with p4est and Trilinos) is initialised when the first solver is made: the other
+// commands do not pay for it (an OpenMPI singleton takes 0.3-1 s to start here). Under
+// mpirun every rank gets here in the same order.
+void ensure_mpi() {
+  int initialised = 0;
+  MPI_Initialized(&initialised);
+  if (initialised) return;
+  // A singleton (no mpirun) that never spawns: its start-up is about half as long.
+  setenv("OMPI_MCA_ess_singleton_isolated", "1", 0);
+  static int argc = 1;
+  static char name[] = "shearband";
+  static char* argv_storage[] = {name, nullptr};
+  static char** argv = argv_storage;
+  mpi_session = new Utilities::MPI::MPI_InitFinalize(argc, argv, 1);
+}
+
+void finalize_mpi() {
+  delete mpi_session;
+  mpi_session = nullptr;
+}
+
+int mpi_rank() {
+  ensure_mpi();
+  return int(Utilities::MPI::this_mpi_process(MPI_COMM_WORLD));
+}
+
+int mpi_size() {
+  ensure_mpi();
+  return int(Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD));
+}
+
+void mpi_barrier() {
+  ensure_mpi();
+  MPI_Barrier(MPI_COMM_WORLD);
 }
 
 }  // namespace shearband::continuum

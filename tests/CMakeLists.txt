@@ -7,8 +7,17 @@ target_link_libraries(shearband_tests PRIVATE shearband_dem shearband_interop sh
 target_compile_options(shearband_tests PRIVATE ${SHEARBAND_WARNINGS})
 # The command-line tests run the real program.
 target_compile_definitions(shearband_tests PRIVATE SHEARBAND_BINARY="$<TARGET_FILE:shearband>"
-                                                   SHEARBAND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+                                                   SHEARBAND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                   SHEARBAND_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 add_dependencies(shearband_tests shearband)
 
 include(Catch)
 catch_discover_tests(shearband_tests WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
+# The MPI test (tests/test_mpi.cc, hidden from the discovery): mpirun -np 2 against one rank.
+# As root (CI, this machine) OpenMPI's mpirun needs the two ALLOW variables; yield_when_idle
+# keeps two oversubscribed ranks from spinning against each other on a shared 2-core machine.
+add_test(NAME continuum_mpirun_two_ranks COMMAND shearband_tests "[mpi]")
+set_tests_properties(continuum_mpirun_two_ranks PROPERTIES
+                     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} TIMEOUT 300
+                     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_mpi_yield_when_idle=1")
