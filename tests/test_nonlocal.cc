@@ -110,3 +110,99 @@ TEST_CASE("nonlocal: coupled Jacobian, the local limit A -> 0, glass beads A = 0
     CHECK(s.fluidity(0.05, 0.01) > 0);
   }
 }
+
+namespace {
+
+// The 1-D reference for the Couette cell with a traction-free bottom and constant p (no
+// z-dependence): torque balance gives tau = p C / r^2 exactly, so mu(r) = C / r^2 is known
+// for a given constant C and the fluidity equation becomes LINEAR in g:
+//   (A d)^2 (1/r) (r g')' = |mu - mu_s|_delta (g - g_loc(mu, p) - g_min),  g' = 0 at R_i, R_o,
+// with the solver's regularisations (|.|_delta = sqrt((mu - mu_s)^2 + delta^2), delta = 1e-3;
+// g_min = eps / mu_s). Then gamma_dot = g mu, omega' = 2 gamma_dot / r, omega(R_i) = 0, and C
+// is found by bisection such that omega(R_o) = Omega. Where mu < mu_s, g_loc = 0 and g decays
+// from the band like exp(-x / xi), xi = A d / sqrt(mu_s - mu). Finite volumes on 20,000
+// intervals (second order, error ~1e-8 of Omega here), a tridiagonal solve per C.
+struct CouetteReference {
+  law::NonlocalFluidity law;
+  double R_i, R_o, p, Omega, g_min;
+  int n = 20000;
+  std::vector<double> r, g, omega;
+  double C = 0;
+
+  double solve_for(double c) {
+    const double h = (R_o - R_i) / n, L = (law.A * law.d) * (law.A * law.d);
+    r.assign(n + 1, 0);
+    std::vector<double> a(n + 1), b(n + 1), cc(n + 1), f(n + 1);
+    for (int j = 0; j <= n; ++j) {
+      r[j] = R_i + j * h;
+      const double mu = c / (r[j] * r[j]);
+      const double S = std::sqrt((mu - law.mu_s) * (mu - law.mu_s) + 1e-6);
+      const double G = law.g_loc(mu, p).value + g_min;
+      // the control volume around node j: [r_j - h/2, r_j + h/2] cut to the interval
+      const double w = (j == 0 || j == n) ? 0.5 * h : h;
+      const double left = j > 0 ? L * (r[j] - 0.5 * h) / h : 0, right = j < n ? L * (r[j] + 0.5 * h) / h : 0;
+      a[j] = -left;
+      cc[j] = -right;
+      b[j] = left + right + S * r[j] * w;
+      f[j] = S * G * r[j] * w;
+    }
+    for (int j = 1; j <= n; ++j) {  // Thomas
+      const double m = a[j] / b[j - 1];
+      b[j] -= m * cc[j - 1];
+      f[j] -= m * f[j - 1];
+    }
+    g.assign(n + 1, 0);
+    g[n] = f[n] / b[n];
+    for (int j = n; j-- > 0;) g[j] = (f[j] - cc[j] * g[j + 1]) / b[j];
+    omega.assign(n + 1, 0);
+    for (int j = 1; j <= n; ++j) {
+      auto rate = [&](int k) { return 2 * g[k] * c / (r[k] * r[k]) / r[k]; };  // omega' = 2 g mu / r
+      omega[j] = omega[j - 1] + 0.5 * h * (rate(j - 1) + rate(j));
+    }
+    return omega[n];
+  }
+  void solve() {
+    double lo = 0.1 * law.mu_s * R_i * R_i, hi = 10 * law.mu_s * R_i * R_i;
+    for (int k = 0; k < 100; ++k) {
+      C = 0.5 * (lo + hi);
+      (solve_for(C) < Omega ? lo : hi) = C;
+    }
+    solve_for(C);
+  }
+  double at(const std::vector<double>& v, double x) const {  // linear interpolation
+    const double s = (x - R_i) / (R_o - R_i) * n;
+    const int j = std::min(n - 1, std::max(0, int(s)));
+    return v[j] + (s - j) * (v[j + 1] - v[j]);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("nonlocal: Couette against the 1-D reference with mu = C / r^2 and a linear fluidity equation", "[nonlocal]") {
+  for (const double A : {0.48, 0.2}) {
+    const ProblemData d = couette(2, 2);
+    Solver solver(d, glass(A));
+    const SolveReport& rep = solver.run();
+    REQUIRE(rep.converged);
+    const law::NonlocalFluidity law = glass(A);
+    CouetteReference ref{law, d.R_i, d.R_o, 100.0, d.Omega, 1e-3 * d.Omega / law.mu_s};
+    ref.solve();
+    double d_omega = 0, d_log_g = 0;
+    for (const double x : radii(d, 100)) {
+      d_omega = std::max(d_omega, std::abs(solver.omega(x, 0.5 * d.H) - ref.at(ref.omega, x)));
+      d_log_g = std::max(d_log_g, std::abs(std::log(solver.fluidity(x, 0.5 * d.H) / ref.at(ref.g, x))));
+    }
+    d_omega /= d.Omega;
+    // the creeping side: mu < mu_s beyond r_s = R_i sqrt(mu_i / mu_s); g there against the decay length
+    const double mu_i = ref.C / (d.R_i * d.R_i), r_s = d.R_i * std::sqrt(mu_i / law.mu_s);
+    std::cout << "nonlocal Couette A = " << A << " vs 1-D reference: mu(R_i) = " << mu_i << ", mu = mu_s at r = " << r_s
+              << " m; max |omega - omega_ref|/Omega = " << d_omega << ", max |ln g - ln g_ref| = " << d_log_g
+              << "; " << rep.path << ", " << rep.wall_seconds << " s\n";
+    CHECK(r_s > d.R_i);
+    CHECK(r_s < d.R_o);
+    // measured (Q2, 2 refinements, h = 0.39 mm): 6.2e-5 / 3.4e-4 (A = 0.48), 2.3e-4 / 9.6e-4 (A = 0.2);
+    // 3 refinements: 1.1e-5 / 3.5e-5, 3.2e-5 / 9.6e-5 (the FE error, converging)
+    CHECK(d_omega < 5e-4);
+    CHECK(d_log_g < 3e-3);
+  }
+}
