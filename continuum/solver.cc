@@ -1,6 +1,8 @@
 // The axisymmetric omega(r, z) problem of DESIGN.md §5 in the style of deal.II's
-// step-15: a class with make_mesh, setup_system, assemble, solve and the Newton
-// loop, plus the strategy (continuation, Picard) that runs when Newton stalls.
+// step-15 (and step-40 for the MPI side: p4est triangulation, Trilinos vectors and matrix,
+// owned cells only): a class with make_mesh, setup_system, assemble, solve and the Newton
+// loop (or KINSOL), plus the strategies (continuation, mesh sequencing, Picard) that run
+// when the first solve stalls.
 //
 // Equations (r, z the meridional coordinates, g = grad omega):
 //   gamma_dot   = 1/2 r |g|, regularised  q = sqrt(r^2 |g|^2 / 4 + eps^2)
@@ -13,6 +15,11 @@
 #include "continuum/problem.h"
 
 #include <deal.II/base/function.h>
+#include <deal.II/base/mpi.h>
+#include <deal.II/distributed/grid_refinement.h>
+#include <deal.II/distributed/solution_transfer.h>
+#include <deal.II/lac/sparsity_tools.h>
+#include <deal.II/lac/trilinos_solver.h>
 #include <deal.II/base/quadrature_lib.h>
 #include <deal.II/dofs/dof_tools.h>
 #include <deal.II/fe/fe_values.h>
@@ -21,11 +28,12 @@
 #include <deal.II/grid/grid_refinement.h>
 #include <deal.II/lac/dynamic_sparsity_pattern.h>
 #include <deal.II/numerics/error_estimator.h>
-#include <deal.II/numerics/solution_transfer.h>
 #include <deal.II/lac/sparse_direct.h>
 #include <deal.II/numerics/vector_tools.h>
+#include <deal.II/sundials/kinsol.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <cmath>
 #include <iomanip>
@@ -108,13 +116,24 @@ double Rheology::dissipation_density(const Tensor<1, 2>& g, double r, double p) 
 // ------------------------------------------------------------------ set-up
 
 Solver::Impl::Impl(const ProblemData& d, const law::Law& law)
-    : data(d), rheology(law, 0.0), fe(d.degree), dof_handler(triangulation), quadrature(d.degree + 2) {
+    : data(d),
+      rheology(law, 0.0),
+      mpi_communicator((ensure_mpi(), MPI_COMM_WORLD)),
+      triangulation(mpi_communicator),
+      fe(d.degree),
+      dof_handler(triangulation),
+      quadrature(d.degree + 2) {
   if (!(data.Omega > 0)) throw InputError("", "drive/rotation rate", "must be > 0 for the continuum solver");
   if (!data.pressure) throw InputError("", "continuum/pressure", "no pressure function given");
   target_regularisation = data.regularisation > 0 ? data.regularisation : 1e-3 * data.Omega;
   rheology.regularisation = target_regularisation;
   if (const auto* l = std::get_if<law::NonlocalFluidity>(&law))
-    if (l->A > 0) nonlocal = *l;  // A = 0: the local limit, the omega problem alone
+    if (l->A > 0) {
+      nonlocal = *l;  // A = 0: the local limit, the omega problem alone
+      if (Utilities::MPI::n_mpi_processes(mpi_communicator) > 1)
+        throw InputError("", "model", "nonlocal_fluidity runs on one MPI rank only (its coupled [omega; g] "
+                                      "system is serial); run shearband predict without mpirun");
+    }
   make_mesh();
   setup_system();
 }
@@ -186,13 +205,15 @@ void Solver::Impl::read_mesh() {
 
 void Solver::Impl::setup_system() {
   dof_handler.distribute_dofs(fe);
-  solution.reinit(dof_handler.n_dofs());
+  locally_owned_dofs = dof_handler.locally_owned_dofs();
+  DoFTools::extract_locally_relevant_dofs(dof_handler, locally_relevant_dofs);
+  solution.reinit(locally_owned_dofs, locally_relevant_dofs, mpi_communicator);
   make_constraints();
-  DynamicSparsityPattern dsp(dof_handler.n_dofs());
+  DynamicSparsityPattern dsp(locally_relevant_dofs);
   DoFTools::make_sparsity_pattern(dof_handler, dsp, zero_constraints, false);
-  sparsity.copy_from(dsp);
-  jacobian.reinit(sparsity);
-  report.n_cells = triangulation.n_active_cells();
+  SparsityTools::distribute_sparsity_pattern(dsp, locally_owned_dofs, mpi_communicator, locally_relevant_dofs);
+  jacobian.reinit(locally_owned_dofs, locally_owned_dofs, dsp, mpi_communicator);
+  report.n_cells = triangulation.n_global_active_cells();
   report.n_dofs = dof_handler.n_dofs();
 }
 
@@ -212,11 +233,14 @@ void Solver::Impl::make_constraints() {
     VectorTools::interpolate_boundary_values(dof_handler, 1, f, values);
   }
   boundary_values = values;
-  // Hanging nodes (adaptive meshes) first, then the Dirichlet dofs not already constrained.
+  // Hanging nodes (adaptive meshes) first, then the Dirichlet dofs not already constrained
+  // (on each rank its locally relevant dofs: the maps above hold those of its non-artificial cells).
   zero_constraints.clear();
+  zero_constraints.reinit(locally_relevant_dofs);
   DoFTools::make_hanging_node_constraints(dof_handler, zero_constraints);
   boundary_constraints.clear();
-  boundary_constraints.merge(zero_constraints);
+  boundary_constraints.reinit(locally_relevant_dofs);
+  DoFTools::make_hanging_node_constraints(dof_handler, boundary_constraints);
   for (const auto& [dof, v] : values)
     if (!zero_constraints.is_constrained(dof)) {
       zero_constraints.add_line(dof);
@@ -227,30 +251,42 @@ void Solver::Impl::make_constraints() {
   boundary_constraints.close();
 }
 
-void Solver::Impl::apply_boundary_values(Vector<double>& w) const { boundary_constraints.distribute(w); }
+void Solver::Impl::apply_boundary_values(VectorType& w) const {
+  VectorType owned = owned_vector();
+  owned = w;
+  boundary_constraints.distribute(owned);
+  w = owned;
+}
+
+VectorType Solver::Impl::owned_vector() const { return VectorType(locally_owned_dofs, mpi_communicator); }
 
 // Kelly's indicator (jumps of grad omega across faces) marks the top refine fraction of
 // cells - around the slit and in the band; omega moves to the new mesh by interpolation.
 void Solver::Impl::refine_adaptively() {
   Vector<float> indicator(triangulation.n_active_cells());
   KellyErrorEstimator<2>::estimate(dof_handler, QGauss<1>(fe.degree + 1), {}, solution, indicator);
-  GridRefinement::refine_and_coarsen_fixed_number(triangulation, indicator, data.refine_fraction, 0.0);
-  SolutionTransfer<2> transfer(dof_handler);
-  const Vector<double> old = solution;
+  parallel::distributed::GridRefinement::refine_and_coarsen_fixed_number(triangulation, indicator,
+                                                                        data.refine_fraction, 0.0);
+  refine_and_transfer();
+}
+
+void Solver::Impl::refine_and_transfer() {
+  parallel::distributed::SolutionTransfer<2, VectorType> transfer(dof_handler);
   triangulation.prepare_coarsening_and_refinement();
-  transfer.prepare_for_coarsening_and_refinement(old);
+  transfer.prepare_for_coarsening_and_refinement(solution);
   triangulation.execute_coarsening_and_refinement();
   setup_system();
-  transfer.interpolate(old, solution);
-  apply_boundary_values(solution);
+  VectorType owned = owned_vector();
+  transfer.interpolate(owned);
+  boundary_constraints.distribute(owned);
+  solution = owned;
 }
 
 // ------------------------------------------------------------------ assembly
 
 // Residual R = dD/domega (zero on Dirichlet dofs) and, if wanted, the Jacobian:
 // the full Newton matrix, or Picard's frozen-coefficient one (the c term only, SPD).
-void Solver::Impl::assemble(const Vector<double>& w, Vector<double>& residual, SparseMatrix<double>* matrix,
-                            bool picard) const {
+void Solver::Impl::assemble(const VectorType& w, VectorType& residual, MatrixType* matrix, bool picard) const {
   FEValues<2> fe_values(fe, quadrature,
                         update_values | update_gradients | update_quadrature_points | update_JxW_values);
   const unsigned n = fe.n_dofs_per_cell();
@@ -258,10 +294,11 @@ void Solver::Impl::assemble(const Vector<double>& w, Vector<double>& residual, S
   Vector<double> cell_residual(n);
   std::vector<types::global_dof_index> dofs(n);
   std::vector<Tensor<1, 2>> gradients(quadrature.size());
-  residual.reinit(dof_handler.n_dofs());
+  residual.reinit(locally_owned_dofs, mpi_communicator);
   if (matrix) *matrix = 0;
 
   for (const auto& cell : dof_handler.active_cell_iterators()) {
+    if (!cell->is_locally_owned()) continue;
     fe_values.reinit(cell);
     fe_values.get_function_gradients(w, gradients);
     cell_matrix = 0;
@@ -290,15 +327,18 @@ void Solver::Impl::assemble(const Vector<double>& w, Vector<double>& residual, S
     else
       zero_constraints.distribute_local_to_global(cell_residual, dofs, residual);
   }
+  residual.compress(VectorOperation::add);
+  if (matrix) matrix->compress(VectorOperation::add);
 }
 
-double Solver::Impl::dissipation(const Vector<double>& w) const {
+double Solver::Impl::dissipation(const VectorType& w) const {
   FEValues<2> fe_values(fe, quadrature,
                         update_values | update_gradients | update_quadrature_points | update_JxW_values);
   std::vector<Tensor<1, 2>> gradients(quadrature.size());
   std::vector<double> values(quadrature.size());
   double D = 0.0;
   for (const auto& cell : dof_handler.active_cell_iterators()) {
+    if (!cell->is_locally_owned()) continue;
     fe_values.reinit(cell);
     fe_values.get_function_gradients(w, gradients);
     if (data.source) fe_values.get_function_values(w, values);
@@ -308,24 +348,24 @@ double Solver::Impl::dissipation(const Vector<double>& w) const {
       D += (rheology.dissipation_density(gradients[k], x[0], data.pressure(x[0], x[1])) - work) * fe_values.JxW(k);
     }
   }
-  return D;
+  return Utilities::MPI::sum(D, mpi_communicator);
 }
 
-// J du = -R with UMFPACK (2D, a few 10^4 dofs at most here).
-bool Solver::Impl::solve_linear(const Vector<double>& residual, Vector<double>& du) const {
-  SparseDirectUMFPACK direct;
+// J du = -R by a direct solve: Trilinos Amesos (KLU), distributed over the ranks (2D, a few
+// 10^4 dofs at most here; exact to rounding, so one and several ranks agree to rounding).
+bool Solver::Impl::solve_linear(const VectorType& residual, VectorType& du) const {
+  SolverControl control(1, 0);
+  TrilinosWrappers::SolverDirect direct(control, TrilinosWrappers::SolverDirect::AdditionalData(false, "Amesos_Klu"));
+  VectorType rhs = residual;
+  rhs *= -1.0;
+  du.reinit(locally_owned_dofs, mpi_communicator);
   try {
-    direct.initialize(jacobian);
+    direct.solve(jacobian, du, rhs);
   } catch (const std::exception&) {
     return false;  // singular matrix
   }
-  du = residual;
-  du *= -1.0;
-  direct.solve(du);
   zero_constraints.distribute(du);
-  for (const double v : du)
-    if (!std::isfinite(v)) return false;
-  return true;
+  return std::isfinite(du.l2_norm());
 }
 
 // ------------------------------------------------------------------ iterations
@@ -333,33 +373,41 @@ bool Solver::Impl::solve_linear(const Vector<double>& residual, Vector<double>& 
 // The weighted Laplace problem int r^3 grad omega . grad psi = 0 (the power law with
 // n = 1): linear, one solve; the non-zero start of every non-linear solve.
 void Solver::Impl::set_initial_guess() {
-  solution = 0;
-  apply_boundary_values(solution);
+  VectorType owned = owned_vector();
+  boundary_constraints.distribute(owned);
+  solution = owned;
   rheology.linear = true;
-  Vector<double> residual, du;
+  VectorType residual, du;
   assemble(solution, residual, &jacobian, false);
   if (!solve_linear(residual, du)) throw RunError("continuum: the linear start problem is singular");
-  solution += du;
+  owned += du;
+  solution = owned;
   rheology.linear = false;
 }
 
-// The step length t along du from the iterate `solution`; trial = solution + t du.
-// Armijo on D itself first: D(w + t du) <= D(w) + 1e-4 t slope, backtracking by
-// quadratic interpolation (at most to t/10 per trial). D's Psi is a 12-point
+// The step length t along du from the iterate `solution`; trial = solution + t du
+// (ghosted). Armijo on D itself first: D(w + t du) <= D(w) + 1e-4 t slope, backtracking
+// by quadratic interpolation (at most to t/10 per trial). D's Psi is a 12-point
 // quadrature, and for a law with a sharp rise (a stretched exponential with alpha > 1,
 // from a DEM calibration) its error exceeds the decrease near the solution: Armijo then
 // accepts only tiny steps (seen: t ~ 1e-6 at |R| = 7e-7, and a stall). When Armijo gives
 // no step or one below 0.01, the step comes from the exact directional derivative
 // phi'(t) = R(w + t du) . du instead (D is convex along the line, so phi' increases):
-// t = 1 if |phi'(1)| <= 0.25 |phi'(0)| or phi'(1) <= 0, else regula falsi (Illinois) on
-// [0, 1] down to |phi'(t)| <= 0.25 |phi'(0)| (the strong Wolfe curvature condition).
-double Solver::Impl::line_search(const Vector<double>& du, double slope, bool picard, Vector<double>& trial) const {
+// t = 1 if phi'(1) <= 0.25 |phi'(0)|, else regula falsi (Illinois) on [0, 1] down to
+// |phi'(t)| <= 0.25 |phi'(0)| (the strong Wolfe curvature condition). Every decision
+// is on global sums, so all ranks take the same steps.
+double Solver::Impl::line_search(const VectorType& du, double slope, bool picard, VectorType& trial) const {
+  VectorType owned = owned_vector();
+  auto set_trial = [&](double s, VectorType& target) {
+    owned = solution;
+    owned.add(s, du);
+    target = owned;
+  };
   const double D0 = dissipation(solution);
   double t = 1.0;
   bool accepted = false;
   for (int k = 0; k < 40; ++k) {
-    trial = solution;
-    trial.add(t, du);
+    set_trial(t, trial);
     const double D = dissipation(trial);
     if (std::isfinite(D) && D <= D0 + 1e-4 * t * slope) {
       accepted = true;
@@ -376,11 +424,9 @@ double Solver::Impl::line_search(const Vector<double>& du, double slope, bool pi
   }
   if (accepted && t >= 0.01) return t;
 
-  Vector<double> residual;
-  Vector<double> candidate;
+  VectorType residual, candidate(solution);
   auto derivative = [&](double s) {
-    candidate = solution;
-    candidate.add(s, du);
+    set_trial(s, candidate);
     assemble(candidate, residual, nullptr, false);
     const double d = residual * du;
     return std::isfinite(d) ? d : INFINITY;
@@ -411,13 +457,11 @@ double Solver::Impl::line_search(const Vector<double>& du, double slope, bool pi
     }
   }
   if (found > 0 && (!accepted || found > t)) {
-    trial = solution;
-    trial.add(found, du);
+    set_trial(found, trial);
     return found;
   }
-  if (accepted) {  // Armijo's short step (trial holds it)
-    trial = solution;
-    trial.add(t, du);
+  if (accepted) {  // Armijo's short step
+    set_trial(t, trial);
     return t;
   }
   return 0.0;
@@ -426,7 +470,7 @@ double Solver::Impl::line_search(const Vector<double>& du, double slope, bool pi
 // Newton (or Picard) with an Armijo line search on the dissipation. Returns true when
 // a full step changed omega by less than tolerance * Omega.
 bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterations, int stall_window) {
-  Vector<double> residual, du, trial;
+  VectorType residual, du, trial(solution);
   int damped = 0;  // consecutive steps the line search shortened
   for (int it = 0; it < max_iterations; ++it) {
     assemble(solution, residual, &jacobian, picard);
@@ -464,66 +508,244 @@ bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterat
   return false;
 }
 
-// Newton on the target; when it stalls, continuation from an easy problem (rate
-// exponent 1, regularisation 10 Omega) to the target along theta in [0, 1] with an
-// adaptive step, each step by Newton with Picard as its fallback.
+// SUNDIALS KINSOL through deal.II's wrapper, on our residual and our Newton matrix
+// (factorised by Amesos KLU in setup_jacobian, a fresh one every iteration: maximum_setup_calls
+// = 1, i.e. full Newton), with KINSOL's own line search (KIN_LINESEARCH: backtracking with
+// the alpha/beta conditions on |F|^2 / 2, not on the dissipation). Scaling: omega by 1/Omega,
+// F by 1/|F(start)|_inf, so its stopping tests are relative; scaled step tolerance
+// 0.1 x continuum/tolerance. KINSOL's failure codes are not reported in a Release build of
+// deal.II 9.4 (DESIGN §8), so the result is checked here: one Newton correction at KINSOL's
+// final iterate must be below continuum/tolerance x Omega (the criterion of our Newton);
+// it is applied. Returns false (the fallbacks run) otherwise.
+bool Solver::Impl::kinsol_iterate(const std::string& stage) {
+  using KINSOL = SUNDIALS::KINSOL<VectorType>;
+  KINSOL::AdditionalData options(KINSOL::AdditionalData::linesearch, data.max_newton_iterations,
+                                 /*function_tolerance=*/1e-13, /*step_tolerance=*/0.1 * data.tolerance,
+                                 /*no_init_setup=*/false, /*maximum_setup_calls=*/1);
+  KINSOL kinsol(options, mpi_communicator);
+  VectorType residual, u_scale = owned_vector(), f_scale = owned_vector(), u = owned_vector();
+  VectorType ghosted(solution);  // KINSOL's iterates (owned) for the assembly, which reads cells
+  u = solution;
+  assemble(solution, residual, nullptr, false);
+  const double f0 = residual.linfty_norm();
+  if (!std::isfinite(f0)) return false;
+  u_scale = 1.0 / data.Omega;
+  f_scale = f0 > 0 ? 1.0 / f0 : 1.0;
+  if (report.history.empty()) report.initial_residual = residual.l2_norm();
+  // The factorisation (Amesos KLU) is done in setup_jacobian, once per Newton iteration.
+  SolverControl control(1, 0);
+  TrilinosWrappers::SolverDirect direct(control, TrilinosWrappers::SolverDirect::AdditionalData(false, "Amesos_Klu"));
+  int setups = 0;
+  kinsol.reinit_vector = [this](VectorType& v) { v.reinit(locally_owned_dofs, mpi_communicator); };
+  kinsol.get_solution_scaling = [&]() -> VectorType& { return u_scale; };
+  kinsol.get_function_scaling = [&]() -> VectorType& { return f_scale; };
+  // Return codes (9.4): 0 ok, > 0 recoverable (KINSOL shortens the step), < 0 fatal.
+  kinsol.residual = [&](const VectorType& w, VectorType& F) -> int {
+    ghosted = w;
+    assemble(ghosted, F, nullptr, false);
+    return std::isfinite(F.l2_norm()) ? 0 : 1;
+  };
+  kinsol.setup_jacobian = [&](const VectorType& w, const VectorType& F) -> int {
+    VectorType r;
+    ghosted = w;
+    assemble(ghosted, r, &jacobian, false);
+    report.history.push_back({stage, setups++, F.l2_norm(), 0.0, 0.0});
+    if (data.verbose) std::cout << "  " << stage << " " << setups - 1 << ": |R| = " << F.l2_norm() << "\n";
+    try {
+      direct.initialize(jacobian);
+    } catch (const std::exception&) {
+      return -1;  // singular: nothing KINSOL can do about it
+    }
+    return 0;
+  };
+  kinsol.solve_with_jacobian = [&](const VectorType& rhs, VectorType& dst, double) -> int {
+    try {
+      direct.solve(dst, rhs);
+    } catch (const std::exception&) {
+      return 1;
+    }
+    zero_constraints.distribute(dst);
+    return std::isfinite(dst.l2_norm()) ? 0 : 1;
+  };
+  unsigned iterations = 0;
+  try {
+    iterations = kinsol.solve(u);
+  } catch (const std::exception&) {
+    return false;
+  }
+  report.kinsol_iterations += iterations;
+  if (!std::isfinite(u.l2_norm())) return false;
+  // Our check: the residual and one Newton correction at KINSOL's answer.
+  solution = u;
+  assemble(solution, residual, &jacobian, false);
+  report.final_residual = residual.l2_norm();
+  VectorType du;
+  if (!solve_linear(residual, du)) return false;
+  report.final_update = du.linfty_norm() / data.Omega;
+  if (!(report.final_update < data.tolerance)) return false;
+  u += du;
+  solution = u;
+  assemble(solution, residual, nullptr, false);
+  report.final_residual = residual.l2_norm();
+  return true;
+}
+
+// The first solve on the current mesh from the current iterate: KINSOL or our Newton (10
+// damped steps in a row count as a stall: far from the quadratic range the fallbacks are
+// cheaper than creeping on). A KINSOL failure falls back to our Newton from the same start.
+bool Solver::Impl::first_solve(const std::string& stage, std::string& path) {
+  if (data.nonlinear_solver == NonlinearSolver::kinsol) {
+    const VectorType start = solution;
+    const int before = report.kinsol_iterations;
+    const bool ok = kinsol_iterate(stage.empty() ? "kinsol" : stage + " kinsol");
+    path += "kinsol (" + std::to_string(report.kinsol_iterations - before) + " iterations)";
+    if (ok) return true;
+    path += " failed (correction " + fmt(report.final_update) + " Omega, |R| " + fmt(report.final_residual) +
+            ") -> ";
+    solution = start;
+  }
+  const int before = report.newton_iterations;
+  const bool ok = iterate(stage.empty() ? "newton" : stage + " newton", false, data.max_newton_iterations, 10);
+  path += "newton (" + std::to_string(report.newton_iterations - before) + (ok ? ")" : ", stalled)");
+  return ok;
+}
+
+// Continuation along theta in [0, 1] from an easy problem (rate exponent 1, regularisation
+// 10 Omega) to the target, geometrically in both, with an adaptive step, each step by
+// Newton with Picard as its fallback.
+bool Solver::Impl::continuation(std::string& path) {
+  const Rheology target = rheology;
+  path += "continuation";
+  const int steps_before = report.continuation_steps;
+  const double e_target = target.exponent(), eps_target = target.regularisation;
+  const double eps_easy = std::max(eps_target, 10.0 * data.Omega);
+  auto set_theta = [&](double theta) {
+    rheology = target;
+    rheology.set_exponent(std::exp((1.0 - theta) * std::log(std::max(1.0, e_target)) + theta * std::log(e_target)));
+    rheology.regularisation = std::exp((1.0 - theta) * std::log(eps_easy) + theta * std::log(eps_target));
+  };
+  set_initial_guess();
+  set_theta(0.0);
+  bool ok = iterate("continuation theta=0", false, data.max_newton_iterations) ||
+            iterate("continuation theta=0 picard", true, data.max_picard_iterations);
+  double theta = 0.0, dtheta = 0.25;
+  VectorType last = solution;
+  while (ok && theta < 1.0) {
+    const double next = std::min(1.0, theta + dtheta);
+    set_theta(next);
+    const std::string stage = "continuation theta=" + fmt(next);
+    bool step_ok = iterate(stage, false, data.max_newton_iterations);
+    if (!step_ok) {
+      solution = last;
+      step_ok = iterate(stage + " picard", true, data.max_picard_iterations);
+    }
+    if (step_ok) {
+      theta = next;
+      last = solution;
+      dtheta *= 1.5;
+      ++report.continuation_steps;
+    } else {
+      solution = last;
+      dtheta *= 0.5;
+      if (dtheta < 1e-3) ok = false;
+    }
+  }
+  rheology = target;
+  path += " (" + std::to_string(report.continuation_steps - steps_before) + " steps)";
+  if (!ok) path += " failed";
+  return ok;
+}
+
+bool Solver::Impl::picard_then_newton(std::string& path) {
+  path += "picard";
+  set_initial_guess();
+  const bool ok = iterate("picard", true, data.max_picard_iterations) &&
+                  iterate("newton after picard", false, data.max_newton_iterations);
+  if (!ok) path += " failed";
+  return ok;
+}
+
+// Mesh sequencing: coarsen back to the coarse mesh (level 0), solve there (the first solve,
+// then continuation and Picard as its fallbacks: cheap on few cells), then refine all cells
+// once, interpolate omega and run Newton from it, level by level up to continuum/refinements.
+// On the finer levels the interpolated solution is already close (in the quadratic range in
+// the tests), so Newton there has no fallback. On failure the mesh is rebuilt at the target
+// level for the strategies after this one.
+bool Solver::Impl::mesh_sequencing(std::string& path) {
+  path += "mesh sequencing";
+  const int levels = triangulation.n_global_levels() - 1;
+  if (levels <= 0) {
+    path += " (no coarser mesh) failed";
+    return false;
+  }
+  auto to_level = [&](int level) {  // uniform meshes only (sequencing runs before the adaptive cycles)
+    while (int(triangulation.n_global_levels()) - 1 > level) {
+      for (const auto& cell : triangulation.active_cell_iterators())
+        if (cell->is_locally_owned()) cell->set_coarsen_flag();
+      triangulation.execute_coarsening_and_refinement();
+    }
+    while (int(triangulation.n_global_levels()) - 1 < level) triangulation.refine_global(1);
+    setup_system();
+  };
+  to_level(0);
+  set_initial_guess();
+  path += " [level 0: ";
+  bool ok = first_solve("sequencing level 0", path);
+  if (!ok) {
+    path += " -> ";
+    ok = continuation(path);
+  }
+  if (!ok) {
+    path += " -> ";
+    ok = picard_then_newton(path);
+  }
+  path += "]";
+  int level = 0;
+  while (ok && level < levels) {
+    ++level;
+    for (const auto& cell : triangulation.active_cell_iterators())
+      if (cell->is_locally_owned()) cell->set_refine_flag();
+    refine_and_transfer();
+    const std::string stage = "sequencing level " + std::to_string(level);
+    const int before = report.newton_iterations;
+    ok = iterate(stage, false, data.max_newton_iterations);
+    path += " -> level " + std::to_string(level) + " (" + std::to_string(report.newton_iterations - before) +
+            " newton" + (ok ? ")" : ", stalled)");
+  }
+  report.sequencing_levels = level + 1;
+  if (!ok) {
+    path += " failed";
+    to_level(levels);
+    set_initial_guess();
+  }
+  return ok;
+}
+
+// The first solve on the target law; when it stalls, the strategies of continuum/fallback
+// order in turn (default: continuation, mesh sequencing, Picard).
 SolveReport Solver::Impl::run() {
   const auto start = std::chrono::steady_clock::now();
   const Rheology target = rheology;
   report.history.clear();
   report.newton_iterations = report.picard_iterations = report.continuation_steps = 0;
+  report.kinsol_iterations = report.sequencing_levels = 0;
   report.nonlocal_iterations = 0;
   report.regularisation = target.regularisation;
   set_initial_guess();
-  std::string path = "newton";
-  // Newton on the target; 10 damped steps in a row count as a stall (far from the
-  // quadratic range: the continuation below is cheaper than creeping on).
-  bool ok = iterate("newton", false, data.max_newton_iterations, 10);
-
-  if (!ok) {
-    path += " stalled -> continuation";
-    const double e_target = target.exponent(), eps_target = target.regularisation;
-    const double eps_easy = std::max(eps_target, 10.0 * data.Omega);
-    auto set_theta = [&](double theta) {
-      rheology = target;
-      rheology.set_exponent(std::exp((1.0 - theta) * std::log(std::max(1.0, e_target)) + theta * std::log(e_target)));
-      rheology.regularisation = std::exp((1.0 - theta) * std::log(eps_easy) + theta * std::log(eps_target));
-    };
-    set_initial_guess();
-    set_theta(0.0);
-    ok = iterate("continuation theta=0", false, data.max_newton_iterations) ||
-         iterate("continuation theta=0 picard", true, data.max_picard_iterations);
-    double theta = 0.0, dtheta = 0.25;
-    Vector<double> last = solution;
-    while (ok && theta < 1.0) {
-      const double next = std::min(1.0, theta + dtheta);
-      set_theta(next);
-      const std::string stage = "continuation theta=" + fmt(next);
-      bool step_ok = iterate(stage, false, data.max_newton_iterations);
-      if (!step_ok) {
-        solution = last;
-        step_ok = iterate(stage + " picard", true, data.max_picard_iterations);
-      }
-      if (step_ok) {
-        theta = next;
-        last = solution;
-        dtheta *= 1.5;
-        ++report.continuation_steps;
-      } else {
-        solution = last;
-        dtheta *= 0.5;
-        if (dtheta < 1e-3) ok = false;
-      }
-    }
+  std::string path;
+  bool ok = first_solve("", path);
+  for (const std::string& strategy : data.fallback_order) {
+    if (ok) break;
+    path += " -> ";
     rheology = target;
-    path += " (" + std::to_string(report.continuation_steps) + " steps)";
-    if (!ok) path += " failed";
-  }
-  if (!ok) {
-    path += " -> picard";
-    set_initial_guess();
-    ok = iterate("picard", true, data.max_picard_iterations) && iterate("newton after picard", false,
-                                                                         data.max_newton_iterations);
+    if (strategy == "continuation")
+      ok = continuation(path);
+    else if (strategy == "sequencing")
+      ok = mesh_sequencing(path);
+    else if (strategy == "picard")
+      ok = picard_then_newton(path);
+    else
+      throw std::logic_error("continuum: unknown fallback strategy '" + strategy + "'");
   }
   rheology = target;
   // Adaptive cycles: refine by Kelly and continue Newton from the interpolated solution.
@@ -533,7 +755,7 @@ SolveReport Solver::Impl::run() {
     ok = iterate(stage, false, data.max_newton_iterations) ||
          (iterate(stage + " picard", true, data.max_picard_iterations) &&
           iterate(stage + " newton", false, data.max_newton_iterations));
-    path += " -> " + stage + " (" + std::to_string(triangulation.n_active_cells()) + " cells)";
+    path += " -> " + stage + " (" + std::to_string(triangulation.n_global_active_cells()) + " cells)";
   }
   rheology = target;
   // The nonlocal model: the coupled [omega; g] Newton on the final mesh, from the local limit.
@@ -542,7 +764,7 @@ SolveReport Solver::Impl::run() {
     ok = nonlocal_solve();
     path = report.path;
   }
-  report.n_cells = triangulation.n_active_cells();
+  report.n_cells = triangulation.n_global_active_cells();
   report.n_dofs = dof_handler.n_dofs();
   report.path = path;
   report.converged = ok;
@@ -582,11 +804,11 @@ double Solver::nonlocal_jacobian_fd_error(unsigned seed, double relative_step) c
   for (unsigned i = 0; i < N; ++i) v[i] = u(rng) * m.data.Omega, v[N + i] = u(rng);  // omega in Omega, u = ln g in 1
   m.nonlocal_constraints.distribute(v);  // 0 on omega's Dirichlet dofs, hanging nodes consistent
   const double A = m.nonlocal->A;
-  m.nonlocal_assemble(m.solution, m.log_fluidity, A, r0, &m.nonlocal_jacobian);
+  m.nonlocal_assemble(m.nl_omega, m.log_fluidity, A, r0, &m.nonlocal_jacobian);
   m.nonlocal_jacobian.vmult(jv, v);
   m.nonlocal_constraints.set_zero(jv);
   auto shifted = [&](double h, Vector<double>& R) {
-    Vector<double> w = m.solution, lg = m.log_fluidity;
+    Vector<double> w = m.nl_omega, lg = m.log_fluidity;
     for (unsigned i = 0; i < N; ++i) w[i] += h * v[i], lg[i] += h * v[N + i];
     m.nonlocal_assemble(w, lg, A, R, nullptr);
   };
@@ -600,23 +822,76 @@ double Solver::nonlocal_jacobian_fd_error(unsigned seed, double relative_step) c
 
 double Solver::jacobian_fd_error(unsigned seed, double relative_step) const {
   Impl& m = *impl_;
-  Vector<double> r0, rp, rm, v(m.dof_handler.n_dofs()), jv(m.dof_handler.n_dofs());
+  VectorType r0, rp, rm, v = m.owned_vector(), jv = m.owned_vector(), w = m.owned_vector();
+  VectorType ghosted(m.solution);
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (auto& x : v) x = u(rng) * m.data.Omega;
+  for (types::global_dof_index i = 0; i < m.dof_handler.n_dofs(); ++i) {  // the same v on every rank
+    const double x = u(rng) * m.data.Omega;
+    if (m.locally_owned_dofs.is_element(i)) v[i] = x;
+  }
+  v.compress(VectorOperation::insert);
   m.zero_constraints.distribute(v);
   m.assemble(m.solution, r0, &m.jacobian, false);
   m.jacobian.vmult(jv, v);
   m.zero_constraints.set_zero(jv);
-  Vector<double> w = m.solution;
+  w = m.solution;
   w.add(relative_step, v);
-  m.assemble(w, rp, nullptr, false);
+  ghosted = w;
+  m.assemble(ghosted, rp, nullptr, false);
   w.add(-2.0 * relative_step, v);
-  m.assemble(w, rm, nullptr, false);
-  double max_diff = 0.0;
-  for (unsigned i = 0; i < v.size(); ++i)
-    max_diff = std::max(max_diff, std::abs(jv[i] - (rp[i] - rm[i]) / (2.0 * relative_step)));
-  return max_diff / jv.linfty_norm();
+  ghosted = w;
+  m.assemble(ghosted, rm, nullptr, false);
+  VectorType fd = rp;
+  fd.add(-1.0, rm);
+  fd *= 1.0 / (2.0 * relative_step);
+  fd.add(-1.0, jv);
+  return fd.linfty_norm() / jv.linfty_norm();
+}
+
+// ------------------------------------------------------------------ MPI
+
+namespace {
+// Deleted by finalize_mpi() (main), not by a static destructor: MPI_InitFinalize's destructor
+// releases deal.II's static vector pools, which may be gone at static destruction (a crash
+// at exit, measured).
+Utilities::MPI::MPI_InitFinalize* mpi_session = nullptr;
+}  // namespace
+
+// MPI (with p4est and Trilinos) is initialised when the first solver is made: the other
+// commands do not pay for it (an OpenMPI singleton takes 0.3-1 s to start here). Under
+// mpirun every rank gets here in the same order.
+void ensure_mpi() {
+  int initialised = 0;
+  MPI_Initialized(&initialised);
+  if (initialised) return;
+  // A singleton (no mpirun) that never spawns: its start-up is about half as long.
+  setenv("OMPI_MCA_ess_singleton_isolated", "1", 0);
+  static int argc = 1;
+  static char name[] = "shearband";
+  static char* argv_storage[] = {name, nullptr};
+  static char** argv = argv_storage;
+  mpi_session = new Utilities::MPI::MPI_InitFinalize(argc, argv, 1);
+}
+
+void finalize_mpi() {
+  delete mpi_session;
+  mpi_session = nullptr;
+}
+
+int mpi_rank() {
+  ensure_mpi();
+  return int(Utilities::MPI::this_mpi_process(MPI_COMM_WORLD));
+}
+
+int mpi_size() {
+  ensure_mpi();
+  return int(Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD));
+}
+
+void mpi_barrier() {
+  ensure_mpi();
+  MPI_Barrier(MPI_COMM_WORLD);
 }
 
 }  // namespace shearband::continuum
