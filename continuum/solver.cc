@@ -472,7 +472,13 @@ double Solver::Impl::line_search(const VectorType& du, double slope, bool picard
 bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterations, int stall_window) {
   VectorType residual, du, trial(solution);
   int damped = 0;  // consecutive steps the line search shortened
-  for (int it = 0; it < max_iterations; ++it) {
+  // A Newton iteration that converges (full steps, the residual at least halved) when
+  // it reaches the limit gets up to 10 more: a continuation step cut off one step before
+  // convergence (rate independent, mu_max(p) -> 0.04 at the surface: |R| 2.5e-7 -> 1.3e-8
+  // at iteration 30) cost a Picard fallback of 300 iterations and a halved step.
+  int extra = 0;
+  double previous_r_norm = INFINITY;
+  for (int it = 0; it < max_iterations + extra; ++it) {
     assemble(solution, residual, &jacobian, picard);
     const double r_norm = residual.l2_norm();
     if (!std::isfinite(r_norm)) return false;
@@ -497,6 +503,8 @@ bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterat
     if (data.verbose)
       std::cout << "  " << stage << " " << it << ": |R| = " << std::setprecision(3) << r_norm << ", t = " << t
                 << ", |du|/Omega = " << update << "\n";
+    if (!picard && it == max_iterations + extra - 1 && extra < 10 && t == 1.0 && r_norm < 0.5 * previous_r_norm) ++extra;
+    previous_r_norm = r_norm;
     damped = t < 1.0 ? damped + 1 : 0;
     if (stall_window > 0 && damped >= stall_window) return false;  // stalled: let continuation take over
     if (t == 1.0 && update < data.tolerance) {

@@ -261,6 +261,19 @@ TEST_CASE("continuum: hard cases converge (or stop with a clear message), never 
                                                          0.045546, 2.5757, 0});
     CHECK(res.report.newton_iterations < 100);
   }
+  SECTION("rate independent with mu_max(p) = 0.115 - 0.097 exp(-p / 47 Pa) (the quick scene's DEM fit)") {
+    // mu_max falls to 0.018 at the free surface. The continuation's Newton converged
+    // one step after its iteration limit (|R| 2.5e-7 -> 1.3e-8 at iteration 30); cut off
+    // there, a Picard fallback of 300 iterations and a halved step followed (9.6 s, 128
+    // Newton, 600 Picard). A converging Newton now gets up to 10 more iterations.
+    const Scene quick = read_scene(std::string(SHEARBAND_SOURCE_DIR) + "/inputs/split_bottom_quick.prm");
+    ProblemData d = continuum::problem_data(quick);
+    d.pressure = [H = d.H](double, double z) { return 1270.27 * 9.81 * (H - z); };  // the run's DEM density
+    const auto res = hard_case("rate independent, exponential mu_max(p) to 0.018 at p = 0, quick cell", d,
+                               law::RateIndependent{{law::YieldSurface::Form::exponential, 0.11477, 0, -0.096949, 47.327}});
+    CHECK(res.report.picard_iterations == 0);
+    CHECK(res.report.newton_iterations < 100);
+  }
   SECTION("non-linear mu_max(p) = 0.3 + 0.1 exp(-p / 150 Pa)") {
     hard_case("exponential mu_max(p)", split_bottom(2, 3),
               law::StretchedExponential{{law::YieldSurface::Form::exponential, 0.3, 0, 0.1, 150.0}, 0.5, 0.45, 10});
