@@ -790,19 +790,23 @@ Fault System::advance(long long steps) {
   auto& p = particles;
   const double limit = 0.25 * skin * skin;
   Fault fault;
-  bool stop = false;
+  bool stop = false, glued_moved = false;
   std::vector<char> moved(threads, 0);
-  bool rebuild = false;
   overlap_message_.clear();
   prepare_force_buffers();
   if (timing.threads.size() < std::size_t(threads)) timing.threads.resize(threads);
-  // One parallel region for all steps: the serial parts (list, faults) run on
-  // thread 0 between barriers of our own (team_barrier.h says why not OpenMP's).
-  // No thread writes the forces of another's rows (those go to its remote buffer).
+  // One parallel region for all steps, two barriers of our own per step (team_barrier.h
+  // says why not OpenMP's): one after the integration, one after the forces. Before the
+  // first, each thread refreshes the ghost images of its own rows (their sources are the
+  // particles it has just moved) and zeroes its rows' forces; the last thread, which owns
+  // the images of the glued particles, advances the clock and moves the walls. No thread
+  // writes the forces of another's rows (those go to its remote buffer). The serial work
+  // of a list rebuild runs on thread 0 between further barriers.
   TeamBarrier team(threads);
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
     const int t = omp_get_thread_num();
+    const int glue_thread = std::max(1, threads) - 1;
     bool overlapped = false;
     // The rows and the barrier are for `threads` threads; a runtime that gives
     // fewer (OMP_THREAD_LIMIT, nesting) must not start the loop (all threads see the same).
@@ -810,20 +814,33 @@ Fault System::advance(long long steps) {
     if (!full_team && t == 0) fault.message = "the OpenMP runtime gave " + std::to_string(omp_get_num_threads()) +
                                               " threads for dem/threads = " + std::to_string(threads) +
                                               " (OMP_THREAD_LIMIT?)";
+    auto zero_own_forces = [&] {
+      zero_forces(row_split_[t], row_split_[t + 1]);
+      if (t == glue_thread) zero_forces(p.n_mobile, threads > 1 ? p.n_real : p.n_total);  // glued (1 thread: ghost slots)
+    };
     for (long long s = 0; s < steps && full_team; ++s) {
       // Each thread integrates the rows whose forces it wrote.
       moved[t] = kick_drift(row_split_[t], row_split_[t + 1], s > 0);
-      team.wait();
-      if (t == 0) {
+      if (t == glue_thread) {
         ++step;
         ++list.steps_since_sort;
         set_glued_kinematics();
-        rebuild = std::any_of(moved.begin(), moved.end(), [](char m) { return m != 0; });
-        for (std::size_t k = p.n_mobile; k < p.n_real && !rebuild && shearing; ++k) {
+        bool far = false;
+        for (std::size_t k = p.n_mobile; k < p.n_real && !far && shearing; ++k) {
           const double dx = p.x[k] - list.x_built[k], dy = p.y[k] - list.y_built[k];
-          rebuild = !(dx * dx + dy * dy <= limit);
+          far = !(dx * dx + dy * dy <= limit);
         }
-        if (rebuild) {
+        glued_moved = far;
+      }
+      refresh_ghosts(ghost_split_[t], ghost_split_[t + 1]);
+      zero_own_forces();
+      team.wait();
+      // Every thread has taken its entries from this buffer (a barrier since), and every
+      // thread takes the same decision from the same flags.
+      if (threads > 1) remote_[t].touched.clear();
+      const bool rebuild = glued_moved || std::any_of(moved.begin(), moved.end(), [](char m) { return m != 0; });
+      if (rebuild) {
+        if (t == 0)
           for (std::size_t i = 0; i < p.n_mobile && !stop; ++i)
             if (geometry.outside(p.x[i], p.y[i], p.z[i], p.radius[i])) {
               std::ostringstream os;
@@ -833,26 +850,17 @@ Fault System::advance(long long steps) {
               fault.message = os.str();
               stop = true;
             }
-        }
-      }
-      team.wait();
-      if (stop) break;
-      if (rebuild) {  // every thread takes part
+        team.wait();
+        if (stop) break;
         const double t0 = omp_get_wtime();
-        rebuild_list(t, team);
+        rebuild_list(t, team);  // new rows, ghosts (refreshed) and ghost slots
         if (t == 0) {
           timing.list_seconds += omp_get_wtime() - t0;
           ++timing.list_builds;
         }
+        zero_own_forces();
+        team.wait();
       }
-      {
-        refresh_ghosts(ghost_split_[t], ghost_split_[t + 1]);
-        zero_forces(row_split_[t], row_split_[t + 1]);
-        // Every thread has taken its entries from this buffer (barriers since).
-        if (threads > 1) remote_[t].touched.clear();
-        if (t == 0) zero_forces(p.n_mobile, threads > 1 ? p.n_real : p.n_total);  // glued (and 1 thread: ghost slots)
-      }
-      team.wait();
       const double t0 = omp_get_wtime();
       if (threads == 1)
         p.rotations ? pair_forces<true, false>(t) : pair_forces<false, false>(t);
