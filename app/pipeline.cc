@@ -1,5 +1,6 @@
 #include "app/pipeline.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -325,6 +326,11 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
       book.finish(stage, hash, "done", r.seconds, last_line(r.out));
     }
   };
+  // A family not calibrated in this run (no longer identifiable on new fields) keeps no
+  // prediction from an earlier run: compare would report it against these fields.
+  for (const auto& model : law_families())
+    if (std::find(calibrated.begin(), calibrated.end(), model) == calibrated.end())
+      fs::remove_all(fs::path(dir) / "predictions" / model);
   for (const auto& model : calibrated)
     predict_stage("predict_" + model, req.scene_file, scene, canonical, sets_args,
                   (fs::path(dir) / "laws" / (model + ".json")).string(),
@@ -342,6 +348,9 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     const std::string text = scene_to_prm(other);
     if (const int status = dem_stage("transfer_dem_" + other.name, transfer_file, dem_values(other), {}, tdir))
       return status;
+    for (const auto& model : law_families())
+      if (std::find(calibrated.begin(), calibrated.end(), model) == calibrated.end())
+        fs::remove_all(fs::path(tdir) / "predictions" / model);
     for (const auto& model : calibrated)
       predict_stage("transfer_predict_" + other.name + "_" + model, transfer_file, other, text, {},
                     (fs::path(dir) / "laws" / (model + ".json")).string(),

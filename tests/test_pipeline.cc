@@ -151,11 +151,27 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
   CHECK(redone == 1);  // only the final "[run] done" line
   CHECK(load(dir / "stages.json") == stages);
 
+  // A prediction left from an earlier run for a family this run did not calibrate is
+  // removed, not compared against these fields.
+  std::string absent;
+  for (const char* m : {"stretched_exponential", "mu_of_I", "power_law", "rate_independent", "nonlocal_fluidity"})
+    if (stages["calibrate_" + std::string(m)]["status"] != "done") absent = m;
+  if (!absent.empty())
+    for (const auto& entry : fs::directory_iterator(dir / "predictions")) {
+      fs::copy(entry.path(), dir / "predictions" / absent, fs::copy_options::recursive);
+      break;
+    }
+
   // A calibration entry changed: the calibration is redone with it, the DEM is not.
   REQUIRE(run_shearband({"run", scene, "-o", dir.string(), "--threads", "1", "--transfer", faster.string(), "--set",
                          size_study, "--set", "calibration/flowing fraction=0.3"},
                         &text) == 0);
   INFO(text);
+  if (!absent.empty() && load(dir / "stages.json")["calibrate_" + absent]["status"] != "done") {
+    INFO(absent);
+    CHECK_FALSE(fs::exists(dir / "predictions" / absent));
+    CHECK_FALSE(load(dir / "summary.json")["models"].contains(absent));
+  }
   CHECK(text.find("[run] dem: up to date") != std::string::npos);
   const json restaged = load(dir / "stages.json");
   CHECK(restaged["dem"] == stages["dem"]);
