@@ -439,7 +439,7 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
   if (fs::exists(convergence)) inputs.add_file(convergence);
   for (const auto& t : transfer_dirs) inputs.add_fields((fs::path(t) / "fields.h5").string()).add(t);
   if (fs::exists(best_law)) inputs.add_file(best_law);
-  for (const auto& model : calibrated) {
+  for (const auto& model : law_families()) {  // what compare() reads: every prediction present
     const auto prediction = fs::path(dir) / "predictions" / model / "prediction.h5";
     if (fs::exists(prediction)) inputs.add(model).add_fields(prediction.string());
   }
