@@ -284,7 +284,7 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
   // The best family by held-out error (law.json, with the seed-claim numbers).
   const std::string best_law = (fs::path(dir) / "law.json").string();
   {
-    const std::string hash = Hash().add(fields_hash).add("best").hex();
+    const std::string hash = Hash().add(SHEARBAND_VERSION).add(fields_hash).add(calibration_values).add("best").hex();
     if (book.up_to_date("calibrate", hash, {}) && (book.entry("calibrate").value("status", "") != "done" || fs::exists(best_law))) {
       note("calibrate", "up to date (" + book.entry("calibrate").value("status", "") + ")");
     } else {
@@ -434,7 +434,7 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
 
   // --- Compare and report.
   Hash inputs;
-  inputs.add(fields_hash);
+  inputs.add(SHEARBAND_VERSION).add(fields_hash);
   for (const auto& d : size_dirs) inputs.add_fields((fs::path(d) / "fields.h5").string()).add(d);
   if (fs::exists(convergence)) inputs.add_file(convergence);
   for (const auto& t : transfer_dirs) inputs.add_fields((fs::path(t) / "fields.h5").string()).add(t);
