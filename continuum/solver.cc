@@ -460,11 +460,7 @@ double Solver::Impl::line_search(const VectorType& du, double slope, bool picard
     set_trial(found, trial);
     return found;
   }
-  if (accepted) {  // Armijo's short step
-    set_trial(t, trial);
-    return t;
-  }
-  return 0.0;
+  return accepted ? t : 0.0;  // Armijo's short step (trial still holds it), or none
 }
 
 // Newton (or Picard) with an Armijo line search on the dissipation. Returns true when

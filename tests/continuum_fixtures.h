@@ -22,4 +22,22 @@ inline continuum::ProblemData split_bottom_seed(int degree, int refinements) {
   return d;
 }
 
+// The Couette cell R_i = 50 mm, R_o = 100 mm, traction-free bottom, constant p = 100 Pa:
+// omega depends on r only, so one coarse cell of size H in z (R_o - R_i = 50 mm across).
+inline continuum::ProblemData couette_cell(int degree, int refinements, double H) {
+  continuum::ProblemData d;
+  d.geometry = GeometryType::couette;
+  d.bottom = BottomType::free;
+  d.R_i = 0.05;
+  d.R_o = 0.10;
+  d.R_s = 0.075;
+  d.H = H;
+  d.coarse_cell_size = H;
+  d.Omega = 2 * M_PI * 0.02;
+  d.pressure = [](double, double) { return 100.0; };
+  d.degree = degree;
+  d.refinements = refinements;
+  return d;
+}
+
 }  // namespace shearband::test

@@ -30,18 +30,7 @@ constexpr double pi = 3.14159265358979323846;
 // A Couette cell with a traction-free bottom: omega depends on r only. Radius ratio 2
 // (for n = 0.2 the profile (r/R_i)^(-10) still spans 3 decades), one coarse cell in z.
 ProblemData couette(int degree, int refinements) {
-  ProblemData d;
-  d.geometry = GeometryType::couette;
-  d.bottom = BottomType::free;
-  d.R_i = 0.05;
-  d.R_o = 0.10;
-  d.R_s = 0.075;
-  d.H = 0.0125;
-  d.coarse_cell_size = 0.0125;  // 4 x 1 coarse cells
-  d.Omega = 2 * pi * 0.02;
-  d.pressure = [](double, double) { return 100.0; };
-  d.degree = degree;
-  d.refinements = refinements;
+  ProblemData d = test::couette_cell(degree, refinements, 0.0125);  // 4 x 1 coarse cells
   d.regularisation = 1e-12;  // far below the smallest rate (~1e-3 1/s): no visible effect
   return d;
 }

@@ -28,19 +28,7 @@ law::NonlocalFluidity glass(double A) { return law::NonlocalFluidity{0.3819, 0.9
 // Couette cell, traction-free bottom, constant p: omega(r) only. The band sits at the inner
 // (resting) wall, where mu = T / (p r^2) is largest.
 ProblemData couette(int degree, int refinements) {
-  ProblemData d;
-  d.geometry = GeometryType::couette;
-  d.bottom = BottomType::free;
-  d.R_i = 0.05;
-  d.R_o = 0.10;
-  d.R_s = 0.075;
-  d.H = 0.003125;
-  d.coarse_cell_size = 0.003125;  // 16 x 1 coarse cells: omega(r) needs no resolution in z
-  d.Omega = 2 * pi * 0.02;
-  d.pressure = [](double, double) { return 100.0; };
-  d.degree = degree;
-  d.refinements = refinements;
-  return d;
+  return test::couette_cell(degree, refinements, 0.003125);  // 16 x 1 coarse cells: omega(r) needs no resolution in z
 }
 
 ProblemData split_bottom(int degree, int refinements) { return test::split_bottom_seed(degree, refinements); }
@@ -185,7 +173,7 @@ TEST_CASE("nonlocal: Couette against the 1-D reference with mu = C / r^2 and a l
     const SolveReport& rep = solver.run();
     REQUIRE(rep.converged);
     const law::NonlocalFluidity law = glass(A);
-    CouetteReference ref{law, d.R_i, d.R_o, 100.0, d.Omega, 1e-3 * d.Omega / law.mu_s};
+    CouetteReference ref{law, d.R_i, d.R_o, 100.0, d.Omega, 1e-3 * d.Omega / law.mu_s, 20000, {}, {}, {}, 0};
     ref.solve();
     double d_omega = 0, d_log_g = 0;
     for (const double x : radii(d, 100)) {
