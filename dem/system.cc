@@ -16,12 +16,15 @@ namespace {
 
 // Uniform cells of edge >= the largest interaction range, over a box that holds
 // the real particles plus one margin; positions outside are clamped to the edge
-// cells (only ghosts that can touch no real particle end up there).
+// cells (only ghosts that can touch no real particle end up there). The cell index
+// runs fastest along axes[0] and slowest along axes[2]: sorted particles, and so the
+// threads' blocks of rows, are layered along axes[2].
 struct CellGrid {
-  double x0 = 0, y0 = 0, z0 = 0, inv_size = 1;
-  int nx = 1, ny = 1, nz = 1;
+  double origin[3] = {0, 0, 0}, inv_size = 1;
+  int axes[3] = {0, 1, 2};
+  int n[3] = {1, 1, 1};  // cells along axes[0], axes[1], axes[2]
 
-  CellGrid(const Particles& p, double cell_size, double margin) {
+  CellGrid(const Particles& p, double cell_size, double margin, const std::array<int, 3>& order) {
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
     for (std::size_t i = 0; i < p.n_real; ++i) {
       lo[0] = std::min(lo[0], p.x[i]); hi[0] = std::max(hi[0], p.x[i]);
@@ -29,18 +32,21 @@ struct CellGrid {
       lo[2] = std::min(lo[2], p.z[i]); hi[2] = std::max(hi[2], p.z[i]);
     }
     inv_size = 1.0 / cell_size;
-    x0 = lo[0] - margin; y0 = lo[1] - margin; z0 = lo[2] - margin;
-    nx = std::max(1, int((hi[0] + margin - x0) * inv_size) + 1);
-    ny = std::max(1, int((hi[1] + margin - y0) * inv_size) + 1);
-    nz = std::max(1, int((hi[2] + margin - z0) * inv_size) + 1);
+    for (int a = 0; a < 3; ++a) {
+      axes[a] = order[a];
+      const int c = order[a];
+      origin[a] = lo[c] - margin;
+      n[a] = std::max(1, int((hi[c] + margin - origin[a]) * inv_size) + 1);
+    }
   }
-  int coord(double v, double origin, int n) const {
-    return std::clamp(int((v - origin) * inv_size), 0, n - 1);
+  int coord(double v, int a) const {
+    return std::clamp(int((v - origin[a]) * inv_size), 0, n[a] - 1);
   }
   int cell_of(double x, double y, double z) const {
-    return (coord(z, z0, nz) * ny + coord(y, y0, ny)) * nx + coord(x, x0, nx);
+    const double r[3] = {x, y, z};
+    return (coord(r[axes[2]], 2) * n[1] + coord(r[axes[1]], 1)) * n[0] + coord(r[axes[0]], 0);
   }
-  int count() const { return nx * ny * nz; }
+  int count() const { return n[0] * n[1] * n[2]; }
 };
 
 // Counting sort of indices [0, n) by cell: start[c]..start[c+1] lists cell c.
@@ -104,6 +110,12 @@ System::System(const Scene& scene, const Geometry& geo) : geometry(geo) {
   overlap_limit = scene.dem.overlap_limit;
 
   if (geometry.ring()) {
+    // Rows sorted in layers along x, which in a sector from phi = 0 is nearly the
+    // radius: two threads' blocks meet on a plane x = const of area H x (sector
+    // width there), about half the sector's floor area that layers along z share.
+    // Fewer particles read by both threads means fewer cache lines moved between
+    // the cores each step.
+    cell_axes_ = {1, 2, 0};
     const double phi = geometry.sector;
     images = {{std::cos(phi), std::sin(phi), 0, 0}, {std::cos(phi), -std::sin(phi), 0, 0}};
   } else {
@@ -126,6 +138,18 @@ void System::refresh_glue_cache() {
     glue_x0_[g] = p.glue_r[g] * std::cos(p.glue_phi[g]);
     glue_y0_[g] = p.glue_r[g] * std::sin(p.glue_phi[g]);
   }
+  // The rotating glued particles as runs of consecutive indices (one per wall, as
+  // they were placed), and the farthest from the axis: the walls turn rigidly, so it
+  // is the one that has moved most since a list build.
+  glue_runs_.clear();
+  glue_farthest_ = 0;
+  double r_far = -1;
+  for (std::size_t k = p.n_mobile; k < p.n_real; ++k) {
+    if (p.motion[k] != Motion::wall_rotating) continue;
+    if (glue_runs_.empty() || glue_runs_.back().second != k) glue_runs_.push_back({k, k});
+    ++glue_runs_.back().second;
+    if (p.glue_r[k - p.n_mobile] > r_far) { r_far = p.glue_r[k - p.n_mobile]; glue_farthest_ = k; }
+  }
 }
 
 void System::set_glued_kinematics() {
@@ -134,15 +158,28 @@ void System::set_glued_kinematics() {
   auto& p = particles;
   const double omega = geometry.omega;
   const double c = std::cos(omega * time()), s = std::sin(omega * time());
-  for (std::size_t k = p.n_mobile; k < p.n_real; ++k) {
-    if (p.motion[k] != Motion::wall_rotating) continue;
-    const std::size_t g = k - p.n_mobile;
-    p.x[k] = c * glue_x0_[g] - s * glue_y0_[g];
-    p.y[k] = s * glue_x0_[g] + c * glue_y0_[g];
-    p.vx[k] = -omega * p.y[k];
-    p.vy[k] = omega * p.x[k];
-    if (p.rotations) p.wz[k] = omega;
+  double* __restrict x = p.x.data();
+  double* __restrict y = p.y.data();
+  double* __restrict vx = p.vx.data();
+  double* __restrict vy = p.vy.data();
+  const double* __restrict x0 = glue_x0_.data() - p.n_mobile;  // indexed by k
+  const double* __restrict y0 = glue_y0_.data() - p.n_mobile;
+  for (const auto& [begin, end] : glue_runs_) {
+    for (std::size_t k = begin; k < end; ++k) {
+      const double xk = c * x0[k] - s * y0[k], yk = s * x0[k] + c * y0[k];
+      x[k] = xk; y[k] = yk;
+      vx[k] = -omega * yk; vy[k] = omega * xk;
+    }
+    if (p.rotations) std::fill(p.wz.begin() + begin, p.wz.begin() + end, omega);
   }
+}
+
+bool System::glued_moved_far() const {
+  if (!shearing || glue_runs_.empty()) return false;
+  const auto& p = particles;
+  const std::size_t k = glue_farthest_;
+  const double dx = p.x[k] - list.x_built[k], dy = p.y[k] - list.y_built[k];
+  return !(dx * dx + dy * dy <= 0.25 * skin * skin);
 }
 
 void System::rotate_particle(std::size_t i, const ImageTransform& t) {
@@ -193,7 +230,7 @@ void System::wrap_periodic() {
 void System::sort_by_cell() {
   auto& p = particles;
   const double cutoff = 2 * radius_max + skin;
-  CellGrid grid(p, cutoff, cutoff);
+  CellGrid grid(p, cutoff, cutoff, cell_axes_);
   std::vector<int> cell;
   std::vector<std::uint32_t> start, order;
   bin(grid, p, p.n_mobile, cell, start, order);
@@ -298,8 +335,8 @@ void System::prepare_list_build() {
   make_ghosts();
   refresh_ghosts();
   const double cutoff = 2 * radius_max + skin;
-  const CellGrid grid(p, cutoff, cutoff);
-  search_.nx = grid.nx; search_.ny = grid.ny; search_.nz = grid.nz;
+  const CellGrid grid(p, cutoff, cutoff, cell_axes_);
+  search_.nx = grid.n[0]; search_.ny = grid.n[1]; search_.nz = grid.n[2];
   bin(grid, p, p.n_total, search_.cell, search_.start, search_.order);
   search_.rows.resize(std::max<std::size_t>(search_.rows.size(), std::size_t(std::max(1, threads))));
 }
@@ -326,7 +363,7 @@ void System::search_rows(int thread, int team) {
     const std::int64_t idi = id[i];
     for (int z = std::max(0, cz - 1); z <= std::min(nz - 1, cz + 1); ++z)
       for (int y = std::max(0, cy - 1); y <= std::min(ny - 1, cy + 1); ++y) {
-        // The three cells along x are contiguous in `order`.
+        // The three cells along the grid's fastest axis are contiguous in `order`.
         const int row = (z * ny + y) * nx;
         const std::uint32_t s0 = start[row + std::max(0, cx - 1)], s1 = start[row + std::min(nx - 1, cx + 1) + 1];
         for (std::uint32_t s = s0; s < s1; ++s) {
@@ -788,7 +825,6 @@ bool System::kick_drift(std::size_t b, std::size_t e, bool pending) {
 Fault System::advance(long long steps) {
   if (steps <= 0) return {};
   auto& p = particles;
-  const double limit = 0.25 * skin * skin;
   Fault fault;
   bool stop = false, glued_moved = false;
   std::vector<char> moved(threads, 0);
@@ -825,12 +861,7 @@ Fault System::advance(long long steps) {
         ++step;
         ++list.steps_since_sort;
         set_glued_kinematics();
-        bool far = false;
-        for (std::size_t k = p.n_mobile; k < p.n_real && !far && shearing; ++k) {
-          const double dx = p.x[k] - list.x_built[k], dy = p.y[k] - list.y_built[k];
-          far = !(dx * dx + dy * dy <= limit);
-        }
-        glued_moved = far;
+        glued_moved = glued_moved_far();
       }
       refresh_ghosts(ghost_split_[t], ghost_split_[t + 1]);
       zero_own_forces();

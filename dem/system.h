@@ -3,8 +3,10 @@
 // frictionless scene runs a kernel with no tangential history and no rotations.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/scene.h"
@@ -89,6 +91,7 @@ class System {
   std::vector<ContactRecord> contacts() const;
   void start_shearing();                  // time origin of the drive: now
   void set_glued_kinematics();            // glued positions/velocities at time()
+  bool glued_moved_far() const;           // a glued particle beyond half the skin since the list build
 
   // After a checkpoint restored the real particles and the list: re-create the
   // ghost entries and glued kinematics without touching forces or springs.
@@ -122,6 +125,8 @@ class System {
   std::vector<std::size_t> row_split_;  // rows [row_split_[t], row_split_[t+1]) belong to thread t
   std::vector<std::size_t> ghost_split_;  // and the ghosts [ghost_split_[t], ghost_split_[t+1]) of those rows
   std::vector<double> glue_x0_, glue_y0_;  // rotating glued particles at drive angle 0
+  std::vector<std::pair<std::size_t, std::size_t>> glue_runs_;  // [begin, end) of rotating glued indices
+  std::size_t glue_farthest_ = 0;         // the rotating glued particle farthest from the axis
   // One per thread, for contributions outside its rows. Cache-line aligned: the
   // threads write their own `touched` while reading the other members, and a shared
   // line between two threads' buffers cost half the 2-thread speed-up.
@@ -142,6 +147,7 @@ class System {
     };
     std::vector<Rows> rows;
   } search_;
+  std::array<int, 3> cell_axes_ = {0, 1, 2};  // axes of the cell order, fastest first (CellGrid)
   double worst_overlap_ = 0;
   std::string overlap_message_;
 };
