@@ -407,27 +407,40 @@ void System::finish_list_build() {
 }
 
 void System::balance_rows() {
-  // Rows per thread of about equal cost: a pair within the skin costs 1, one in
-  // contact 4 more (the force), a row 2 (the wall checks). The bottom of a packing
-  // is denser and more compressed; counting pairs alone left thread 0 ~15 % more work.
+  // Rows per thread of about equal work in a step, in units of a pair within the
+  // skin (1): a pair in contact costs 4 more (the force), a row 2 (integration and
+  // the wall checks), each ghost image 1 (its refresh, by the thread owning its
+  // source). The last thread also moves the rotating glued particles and refreshes
+  // the glued particles' images, 5 per rotating glued particle. The threads meet
+  // once per step after the forces (advance computes interior rows ahead), so the
+  // sum of integration and forces per thread is what must be equal; the weights
+  // come from per-thread timings of split_bottom_quick at 2 threads, averaged over
+  // both thread-to-vCPU placements. Counting pairs alone left thread 0 ~15 % more work
+  // (the bottom of a packing is denser and more compressed).
   // Depends only on the positions at the build: the same split in every run.
+  constexpr double pair_cost = 1, contact_cost = 4, row_cost = 2, ghost_cost = 1, glue_cost = 5;
   const auto& p = particles;
   const std::size_t n = p.n_mobile;
-  std::vector<double> cost(n + 1, 0.0);
+  std::vector<double> cost(n + 1, 0.0);  // cost[i + 1]: row i's own, then the prefix sums
   for (std::size_t i = 0; i < n; ++i) {
-    double c = 2;
+    double c = row_cost;
     for (std::uint32_t k = list.row_start[i]; k < list.row_start[i + 1]; ++k) {
       const std::uint32_t j = list.partner[k];
       const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], rz = p.z[i] - p.z[j], sum = p.radius[i] + p.radius[j];
-      c += rx * rx + ry * ry + rz * rz < sum * sum ? 5 : 1;
+      c += pair_cost + (rx * rx + ry * ry + rz * rz < sum * sum ? contact_cost : 0);
     }
-    cost[i + 1] = cost[i] + c;
+    cost[i + 1] = c;
   }
+  double last_thread_extra = 0;
+  for (const std::uint32_t src : list.ghost_source) (src < n ? cost[src + 1] : last_thread_extra) += ghost_cost;
+  for (const auto& [begin, end] : glue_runs_) last_thread_extra += glue_cost * double(end - begin);
+  std::partial_sum(cost.begin(), cost.end(), cost.begin());
+  const double total = cost[n] + last_thread_extra;
   row_split_.assign(threads + 1, n);
   row_split_[0] = 0;
   std::size_t i = 0;
   for (int t = 1; t < threads; ++t) {
-    const double target = cost[n] * t / threads;
+    const double target = total * t / threads;
     while (i < n && cost[i] < target) ++i;
     row_split_[t] = i;
   }
@@ -439,12 +452,13 @@ void System::balance_rows() {
   for (int t = 1; t < threads; ++t)
     ghost_split_[t] = std::size_t(std::lower_bound(list.ghost_source.begin(), list.ghost_source.end(),
                                                    std::uint32_t(row_split_[t])) - list.ghost_source.begin());
+  ++split_version_;
 }
 
 void System::attach_restored_list() {
   measure_radius_max();
+  refresh_glue_cache();  // balance_rows counts the rotating glued particles
   balance_rows();
-  refresh_glue_cache();
   attach_ghost_metadata();
   set_glued_kinematics();
   refresh_ghosts();
@@ -465,9 +479,11 @@ void System::initialise() {
 }
 
 template <bool Friction, bool Threaded>
-void System::pair_forces(int thread) {
+void System::pair_forces(int thread, int parity, const std::vector<std::uint32_t>* rows) {
   auto& p = particles;
   const std::size_t row_begin = row_split_[thread], row_end = row_split_[thread + 1];
+  const std::uint32_t* listed = rows ? rows->data() : nullptr;
+  const std::size_t row_count = rows ? rows->size() : row_end - row_begin;
 
   double *FX = p.fx.data(), *FY = p.fy.data(), *FZ = p.fz.data();
   double *TX = Friction ? p.tx.data() : nullptr, *TY = Friction ? p.ty.data() : nullptr,
@@ -477,7 +493,7 @@ void System::pair_forces(int thread) {
   const std::size_t n_mobile = p.n_mobile, n_real = p.n_real;
   const std::uint32_t* ghost_source = list.ghost_source.data();
   const std::uint8_t* ghost_image = list.ghost_image.data();
-  RemoteForces* remote = Threaded ? &remote_[thread] : nullptr;
+  RemoteForces* remote = Threaded ? &remote_[parity * threads + thread] : nullptr;
   const std::size_t m = p.n_total;
   double *RX = nullptr, *RY = nullptr, *RZ = nullptr, *RTX = nullptr, *RTY = nullptr, *RTZ = nullptr;
   char* remote_flag = remote ? remote->flag.data() : nullptr;
@@ -499,7 +515,8 @@ void System::pair_forces(int thread) {
   std::size_t worst_i = 0;
   std::int64_t worst_j = 0;
 
-  for (std::size_t i = row_begin; i < row_end; ++i) {
+  for (std::size_t r = 0; r < row_count; ++r) {
+    const std::size_t i = listed ? listed[r] : row_begin + r;
     const double xi = X[i], yi = Y[i], zi = Z[i], ai = A[i];
     const double vxi = VX[i], vyi = VY[i], vzi = VZ[i];
     double fxi = 0, fyi = 0, fzi = 0, txi = 0, tyi = 0, tzi = 0;
@@ -661,7 +678,7 @@ void System::zero_forces(std::size_t begin, std::size_t end) {
 void System::prepare_force_buffers() {
   auto& p = particles;
   if (threads == 1) return;
-  remote_.resize(threads);
+  remote_.resize(2 * threads);
   const std::size_t width = p.rotations ? 6 : 3;
   for (auto& r : remote_)
     if (r.f.size() != width * p.n_total) {  // entries are zeroed after each use
@@ -671,14 +688,15 @@ void System::prepare_force_buffers() {
     }
 }
 
-void System::add_remote_forces(int thread) {
+void System::add_remote_forces(int thread, int parity) {
   // Thread `thread` takes from every buffer, in buffer order, what belongs to its
   // rows: the sum is the same for every run with this thread count.
   auto& p = particles;
   const std::size_t m = p.n_total, begin = row_split_[thread], end = row_split_[thread + 1];
   double* f[6] = {p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data()};
   const std::size_t width = p.rotations ? 6 : 3;
-  for (auto& r : remote_) {
+  for (int u = 0; u < threads; ++u) {
+    RemoteForces& r = remote_[parity * threads + u];
     for (const std::uint32_t j : r.touched) {
       if (j < begin || j >= end) continue;
       for (std::size_t c = 0; c < width; ++c) {
@@ -688,6 +706,50 @@ void System::add_remote_forces(int thread) {
       r.flag[j] = 0;
     }
   }
+}
+
+// Which of this thread's rows read only what the thread itself writes in a step's
+// integration: its rows, the ghost images it refreshes, glued particles at rest.
+// Their forces can be computed before the other threads have integrated.
+void System::classify_rows(int thread) {
+  const auto& p = particles;
+  auto& rc = row_classes_[thread];
+  rc.interior.clear();
+  rc.boundary.clear();
+  const std::size_t begin = row_split_[thread], end = row_split_[thread + 1];
+  const std::size_t g_begin = ghost_split_[thread], g_end = ghost_split_[thread + 1];
+  const bool glue_mine = thread == glue_thread();
+  auto mine = [&](std::size_t j) {
+    if (j < p.n_mobile) return j >= begin && j < end;
+    if (j < p.n_real) return glue_mine || p.motion[j] != Motion::wall_rotating;
+    const std::size_t g = j - p.n_real;
+    return g >= g_begin && g < g_end;
+  };
+  for (std::size_t i = begin; i < end; ++i) {
+    bool interior = true;
+    for (std::uint32_t k = list.row_start[i]; k < list.row_start[i + 1] && interior; ++k) interior = mine(list.partner[k]);
+    (interior ? rc.interior : rc.boundary).push_back(std::uint32_t(i));
+  }
+  rc.split = split_version_;
+}
+
+void System::pair_pass(int thread, int parity, const std::vector<std::uint32_t>& rows) {
+  if (rows.empty()) return;
+  particles.rotations ? pair_forces<true, true>(thread, parity, &rows) : pair_forces<false, true>(thread, parity, &rows);
+}
+
+// Undo a pass computed ahead with a list that the step then rebuilt: this thread's
+// forces and its remote buffer back to zero. Frictionless only (springs are not undone).
+void System::discard_pair_pass(int thread, int parity) {
+  auto& p = particles;
+  zero_forces(row_split_[thread], row_split_[thread + 1]);
+  RemoteForces& r = remote_[parity * threads + thread];
+  const std::size_t m = p.n_total, width = p.rotations ? 6 : 3;
+  for (const std::uint32_t j : r.touched) {
+    for (std::size_t c = 0; c < width; ++c) r.f[c * m + j] = 0;
+    r.flag[j] = 0;
+  }
+  r.touched.clear();
 }
 
 void System::fold_ghost_forces() {
@@ -831,18 +893,30 @@ Fault System::advance(long long steps) {
   overlap_message_.clear();
   prepare_force_buffers();
   if (timing.threads.size() < std::size_t(threads)) timing.threads.resize(threads);
-  // One parallel region for all steps, two barriers of our own per step (team_barrier.h
-  // says why not OpenMP's): one after the integration, one after the forces. Before the
-  // first, each thread refreshes the ghost images of its own rows (their sources are the
-  // particles it has just moved) and zeroes its rows' forces; the last thread, which owns
-  // the images of the glued particles, advances the clock and moves the walls. No thread
-  // writes the forces of another's rows (those go to its remote buffer). The serial work
-  // of a list rebuild runs on thread 0 between further barriers.
+  if (row_classes_.size() < std::size_t(threads)) row_classes_.resize(threads);
+  // A frictional pass updates the tangential springs in place and cannot be undone:
+  // there, nothing is computed ahead of the other threads' integration.
+  const bool ahead_allowed = threads > 1 && !p.rotations;
+  // One parallel region for all steps, with barriers of our own (team_barrier.h says
+  // why not OpenMP's). A step:
+  // 1. each thread integrates its rows, refreshes the ghost images of their sources
+  //    and zeroes its rows' forces; the last thread, which owns the images of the
+  //    glued particles, advances the clock and moves the walls; then it arrives;
+  // 2. before waiting for the others, it computes the forces of its interior rows
+  //    (classify_rows), which read nothing another thread has just written: a thread
+  //    that integrates faster does not idle. If the wait then shows that the list must
+  //    be rebuilt, that pass is undone;
+  // 3. after the wait: the list rebuild if one is due (serial parts on thread 0,
+  //    between further barriers), then the boundary rows, and a full barrier;
+  // 4. each thread adds to its rows what the others' buffers hold for them.
+  // No thread writes the forces of another's rows: those go to its remote buffer.
+  // Steps alternate between two sets of buffers, so that a thread may fill the next
+  // set while another still reads the last one in step 4.
   TeamBarrier team(threads);
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
     const int t = omp_get_thread_num();
-    const int glue_thread = std::max(1, threads) - 1;
+    const int glue_thread = this->glue_thread();
     bool overlapped = false;
     // The rows and the barrier are for `threads` threads; a runtime that gives
     // fewer (OMP_THREAD_LIMIT, nesting) must not start the loop (all threads see the same).
@@ -854,7 +928,9 @@ Fault System::advance(long long steps) {
       zero_forces(row_split_[t], row_split_[t + 1]);
       if (t == glue_thread) zero_forces(p.n_mobile, threads > 1 ? p.n_real : p.n_total);  // glued (1 thread: ghost slots)
     };
+    auto& classes = row_classes_[t];
     for (long long s = 0; s < steps && full_team; ++s) {
+      const int parity = int(s & 1);
       // Each thread integrates the rows whose forces it wrote.
       moved[t] = kick_drift(row_split_[t], row_split_[t + 1], s > 0);
       if (t == glue_thread) {
@@ -865,12 +941,21 @@ Fault System::advance(long long steps) {
       }
       refresh_ghosts(ghost_split_[t], ghost_split_[t + 1]);
       zero_own_forces();
-      team.wait();
-      // Every thread has taken its entries from this buffer (a barrier since), and every
-      // thread takes the same decision from the same flags.
-      if (threads > 1) remote_[t].touched.clear();
+      const unsigned ticket = team.arrive();
+      double t0 = omp_get_wtime();
+      // This set was emptied in step 4 two steps ago, a barrier since.
+      if (threads > 1) remote_[parity * threads + t].touched.clear();
+      const bool ahead = ahead_allowed && !moved[t];
+      if (ahead) {
+        if (classes.split != split_version_) classify_rows(t);
+        pair_pass(t, parity, classes.interior);
+      }
+      timing.threads[t].pair_seconds += omp_get_wtime() - t0;
+      team.wait(ticket);
+      // Every thread takes the same decision from the same flags.
       const bool rebuild = glued_moved || std::any_of(moved.begin(), moved.end(), [](char m) { return m != 0; });
       if (rebuild) {
+        if (ahead) discard_pair_pass(t, parity);
         if (t == 0)
           for (std::size_t i = 0; i < p.n_mobile && !stop; ++i)
             if (geometry.outside(p.x[i], p.y[i], p.z[i], p.radius[i])) {
@@ -883,20 +968,23 @@ Fault System::advance(long long steps) {
             }
         team.wait();
         if (stop) break;
-        const double t0 = omp_get_wtime();
+        const double t1 = omp_get_wtime();
         rebuild_list(t, team);  // new rows, ghosts (refreshed) and ghost slots
         if (t == 0) {
-          timing.list_seconds += omp_get_wtime() - t0;
+          timing.list_seconds += omp_get_wtime() - t1;
           ++timing.list_builds;
         }
         zero_own_forces();
         team.wait();
       }
-      const double t0 = omp_get_wtime();
-      if (threads == 1)
+      t0 = omp_get_wtime();
+      if (threads == 1) {
         p.rotations ? pair_forces<true, false>(t) : pair_forces<false, false>(t);
-      else
-        p.rotations ? pair_forces<true, true>(t) : pair_forces<false, true>(t);
+      } else {
+        if (classes.split != split_version_) classify_rows(t);
+        if (!ahead || rebuild) pair_pass(t, parity, classes.interior);
+        pair_pass(t, parity, classes.boundary);
+      }
       timing.threads[t].pair_seconds += omp_get_wtime() - t0;
       team.wait();
       // Every thread reads the same overlap_message_ here: it is written only in
@@ -905,7 +993,7 @@ Fault System::advance(long long steps) {
         overlapped = true;
         break;
       }
-      if (threads > 1) add_remote_forces(t);  // into this thread's rows; the next kick needs only those
+      if (threads > 1) add_remote_forces(t, parity);  // into this thread's rows; the next kick needs only those
       else fold_ghost_forces();
     }
     if (full_team && !stop && !overlapped) kick(row_split_[t], row_split_[t + 1]);  // the last step's second half kick

@@ -3,6 +3,7 @@
 // frictionless scene runs a kernel with no tangential history and no rotations.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <string>
@@ -115,8 +116,12 @@ class System {
   bool kick_drift(std::size_t begin, std::size_t end, bool pending_kick);
   void compute_forces();
   void prepare_force_buffers();
+  // Rows [row_split_[thread], row_split_[thread+1]), or the listed ones of them.
   template <bool Friction, bool Threaded>
-  void pair_forces(int thread);
+  void pair_forces(int thread, int parity = 0, const std::vector<std::uint32_t>* rows = nullptr);
+  void pair_pass(int thread, int parity, const std::vector<std::uint32_t>& rows);
+  void classify_rows(int thread);
+  void discard_pair_pass(int thread, int parity);
   void fold_ghost_forces();
   void rotate_particle(std::size_t i, const ImageTransform& t);
 
@@ -124,6 +129,7 @@ class System {
   void balance_rows();
   std::vector<std::size_t> row_split_;  // rows [row_split_[t], row_split_[t+1]) belong to thread t
   std::vector<std::size_t> ghost_split_;  // and the ghosts [ghost_split_[t], ghost_split_[t+1]) of those rows
+  int glue_thread() const { return std::max(1, threads) - 1; }  // moves the glued particles, refreshes their images
   std::vector<double> glue_x0_, glue_y0_;  // rotating glued particles at drive angle 0
   std::vector<std::pair<std::size_t, std::size_t>> glue_runs_;  // [begin, end) of rotating glued indices
   std::size_t glue_farthest_ = 0;         // the rotating glued particle farthest from the axis
@@ -135,8 +141,17 @@ class System {
     std::vector<char> flag;               // index already in `touched`
     std::vector<std::uint32_t> touched;
   };
-  void add_remote_forces(int thread);
-  std::vector<RemoteForces> remote_;
+  void add_remote_forces(int thread, int parity);
+  std::vector<RemoteForces> remote_;  // [parity * threads + t]: steps alternate between two sets
+  // A thread's rows whose partners it alone writes (its rows, the ghosts it refreshes,
+  // glued particles at rest): their forces need nobody else's integration. The others
+  // are its boundary rows.
+  struct alignas(64) RowClasses {
+    std::vector<std::uint32_t> interior, boundary;
+    long long split = -1;  // the split_version_ they were made for
+  };
+  std::vector<RowClasses> row_classes_;
+  long long split_version_ = 0;  // counts the row splits (balance_rows)
   struct CellSearch {  // the cell index of one list build, and each thread's rows of it
     int nx = 1, ny = 1, nz = 1;
     std::vector<int> cell;

@@ -27,15 +27,24 @@ class TeamBarrier {
   int size() const { return team_; }
 
   // Every thread's writes before wait() are visible to every thread after it.
-  void wait() {
-    if (team_ <= 1) return;
+  void wait() { wait(arrive()); }
+
+  // The two halves of wait(), for work in between that needs nobody else's: a
+  // thread's writes before arrive() are visible to every thread after its
+  // wait(ticket). Each thread calls wait(ticket) before it arrives again.
+  unsigned arrive() {
+    if (team_ <= 1) return 0;
     const unsigned gen = generation_.load(std::memory_order_acquire);
     if (arrived_.fetch_add(1, std::memory_order_acq_rel) == team_ - 1) {
       arrived_.store(0, std::memory_order_relaxed);
       generation_.fetch_add(1, std::memory_order_seq_cst);
       if (sleepers_.load(std::memory_order_seq_cst) > 0) wake_all();
-      return;
     }
+    return gen;
+  }
+
+  void wait(unsigned gen) {
+    if (team_ <= 1) return;
     const auto start = std::chrono::steady_clock::now();
     for (unsigned k = 1;; ++k) {
       if (generation_.load(std::memory_order_acquire) != gen) return;
