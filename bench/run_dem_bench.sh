@@ -12,7 +12,10 @@
 # 3. shearband runs inputs/split_bottom_quick.prm: settle + 0.05 s once, then
 #    0.3 s of shear resumed from that checkpoint at 1 and 2 threads.
 # 4. Two independent 1-thread runs at once (box, and quick scene): what the two cores give together
-#    (on the project machine they share memory bandwidth; this bounds the speed-up).
+#    (on the project machine they share memory bandwidth; this bounds the speed-up). The
+#    quick scene's pair is pinned to CPU 0 and CPU 1 (taskset) and each rate is printed:
+#    a 2-thread run with a fixed split of the rows goes at the slower core's pace, so
+#    twice the slower rate bounds its speed-up.
 # Every figure is the best of REPEAT runs (default 3; the machine is noisy and a
 # slow run only says that something else ran). Prints a table of particle-steps
 # per second and the ratios.
@@ -75,12 +78,17 @@ quick2=$(for k in $(seq "$repeat"); do quick_rate 2; done | best)
 # The quick scene's own ceiling: two independent 1-thread runs at once.
 rm -rf "$work/quick_pa" "$work/quick_pb"
 cp -r "$work/quick_settled" "$work/quick_pa"; cp -r "$work/quick_settled" "$work/quick_pb"
+pin() { if command -v taskset >/dev/null && [ "$(nproc)" -ge 2 ]; then taskset -c "$1" "${@:2}"; else "${@:2}"; fi; }
+cpu=0
 for side in a b; do
-  "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_p$side" --resume --threads 1 \
+  pin "$cpu" "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_p$side" --resume --threads 1 \
     --set "dem/end time=0.35" --set "dem/snapshot interval=0" > "$work/quick_p$side.log" 2>&1 &
+  cpu=$((cpu + 1))
 done
 wait
-quick_pair=$(awk -v a="$(rate_of "$work/quick_pa.log")" -v b="$(rate_of "$work/quick_pb.log")" 'BEGIN {printf "%.3g", a + b}')
+quick_a=$(rate_of "$work/quick_pa.log"); quick_b=$(rate_of "$work/quick_pb.log")
+quick_pair=$(awk -v a="$quick_a" -v b="$quick_b" 'BEGIN {printf "%.3g", a + b}')
+quick_slow=$(awk -v a="$quick_a" -v b="$quick_b" 'BEGIN {printf "%.3g", 2 * (a < b ? a : b)}')
 quick_n=$(sed -n 's/.* \([0-9]*\) mobile.*/\1/p' "$work/quick_t1.log" | head -1)
 
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN {printf "%.2f", a / b}'; }
@@ -94,3 +102,5 @@ echo "| box | 2 independent 1-thread shearband runs at once (the machine's ceili
 echo "| split_bottom_quick, ${quick_n} mobile, 0.3 s shear | shearband | 1 | $quick1 | $(ratio "$quick1" "$lmp_rate") x LAMMPS box |"
 echo "| split_bottom_quick | shearband | 2 | $quick2 | $(ratio "$quick2" "$quick1") x 1 thread |"
 echo "| split_bottom_quick | 2 independent 1-thread runs at once (the machine's ceiling) | 1+1 | $quick_pair | $(ratio "$quick_pair" "$quick1") x 1 thread |"
+echo "| split_bottom_quick | the same two runs: CPU 0 / CPU 1 | 1, 1 | $quick_a / $quick_b | $(ratio "$quick_b" "$quick_a") |"
+echo "| split_bottom_quick | twice the slower of the two (bound for a fixed row split) | 1+1 | $quick_slow | $(ratio "$quick_slow" "$quick1") x 1 thread |"
