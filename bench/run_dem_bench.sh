@@ -10,7 +10,8 @@
 # 2. shearband runs inputs/box.prm from that dump for the same 10,000 steps at
 #    1 and 2 threads.
 # 3. shearband runs inputs/split_bottom_quick.prm: settle + 0.05 s once, then
-#    0.3 s of shear resumed from that checkpoint at 1 and 2 threads.
+#    0.3 s of shear resumed from that checkpoint at 1 and 2 threads (2 threads with
+#    dem/load balance = fixed and = adaptive).
 # 4. Two independent 1-thread runs at once (box, and quick scene): what the two cores give together
 #    (on the project machine they share memory bandwidth; this bounds the speed-up). The
 #    quick scene's pair is pinned to CPU 0 and CPU 1 (taskset) and each rate is printed:
@@ -48,13 +49,14 @@ lmp_steps=$(awk '/^Loop time of/ {print $9}' bench.log)
 
 rate_of() { sed -n 's/.* \([0-9.e+-]*\) particle-steps\/s.*/\1/p' "$1" | tail -1; }
 
-box_rate() {  # threads
-  "$bin" dem "$root/inputs/box.prm" -o "$work/box_t$1" --threads "$1" \
+box_rate() {  # threads [load balance]
+  "$bin" dem "$root/inputs/box.prm" -o "$work/box_t$1" --threads "$1" --set "dem/load balance=${2:-fixed}" \
     --set "particles/initial file=$work/lammps/settled.dump" --set "dem/end time=0.1" > "$work/box_t$1.log" 2>&1
   rate_of "$work/box_t$1.log"
 }
 box1=$(for k in $(seq "$repeat"); do box_rate 1; done | best)
 box2=$(for k in $(seq "$repeat"); do box_rate 2; done | best)
+box2a=$(for k in $(seq "$repeat"); do box_rate 2 adaptive; done | best)
 # The machine's own ceiling for two threads: two independent 1-thread runs at once.
 "$bin" dem "$root/inputs/box.prm" -o "$work/box_pa" --threads 1 --set "particles/initial file=$work/lammps/settled.dump" \
   --set "dem/end time=0.1" > "$work/box_pa.log" 2>&1 &
@@ -67,14 +69,16 @@ if [ ! -f "$work/quick_settled/checkpoint.h5" ] || [ "$bin" -nt "$work/quick_set
   "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_settled" --set "dem/end time=0.05" \
     --set "dem/snapshot interval=0" > "$work/quick_settle.log" 2>&1
 fi
-quick_rate() {  # threads
+quick_rate() {  # threads [load balance]
   rm -rf "$work/quick_t$1"; cp -r "$work/quick_settled" "$work/quick_t$1"
   "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_t$1" --resume --threads "$1" \
-    --set "dem/end time=0.35" --set "dem/snapshot interval=0" > "$work/quick_t$1.log" 2>&1
+    --set "dem/load balance=${2:-fixed}" --set "dem/end time=0.35" --set "dem/snapshot interval=0" \
+    > "$work/quick_t$1.log" 2>&1
   rate_of "$work/quick_t$1.log"
 }
 quick1=$(for k in $(seq "$repeat"); do quick_rate 1; done | best)
 quick2=$(for k in $(seq "$repeat"); do quick_rate 2; done | best)
+quick2a=$(for k in $(seq "$repeat"); do quick_rate 2 adaptive; done | best)
 # The quick scene's own ceiling: two independent 1-thread runs at once.
 rm -rf "$work/quick_pa" "$work/quick_pb"
 cp -r "$work/quick_settled" "$work/quick_pa"; cp -r "$work/quick_settled" "$work/quick_pb"
@@ -97,10 +101,12 @@ echo "| system | code | threads | particle-steps/s | ratio |"
 echo "|---|---|---|---|---|"
 echo "| box, ${lmp_atoms} spheres, ${lmp_steps} steps | LAMMPS gran/hooke | 1 | $lmp_rate | 1.00 |"
 echo "| box | shearband | 1 | $box1 | $(ratio "$box1" "$lmp_rate") x LAMMPS |"
-echo "| box | shearband | 2 | $box2 | $(ratio "$box2" "$box1") x 1 thread |"
+echo "| box | shearband, fixed balance | 2 | $box2 | $(ratio "$box2" "$box1") x 1 thread |"
+echo "| box | shearband, adaptive balance | 2 | $box2a | $(ratio "$box2a" "$box1") x 1 thread |"
 echo "| box | 2 independent 1-thread shearband runs at once (the machine's ceiling) | 1+1 | $pair | $(ratio "$pair" "$box1") x 1 thread |"
 echo "| split_bottom_quick, ${quick_n} mobile, 0.3 s shear | shearband | 1 | $quick1 | $(ratio "$quick1" "$lmp_rate") x LAMMPS box |"
-echo "| split_bottom_quick | shearband | 2 | $quick2 | $(ratio "$quick2" "$quick1") x 1 thread |"
+echo "| split_bottom_quick | shearband, fixed balance | 2 | $quick2 | $(ratio "$quick2" "$quick1") x 1 thread |"
+echo "| split_bottom_quick | shearband, adaptive balance | 2 | $quick2a | $(ratio "$quick2a" "$quick1") x 1 thread |"
 echo "| split_bottom_quick | 2 independent 1-thread runs at once (the machine's ceiling) | 1+1 | $quick_pair | $(ratio "$quick_pair" "$quick1") x 1 thread |"
 echo "| split_bottom_quick | the same two runs: CPU 0 / CPU 1 | 1, 1 | $quick_a / $quick_b | $(ratio "$quick_b" "$quick_a") |"
 echo "| split_bottom_quick | twice the slower of the two (bound for a fixed row split) | 1+1 | $quick_slow | $(ratio "$quick_slow" "$quick1") x 1 thread |"

@@ -448,6 +448,12 @@ std::vector<Param> make_table() {
                    "(time step too large or stiffness too small for the load) [-]"));
   t.push_back(integer("dem/sort interval", S(dem.sort_interval), 1, IntRange::none,
                       "Time steps between re-sorting the particles by cell [steps]"));
+  t.push_back(selection<LoadBalance>(
+      "dem/load balance", S(dem.load_balance), {{"fixed", LoadBalance::fixed}, {"adaptive", LoadBalance::adaptive}},
+      "How the threads share the particles: fixed (by counted work, set at each list build; runs with "
+      "the same thread count are bitwise identical) or adaptive (each list build moves work towards "
+      "the threads that ran faster since the last one, for cores of unequal speed, as on shared "
+      "virtual machines; runs agree to round-off only) [-]"));
   t.push_back(real("dem/progress interval", S(dem.progress_interval), positive(),
                    "Wall-clock time between progress lines [s]"));
   // ---- averaging

@@ -10,6 +10,11 @@ namespace shearband {
 
 enum class GeometryType { split_bottom, couette, box };
 enum class BottomType { split, rough, free };
+// How the DEM's threads share the rows: fixed (a split by counted work; runs with
+// the same thread count are bitwise identical) or adaptive (the split follows the
+// threads' measured speed; the same to round-off only).
+enum class LoadBalance { fixed, adaptive };
+
 enum class AveragingKernel { bins, gaussian };
 enum class PressureModel { lithostatic, dem, constant };
 enum class NonlinearSolver { newton, kinsol };
@@ -61,6 +66,7 @@ struct DemConfig {
   double skin = 0.0;            // m; 0 = 0.1 d_mean
   double overlap_limit = 0.05;  // fraction of the smaller radius that stops the run
   int sort_interval = 1000;     // steps between re-sorting particles by cell
+  LoadBalance load_balance = LoadBalance::fixed;
   double progress_interval = 5.0;  // s of wall time between progress lines
 };
 

@@ -107,6 +107,7 @@ System::System(const Scene& scene, const Geometry& geo) : geometry(geo) {
   skin = scene_skin(scene);
   threads = std::max(1, scene.dem.threads);
   sort_interval = std::max(1, scene.dem.sort_interval);
+  adaptive_balance = scene.dem.load_balance == LoadBalance::adaptive;
   overlap_limit = scene.dem.overlap_limit;
 
   if (geometry.ring()) {
@@ -406,6 +407,22 @@ void System::finish_list_build() {
   prepare_force_buffers();
 }
 
+std::vector<double> adapt_shares(const std::vector<double>& shares, const std::vector<double>& cost,
+                                 const std::vector<double>& busy) {
+  const std::size_t n = shares.size();
+  if (cost.size() != n || busy.size() != n || n == 0) return shares;
+  std::vector<double> speed(n);
+  double sum = 0;
+  for (std::size_t t = 0; t < n; ++t) {
+    if (!(busy[t] > 0 && cost[t] > 0)) return shares;  // nothing measured yet
+    speed[t] = cost[t] / busy[t];
+    sum += speed[t];
+  }
+  std::vector<double> out(n);
+  for (std::size_t t = 0; t < n; ++t) out[t] = 0.5 * shares[t] + 0.5 * speed[t] / sum;
+  return out;
+}
+
 void System::balance_rows() {
   // Rows per thread of about equal work in a step, in units of a pair within the
   // skin (1): a pair in contact costs 4 more (the force), a row 2 (integration and
@@ -436,17 +453,30 @@ void System::balance_rows() {
   for (const auto& [begin, end] : glue_runs_) last_thread_extra += glue_cost * double(end - begin);
   std::partial_sum(cost.begin(), cost.end(), cost.begin());
   const double total = cost[n] + last_thread_extra;
+  // Fixed: equal shares. Adaptive: shares that follow the threads' speed (adapt_shares).
+  share_.resize(threads, 1.0 / threads);
+  if (adaptive_balance && threads > 1 && thread_cost_.size() == std::size_t(threads) &&
+      timing.threads.size() >= std::size_t(threads)) {
+    std::vector<double> busy(threads);
+    for (int t = 0; t < threads; ++t) busy[t] = timing.threads[t].busy_since_balance;
+    share_ = adapt_shares(share_, thread_cost_, busy);
+  } else {
+    std::fill(share_.begin(), share_.end(), 1.0 / threads);
+  }
+  for (auto& pt : timing.threads) pt.busy_since_balance = 0;
   row_split_.assign(threads + 1, n);
   row_split_[0] = 0;
   std::size_t i = 0;
+  double before = 0;  // the shares of threads before t
   for (int t = 1; t < threads; ++t) {
-    const double target = total * t / threads;
+    before += share_[t - 1];
+    const double target = adaptive_balance ? total * before : total * t / threads;
     while (i < n && cost[i] < target) ++i;
     row_split_[t] = i;
   }
-  // Ghosts are listed in the order of their sources (make_ghosts scans the real
-  // particles in order): each thread refreshes the images of its own rows, whose
-  // positions it has just written. Images of glued particles go to the last thread.
+  thread_cost_.resize(threads);
+  for (int t = 0; t < threads; ++t) thread_cost_[t] = cost[row_split_[t + 1]] - cost[row_split_[t]];
+  thread_cost_[threads - 1] += last_thread_extra;
   ghost_split_.assign(threads + 1, list.ghost_source.size());
   ghost_split_[0] = 0;
   for (int t = 1; t < threads; ++t)
@@ -929,6 +959,7 @@ Fault System::advance(long long steps) {
       if (t == glue_thread) zero_forces(p.n_mobile, threads > 1 ? p.n_real : p.n_total);  // glued (1 thread: ghost slots)
     };
     auto& classes = row_classes_[t];
+    double mark = omp_get_wtime();  // busy since (the region's start, the last barrier)
     for (long long s = 0; s < steps && full_team; ++s) {
       const int parity = int(s & 1);
       // Each thread integrates the rows whose forces it wrote.
@@ -941,8 +972,9 @@ Fault System::advance(long long steps) {
       }
       refresh_ghosts(ghost_split_[t], ghost_split_[t + 1]);
       zero_own_forces();
-      const unsigned ticket = team.arrive();
       double t0 = omp_get_wtime();
+      timing.threads[t].busy_since_balance += t0 - mark;
+      const unsigned ticket = team.arrive();
       // This set was emptied in step 4 two steps ago, a barrier since.
       if (threads > 1) remote_[parity * threads + t].touched.clear();
       const bool ahead = ahead_allowed && !moved[t];
@@ -951,6 +983,7 @@ Fault System::advance(long long steps) {
         pair_pass(t, parity, classes.interior);
       }
       timing.threads[t].pair_seconds += omp_get_wtime() - t0;
+      timing.threads[t].busy_since_balance += omp_get_wtime() - t0;
       team.wait(ticket);
       // Every thread takes the same decision from the same flags.
       const bool rebuild = glued_moved || std::any_of(moved.begin(), moved.end(), [](char m) { return m != 0; });
@@ -985,8 +1018,11 @@ Fault System::advance(long long steps) {
         if (!ahead || rebuild) pair_pass(t, parity, classes.interior);
         pair_pass(t, parity, classes.boundary);
       }
-      timing.threads[t].pair_seconds += omp_get_wtime() - t0;
+      const double t2 = omp_get_wtime();
+      timing.threads[t].pair_seconds += t2 - t0;
+      timing.threads[t].busy_since_balance += t2 - t0;
       team.wait();
+      mark = omp_get_wtime();
       // Every thread reads the same overlap_message_ here: it is written only in
       // pair_forces (before the barrier) and cleared only after the region.
       if (!overlap_message_.empty()) {

@@ -44,11 +44,21 @@ struct ContactRecord {
 // Where advance() spends its wall time (since construction), for dem_summary.json
 // and the thread-scaling analysis in bench/README.md.
 struct StepTiming {
-  struct alignas(64) PerThread { double pair_seconds = 0; };  // one cache line each
+  struct alignas(64) PerThread {  // one cache line each
+    double pair_seconds = 0;
+    double busy_since_balance = 0;  // integration and forces since the last row split, no waits
+  };
   std::vector<PerThread> threads;
   double list_seconds = 0;  // neighbour-list rebuilds (serial)
   long long list_builds = 0;
 };
+
+// The adaptive load balance's update of the threads' shares of the counted work:
+// in proportion to each thread's speed (its counted work `cost` per `busy` second
+// since the last split), half-way from the old shares so that one noisy interval does
+// not swing the split. Unchanged until every thread has a measurement.
+std::vector<double> adapt_shares(const std::vector<double>& shares, const std::vector<double>& cost,
+                                 const std::vector<double>& busy);
 
 // What stopped a step (empty message: none).
 struct Fault {
@@ -72,6 +82,7 @@ class System {
   double radius_max = 0;
   int threads = 1;
   int sort_interval = 1000;
+  bool adaptive_balance = false;  // dem/load balance = adaptive
   double overlap_limit = 0.05;  // a contact overlapping more than this fraction of the smaller radius stops the run
   double peak_overlap = 0;      // largest overlap / smaller radius seen since the caller reset it
   double speed_limit = 0;  // > 0: mobile speeds are capped (gentle settling)
@@ -128,6 +139,8 @@ class System {
   void refresh_glue_cache();
   void balance_rows();
   std::vector<std::size_t> row_split_;  // rows [row_split_[t], row_split_[t+1]) belong to thread t
+  std::vector<double> share_;        // adaptive balance: each thread's share of the counted work
+  std::vector<double> thread_cost_;  // the counted work of each thread's rows at the last split
   std::vector<std::size_t> ghost_split_;  // and the ghosts [ghost_split_[t], ghost_split_[t+1]) of those rows
   int glue_thread() const { return std::max(1, threads) - 1; }  // moves the glued particles, refreshes their images
   std::vector<double> glue_x0_, glue_y0_;  // rotating glued particles at drive angle 0

@@ -163,9 +163,10 @@ TEST_CASE("resume: N steps in one go equal N/2, checkpoint, resume, N/2, bitwise
 }
 
 TEST_CASE("same seed and threads: bitwise identical; 1 and 2 threads agree to round-off", "[dem][threads]") {
-  auto run_with = [](int threads, std::uint64_t seed) {
+  auto run_with = [](int threads, std::uint64_t seed, LoadBalance balance = LoadBalance::fixed) {
     Scene scene = small_cell(400, 0.015);
     scene.dem.threads = threads;
+    scene.dem.load_balance = balance;
     dem::System sys(scene, dem::Geometry::from_scene(scene));
     std::mt19937_64 rng(seed);
     dem::populate(sys, scene, rng);
@@ -196,6 +197,38 @@ TEST_CASE("same seed and threads: bitwise identical; 1 and 2 threads agree to ro
   CHECK(worst_x < 1e-12);   // positions are ~0.1 m: round-off, not a different trajectory
   CHECK(worst_v < 1e-9);
   CHECK(a != d);            // the seed matters
+  // The adaptive balance moves rows between the threads as their speed varies: the
+  // same trajectory to round-off, not bitwise.
+  const auto e = run_with(2, 5, LoadBalance::adaptive);
+  REQUIRE(e.size() == a.size());
+  double adaptive_x = 0, adaptive_v = 0;
+  for (std::size_t k = 0; k < a.size(); k += 6)
+    for (int q = 0; q < 3; ++q) {
+      adaptive_x = std::max(adaptive_x, std::abs(a[k + q] - e[k + q]));
+      adaptive_v = std::max(adaptive_v, std::abs(a[k + 3 + q] - e[k + 3 + q]));
+    }
+  INFO("1 thread vs 2 adaptive: max |dx| = " << adaptive_x << " m, max |dv| = " << adaptive_v << " m/s");
+  CHECK(adaptive_x < 1e-12);
+  CHECK(adaptive_v < 1e-9);
+}
+
+TEST_CASE("adaptive load balance: shares follow the threads' speed", "[dem][threads]") {
+  // Thread 1 twice as slow for the same counted work: the shares go half-way to
+  // (2/3, 1/3) at each split and converge there.
+  std::vector<double> share = {0.5, 0.5};
+  share = dem::adapt_shares(share, {100, 100}, {1.0, 2.0});
+  CHECK(share[0] == Approx(0.5 * 0.5 + 0.5 * 2.0 / 3.0).epsilon(1e-12));
+  CHECK(share[0] + share[1] == Approx(1.0).epsilon(1e-12));
+  for (int k = 0; k < 40; ++k) {
+    // each split gives the threads work in proportion to the shares; their busy time
+    // is that work over their speeds (1 and 0.5 units per second)
+    const std::vector<double> cost = {300 * share[0], 300 * share[1]};
+    share = dem::adapt_shares(share, cost, {cost[0] / 1.0, cost[1] / 0.5});
+  }
+  CHECK(share[0] == Approx(2.0 / 3.0).epsilon(1e-9));
+  CHECK(share[1] == Approx(1.0 / 3.0).epsilon(1e-9));
+  // Nothing measured yet (a thread without busy time): unchanged.
+  CHECK(dem::adapt_shares({0.6, 0.4}, {100, 100}, {1.0, 0.0}) == std::vector<double>{0.6, 0.4});
 }
 
 TEST_CASE("guards: a particle leaving the domain or turning NaN stops the run, naming it", "[dem][guards]") {
