@@ -163,53 +163,57 @@ TEST_CASE("resume: N steps in one go equal N/2, checkpoint, resume, N/2, bitwise
 }
 
 TEST_CASE("same seed and threads: bitwise identical; 1 and 2 threads agree to round-off", "[dem][threads]") {
-  auto run_with = [](int threads, std::uint64_t seed, LoadBalance balance = LoadBalance::fixed) {
-    Scene scene = small_cell(400, 0.015);
-    scene.dem.threads = threads;
-    scene.dem.load_balance = balance;
-    dem::System sys(scene, dem::Geometry::from_scene(scene));
-    std::mt19937_64 rng(seed);
-    dem::populate(sys, scene, rng);
-    sys.initialise();
-    sys.speed_limit = dem::settling_speed_limit(scene);
-    settle(sys, 0.02);  // particles fall and collide
-    sys.speed_limit = 0;
-    sys.start_shearing();
-    settle(sys, 0.005);
-    std::vector<double> out;
-    const auto& p = sys.particles;
-    std::vector<std::size_t> by_id(p.n_mobile);
-    for (std::size_t i = 0; i < p.n_mobile; ++i) by_id[p.id[i]] = i;
-    for (auto i : by_id) out.insert(out.end(), {p.x[i], p.y[i], p.z[i], p.vx[i], p.vy[i], p.vz[i]});
-    return out;
-  };
-  const auto a = run_with(1, 5), b = run_with(1, 5), c = run_with(2, 5), c2 = run_with(2, 5), d = run_with(1, 6);
-  CHECK(a == b);
-  CHECK(c == c2);  // the list search and the force sums split over threads in a fixed order
-  REQUIRE(a.size() == c.size());
-  double worst_x = 0, worst_v = 0;
-  for (std::size_t k = 0; k < a.size(); k += 6)
-    for (int q = 0; q < 3; ++q) {
-      worst_x = std::max(worst_x, std::abs(a[k + q] - c[k + q]));
-      worst_v = std::max(worst_v, std::abs(a[k + 3 + q] - c[k + 3 + q]));
-    }
-  INFO("1 vs 2 threads: max |dx| = " << worst_x << " m, max |dv| = " << worst_v << " m/s");
-  CHECK(worst_x < 1e-12);   // positions are ~0.1 m: round-off, not a different trajectory
-  CHECK(worst_v < 1e-9);
-  CHECK(a != d);            // the seed matters
-  // The adaptive balance moves rows between the threads as their speed varies: the
-  // same trajectory to round-off, not bitwise.
-  const auto e = run_with(2, 5, LoadBalance::adaptive);
-  REQUIRE(e.size() == a.size());
-  double adaptive_x = 0, adaptive_v = 0;
-  for (std::size_t k = 0; k < a.size(); k += 6)
-    for (int q = 0; q < 3; ++q) {
-      adaptive_x = std::max(adaptive_x, std::abs(a[k + q] - e[k + q]));
-      adaptive_v = std::max(adaptive_v, std::abs(a[k + 3 + q] - e[k + 3 + q]));
-    }
-  INFO("1 thread vs 2 adaptive: max |dx| = " << adaptive_x << " m, max |dv| = " << adaptive_v << " m/s");
-  CHECK(adaptive_x < 1e-12);
-  CHECK(adaptive_v < 1e-9);
+  // Frictional and frictionless: the frictionless kernel computes a thread's interior
+  // rows before the others have integrated (advance), the frictional one does not.
+  for (const double friction : {0.5, 0.0}) {
+    auto run_with = [friction](int threads, std::uint64_t seed, LoadBalance balance = LoadBalance::fixed) {
+      Scene scene = small_cell(400, 0.015);
+      scene.contact.friction = friction;
+      scene.dem.threads = threads;
+      scene.dem.load_balance = balance;
+      dem::System sys(scene, dem::Geometry::from_scene(scene));
+      std::mt19937_64 rng(seed);
+      dem::populate(sys, scene, rng);
+      sys.initialise();
+      sys.speed_limit = dem::settling_speed_limit(scene);
+      settle(sys, 0.02);  // particles fall and collide
+      sys.speed_limit = 0;
+      sys.start_shearing();
+      settle(sys, 0.005);
+      std::vector<double> out;
+      const auto& p = sys.particles;
+      std::vector<std::size_t> by_id(p.n_mobile);
+      for (std::size_t i = 0; i < p.n_mobile; ++i) by_id[p.id[i]] = i;
+      for (auto i : by_id) out.insert(out.end(), {p.x[i], p.y[i], p.z[i], p.vx[i], p.vy[i], p.vz[i]});
+      return out;
+    };
+    auto worst_difference = [](const std::vector<double>& a, const std::vector<double>& b) {
+      REQUIRE(a.size() == b.size());
+      std::pair<double, double> worst{0, 0};  // positions, velocities
+      for (std::size_t k = 0; k < a.size(); k += 6)
+        for (int q = 0; q < 3; ++q) {
+          worst.first = std::max(worst.first, std::abs(a[k + q] - b[k + q]));
+          worst.second = std::max(worst.second, std::abs(a[k + 3 + q] - b[k + 3 + q]));
+        }
+      return worst;
+    };
+    INFO("friction " << friction);
+    const auto a = run_with(1, 5), b = run_with(1, 5), c = run_with(2, 5), c2 = run_with(2, 5), d = run_with(1, 6);
+    CHECK(a == b);
+    CHECK(c == c2);  // the list search and the force sums split over threads in a fixed order
+    const auto [dx, dv] = worst_difference(a, c);
+    INFO("1 vs 2 threads: max |dx| = " << dx << " m, max |dv| = " << dv << " m/s");
+    CHECK(dx < 1e-12);  // positions are ~0.1 m: round-off, not a different trajectory
+    CHECK(dv < 1e-9);
+    CHECK(a != d);  // the seed matters
+    // The adaptive balance moves rows between the threads as their speed varies: the
+    // same trajectory to round-off, not bitwise.
+    const auto e = run_with(2, 5, LoadBalance::adaptive);
+    const auto [ex, ev] = worst_difference(a, e);
+    INFO("1 thread vs 2 adaptive: max |dx| = " << ex << " m, max |dv| = " << ev << " m/s");
+    CHECK(ex < 1e-12);
+    CHECK(ev < 1e-9);
+  }
 }
 
 TEST_CASE("adaptive load balance: shares follow the threads' speed", "[dem][threads]") {
