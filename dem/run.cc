@@ -222,6 +222,11 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
                    sys.timing.list_builds, sys.timing.list_seconds);
       for (std::size_t t = 0; t < sys.timing.threads.size(); ++t)
         std::fprintf(f, "%s%.6g", t ? ", " : "", sys.timing.threads[t].pair_seconds);
+      // The last row split's shares of the counted work (equal unless dem/load balance
+      // = adaptive found the threads' speeds unequal).
+      std::fprintf(f, "], \"load_balance\": \"%s\", \"work_shares\": [", sys.adaptive_balance ? "adaptive" : "fixed");
+      for (std::size_t t = 0; t < sys.work_shares().size(); ++t)
+        std::fprintf(f, "%s%.4f", t ? ", " : "", sys.work_shares()[t]);
       std::fprintf(f, "]}\n");
       std::fclose(f);
       fs::rename(tmp, fs::path(dir) / "dem_summary.json");

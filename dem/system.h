@@ -104,6 +104,7 @@ class System {
   void start_shearing();                  // time origin of the drive: now
   void set_glued_kinematics();            // glued positions/velocities at time()
   bool glued_moved_far() const;           // a glued particle beyond half the skin since the list build
+  const std::vector<double>& work_shares() const { return share_; }  // the last row split's, per thread
 
   // After a checkpoint restored the real particles and the list: re-create the
   // ghost entries and glued kinematics without touching forces or springs.
