@@ -317,6 +317,10 @@ void System::rebuild_list(int thread, TeamBarrier& team) {
   team.wait();
   search_rows(thread, team.size());
   team.wait();
+  if (thread == 0) place_rows();
+  team.wait();
+  copy_rows(thread);  // and their balance costs and reference positions
+  team.wait();
   if (thread == 0) finish_list_build();
   team.wait();
 }
@@ -381,30 +385,69 @@ void System::search_rows(int thread, int team) {
   }
 }
 
+// Where each thread's rows of the search go in the list (offsets in row order).
+void System::place_rows() {
+  auto& p = particles;
+  list.row_start.resize(p.n_mobile + 1);
+  std::size_t total = 0;
+  for (auto& r : search_.rows) {
+    r.offset = total;
+    total += r.partner.size();
+  }
+  list.partner.resize(total);
+  list.row_start[p.n_mobile] = std::uint32_t(total);
+  row_cost_.resize(p.n_mobile);
+  list.x_built.resize(p.n_real);
+  list.y_built.resize(p.n_real);
+  list.z_built.resize(p.n_real);
+}
+
+// Thread `thread`'s rows of the search: partners into the list, row starts, the rows'
+// balance costs and the reference positions of the skin criterion.
+void System::copy_rows(int thread) {
+  auto& p = particles;
+  auto& r = search_.rows[thread];
+  std::copy(r.partner.begin(), r.partner.end(), list.partner.begin() + r.offset);
+  // Row ends from the counts: the next thread writes the row start after our last row.
+  std::size_t k = r.offset;
+  for (std::size_t q = 0; q < r.count.size(); ++q) {
+    const std::size_t i = r.first + q;
+    list.row_start[i] = std::uint32_t(k);
+    row_cost_[i] = row_work(i, std::uint32_t(k), std::uint32_t(k + r.count[q]));
+    k += r.count[q];
+  }
+  const std::size_t begin = r.first, end = r.first + r.count.size();
+  r.count.clear();
+  r.partner.clear();
+  std::copy(p.x.begin() + begin, p.x.begin() + end, list.x_built.begin() + begin);
+  std::copy(p.y.begin() + begin, p.y.begin() + end, list.y_built.begin() + begin);
+  std::copy(p.z.begin() + begin, p.z.begin() + end, list.z_built.begin() + begin);
+}
+
 void System::finish_list_build() {
   auto& p = particles;
-  list.row_start.assign(p.n_mobile + 1, 0);
-  std::size_t total = 0;
-  for (const auto& r : search_.rows) total += r.partner.size();
-  list.partner.resize(total);
-  std::size_t k = 0;
-  for (auto& r : search_.rows) {
-    if (r.count.empty()) continue;
-    std::copy(r.partner.begin(), r.partner.end(), list.partner.begin() + k);
-    for (std::size_t q = 0; q < r.count.size(); ++q) {
-      list.row_start[r.first + q] = std::uint32_t(k);
-      k += r.count[q];
-    }
-    r.count.clear();
-    r.partner.clear();
-  }
-  list.row_start[p.n_mobile] = std::uint32_t(k);
   balance_rows();
-  list.x_built.assign(p.x.begin(), p.x.begin() + p.n_real);
-  list.y_built.assign(p.y.begin(), p.y.begin() + p.n_real);
-  list.z_built.assign(p.z.begin(), p.z.begin() + p.n_real);
+  // The glued particles' reference positions (the mobile ones: copy_rows).
+  std::copy(p.x.begin() + p.n_mobile, p.x.begin() + p.n_real, list.x_built.begin() + p.n_mobile);
+  std::copy(p.y.begin() + p.n_mobile, p.y.begin() + p.n_real, list.y_built.begin() + p.n_mobile);
+  std::copy(p.z.begin() + p.n_mobile, p.z.begin() + p.n_real, list.z_built.begin() + p.n_mobile);
   ++list.builds;
   prepare_force_buffers();
+}
+
+// Row i's work in a step, its entries being [k_begin, k_end), in units of a pair
+// within the skin (1): a pair in contact costs 4 more (the force), a row 2
+// (integration and the wall checks).
+double System::row_work(std::size_t i, std::uint32_t k_begin, std::uint32_t k_end) const {
+  constexpr double pair_cost = 1, contact_cost = 4, row_cost = 2;
+  const auto& p = particles;
+  double c = row_cost;
+  for (std::uint32_t k = k_begin; k < k_end; ++k) {
+    const std::uint32_t j = list.partner[k];
+    const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], rz = p.z[i] - p.z[j], sum = p.radius[i] + p.radius[j];
+    c += pair_cost + (rx * rx + ry * ry + rz * rz < sum * sum ? contact_cost : 0);
+  }
+  return c;
 }
 
 std::vector<double> adapt_shares(const std::vector<double>& shares, const std::vector<double>& cost,
@@ -424,30 +467,21 @@ std::vector<double> adapt_shares(const std::vector<double>& shares, const std::v
 }
 
 void System::balance_rows() {
-  // Rows per thread of about equal work in a step, in units of a pair within the
-  // skin (1): a pair in contact costs 4 more (the force), a row 2 (integration and
-  // the wall checks), each ghost image 1 (its refresh, by the thread owning its
-  // source). The last thread also moves the rotating glued particles and refreshes
-  // the glued particles' images, 5 per rotating glued particle. The threads meet
-  // once per step after the forces (advance computes interior rows ahead), so the
-  // sum of integration and forces per thread is what must be equal; the weights
-  // come from per-thread timings of split_bottom_quick at 2 threads, averaged over
-  // both thread-to-vCPU placements. Counting pairs alone left thread 0 ~15 % more work
-  // (the bottom of a packing is denser and more compressed).
+  // Rows per thread of about equal work in a step (row_work), plus each ghost
+  // image 1 (its refresh, by the thread owning its source). The last thread also
+  // moves the rotating glued particles and refreshes the glued particles' images, 5
+  // per rotating glued particle. The threads meet once per step after the forces
+  // (advance computes interior rows ahead), so the sum of integration and forces per
+  // thread is what must be equal; the weights come from per-thread timings of
+  // split_bottom_quick at 2 threads, averaged over both thread-to-vCPU placements.
+  // Counting pairs alone left thread 0 ~15 % more work (the bottom of a packing is
+  // denser and more compressed).
   // Depends only on the positions at the build: the same split in every run.
-  constexpr double pair_cost = 1, contact_cost = 4, row_cost = 2, ghost_cost = 1, glue_cost = 5;
+  constexpr double ghost_cost = 1, glue_cost = 5;
   const auto& p = particles;
   const std::size_t n = p.n_mobile;
   std::vector<double> cost(n + 1, 0.0);  // cost[i + 1]: row i's own, then the prefix sums
-  for (std::size_t i = 0; i < n; ++i) {
-    double c = row_cost;
-    for (std::uint32_t k = list.row_start[i]; k < list.row_start[i + 1]; ++k) {
-      const std::uint32_t j = list.partner[k];
-      const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], rz = p.z[i] - p.z[j], sum = p.radius[i] + p.radius[j];
-      c += pair_cost + (rx * rx + ry * ry + rz * rz < sum * sum ? contact_cost : 0);
-    }
-    cost[i + 1] = c;
-  }
+  std::copy(row_cost_.begin(), row_cost_.begin() + n, cost.begin() + 1);
   double last_thread_extra = 0;
   for (const std::uint32_t src : list.ghost_source) (src < n ? cost[src + 1] : last_thread_extra) += ghost_cost;
   for (const auto& [begin, end] : glue_runs_) last_thread_extra += glue_cost * double(end - begin);
@@ -488,6 +522,8 @@ void System::balance_rows() {
 void System::attach_restored_list() {
   measure_radius_max();
   refresh_glue_cache();  // balance_rows counts the rotating glued particles
+  row_cost_.resize(particles.n_mobile);
+  for (std::size_t i = 0; i < particles.n_mobile; ++i) row_cost_[i] = row_work(i, list.row_start[i], list.row_start[i + 1]);
   balance_rows();
   attach_ghost_metadata();
   set_glued_kinematics();

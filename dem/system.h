@@ -115,7 +115,10 @@ class System {
   void rebuild_list(int thread, TeamBarrier& team);  // by every thread of the team
   void prepare_list_build();
   void search_rows(int thread, int team);
+  void place_rows();
+  void copy_rows(int thread);
   void finish_list_build();
+  double row_work(std::size_t i, std::uint32_t k_begin, std::uint32_t k_end) const;
   void wrap_periodic();
   void sort_by_cell();
   void make_ghosts();
@@ -140,6 +143,7 @@ class System {
   void refresh_glue_cache();
   void balance_rows();
   std::vector<std::size_t> row_split_;  // rows [row_split_[t], row_split_[t+1]) belong to thread t
+  std::vector<double> row_cost_;     // each row's counted work at the last build (row_work)
   std::vector<double> share_;        // adaptive balance: each thread's share of the counted work
   std::vector<double> thread_cost_;  // the counted work of each thread's rows at the last split
   std::vector<std::size_t> ghost_split_;  // and the ghosts [ghost_split_[t], ghost_split_[t+1]) of those rows
@@ -171,7 +175,7 @@ class System {
     std::vector<int> cell;
     std::vector<std::uint32_t> start, order;
     struct alignas(64) Rows {
-      std::size_t first = 0;
+      std::size_t first = 0, offset = 0;  // first row; where its partners go in the list
       std::vector<std::uint32_t> count, partner;
     };
     std::vector<Rows> rows;
