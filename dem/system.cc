@@ -511,6 +511,9 @@ void System::balance_rows() {
   thread_cost_.resize(threads);
   for (int t = 0; t < threads; ++t) thread_cost_[t] = cost[row_split_[t + 1]] - cost[row_split_[t]];
   thread_cost_[threads - 1] += last_thread_extra;
+  // Ghosts are listed in the order of their sources (make_ghosts scans the real
+  // particles in order): each thread refreshes the images of its own rows, whose
+  // positions it has just written. Images of glued particles go to the last thread.
   ghost_split_.assign(threads + 1, list.ghost_source.size());
   ghost_split_[0] = 0;
   for (int t = 1; t < threads; ++t)
@@ -1018,8 +1021,9 @@ Fault System::advance(long long steps) {
         if (classes.split != split_version_) classify_rows(t);
         pair_pass(t, parity, classes.interior);
       }
-      timing.threads[t].pair_seconds += omp_get_wtime() - t0;
-      timing.threads[t].busy_since_balance += omp_get_wtime() - t0;
+      const double ahead_seconds = omp_get_wtime() - t0;
+      timing.threads[t].pair_seconds += ahead_seconds;
+      timing.threads[t].busy_since_balance += ahead_seconds;
       team.wait(ticket);
       // Every thread takes the same decision from the same flags.
       const bool rebuild = glued_moved || std::any_of(moved.begin(), moved.end(), [](char m) { return m != 0; });

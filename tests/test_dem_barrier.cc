@@ -15,38 +15,24 @@ namespace {
 
 // Rounds of: each thread writes its slot, barrier, each thread checks every slot,
 // barrier. Returns the number of stale reads (0 when the barrier orders them).
-long stale_reads(int team, std::chrono::nanoseconds spin, int rounds) {
+// Split: the first barrier as the DEM step uses it, arrive(), uneven work on the
+// thread's own data, wait(ticket).
+long stale_reads(int team, std::chrono::nanoseconds spin, int rounds, bool split = false) {
   TeamBarrier barrier(team, spin);
-  std::vector<long> slot(team * 16, -1);  // 16 apart: no two threads on one line
+  std::vector<long> slot(team * 16, -1), own(team * 16, 0);  // 16 apart: no two threads on one line
   long stale = 0;
 #pragma omp parallel num_threads(team) reduction(+ : stale)
   {
     const int t = omp_get_thread_num();
     for (int r = 0; r < rounds; ++r) {
       slot[t * 16] = r;
-      barrier.wait();
-      for (int u = 0; u < team; ++u) stale += slot[u * 16] != r;
-      barrier.wait();
-    }
-  }
-  return stale;
-}
-
-// The split form, as the DEM step uses it: write, arrive, work on one's own data
-// (which the others are still reading: not written here), wait, read every slot,
-// then a plain barrier. Also counts a wait that returned before the last arrival.
-long stale_reads_split(int team, std::chrono::nanoseconds spin, int rounds) {
-  TeamBarrier barrier(team, spin);
-  std::vector<long> slot(team * 16, -1), own(team * 16, 0);
-  long stale = 0;
-#pragma omp parallel num_threads(team) reduction(+ : stale)
-  {
-    const int t = omp_get_thread_num();
-    for (int r = 0; r < rounds; ++r) {
-      slot[t * 16] = r;
-      const unsigned ticket = barrier.arrive();
-      for (int k = 0; k < (t + r) % 7 * 50; ++k) own[t * 16] += k;  // uneven work in between
-      barrier.wait(ticket);
+      if (split) {
+        const unsigned ticket = barrier.arrive();
+        for (int k = 0; k < (t + r) % 7 * 50; ++k) own[t * 16] += k;
+        barrier.wait(ticket);
+      } else {
+        barrier.wait();
+      }
       for (int u = 0; u < team; ++u) stale += slot[u * 16] != r;
       barrier.wait();
     }
@@ -66,9 +52,9 @@ TEST_CASE("DEM team barrier: writes before wait are seen after it, spinning and 
   // More threads than the machine's two cores: waiters must sleep for progress.
   CHECK(stale_reads(4, std::chrono::microseconds(5), 2000) == 0);
   // Split into arrive and wait, with uneven work in between, spinning and sleeping.
-  CHECK(stale_reads_split(2, std::chrono::microseconds(50), 20000) == 0);
-  CHECK(stale_reads_split(2, std::chrono::nanoseconds(0), 5000) == 0);
-  CHECK(stale_reads_split(4, std::chrono::microseconds(5), 2000) == 0);
+  CHECK(stale_reads(2, std::chrono::microseconds(50), 20000, true) == 0);
+  CHECK(stale_reads(2, std::chrono::nanoseconds(0), 5000, true) == 0);
+  CHECK(stale_reads(4, std::chrono::microseconds(5), 2000, true) == 0);
   // A team of one never waits.
   TeamBarrier solo(1);
   solo.wait();
