@@ -222,6 +222,15 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
                    sys.timing.list_builds, sys.timing.list_seconds);
       for (std::size_t t = 0; t < sys.timing.threads.size(); ++t)
         std::fprintf(f, "%s%.6g", t ? ", " : "", sys.timing.threads[t].pair_seconds);
+      // Where each thread's time went (the rest of the wall: the list rebuilds, the
+      // output and the averaging between calls of advance).
+      using Clock = StepTiming::PerThread;
+      for (auto [name, member] : {std::pair{"integrate", &Clock::integrate_seconds}, std::pair{"wait", &Clock::wait_seconds},
+                                  std::pair{"remote", &Clock::remote_seconds}}) {
+        std::fprintf(f, "], \"%s_seconds_per_thread\": [", name);
+        for (std::size_t t = 0; t < sys.timing.threads.size(); ++t)
+          std::fprintf(f, "%s%.6g", t ? ", " : "", sys.timing.threads[t].*member);
+      }
       // The last row split's shares of the counted work (equal unless dem/load balance
       // = adaptive found the threads' speeds unequal).
       std::fprintf(f, "], \"load_balance\": \"%s\", \"work_shares\": [", sys.adaptive_balance ? "adaptive" : "fixed");

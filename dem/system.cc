@@ -1012,7 +1012,9 @@ Fault System::advance(long long steps) {
       refresh_ghosts(ghost_split_[t], ghost_split_[t + 1]);
       zero_own_forces();
       double t0 = omp_get_wtime();
-      timing.threads[t].busy_since_balance += t0 - mark;
+      auto& clock = timing.threads[t];
+      clock.integrate_seconds += t0 - mark;
+      clock.busy_since_balance += t0 - mark;
       const unsigned ticket = team.arrive();
       // This set was emptied in step 4 two steps ago, a barrier since.
       if (threads > 1) remote_[parity * threads + t].touched.clear();
@@ -1021,34 +1023,30 @@ Fault System::advance(long long steps) {
         if (classes.split != split_version_) classify_rows(t);
         pair_pass(t, parity, classes.interior);
       }
-      const double ahead_seconds = omp_get_wtime() - t0;
-      timing.threads[t].pair_seconds += ahead_seconds;
-      timing.threads[t].busy_since_balance += ahead_seconds;
+      const double t_ahead = omp_get_wtime();
+      clock.pair_seconds += t_ahead - t0;
+      clock.busy_since_balance += t_ahead - t0;
       team.wait(ticket);
+      clock.wait_seconds += omp_get_wtime() - t_ahead;
       // Every thread takes the same decision from the same flags.
       const bool rebuild = glued_moved || std::any_of(moved.begin(), moved.end(), [](char m) { return m != 0; });
       if (rebuild) {
         if (ahead) discard_pair_pass(t, parity);
-        if (t == 0)
-          for (std::size_t i = 0; i < p.n_mobile && !stop; ++i)
-            if (geometry.outside(p.x[i], p.y[i], p.z[i], p.radius[i])) {
-              std::ostringstream os;
-              os << "particle " << p.id[i] << " at (" << p.x[i] << ", " << p.y[i] << ", " << p.z[i] << ") m is "
-                 << (std::isfinite(p.x[i] + p.y[i] + p.z[i]) ? "outside the domain" : "NaN") << " at t = " << time()
-                 << " s";
-              fault.message = os.str();
-              stop = true;
-            }
+        if (t == 0) {
+          fault = particle_outside();
+          stop = bool(fault);
+        }
         team.wait();
         if (stop) break;
         const double t1 = omp_get_wtime();
-        rebuild_list(t, team);  // new rows, ghosts (refreshed) and ghost slots
+        rebuild_list(t, team);  // new rows, ghosts (refreshed) and ghost slots; ends with a barrier
         if (t == 0) {
           timing.list_seconds += omp_get_wtime() - t1;
           ++timing.list_builds;
         }
+        // No barrier before the forces: each thread zeroes and then writes only its
+        // own rows (and glued, for the glue thread) and its own remote buffers.
         zero_own_forces();
-        team.wait();
       }
       t0 = omp_get_wtime();
       if (threads == 1) {
@@ -1059,10 +1057,11 @@ Fault System::advance(long long steps) {
         pair_pass(t, parity, classes.boundary);
       }
       const double t2 = omp_get_wtime();
-      timing.threads[t].pair_seconds += t2 - t0;
-      timing.threads[t].busy_since_balance += t2 - t0;
+      clock.pair_seconds += t2 - t0;
+      clock.busy_since_balance += t2 - t0;
       team.wait();
       mark = omp_get_wtime();
+      clock.wait_seconds += mark - t2;
       // Every thread reads the same overlap_message_ here: it is written only in
       // pair_forces (before the barrier) and cleared only after the region.
       if (!overlap_message_.empty()) {
@@ -1071,6 +1070,10 @@ Fault System::advance(long long steps) {
       }
       if (threads > 1) add_remote_forces(t, parity);  // into this thread's rows; the next kick needs only those
       else fold_ghost_forces();
+      const double t3 = omp_get_wtime();
+      clock.remote_seconds += t3 - mark;
+      clock.busy_since_balance += t3 - mark;
+      mark = t3;
     }
     if (full_team && !stop && !overlapped) kick(row_split_[t], row_split_[t + 1]);  // the last step's second half kick
   }
@@ -1080,6 +1083,18 @@ Fault System::advance(long long steps) {
     worst_overlap_ = 0;
   }
   return fault;
+}
+
+Fault System::particle_outside() const {
+  const auto& p = particles;
+  for (std::size_t i = 0; i < p.n_mobile; ++i)
+    if (geometry.outside(p.x[i], p.y[i], p.z[i], p.radius[i])) {
+      std::ostringstream os;
+      os << "particle " << p.id[i] << " at (" << p.x[i] << ", " << p.y[i] << ", " << p.z[i] << ") m is "
+         << (std::isfinite(p.x[i] + p.y[i] + p.z[i]) ? "outside the domain" : "NaN") << " at t = " << time() << " s";
+      return {os.str()};
+    }
+  return {};
 }
 
 double System::kinetic_energy() const {

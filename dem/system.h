@@ -45,7 +45,10 @@ struct ContactRecord {
 // and the thread-scaling analysis in bench/README.md.
 struct StepTiming {
   struct alignas(64) PerThread {  // one cache line each
-    double pair_seconds = 0;
+    double integrate_seconds = 0;  // kick-drift, glued kinematics, ghost refresh, zeroing
+    double pair_seconds = 0;       // pair and wall forces (the pass ahead of the wait included)
+    double wait_seconds = 0;       // at the step's two barriers (the list rebuild's not included)
+    double remote_seconds = 0;     // adding the other threads' contributions to its rows
     double busy_since_balance = 0;  // integration and forces since the last row split, no waits
   };
   std::vector<PerThread> threads;
@@ -111,6 +114,7 @@ class System {
   void attach_restored_list();
 
  private:
+  Fault particle_outside() const;  // the first mobile particle outside the domain or NaN
   void rebuild_list();  // by one thread outside a parallel region
   void rebuild_list(int thread, TeamBarrier& team);  // by every thread of the team
   void prepare_list_build();
