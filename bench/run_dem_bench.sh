@@ -110,3 +110,19 @@ echo "| split_bottom_quick | shearband, adaptive balance | 2 | $quick2a | $(rati
 echo "| split_bottom_quick | 2 independent 1-thread runs at once (the machine's ceiling) | 1+1 | $quick_pair | $(ratio "$quick_pair" "$quick1") x 1 thread |"
 echo "| split_bottom_quick | the same two runs: CPU 0 / CPU 1 | 1, 1 | $quick_a / $quick_b | $(ratio "$quick_b" "$quick_a") |"
 echo "| split_bottom_quick | twice the slower of the two (bound for a fixed row split) | 1+1 | $quick_slow | $(ratio "$quick_slow" "$quick1") x 1 thread |"
+# Where the quick scene's time went (the last 1-thread run and the last 2-thread,
+# adaptive run; dem_summary.json): per thread, seconds of integration, pair forces,
+# waits at the step's barriers and remote adds, and the list rebuilds.
+echo
+echo "| split_bottom_quick run | wall [s] | list rebuilds [s] | integrate [s] | pair [s] | wait [s] | remote [s] |"
+echo "|---|---|---|---|---|---|---|"
+for run in quick_t1 quick_t2; do
+  python3 - "$work/$run/dem_summary.json" "$run" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+col = lambda k: " / ".join("%.3f" % v for v in s[k + "_seconds_per_thread"])
+print("| %s (%d thread(s), %s) | %.3f | %.3f | %s | %s | %s | %s |" % (
+    sys.argv[2], s["threads"], s["load_balance"], s["wall_seconds_this_run"], s["list_build_seconds"],
+    col("integrate"), col("pair_force"), col("wait"), col("remote")))
+PY
+done

@@ -799,7 +799,63 @@ void System::classify_rows(int thread) {
     for (std::uint32_t k = list.row_start[i]; k < list.row_start[i + 1] && interior; ++k) interior = mine(list.partner[k]);
     (interior ? rc.interior : rc.boundary).push_back(std::uint32_t(i));
   }
+
+  // Early and late rows: which of ours the other threads' rows read.
+  auto& read = rc.read_by_others;
+  read.assign(end - begin, 0);
+  for (int u = 0; u < threads; ++u) {
+    if (u == thread) continue;
+    for (std::uint32_t k = list.row_start[row_split_[u]]; k < list.row_start[row_split_[u + 1]]; ++k) {
+      std::size_t j = list.partner[k];
+      if (j >= p.n_real) j = list.ghost_source[j - p.n_real];
+      if (j >= begin && j < end) read[j - begin] = 1;
+    }
+  }
+  // Early runs shorter than this stay late: runs are loops, and a short one costs more
+  // in overhead than its integration could hide.
+  constexpr std::size_t min_early_run = 16;
+  rc.early_rows.clear();
+  rc.late_rows.clear();
+  std::size_t late_from = begin;
+  for (std::size_t i = begin; i < end;) {
+    std::size_t e = i;
+    while (e < end && !read[e - begin]) ++e;
+    if (e - i >= min_early_run) {
+      if (i > late_from) rc.late_rows.push_back({late_from, i});
+      rc.early_rows.push_back({i, e});
+      late_from = e;
+    }
+    i = e + 1;
+  }
+  if (end > late_from) rc.late_rows.push_back({late_from, end});
+  // A ghost image goes with its source (glued sources: late, after the walls move).
+  for (auto& r : read) r = 1;  // now: "late"
+  for (const auto& [b, e] : rc.early_rows) std::fill(read.begin() + (b - begin), read.begin() + (e - begin), 0);
+  rc.early_ghosts.clear();
+  rc.late_ghosts.clear();
+  for (std::size_t g = g_begin; g < g_end;) {
+    const std::size_t src = list.ghost_source[g];
+    const bool early = src >= begin && src < end && !read[src - begin];
+    std::size_t e = g + 1;
+    while (e < g_end) {
+      const std::size_t s = list.ghost_source[e];
+      if ((s >= begin && s < end && !read[s - begin]) != early) break;
+      ++e;
+    }
+    (early ? rc.early_ghosts : rc.late_ghosts).push_back({g, e});
+    g = e;
+  }
   rc.split = split_version_;
+}
+
+// Kick-drift of these rows, refresh of these ghost images, the rows' forces to zero;
+// true if a particle moved beyond half the skin.
+bool System::integrate_runs(const Runs& rows, const Runs& ghosts, bool pending) {
+  bool far = false;
+  for (const auto& [b, e] : rows) far |= kick_drift(b, e, pending);
+  for (const auto& [b, e] : ghosts) refresh_ghosts(b, e);
+  for (const auto& [b, e] : rows) zero_forces(b, e);
+  return far;
 }
 
 void System::pair_pass(int thread, int parity, const std::vector<std::uint32_t>& rows) {
@@ -968,17 +1024,25 @@ Fault System::advance(long long steps) {
   const bool ahead_allowed = threads > 1 && !p.rotations;
   // One parallel region for all steps, with barriers of our own (team_barrier.h says
   // why not OpenMP's). A step:
-  // 1. each thread integrates its rows, refreshes the ghost images of their sources
-  //    and zeroes its rows' forces; the last thread, which owns the images of the
-  //    glued particles, advances the clock and moves the walls; then it arrives;
+  // 1. each thread integrates its rows (those not integrated ahead, step 4), refreshes
+  //    the ghost images of their sources and zeroes its rows' forces; the last thread,
+  //    which owns the images of the glued particles, advances the clock and moves the
+  //    walls; then it arrives;
   // 2. before waiting for the others, it computes the forces of its interior rows
   //    (classify_rows), which read nothing another thread has just written: a thread
   //    that integrates faster does not idle. If the wait then shows that the list must
   //    be rebuilt, that pass is undone;
   // 3. after the wait: the list rebuild if one is due (serial parts on thread 0,
-  //    between further barriers), then the boundary rows, and a full barrier;
-  // 4. each thread adds to its rows what the others' buffers hold for them.
+  //    between further barriers), then the boundary rows;
+  // 4. it arrives, and before waiting for the others it integrates for the next step
+  //    its early rows (classify_rows: rows no other thread reads, whose forces are
+  //    therefore complete), and refreshes their ghost images; after the wait, each
+  //    thread adds to its other (late) rows what the others' buffers hold for them,
+  //    and step 1 of the next step integrates those.
   // No thread writes the forces of another's rows: those go to its remote buffer.
+  // So both meetings of a step are split in two, with work in between that needs
+  // nobody else's: a thread that is ahead (a faster core, less work this step) does
+  // not idle. After a fault the early rows may be half a step ahead (the run stops).
   // Steps alternate between two sets of buffers, so that a thread may fill the next
   // set while another still reads the last one in step 4.
   TeamBarrier team(threads);
@@ -999,18 +1063,36 @@ Fault System::advance(long long steps) {
     };
     auto& classes = row_classes_[t];
     double mark = omp_get_wtime();  // busy since (the region's start, the last barrier)
+    bool early_done = false, early_far = false;  // the early rows integrated in the last step's tail
     for (long long s = 0; s < steps && full_team; ++s) {
       const int parity = int(s & 1);
       // Each thread integrates the rows whose forces it wrote.
-      moved[t] = kick_drift(row_split_[t], row_split_[t + 1], s > 0);
+      if (threads == 1) {
+        moved[t] = kick_drift(row_split_[t], row_split_[t + 1], s > 0);
+      } else {
+        if (classes.split != split_version_) classify_rows(t);
+        if (!early_done) early_far = integrate_runs(classes.early_rows, {}, s > 0);
+        bool far = early_far;
+        for (const auto& [b, e] : classes.late_rows) far |= kick_drift(b, e, s > 0);
+        moved[t] = far;
+      }
       if (t == glue_thread) {
         ++step;
         ++list.steps_since_sort;
         set_glued_kinematics();
         glued_moved = glued_moved_far();
       }
-      refresh_ghosts(ghost_split_[t], ghost_split_[t + 1]);
-      zero_own_forces();
+      if (threads == 1) {
+        refresh_ghosts(ghost_split_[t], ghost_split_[t + 1]);
+        zero_own_forces();
+      } else {
+        if (!early_done)
+          for (const auto& [b, e] : classes.early_ghosts) refresh_ghosts(b, e);
+        for (const auto& [b, e] : classes.late_ghosts) refresh_ghosts(b, e);
+        for (const auto& [b, e] : classes.late_rows) zero_forces(b, e);
+        if (t == glue_thread) zero_forces(p.n_mobile, p.n_real);
+      }
+      early_done = false;
       double t0 = omp_get_wtime();
       auto& clock = timing.threads[t];
       clock.integrate_seconds += t0 - mark;
@@ -1059,9 +1141,20 @@ Fault System::advance(long long steps) {
       const double t2 = omp_get_wtime();
       clock.pair_seconds += t2 - t0;
       clock.busy_since_balance += t2 - t0;
-      team.wait();
+      const unsigned ticket_forces = team.arrive();
+      // The early rows' forces are complete: their integration for the next step
+      // needs nobody else's, and nobody else reads them.
+      double t_tail = t2;
+      if (threads > 1 && s + 1 < steps) {
+        early_far = integrate_runs(classes.early_rows, classes.early_ghosts, true);
+        early_done = true;
+        t_tail = omp_get_wtime();
+        clock.integrate_seconds += t_tail - t2;
+        clock.busy_since_balance += t_tail - t2;
+      }
+      team.wait(ticket_forces);
       mark = omp_get_wtime();
-      clock.wait_seconds += mark - t2;
+      clock.wait_seconds += mark - t_tail;
       // Every thread reads the same overlap_message_ here: it is written only in
       // pair_forces (before the barrier) and cleared only after the region.
       if (!overlap_message_.empty()) {

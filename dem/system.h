@@ -168,10 +168,19 @@ class System {
   // A thread's rows whose partners it alone writes (its rows, the ghosts it refreshes,
   // glued particles at rest): their forces need nobody else's integration. The others
   // are its boundary rows.
+  // And its rows that no other thread reads (as a partner, or through a ghost image)
+  // and that therefore take no contribution from another thread: once its own passes
+  // are done their forces are complete, and it integrates them (early) before it
+  // waits for the others; the rest (late) after the wait. As [begin, end) runs of
+  // rows and of their ghost images.
+  using Runs = std::vector<std::pair<std::size_t, std::size_t>>;
   struct alignas(64) RowClasses {
     std::vector<std::uint32_t> interior, boundary;
+    Runs early_rows, late_rows, early_ghosts, late_ghosts;
+    std::vector<char> read_by_others;  // per row of the thread: scratch of classify_rows
     long long split = -1;  // the split_version_ they were made for
   };
+  bool integrate_runs(const Runs& rows, const Runs& ghosts, bool pending);
   std::vector<RowClasses> row_classes_;
   long long split_version_ = 0;  // counts the row splits (balance_rows)
   struct CellSearch {  // the cell index of one list build, and each thread's rows of it
