@@ -349,7 +349,11 @@ void System::prepare_list_build() {
 void System::search_rows(int thread, int team) {
   auto& p = particles;
   const std::size_t n = p.n_mobile;
-  const std::size_t begin = n * thread / team, end = n * (thread + 1) / team;
+  // The rows of the last split (balance_rows: about equal work, at each thread's
+  // speed under adaptive balance), else equal counts. The list does not depend on it.
+  const bool split_known = row_split_.size() == std::size_t(team) + 1 && row_split_[team] == n;
+  const std::size_t begin = split_known ? row_split_[thread] : n * thread / team;
+  const std::size_t end = split_known ? row_split_[thread + 1] : n * (thread + 1) / team;
   auto& out = search_.rows[thread];
   out.first = begin;
   out.count.assign(end - begin, 0);
