@@ -832,21 +832,25 @@ void System::classify_rows(int thread) {
     i = e + 1;
   }
   if (end > late_from) rc.late_rows.push_back({late_from, end});
-  // A ghost image goes with its source (glued sources: late, after the walls move).
+  // A ghost image goes with its source: early, late, or (a glued particle at rest,
+  // whose image the list build has placed) not refreshed at all. Rewriting it each
+  // step, even with the same values, would take its cache lines from the threads
+  // whose rows read it: the images of the floor span every thread's rows.
   for (auto& r : read) r = 1;  // now: "late"
   for (const auto& [b, e] : rc.early_rows) std::fill(read.begin() + (b - begin), read.begin() + (e - begin), 0);
+  enum { early, late, at_rest };
+  auto ghost_class = [&](std::size_t g) {
+    const std::size_t src = list.ghost_source[g];
+    if (src >= p.n_mobile) return p.motion[src] == Motion::wall_rotating ? late : at_rest;
+    return src >= begin && src < end && !read[src - begin] ? early : late;
+  };
   rc.early_ghosts.clear();
   rc.late_ghosts.clear();
   for (std::size_t g = g_begin; g < g_end;) {
-    const std::size_t src = list.ghost_source[g];
-    const bool early = src >= begin && src < end && !read[src - begin];
+    const int c = ghost_class(g);
     std::size_t e = g + 1;
-    while (e < g_end) {
-      const std::size_t s = list.ghost_source[e];
-      if ((s >= begin && s < end && !read[s - begin]) != early) break;
-      ++e;
-    }
-    (early ? rc.early_ghosts : rc.late_ghosts).push_back({g, e});
+    while (e < g_end && ghost_class(e) == c) ++e;
+    if (c != at_rest) (c == early ? rc.early_ghosts : rc.late_ghosts).push_back({g, e});
     g = e;
   }
   rc.split = split_version_;
