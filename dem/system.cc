@@ -474,9 +474,9 @@ void System::balance_rows() {
   // Rows per thread of about equal work in a step (row_work), plus each ghost
   // image 1 (its refresh, by the thread owning its source). The last thread also
   // moves the rotating glued particles and refreshes the glued particles' images, 5
-  // per rotating glued particle. The threads meet once per step after the forces
-  // (advance computes interior rows ahead), so the sum of integration and forces per
-  // thread is what must be equal; the weights come from per-thread timings of
+  // per rotating glued particle. Both meetings of a step are split (advance: interior
+  // rows ahead, early rows integrated before the wait), so the sum of integration and
+  // forces per thread is what must be equal; the weights come from per-thread timings of
   // split_bottom_quick at 2 threads, averaged over both thread-to-vCPU placements.
   // Counting pairs alone left thread 0 ~15 % more work (the bottom of a packing is
   // denser and more compressed).
@@ -1079,7 +1079,8 @@ Fault System::advance(long long steps) {
         moved[t] = kick_drift(row_split_[t], row_split_[t + 1], s > 0);
       } else {
         if (classes.split != split_version_) classify_rows(t);
-        if (!early_done) early_far = integrate_runs(classes.early_rows, {}, s > 0);
+        // Early ghosts have mobile sources only (classify_rows): no need to wait for the walls.
+        if (!early_done) early_far = integrate_runs(classes.early_rows, classes.early_ghosts, s > 0);
         bool far = early_far;
         for (const auto& [b, e] : classes.late_rows) far |= kick_drift(b, e, s > 0);
         moved[t] = far;
@@ -1094,8 +1095,6 @@ Fault System::advance(long long steps) {
         refresh_ghosts(ghost_split_[t], ghost_split_[t + 1]);
         zero_own_forces();
       } else {
-        if (!early_done)
-          for (const auto& [b, e] : classes.early_ghosts) refresh_ghosts(b, e);
         for (const auto& [b, e] : classes.late_ghosts) refresh_ghosts(b, e);
         for (const auto& [b, e] : classes.late_rows) zero_forces(b, e);
         if (t == glue_thread) zero_forces(p.n_mobile, p.n_real);

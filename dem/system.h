@@ -52,7 +52,7 @@ struct StepTiming {
     double busy_since_balance = 0;  // integration and forces since the last row split, no waits
   };
   std::vector<PerThread> threads;
-  double list_seconds = 0;  // neighbour-list rebuilds (serial)
+  double list_seconds = 0;  // neighbour-list rebuilds (thread 0's wall time; all threads take part)
   long long list_builds = 0;
 };
 
