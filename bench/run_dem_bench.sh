@@ -17,8 +17,12 @@
 #    quick scene's pair is pinned to CPU 0 and CPU 1 (taskset) and each rate is printed:
 #    a 2-thread run with a fixed split of the rows goes at the slower core's pace, so
 #    twice the slower rate bounds its speed-up.
-# Every figure is the best of REPEAT runs (default 3; the machine is noisy and a
-# slow run only says that something else ran). Prints a table of particle-steps
+# The runs go in REPEAT rounds (default 5): LAMMPS, then shearband's 1-thread and
+# 2-thread runs of a scene one after the other. Every rate is the best of its REPEAT
+# runs (a slow run only says that something else ran); each ratio is given of the
+# bests and, per round, as the median and range of the REPEAT rounds' ratios: the
+# host's load changes within minutes (a run's rate by up to 40 %), and only runs
+# made seconds apart compare reliably. Prints a table of particle-steps
 # per second and the ratios.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -30,7 +34,7 @@ work="$build/bench"
 mkdir -p "$work/lammps"
 [ -x "$bin" ] || { echo "no $bin: build first (bash scripts/build.sh)"; exit 2; }
 command -v lmp >/dev/null || { echo "lmp not found: apt-get install lammps (scripts/install-deps.sh)"; exit 2; }
-repeat="${REPEAT:-3}"
+repeat="${REPEAT:-5}"
 best() { sort -g | tail -1; }  # the largest of the rates on stdin
 
 cd "$work/lammps"
@@ -43,9 +47,6 @@ lmp_run() {
   lmp -in in.bench -log bench.log >/dev/null
   awk '/^Loop time of/ {printf "%.4g\n", $12 * $9 / $4}' bench.log
 }
-lmp_rate=$(for k in $(seq "$repeat"); do lmp_run; done | best)
-lmp_atoms=$(awk '/^Loop time of/ {print $12}' bench.log)
-lmp_steps=$(awk '/^Loop time of/ {print $9}' bench.log)
 
 rate_of() { sed -n 's/.* \([0-9.e+-]*\) particle-steps\/s.*/\1/p' "$1" | tail -1; }
 
@@ -54,9 +55,17 @@ box_rate() {  # threads [load balance]
     --set "particles/initial file=$work/lammps/settled.dump" --set "dem/end time=0.1" > "$work/box_t$1.log" 2>&1
   rate_of "$work/box_t$1.log"
 }
-box1=$(for k in $(seq "$repeat"); do box_rate 1; done | best)
-box2=$(for k in $(seq "$repeat"); do box_rate 2; done | best)
-box2a=$(for k in $(seq "$repeat"); do box_rate 2 adaptive; done | best)
+# Rounds of LAMMPS, 1 thread, 2 threads fixed, 2 threads adaptive, one after the
+# other: each round's ratios compare runs made within seconds of each other.
+lmp_all=(); box1_all=(); box2_all=(); box2a_all=()
+for k in $(seq "$repeat"); do
+  lmp_all+=("$(lmp_run)"); box1_all+=("$(box_rate 1)"); box2_all+=("$(box_rate 2)"); box2a_all+=("$(box_rate 2 adaptive)")
+done
+lmp_atoms=$(awk '/^Loop time of/ {print $12}' "$work/lammps/bench.log")
+lmp_steps=$(awk '/^Loop time of/ {print $9}' "$work/lammps/bench.log")
+best_of() { printf '%s\n' "$@" | best; }
+lmp_rate=$(best_of "${lmp_all[@]}"); box1=$(best_of "${box1_all[@]}")
+box2=$(best_of "${box2_all[@]}"); box2a=$(best_of "${box2a_all[@]}")
 # The machine's own ceiling for two threads: two independent 1-thread runs at once.
 "$bin" dem "$root/inputs/box.prm" -o "$work/box_pa" --threads 1 --set "particles/initial file=$work/lammps/settled.dump" \
   --set "dem/end time=0.1" > "$work/box_pa.log" 2>&1 &
@@ -76,9 +85,11 @@ quick_rate() {  # threads [load balance]
     > "$work/quick_t$1.log" 2>&1
   rate_of "$work/quick_t$1.log"
 }
-quick1=$(for k in $(seq "$repeat"); do quick_rate 1; done | best)
-quick2=$(for k in $(seq "$repeat"); do quick_rate 2; done | best)
-quick2a=$(for k in $(seq "$repeat"); do quick_rate 2 adaptive; done | best)
+quick1_all=(); quick2_all=(); quick2a_all=()
+for k in $(seq "$repeat"); do
+  quick1_all+=("$(quick_rate 1)"); quick2_all+=("$(quick_rate 2)"); quick2a_all+=("$(quick_rate 2 adaptive)")
+done
+quick1=$(best_of "${quick1_all[@]}"); quick2=$(best_of "${quick2_all[@]}"); quick2a=$(best_of "${quick2a_all[@]}")
 # The quick scene's own ceiling: two independent 1-thread runs at once.
 rm -rf "$work/quick_pa" "$work/quick_pb"
 cp -r "$work/quick_settled" "$work/quick_pa"; cp -r "$work/quick_settled" "$work/quick_pb"
@@ -96,20 +107,28 @@ quick_slow=$(awk -v a="$quick_a" -v b="$quick_b" 'BEGIN {printf "%.3g", 2 * (a <
 quick_n=$(sed -n 's/.* \([0-9]*\) mobile.*/\1/p' "$work/quick_t1.log" | head -1)
 
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN {printf "%.2f", a / b}'; }
+# The ratios of the rounds' runs, "NUM1 NUM2 ..." over "DEN1 DEN2 ...": median (lowest-highest).
+per_round() {
+  paste <(tr ' ' '\n' <<<"$1") <(tr ' ' '\n' <<<"$2") | awk '{print $1 / $2}' | sort -g |
+    awk '{v[NR] = $1} END {m = NR % 2 ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2; printf "%.2f (%.2f-%.2f)", m, v[1], v[NR]}'
+}
 echo
-echo "| system | code | threads | particle-steps/s | ratio |"
-echo "|---|---|---|---|---|"
-echo "| box, ${lmp_atoms} spheres, ${lmp_steps} steps | LAMMPS gran/hooke | 1 | $lmp_rate | 1.00 |"
-echo "| box | shearband | 1 | $box1 | $(ratio "$box1" "$lmp_rate") x LAMMPS |"
-echo "| box | shearband, fixed balance | 2 | $box2 | $(ratio "$box2" "$box1") x 1 thread |"
-echo "| box | shearband, adaptive balance | 2 | $box2a | $(ratio "$box2a" "$box1") x 1 thread |"
-echo "| box | 2 independent 1-thread shearband runs at once (the machine's ceiling) | 1+1 | $pair | $(ratio "$pair" "$box1") x 1 thread |"
-echo "| split_bottom_quick, ${quick_n} mobile, 0.3 s shear | shearband | 1 | $quick1 | $(ratio "$quick1" "$lmp_rate") x LAMMPS box |"
-echo "| split_bottom_quick | shearband, fixed balance | 2 | $quick2 | $(ratio "$quick2" "$quick1") x 1 thread |"
-echo "| split_bottom_quick | shearband, adaptive balance | 2 | $quick2a | $(ratio "$quick2a" "$quick1") x 1 thread |"
-echo "| split_bottom_quick | 2 independent 1-thread runs at once (the machine's ceiling) | 1+1 | $quick_pair | $(ratio "$quick_pair" "$quick1") x 1 thread |"
-echo "| split_bottom_quick | the same two runs: CPU 0 / CPU 1 | 1, 1 | $quick_a / $quick_b | $(ratio "$quick_b" "$quick_a") |"
-echo "| split_bottom_quick | twice the slower of the two (bound for a fixed row split) | 1+1 | $quick_slow | $(ratio "$quick_slow" "$quick1") x 1 thread |"
+echo "Rates: the best of $repeat runs. Ratios: of the bests, and per round (the runs of one round"
+echo "follow each other within seconds): median (lowest-highest) of the $repeat rounds."
+echo
+echo "| system | code | threads | particle-steps/s | ratio of the bests | ratio per round |"
+echo "|---|---|---|---|---|---|"
+echo "| box, ${lmp_atoms} spheres, ${lmp_steps} steps | LAMMPS gran/hooke | 1 | $lmp_rate | 1.00 | |"
+echo "| box | shearband | 1 | $box1 | $(ratio "$box1" "$lmp_rate") x LAMMPS | $(per_round "${box1_all[*]}" "${lmp_all[*]}") x LAMMPS |"
+echo "| box | shearband, fixed balance | 2 | $box2 | $(ratio "$box2" "$box1") x 1 thread | $(per_round "${box2_all[*]}" "${box1_all[*]}") |"
+echo "| box | shearband, adaptive balance | 2 | $box2a | $(ratio "$box2a" "$box1") x 1 thread | $(per_round "${box2a_all[*]}" "${box1_all[*]}") |"
+echo "| box | 2 independent 1-thread shearband runs at once (the machine's ceiling) | 1+1 | $pair | $(ratio "$pair" "$box1") x 1 thread | |"
+echo "| split_bottom_quick, ${quick_n} mobile, 0.3 s shear | shearband | 1 | $quick1 | $(ratio "$quick1" "$lmp_rate") x LAMMPS box | |"
+echo "| split_bottom_quick | shearband, fixed balance | 2 | $quick2 | $(ratio "$quick2" "$quick1") x 1 thread | $(per_round "${quick2_all[*]}" "${quick1_all[*]}") |"
+echo "| split_bottom_quick | shearband, adaptive balance | 2 | $quick2a | $(ratio "$quick2a" "$quick1") x 1 thread | $(per_round "${quick2a_all[*]}" "${quick1_all[*]}") |"
+echo "| split_bottom_quick | 2 independent 1-thread runs at once (the machine's ceiling) | 1+1 | $quick_pair | $(ratio "$quick_pair" "$quick1") x 1 thread | |"
+echo "| split_bottom_quick | the same two runs: CPU 0 / CPU 1 | 1, 1 | $quick_a / $quick_b | $(ratio "$quick_b" "$quick_a") | |"
+echo "| split_bottom_quick | twice the slower of the two (bound for a fixed row split) | 1+1 | $quick_slow | $(ratio "$quick_slow" "$quick1") x 1 thread | |"
 # Where the quick scene's time went (the last 1-thread run and the last 2-thread,
 # adaptive run; dem_summary.json): per thread, seconds of integration, pair forces,
 # waits at the step's barriers and remote adds, and the list rebuilds.

@@ -3,8 +3,9 @@
 //   [n_mobile, n_real)       glued wall particles (moved rigidly with their wall)
 //   [n_real, n_real+n_ghost) ghost images across periodic boundaries (rebuilt with the
 //                            neighbour list, refreshed every step from their source)
-// Ids are stable labels: mobile ids are below every glued id, so the half neighbour
-// list (pair kept in the row of the smaller id) never needs a glued row.
+// Ids are stable labels, mobile ids below every glued id. The half neighbour list
+// keeps a pair in one row, by (thread, id) with glued particles last
+// (System::rank_pairs): it never needs a glued row.
 #pragma once
 
 #include <cstdint>

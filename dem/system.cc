@@ -344,6 +344,38 @@ void System::prepare_list_build() {
   search_.nx = grid.n[0]; search_.ny = grid.n[1]; search_.nz = grid.n[2];
   bin(grid, p, p.n_total, search_.cell, search_.start, search_.order);
   search_.rows.resize(std::max<std::size_t>(search_.rows.size(), std::size_t(std::max(1, threads))));
+  rank_pairs();
+}
+
+// Which row takes a pair: the one of the particle with the smaller key. Glued
+// particles have no row, so they rank after every mobile one; a ghost image ranks as
+// its source (a particle's own image has its key: never a pair). Frictionless, the
+// key is (thread, id) under the last row split: a pair across two threads' blocks
+// goes to the lower thread's row, so a thread reads only the particles of the
+// threads after it and only those are read by another thread (classify_rows: late).
+// With the id alone, about every particle near a block boundary was read across it
+// in both directions, and each of those is cache lines moved between the cores every
+// step. With friction the key is the id alone: the tangential springs live in the
+// row of the pair, and a pair must not move to another row when the split moves.
+// Depends on the positions at the builds only: the same list in every run of a
+// thread count.
+void System::rank_pairs() {
+  const auto& p = particles;
+  const std::size_t n = p.n_mobile;
+  const int team = std::max(1, threads);
+  const bool split_known = row_split_.size() == std::size_t(team) + 1 && row_split_[team] == n;
+  auto& key = search_.key;
+  key.resize(p.n_total);
+  constexpr int id_bits = 48;
+  const std::int64_t glued = std::int64_t(team) << id_bits;
+  int owner = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!p.rotations)
+      while (owner + 1 < team && i >= (split_known ? row_split_[owner + 1] : n * (owner + 1) / team)) ++owner;
+    key[i] = (std::int64_t(owner) << id_bits) + p.id[i];
+  }
+  for (std::size_t k = n; k < p.n_real; ++k) key[k] = glued + p.id[k];
+  for (std::size_t g = 0; g < list.ghost_source.size(); ++g) key[p.n_real + g] = key[list.ghost_source[g]];
 }
 
 void System::search_rows(int thread, int team) {
@@ -363,13 +395,13 @@ void System::search_rows(int thread, int team) {
   const std::uint32_t* start = search_.start.data();
   const std::uint32_t* order = search_.order.data();
   const double *X = p.x.data(), *Y = p.y.data(), *Z = p.z.data(), *A = p.radius.data();
-  const std::int64_t* id = p.id.data();
+  const std::int64_t* key = search_.key.data();
   for (std::size_t i = begin; i < end; ++i) {
     const std::size_t row_begin = out.partner.size();
     const int ci = cell[i];
     const int cx = ci % nx, cy = (ci / nx) % ny, cz = ci / (nx * ny);
     const double xi = X[i], yi = Y[i], zi = Z[i], reach = A[i] + skin;
-    const std::int64_t idi = id[i];
+    const std::int64_t key_i = key[i];
     for (int z = std::max(0, cz - 1); z <= std::min(nz - 1, cz + 1); ++z)
       for (int y = std::max(0, cy - 1); y <= std::min(ny - 1, cy + 1); ++y) {
         // The three cells along the grid's fastest axis are contiguous in `order`.
@@ -377,7 +409,7 @@ void System::search_rows(int thread, int team) {
         const std::uint32_t s0 = start[row + std::max(0, cx - 1)], s1 = start[row + std::min(nx - 1, cx + 1) + 1];
         for (std::uint32_t s = s0; s < s1; ++s) {
           const std::uint32_t j = order[s];
-          if (id[j] <= idi) continue;  // each pair once, in the smaller id's row (j = i too)
+          if (key[j] <= key_i) continue;  // each pair once, in the smaller key's row (rank_pairs; j = i too)
           const double rx = xi - X[j], ry = yi - Y[j], rz = zi - Z[j];
           const double range = reach + A[j];
           if (rx * rx + ry * ry + rz * rz < range * range) out.partner.push_back(j);
@@ -417,7 +449,7 @@ void System::copy_rows(int thread) {
   for (std::size_t q = 0; q < r.count.size(); ++q) {
     const std::size_t i = r.first + q;
     list.row_start[i] = std::uint32_t(k);
-    row_cost_[i] = row_work(i, std::uint32_t(k), std::uint32_t(k + r.count[q]));
+    row_cost_[i] = row_work(i, std::uint32_t(k), std::uint32_t(k + r.count[q]), p.x.data(), p.y.data(), p.z.data());
     k += r.count[q];
   }
   const std::size_t begin = r.first, end = r.first + r.count.size();
@@ -442,13 +474,14 @@ void System::finish_list_build() {
 // Row i's work in a step, its entries being [k_begin, k_end), in units of a pair
 // within the skin (1): a pair in contact costs 4 more (the force), a row 2
 // (integration and the wall checks).
-double System::row_work(std::size_t i, std::uint32_t k_begin, std::uint32_t k_end) const {
+double System::row_work(std::size_t i, std::uint32_t k_begin, std::uint32_t k_end, const double* x, const double* y,
+                        const double* z) const {
   constexpr double pair_cost = 1, contact_cost = 4, row_cost = 2;
   const auto& p = particles;
   double c = row_cost;
   for (std::uint32_t k = k_begin; k < k_end; ++k) {
     const std::uint32_t j = list.partner[k];
-    const double rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j], rz = p.z[i] - p.z[j], sum = p.radius[i] + p.radius[j];
+    const double rx = x[i] - x[j], ry = y[i] - y[j], rz = z[i] - z[j], sum = p.radius[i] + p.radius[j];
     c += pair_cost + (rx * rx + ry * ry + rz * rz < sum * sum ? contact_cost : 0);
   }
   return c;
@@ -529,10 +562,22 @@ void System::balance_rows() {
 void System::attach_restored_list() {
   measure_radius_max();
   refresh_glue_cache();  // balance_rows counts the rotating glued particles
-  row_cost_.resize(particles.n_mobile);
-  for (std::size_t i = 0; i < particles.n_mobile; ++i) row_cost_[i] = row_work(i, list.row_start[i], list.row_start[i + 1]);
-  balance_rows();
+  // The rows' costs as the build counted them, at the positions of the build (ghost
+  // images as refresh_ghosts placed them): the row split of the run that wrote the
+  // checkpoint, and so the same force sums and the same next list.
+  auto& p = particles;
   attach_ghost_metadata();
+  std::vector<double> x(list.x_built), y(list.y_built), z(list.z_built);
+  x.resize(p.n_total); y.resize(p.n_total); z.resize(p.n_total);
+  for (std::size_t g = 0; g < list.ghost_source.size(); ++g) {
+    const std::size_t k = p.n_real + g, src = list.ghost_source[g];
+    x[k] = x[src]; y[k] = y[src]; z[k] = z[src];
+    images[list.ghost_image[g]].apply_point(x[k], y[k]);
+  }
+  row_cost_.resize(p.n_mobile);
+  for (std::size_t i = 0; i < p.n_mobile; ++i)
+    row_cost_[i] = row_work(i, list.row_start[i], list.row_start[i + 1], x.data(), y.data(), z.data());
+  balance_rows();
   set_glued_kinematics();
   refresh_ghosts();
 }

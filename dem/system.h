@@ -118,11 +118,13 @@ class System {
   void rebuild_list();  // by one thread outside a parallel region
   void rebuild_list(int thread, TeamBarrier& team);  // by every thread of the team
   void prepare_list_build();
+  void rank_pairs();
   void search_rows(int thread, int team);
   void place_rows();
   void copy_rows(int thread);
   void finish_list_build();
-  double row_work(std::size_t i, std::uint32_t k_begin, std::uint32_t k_end) const;
+  double row_work(std::size_t i, std::uint32_t k_begin, std::uint32_t k_end, const double* x, const double* y,
+                  const double* z) const;  // at these positions (of every particle and ghost)
   void wrap_periodic();
   void sort_by_cell();
   void make_ghosts();
@@ -158,6 +160,9 @@ class System {
   // One per thread, for contributions outside its rows. Cache-line aligned: the
   // threads write their own `touched` while reading the other members, and a shared
   // line between two threads' buffers cost half the 2-thread speed-up.
+  // The reader (the owner of the rows) zeroes what it took: a writer that reset its
+  // own entries, so that the reader only reads them, made the 2-thread runs 3-10 %
+  // slower (A/B, box and split_bottom_quick, 2026-12-17).
   struct alignas(64) RemoteForces {
     std::vector<double> f;                // fx, fy, fz (, tx, ty, tz) blocks of n_total
     std::vector<char> flag;               // index already in `touched`
@@ -187,6 +192,7 @@ class System {
     int nx = 1, ny = 1, nz = 1;
     std::vector<int> cell;
     std::vector<std::uint32_t> start, order;
+    std::vector<std::int64_t> key;  // per particle: which of a pair's rows takes it (rank_pairs)
     struct alignas(64) Rows {
       std::size_t first = 0, offset = 0;  // first row; where its partners go in the list
       std::vector<std::uint32_t> count, partner;

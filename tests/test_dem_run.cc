@@ -78,11 +78,14 @@ namespace {
 std::vector<double> state(const std::string& checkpoint) {
   Hdf5File f(checkpoint, Hdf5File::Mode::read);
   std::vector<double> all;
+  // Rotations and springs: frictional checkpoints only.
   for (const char* name : {"x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz"}) {
+    if (name[0] == 'w' && !f.exists(std::string("/particles/") + name)) continue;
     const auto v = f.read_double(std::string("/particles/") + name);
     all.insert(all.end(), v.begin(), v.end());
   }
   for (const char* name : {"/springs/x", "/springs/y", "/springs/z"}) {
+    if (!f.exists(name)) continue;
     const auto v = f.read_double(name);
     all.insert(all.end(), v.begin(), v.end());
   }
@@ -122,9 +125,16 @@ std::size_t expect_same_fields(const FieldsData& a, const FieldsData& b) {
 }  // namespace
 
 TEST_CASE("resume: N steps in one go equal N/2, checkpoint, resume, N/2, bitwise", "[dem][resume]") {
+  // Frictional on 1 thread; frictionless on 2 (fixed balance), where the row split
+  // decides which row takes a pair and which forces are summed directly: the
+  // restored state must give the split of the run that wrote it.
+  const auto [threads, friction] = GENERATE(std::make_pair(1, 0.5), std::make_pair(2, 0.0));
+  INFO(threads << " thread(s), friction " << friction);
   dem::RunOptions options;
   options.quiet = true;
   Scene scene = run_scene();
+  scene.dem.threads = threads;
+  scene.contact.friction = friction;
   const std::string once = test::temp_dir("resume_once"), twice = test::temp_dir("resume_twice");
   options.output_directory = once;
   const auto summary = dem::run(scene, options);
