@@ -102,6 +102,13 @@ std::vector<Glued> make_glued(const Scene& scene, const Geometry& geo, const Rad
   };
   cylinder(geo.r_in, Motion::wall_static);
   cylinder(geo.r_out, Motion::wall_rotating);
+  // Resting bumps first, then the turning ones, each in placement order: the glue
+  // thread rewrites the turning ones every step (System::set_glued_kinematics), and a
+  // cache line shared with a resting bump that another thread's rows read moved
+  // between the cores every step (the random floor interleaved the two: 123 changes
+  // along the 518 glued particles of split_bottom_quick).
+  std::stable_partition(wall.placed.begin(), wall.placed.end(),
+                        [](const Glued& g) { return g.motion != Motion::wall_rotating; });
   return wall.placed;
 }
 

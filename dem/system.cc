@@ -1110,9 +1110,11 @@ Fault System::advance(long long steps) {
     if (!full_team && t == 0) fault.message = "the OpenMP runtime gave " + std::to_string(omp_get_num_threads()) +
                                               " threads for dem/threads = " + std::to_string(threads) +
                                               " (OMP_THREAD_LIMIT?)";
+    // Forces on glued particles are never written (pair_forces): only one thread's
+    // ghost slots need zeroing.
     auto zero_own_forces = [&] {
       zero_forces(row_split_[t], row_split_[t + 1]);
-      if (t == glue_thread) zero_forces(p.n_mobile, threads > 1 ? p.n_real : p.n_total);  // glued (1 thread: ghost slots)
+      if (threads == 1) zero_forces(p.n_real, p.n_total);
     };
     auto& classes = row_classes_[t];
     double mark = omp_get_wtime();  // busy since (the region's start, the last barrier)
@@ -1142,7 +1144,6 @@ Fault System::advance(long long steps) {
       } else {
         for (const auto& [b, e] : classes.late_ghosts) refresh_ghosts(b, e);
         for (const auto& [b, e] : classes.late_rows) zero_forces(b, e);
-        if (t == glue_thread) zero_forces(p.n_mobile, p.n_real);
       }
       early_done = false;
       double t0 = omp_get_wtime();
