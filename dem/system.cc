@@ -361,31 +361,32 @@ void System::prepare_list_build() {
 // thread count.
 void System::rank_pairs() {
   const auto& p = particles;
-  const std::size_t n = p.n_mobile;
   const int team = std::max(1, threads);
-  const bool split_known = row_split_.size() == std::size_t(team) + 1 && row_split_[team] == n;
   auto& key = search_.key;
   key.resize(p.n_total);
   constexpr int id_bits = 48;
-  const std::int64_t glued = std::int64_t(team) << id_bits;
-  int owner = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!p.rotations)
-      while (owner + 1 < team && i >= (split_known ? row_split_[owner + 1] : n * (owner + 1) / team)) ++owner;
-    key[i] = (std::int64_t(owner) << id_bits) + p.id[i];
+  for (int t = 0; t < team; ++t) {
+    const std::int64_t owner = p.rotations ? 0 : t;
+    for (std::size_t i = search_row(t, team); i < search_row(t + 1, team); ++i) key[i] = (owner << id_bits) + p.id[i];
   }
-  for (std::size_t k = n; k < p.n_real; ++k) key[k] = glued + p.id[k];
+  const std::int64_t glued = std::int64_t(team) << id_bits;
+  for (std::size_t k = p.n_mobile; k < p.n_real; ++k) key[k] = glued + p.id[k];
   for (std::size_t g = 0; g < list.ghost_source.size(); ++g) key[p.n_real + g] = key[list.ghost_source[g]];
+}
+
+// Thread t's first row in a list build of a team of `team` threads: that of the last
+// row split (balance_rows: about equal work, at each thread's speed under adaptive
+// balance) if it was made for this team, else equal counts. The list does not depend
+// on the team of the search (rank_pairs uses the split of `threads`).
+std::size_t System::search_row(int t, int team) const {
+  const std::size_t n = particles.n_mobile;
+  const bool split_known = row_split_.size() == std::size_t(team) + 1 && row_split_[team] == n;
+  return split_known ? row_split_[t] : n * t / team;
 }
 
 void System::search_rows(int thread, int team) {
   auto& p = particles;
-  const std::size_t n = p.n_mobile;
-  // The rows of the last split (balance_rows: about equal work, at each thread's
-  // speed under adaptive balance), else equal counts. The list does not depend on it.
-  const bool split_known = row_split_.size() == std::size_t(team) + 1 && row_split_[team] == n;
-  const std::size_t begin = split_known ? row_split_[thread] : n * thread / team;
-  const std::size_t end = split_known ? row_split_[thread + 1] : n * (thread + 1) / team;
+  const std::size_t begin = search_row(thread, team), end = search_row(thread + 1, team);
   auto& out = search_.rows[thread];
   out.first = begin;
   out.count.assign(end - begin, 0);

@@ -119,6 +119,7 @@ class System {
   void rebuild_list(int thread, TeamBarrier& team);  // by every thread of the team
   void prepare_list_build();
   void rank_pairs();
+  std::size_t search_row(int t, int team) const;
   void search_rows(int thread, int team);
   void place_rows();
   void copy_rows(int thread);
