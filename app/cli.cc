@@ -26,6 +26,8 @@
 #include "common/fields_file.h"
 #include "calibration/laws.h"
 #include "continuum/continuum.h"
+#include "flowfit/flow_calibration.h"
+#include <optional>
 #include <cmath>
 #include "common/hdf5_file.h"
 #include "dem/averaging.h"
@@ -72,9 +74,10 @@ const char* const usage_text =
     "  export-lammps SCENE.prm DIR [--set PATH=VALUE]...\n"
     "      an input deck for LAMMPS (box) or LIGGGHTS (ring cells, mesh walls)\n"
     "      of the same scene, whose dumps 'shearband average' reads back\n"
-    "  calibrate FIELDS.h5 [-o LAW.json] [--model NAME] [--scene SCENE.prm] [--set PATH=VALUE]...\n"
+    "  calibrate FIELDS.h5 [-o LAW.json] [--model NAME] [--scene SCENE.prm] [--flow] [--set PATH=VALUE]...\n"
     "      fit the constitutive laws to the fields -> law.json (the calibration/ entries\n"
-    "      of SCENE.prm, else of the scene stored in FIELDS.h5)\n"
+    "      of SCENE.prm, else of the scene stored in FIELDS.h5); --flow fits them so that\n"
+    "      the continuum solution of the scene reproduces the DEM's omega/Omega\n"
     "  predict SCENE.prm --law LAW.json [-o DIR] [--set PATH=VALUE]...\n"
     "      continuum (finite-element) prediction -> DIR/prediction.h5\n"
     "  compare DIR\n"
@@ -304,7 +307,7 @@ int cmd_calibrate(const std::vector<std::string>& args) {
   auto valued = output_flag;
   valued["--model"] = "model";
   valued["--scene"] = "scene";
-  const Args a = parse("calibrate", args, valued, {}, true);
+  const Args a = parse("calibrate", args, valued, {{"--flow", "flow"}}, true);
   expect_positional("calibrate", a, 1, 1, "the fields file (shearband calibrate DIR/fields.h5)");
   require_exists(a.positional[0], "the fields file", false);
   if (a.values.count("model")) {
@@ -328,7 +331,9 @@ int cmd_calibrate(const std::vector<std::string>& args) {
   // the shear path; the file's averaging_end_time attribute wins inside calibrate_file):
   // from --scene, else from the scene the fields were made with. --scene lets a user
   // (and shearband run) change the calibration without redoing the DEM.
+  std::optional<Scene> calibration_scene;
   auto apply = [&](const Scene& scene) {
+    calibration_scene = scene;
     options.shearing_time = scene.dem.end_time;
     options.selection.wall_distance = scene.calibration.wall_distance;
     options.selection.surface_distance = scene.calibration.surface_distance;
@@ -356,7 +361,30 @@ int cmd_calibrate(const std::vector<std::string>& args) {
       throw UsageError("shearband calibrate: --set needs a scene: " + fields_path +
                        " stores none, so give one with --scene SCENE.prm");
   }
-  calibration::calibrate_file(fields_path, law_path, options, out());
+  if (!a.switches.count("flow")) {
+    calibration::calibrate_file(fields_path, law_path, options, out());
+    return 0;
+  }
+  // On the flow: the continuum problem of the scene (its cell, mesh, pressure and solver), with
+  // the DEM fields of FIELDS.h5 for continuum/pressure = dem and the bulk density.
+  if (!calibration_scene)
+    throw UsageError("shearband calibrate --flow: " + fields_path +
+                     " stores no readable scene, so give the calibration scene with --scene SCENE.prm");
+  Scene scene = *calibration_scene;
+  if (scene.continuum.pressure_file.empty()) scene.continuum.pressure_file = fields_path;
+  const continuum::ProblemData problem = continuum::problem_data(scene, fs::path(fields_path).parent_path().string());
+  flowfit::FlowFitOptions flow;
+  flow.stderr_floor = scene.calibration.flow_stderr_floor;
+  flow.max_iterations = scene.calibration.flow_max_iterations;
+  const FieldsData fields = read_fields(fields_path);
+  {
+    Hdf5File f(fields_path, Hdf5File::Mode::read);
+    if (f.has_attribute("averaging_end_time")) options.shearing_time = f.read_attribute_double("averaging_end_time");
+  }
+  const nlohmann::json document = flowfit::calibrate_flow(fields, calibration::read_transient(fields_path), options, problem, flow,
+                                                options.model, fields_path, out());
+  calibration::write_json_atomic(law_path, document);
+  out() << "shearband calibrate: wrote " << law_path << "\n";
   return 0;
 }
 

@@ -132,6 +132,117 @@ std::string model_name(const Law& law) {
   return std::visit(Name{}, law);
 }
 
+// ---------------------------------------------------------------- parameters
+
+namespace {
+
+const char* const parameter_table[] = {"mu_ref", "gamma_dot_ref", "n", "mu_max", "mu_max_slope", "mu_max_delta",
+                                       "p_0", "gamma_dot_0", "alpha", "mu_s", "mu_2", "I_0", "b", "A"};
+
+std::string name_of(Parameter k) { return parameter_table[static_cast<int>(k)]; }
+
+// The member that holds parameter K in LAW, or nullptr when the family has no such parameter.
+double* slot(Law& law, Parameter k) {
+  using P = Parameter;
+  auto yield = [k](YieldSurface& y) -> double* {
+    switch (k) {
+      case P::mu_max: return &y.mu_max;
+      case P::mu_max_slope: return y.form == YieldSurface::Form::linear ? &y.slope : nullptr;
+      case P::mu_max_delta: return y.form == YieldSurface::Form::exponential ? &y.delta : nullptr;
+      case P::p_0: return y.form == YieldSurface::Form::exponential ? &y.p_0 : nullptr;
+      default: return nullptr;
+    }
+  };
+  if (auto* l = std::get_if<PowerLaw>(&law))
+    return k == P::mu_ref ? &l->mu_ref : k == P::gamma_dot_ref ? &l->gamma_dot_ref : k == P::n ? &l->n : nullptr;
+  if (auto* l = std::get_if<StretchedExponential>(&law))
+    return k == P::gamma_dot_0 ? &l->gamma_dot_0 : k == P::alpha ? &l->alpha : yield(l->mu_max);
+  if (auto* l = std::get_if<MuOfI>(&law))
+    return k == P::mu_s ? &l->mu_s : k == P::mu_2 ? &l->mu_2 : k == P::I_0 ? &l->I_0 : nullptr;
+  if (auto* l = std::get_if<RateIndependent>(&law)) return yield(l->mu_max);
+  if (auto* l = std::get_if<NonlocalFluidity>(&law))
+    return k == P::mu_s ? &l->mu_s : k == P::b ? &l->b : k == P::A ? &l->A : nullptr;
+  return nullptr;
+}
+
+// d mu_max / d theta_k of a yield surface (0 for a parameter it does not have).
+double yield_derivative(const YieldSurface& y, Parameter k, double p) {
+  switch (k) {
+    case Parameter::mu_max: return 1.0;
+    case Parameter::mu_max_slope: return y.form == YieldSurface::Form::linear ? p : 0.0;
+    case Parameter::mu_max_delta: return y.form == YieldSurface::Form::exponential ? std::exp(-p / y.p_0) : 0.0;
+    case Parameter::p_0:
+      return y.form == YieldSurface::Form::exponential ? y.delta * std::exp(-p / y.p_0) * p / (y.p_0 * y.p_0) : 0.0;
+    default: return 0.0;
+  }
+}
+
+}  // namespace
+
+std::vector<std::string> parameter_names(const Law& law) {
+  std::vector<std::string> names;
+  Law copy = law;
+  for (int k = 0; k <= static_cast<int>(Parameter::A); ++k)
+    if (slot(copy, static_cast<Parameter>(k))) names.push_back(parameter_table[k]);
+  return names;
+}
+
+Parameter parameter_of(const Law& law, const std::string& name) {
+  Law copy = law;
+  for (int k = 0; k <= static_cast<int>(Parameter::A); ++k)
+    if (name == parameter_table[k] && slot(copy, static_cast<Parameter>(k))) return static_cast<Parameter>(k);
+  throw std::invalid_argument("parameters/" + name + ": " + model_name(law) + " has no such parameter");
+}
+
+double parameter_value(const Law& law, Parameter k) {
+  Law copy = law;
+  const double* v = slot(copy, k);
+  if (!v) throw std::invalid_argument("parameters/" + name_of(k) + ": " + model_name(law) + " has no such parameter");
+  return *v;
+}
+
+void set_parameter(Law& law, Parameter k, double value) {
+  double* v = slot(law, k);
+  if (!v) throw std::invalid_argument("parameters/" + name_of(k) + ": " + model_name(law) + " has no such parameter");
+  *v = value;
+}
+
+double mu_parameter_derivative(const Law& law, Parameter k, double gamma_dot, double p) {
+  check_arguments(gamma_dot, p);
+  using P = Parameter;
+  if (const auto* l = std::get_if<PowerLaw>(&law)) {
+    const double x = gamma_dot / l->gamma_dot_ref, mu = l->mu_ref * std::pow(x, l->n);
+    if (k == P::mu_ref) return mu / l->mu_ref;
+    if (k == P::gamma_dot_ref) return -l->n * mu / l->gamma_dot_ref;
+    if (k == P::n) return x > 0 ? mu * std::log(x) : 0.0;
+    return 0.0;
+  }
+  if (const auto* l = std::get_if<StretchedExponential>(&law)) {
+    const double x = gamma_dot / l->gamma_dot_0, xa = std::pow(x, l->alpha), e = std::exp(-xa);
+    const double m = l->mu_max.value(p);
+    // d/dtheta [1 - exp(-x^a)] = exp(-x^a) d(x^a)/dtheta
+    if (k == P::gamma_dot_0) return m * e * xa * (-l->alpha / l->gamma_dot_0);
+    if (k == P::alpha) return x > 0 ? m * e * xa * std::log(x) : 0.0;
+    return yield_derivative(l->mu_max, k, p) * (1.0 - e);
+  }
+  if (const auto* l = std::get_if<MuOfI>(&law)) {
+    const auto [I, dI] = inertial_number(gamma_dot, p, l->d, l->rho_p);
+    (void)dI;
+    const double f = std::isinf(I) ? 1.0 : I / (I + l->I_0);  // mu = mu_s + (mu_2 - mu_s) f
+    if (k == P::mu_s) return 1.0 - f;
+    if (k == P::mu_2) return f;
+    if (k == P::I_0) return std::isinf(I) ? 0.0 : -(l->mu_2 - l->mu_s) * I / ((I + l->I_0) * (I + l->I_0));
+    return 0.0;
+  }
+  if (const auto* l = std::get_if<RateIndependent>(&law)) return yield_derivative(l->mu_max, k, p);
+  if (const auto* l = std::get_if<NonlocalFluidity>(&law)) {
+    if (k == P::mu_s) return 1.0;
+    if (k == P::b) return inertial_number(gamma_dot, p, l->d, l->rho_p).I;
+    return 0.0;
+  }
+  return 0.0;
+}
+
 // ---------------------------------------------------------------- law.json
 
 namespace {

@@ -6,6 +6,7 @@
 
 #include <string>
 #include <variant>
+#include <vector>
 
 #include <nlohmann/json_fwd.hpp>
 
@@ -79,6 +80,21 @@ using Law = std::variant<PowerLaw, StretchedExponential, MuOfI, RateIndependent,
 // its local limit (NonlocalFluidity::local); the solver treats the nonlocal model
 // separately, with g as a second field.
 MuValue evaluate(const Law& law, double gamma_dot, double p);
+
+// The fitted parameters of a law by their law.json names (the flow calibration varies them
+// and needs d mu / d theta at every quadrature point, hence the enum).
+enum class Parameter { mu_ref, gamma_dot_ref, n, mu_max, mu_max_slope, mu_max_delta, p_0, gamma_dot_0, alpha,
+                       mu_s, mu_2, I_0, b, A };
+// The numeric parameters of LAW's family in law.json order: mu_max(p)'s terms by its form;
+// not beta (it does not enter the steady mu), d or rho_p.
+std::vector<std::string> parameter_names(const Law& law);
+// Throws std::invalid_argument naming the parameter when LAW has no such parameter.
+Parameter parameter_of(const Law& law, const std::string& name);
+double parameter_value(const Law& law, Parameter k);
+void set_parameter(Law& law, Parameter k, double value);
+// d mu / d theta_k at (gamma_dot, p) for the local laws; for nonlocal_fluidity, of its local
+// limit mu_s + b I (A does not enter it: the solver differentiates the fluidity equation).
+double mu_parameter_derivative(const Law& law, Parameter k, double gamma_dot, double p);
 
 // "power_law", "stretched_exponential", "mu_of_I", "rate_independent", "nonlocal_fluidity".
 std::string model_name(const Law& law);

@@ -497,6 +497,13 @@ std::vector<Param> make_table() {
                    "The rate-independent law mu = mu_max(p) is fitted to the flowing bins only (its "
                    "yield value): those whose strain rate exceeds this fraction of the band's, the "
                    "95th percentile of the selected bins' strain rates [-]"));
+  t.push_back(real("calibration/flow stderr floor", S(calibration.flow_stderr_floor), RealRange(0, true, 1, false),
+                   "Calibration on the flow (shearband calibrate --flow): the standard error of "
+                   "omega/Omega in a bin is raised to at least this value, so that bins at rest or "
+                   "turning rigidly (block errors near 0) do not outweigh the band [-]"));
+  t.push_back(integer("calibration/flow max iterations", S(calibration.flow_max_iterations), 1, 1000,
+                      "Calibration on the flow: Levenberg-Marquardt iterations per law family (each "
+                      "one or more finite-element solves) before the fit is reported as failed [-]"));
   // ---- continuum
   t.push_back(integer("continuum/degree", S(continuum.degree), 1, 8,
                       "Polynomial degree of the finite elements [-]"));

@@ -120,6 +120,21 @@ class Solver {
   // nonlocal_fluidity: the fluidity g [1/s] at (r, z) (NaN for a local law).
   double fluidity(double r, double z) const;
 
+  // The flow calibration's inner loop (continuum/sensitivity.cc; one MPI rank).
+  // Solves again for LAW, of the same family, from the current solution (warm start), and
+  // from the linear start by run() when that fails. Throws RunError as run() does.
+  const SolveReport& resolve(const law::Law& law);
+  // omega at the points (r[b], z[b]) and d omega / d theta_k there for each parameter k, from
+  // the Newton system at the solution: J s_k = -dR/dtheta_k, one factorisation of J and one
+  // solve per parameter (for nonlocal_fluidity the coupled [omega; ln g] system). A point
+  // outside the mesh gives NaN. d_omega[k][b].
+  struct PointSensitivities {
+    std::vector<double> omega;
+    std::vector<std::vector<double>> d_omega;
+  };
+  PointSensitivities sensitivities(const std::vector<law::Parameter>& parameters, const std::vector<double>& r,
+                                   const std::vector<double>& z);
+
   // Samples omega etc. at the grid points (n_z x n_r, NaN above the fill height).
   FieldsData sample(const std::vector<double>& r, const std::vector<double>& z) const;
   // DIR/prediction.vtu and DIR/prediction.pvd (omega, omega/Omega, v_phi, gamma_dot, p, mu, eta).

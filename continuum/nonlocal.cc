@@ -85,7 +85,60 @@ Source fluidity_source(const law::NonlocalFluidity& law, double g, double gamma_
   return s;
 }
 
+// dF/dtheta_k of the source at fixed g and gamma_eps, for the flow calibration's
+// sensitivities: theta = mu_s (also in g_min = eps_r / mu_s), b; A does not enter F.
+double fluidity_source_derivative(const law::NonlocalFluidity& law, law::Parameter k, double g, double gamma_eps,
+                                  double p, double g_min) {
+  const double mu = gamma_eps / g;
+  const double g_loc = law.g_loc(mu, p).value;
+  const double distance = mu - law.mu_s;
+  const double smooth = std::sqrt(distance * distance + kink_smoothing * kink_smoothing);
+  if (k == law::Parameter::b) return smooth * g_loc / law.b;  // g_loc is proportional to 1 / b
+  if (k != law::Parameter::mu_s) return 0.0;
+  const double dg_loc = mu > law.mu_s ? -std::sqrt(p / law.rho_p) / (law.b * law.d * mu) : 0.0;
+  const double dg_min = -g_min / law.mu_s;
+  return -(distance / smooth) * (g - g_loc - g_min) - smooth * (dg_loc + dg_min);
+}
+
 }  // namespace
+
+// dR/dtheta_k of the coupled residual at the current [omega; u] (R_omega does not depend on
+// the law's parameters: its coefficient is r^3 p / (2 g)); zero on constrained dofs.
+void Solver::Impl::nonlocal_parameter_residual(law::Parameter k, Vector<double>& out) const {
+  const law::NonlocalFluidity& law = *nonlocal;
+  const double dL = k == law::Parameter::A ? 2.0 * law.A * law.d * law.d : 0.0;  // d (A d)^2 / dA
+  const double eps = 1e-6 * target_regularisation;
+  const double g_min = target_regularisation / law.mu_s;
+  const types::global_dof_index N = dof_handler.n_dofs();
+  FEValues<2> fe_values(fe, quadrature,
+                        update_values | update_gradients | update_quadrature_points | update_JxW_values);
+  const unsigned n = fe.n_dofs_per_cell();
+  Vector<double> cell_residual(2 * n);
+  std::vector<types::global_dof_index> dofs(n), both(2 * n);
+  std::vector<Tensor<1, 2>> grad_w(quadrature.size()), grad_u(quadrature.size());
+  std::vector<double> u_values(quadrature.size());
+  out.reinit(2 * N);
+  for (const auto& cell : dof_handler.active_cell_iterators()) {
+    fe_values.reinit(cell);
+    fe_values.get_function_gradients(nl_omega, grad_w);
+    fe_values.get_function_gradients(log_fluidity, grad_u);
+    fe_values.get_function_values(log_fluidity, u_values);
+    cell_residual = 0;
+    for (unsigned q = 0; q < quadrature.size(); ++q) {
+      const Point<2>& x = fe_values.quadrature_point(q);
+      const double r = x[0], p = std::max(0.0, data.pressure(x[0], x[1])), JxW = fe_values.JxW(q);
+      const double g = std::exp(u_values[q]);
+      const double s = std::sqrt(0.25 * r * r * (grad_w[q] * grad_w[q]) + eps * eps);
+      const double dF = fluidity_source_derivative(law, k, g, s - eps, p, g_min);
+      for (unsigned i = 0; i < n; ++i)
+        cell_residual(n + i) +=
+            r * (dL * g * (grad_u[q] * fe_values.shape_grad(i, q)) + dF * fe_values.shape_value(i, q)) * JxW;
+    }
+    cell->get_dof_indices(dofs);
+    for (unsigned i = 0; i < n; ++i) both[i] = dofs[i], both[n + i] = dofs[i] + N;
+    nonlocal_constraints.distribute_local_to_global(cell_residual, both, out);
+  }
+}
 
 // [omega; u] constraints: omega's Dirichlet dofs and hanging nodes, u's hanging nodes
 // (shifted by n_dofs; u has natural, homogeneous Neumann conditions everywhere).
@@ -215,7 +268,7 @@ void Solver::Impl::nonlocal_assemble(const Vector<double>& w, const Vector<doubl
 }
 
 // Newton on [omega; u] at amplitude A with the line search on the block-scaled residual.
-bool Solver::Impl::nonlocal_iterate(const std::string& stage, double A, int max_iterations) {
+bool Solver::Impl::nonlocal_iterate(const std::string& stage, double A, int max_iterations, bool warm) {
   const unsigned N = dof_handler.n_dofs();
   // ln g converges to rounding at ~1e-10 (the coefficient p / g of the omega equation spans
   // many decades between band and creeping zone): its tolerance is 100 x continuum/tolerance.
@@ -228,7 +281,19 @@ bool Solver::Impl::nonlocal_iterate(const std::string& stage, double A, int max_
     return std::sqrt(s);
   };
   nonlocal_assemble(nl_omega, log_fluidity, A, residual, &nonlocal_jacobian);
-  const double s_w = std::max(block_norm(residual, false), 1e-300), s_u = std::max(block_norm(residual, true), 1e-300);
+  // The blocks' scales: their norms at the start of a cold stage. A warm start (the flow
+  // calibration's next parameters) starts with R_omega at rounding (R_omega does not depend on
+  // the law's parameters), so scaling by it would let the omega block swamp the merit: there
+  // each block is scaled by its Jacobian diagonal times its unknown's scale (Omega; 1 for ln g).
+  double s_w = std::max(block_norm(residual, false), 1e-300), s_u = std::max(block_norm(residual, true), 1e-300);
+  if (warm) {
+    double dw = 0, du = 0;
+    for (unsigned i = 0; i < N; ++i) {
+      dw += std::pow(nonlocal_jacobian.diag_element(i) * data.Omega, 2);
+      du += std::pow(nonlocal_jacobian.diag_element(N + i), 2);
+    }
+    s_w = std::sqrt(dw), s_u = std::sqrt(du);
+  }
   auto merit = [&](const Vector<double>& R) {
     const double a = block_norm(R, false) / s_w, b = block_norm(R, true) / s_u;
     return a * a + b * b;

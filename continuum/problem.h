@@ -93,13 +93,25 @@ struct Solver::Impl {
   void nonlocal_initial_guess();  // u from the current (local-limit) omega: g = q / mu_local
   void nonlocal_assemble(const Vector<double>& w, const Vector<double>& u, double A, Vector<double>& residual,
                          SparseMatrix<double>* matrix) const;
-  bool nonlocal_iterate(const std::string& stage, double A, int max_iterations);
+  bool nonlocal_iterate(const std::string& stage, double A, int max_iterations, bool warm = false);
   bool nonlocal_solve();  // Newton on the target A; continuation in A when it stalls
   // Nodal gamma_dot = 1/2 r |grad omega| at the dof support points (cell average).
   Vector<double> nodal_strain_rate() const;
 
+  // The flow calibration (continuum/sensitivity.cc, nonlocal.cc): -dR/dtheta_k at the
+  // solution (owned; zero on constrained dofs), and values of dof vectors at points whose
+  // cells are found once per mesh.
+  void parameter_residual(law::Parameter k, VectorType& out) const;
+  void nonlocal_parameter_residual(law::Parameter k, Vector<double>& out) const;
+  template <typename V>
+  std::vector<double> values_at(const V& v, const std::vector<Point<2>>& points) const;
+
   ProblemData data;
   Rheology rheology;
+  unsigned mesh_generation = 0;  // counts setup_system() calls: a cached point location is stale after one
+  mutable unsigned located_generation = ~0u;
+  mutable std::vector<Point<2>> located_points;
+  mutable std::vector<std::pair<DoFHandler<2>::active_cell_iterator, Point<2>>> located;
   double target_regularisation = 0;
   MPI_Comm mpi_communicator;
   parallel::distributed::Triangulation<2> triangulation;

@@ -204,6 +204,7 @@ void Solver::Impl::read_mesh() {
 }
 
 void Solver::Impl::setup_system() {
+  ++mesh_generation;
   dof_handler.distribute_dofs(fe);
   locally_owned_dofs = dof_handler.locally_owned_dofs();
   DoFTools::extract_locally_relevant_dofs(dof_handler, locally_relevant_dofs);
