@@ -17,6 +17,7 @@
 #include "common/fields_file.h"
 #include "common/parameters.h"
 #include "common/scene.h"
+#include "flowfit/flow_calibration.h"
 
 #ifndef SHEARBAND_VERSION
 #define SHEARBAND_VERSION "unknown"
@@ -257,16 +258,24 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
   // --- Calibration: every family, and the best (law.json).
   fs::create_directories(fs::path(dir) / "laws");
   std::vector<std::string> calibrated;
+  // The flow families are fitted on the flow (calibrate --flow: the continuum in the loop), so
+  // their calibration also depends on the cell, the drive and the solver's entries.
+  const auto& flow = flowfit::flow_families();
+  const std::string flow_values = scene_values(scene, {"continuum/", "geometry/", "drive/", "particles/", "dem/gravity"});
   for (const auto& model : law_families()) {
     const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
+    const bool on_flow = std::find(flow.begin(), flow.end(), model) != flow.end();
     const std::string stage = "calibrate_" + model,
-                      hash = Hash().add(SHEARBAND_VERSION).add(fields_hash).add(model).add(calibration_values).hex();
+                      hash = Hash().add(SHEARBAND_VERSION).add(fields_hash).add(model).add(calibration_values)
+                                 .add(on_flow ? "flow\n" + flow_values : "stress").hex();
     if (book.up_to_date(stage, hash, {}) && (book.entry(stage).value("status", "") != "done" || fs::exists(law))) {
       note(stage, "up to date (" + book.entry(stage).value("status", "") + ")");
     } else {
       book.start(stage, hash);
       fs::remove(law);
-      const StageResult r = run_command(with_scene({"calibrate", fields, "-o", law, "--model", model}), out);
+      std::vector<std::string> args = {"calibrate", fields, "-o", law, "--model", model};
+      if (on_flow) args.push_back("--flow");
+      const StageResult r = run_command(with_scene(args), out);
       // A family the data cannot identify is a result, not a failure of the run.
       if (r.status == 2) {
         note(stage, "not identifiable: " + last_line(r.err));
@@ -281,18 +290,48 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     }
     if (fs::exists(law)) calibrated.push_back(model);
   }
-  // The best family by held-out error (law.json, with the seed-claim numbers).
+  // law.json: the flow family with the lowest flow AIC (all fitted to the same bins with the
+  // same weights), chosen on this scene alone: the transfer scenes are only predicted. With
+  // no flow family fitted, the stress calibration's best by held-out error.
   const std::string best_law = (fs::path(dir) / "law.json").string();
   {
-    const std::string hash = Hash().add(SHEARBAND_VERSION).add(fields_hash).add(calibration_values).add("best").hex();
+    Hash h;
+    h.add(SHEARBAND_VERSION).add(fields_hash).add(calibration_values).add("best");
+    for (const auto& model : flow) {
+      const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
+      if (fs::exists(law)) h.add_file(law);
+    }
+    const std::string hash = h.hex();
     if (book.up_to_date("calibrate", hash, {}) && (book.entry("calibrate").value("status", "") != "done" || fs::exists(best_law))) {
       note("calibrate", "up to date (" + book.entry("calibrate").value("status", "") + ")");
     } else {
       book.start("calibrate", hash);
       fs::remove(best_law);
-      const StageResult r = run_command(with_scene({"calibrate", fields, "-o", best_law}), out);
-      book.finish("calibrate", hash, r.status == 0 ? "done" : "not identifiable", r.seconds,
-                  last_line(r.status == 0 ? r.out : r.err));
+      const auto t0 = std::chrono::steady_clock::now();
+      std::string best;
+      double best_aic = INFINITY;
+      json choice = json::array();
+      for (const auto& model : flow) {
+        const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
+        if (!fs::exists(law)) continue;
+        const json j = read_json(law);
+        const double aic = j["fit"].value("aic", double(INFINITY));
+        choice.push_back({{"model", model}, {"flow_aic", aic}, {"flow_rmse", j["fit"].value("rmse", double(NAN))}});
+        if (aic < best_aic) best_aic = aic, best = model;
+      }
+      if (!best.empty()) {
+        json doc = read_json((fs::path(dir) / "laws" / (best + ".json")).string());
+        doc["fit"]["selected_by"] = "lowest flow aic among the flow families (shearband run, calibration scene only)";
+        doc["fit"]["flow_choice"] = choice;
+        write_json(best_law, doc);
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        note("calibrate", best + " (lowest flow aic)");
+        book.finish("calibrate", hash, "done", seconds, best + " by the lowest flow aic");
+      } else {
+        const StageResult r = run_command(with_scene({"calibrate", fields, "-o", best_law}), out);
+        book.finish("calibrate", hash, r.status == 0 ? "done" : "not identifiable", r.seconds,
+                    last_line(r.status == 0 ? r.out : r.err));
+      }
     }
   }
   if (calibrated.empty()) {
@@ -488,6 +527,38 @@ json band_json(const FieldsData& f) {
           {"residual", arr(f.band_residual)}};
 }
 
+// The validation figures of issue #16: R_c and W of the prediction against the DEM's, rms over
+// the heights 0.2 H <= z <= H - 2 d (away from the slit's singularity and the dilated surface),
+// in particle diameters and in percent of W, with the DEM's own median standard errors.
+json validation_json(const FieldsData& dem, const FieldsData& p) {
+  const double d = dem.d_mean;
+  double rc2 = 0, w2 = 0;
+  std::vector<double> rc_se, w_se;
+  int n = 0;
+  for (std::size_t k = 0; k < dem.band_z.size() && k < p.band_z.size(); ++k) {
+    const double z = dem.band_z[k];
+    if (z < 0.2 * dem.H || z > dem.H - 2 * d) continue;
+    if (!std::isfinite(dem.band_R_c[k]) || !std::isfinite(p.band_R_c[k]) || !(dem.band_W[k] > 0)) continue;
+    rc2 += std::pow((p.band_R_c[k] - dem.band_R_c[k]) / d, 2);
+    w2 += std::pow((p.band_W[k] - dem.band_W[k]) / dem.band_W[k], 2);
+    if (k < dem.band_R_c_stderr.size() && std::isfinite(dem.band_R_c_stderr[k])) rc_se.push_back(dem.band_R_c_stderr[k] / d);
+    if (k < dem.band_W_stderr.size() && std::isfinite(dem.band_W_stderr[k])) w_se.push_back(100 * dem.band_W_stderr[k] / dem.band_W[k]);
+    ++n;
+  }
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return json(nullptr);
+    std::sort(v.begin(), v.end());
+    return json(v[v.size() / 2]);
+  };
+  if (n == 0) return {{"heights", 0}, {"range", "0.2 H <= z <= H - 2 d"}};
+  return {{"heights", n},
+          {"range", "0.2 H <= z <= H - 2 d"},
+          {"R_c_rms_diameters", std::sqrt(rc2 / n)},
+          {"W_rms_percent", 100 * std::sqrt(w2 / n)},
+          {"dem_R_c_stderr_median_diameters", median(rc_se)},
+          {"dem_W_stderr_median_percent", median(w_se)}};
+}
+
 // The highest height at which both have a band.
 int surface_index(const FieldsData& a, const FieldsData& b) {
   for (std::size_t k = std::min(a.band_z.size(), b.band_z.size()); k-- > 0;)
@@ -564,6 +635,7 @@ std::string compare(const std::string& dir, std::ostream& out) {
     }
     m["R_c_minus_dem_diameters"] = dRc;
     m["W_minus_dem_diameters"] = dW;
+    m["validation"] = validation_json(dem, p);
     if (heights > 0) {
       m["R_c_rms_error_diameters"] = std::sqrt(sum_rc / heights) / d;
       m["W_rms_error_diameters"] = std::sqrt(sum_w / heights) / d;
@@ -653,6 +725,7 @@ std::string compare(const std::string& dir, std::ostream& out) {
       for (auto it = t["models"].begin(); it != t["models"].end(); ++it)
         e["models"][it.key()] = {{"surface", it.value().value("surface", json::object())},
                                  {"omega_over_Omega_error", it.value()["omega_over_Omega_error"]},
+                                 {"validation", it.value().value("validation", json::object())},
                                  {"R_c_rms_error_diameters", it.value().value("R_c_rms_error_diameters", json(nullptr))},
                                  {"W_rms_error_diameters", it.value().value("W_rms_error_diameters", json(nullptr))}};
       const FieldsData other = read_fields((entry.path() / "fields.h5").string());

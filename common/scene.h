@@ -108,7 +108,7 @@ struct CalibrationConfig {
   double min_samples = 20;        // particle-samples per bin
   double flowing_fraction = 0.1;  // rate_independent: bins above this fraction of the band's strain rate
   double flow_stderr_floor = 0.01;  // flow calibration: smallest standard error of omega/Omega per bin
-  int flow_max_iterations = 40;     // flow calibration: Levenberg-Marquardt iterations per family
+  int flow_max_iterations = 200;    // flow calibration: Levenberg-Marquardt iterations per family
 };
 
 struct Scene {

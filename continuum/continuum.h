@@ -85,8 +85,8 @@ struct ProblemData {
 ProblemData problem_data(const Scene& scene, const std::string& directory = "");
 
 // p(r, z) from a fields.h5 /fields/pressure (n_z x n_r at bin centres): bilinear between
-// centres, constant beyond the outermost centres, NaN bins (no material) and negative
-// values count as 0.
+// centres, constant beyond the outermost centres, NaN bins (no material) and values
+// below 1e-3 of the largest p count as that floor (p = 0 over whole cells makes the problem singular).
 std::function<double(double r, double z)> pressure_from_fields(const FieldsData& fields);
 
 class Solver {
@@ -121,9 +121,11 @@ class Solver {
   double fluidity(double r, double z) const;
 
   // The flow calibration's inner loop (continuum/sensitivity.cc; one MPI rank).
-  // Solves again for LAW, of the same family, from the current solution (warm start), and
-  // from the linear start by run() when that fails. Throws RunError as run() does.
-  const SolveReport& resolve(const law::Law& law);
+  // Solves again for LAW, of the same family, from the current solution (warm start). When
+  // that fails: with FROM_SCRATCH, run() from the linear start (throws RunError as run() does);
+  // without, the last solution is restored and RunError thrown (a trust-region fit then takes
+  // a shorter step, which is far cheaper than the fallbacks).
+  const SolveReport& resolve(const law::Law& law, bool from_scratch = true);
   // omega at the points (r[b], z[b]) and d omega / d theta_k there for each parameter k, from
   // the Newton system at the solution: J s_k = -dR/dtheta_k, one factorisation of J and one
   // solve per parameter (for nonlocal_fluidity the coupled [omega; ln g] system). A point

@@ -336,9 +336,23 @@ bool Solver::Impl::nonlocal_iterate(const std::string& stage, double A, int max_
       report.final_residual_fluidity = block_norm(residual, true);
       return true;
     }
-    // Stalled: the merit fell by less than 1 % over the last 15 iterations.
+    // Stalled: the merit fell by less than 1 % over the last 15 iterations. At rounding in
+    // omega (its correction below the tolerance) with ln g's correction below 1e-3 (g to
+    // 0.1 %, in the creeping zone under eta = p / g_min where g does not move omega), the
+    // stall is the solution's rounding noise: converged.
     merits.push_back(m0);
-    if (it >= 15 && m0 > 0.99 * merits[it - 15]) return false;
+    if (it >= 15 && m0 > 0.99 * merits[it - 15]) {
+      if (!(dw_max < data.tolerance * data.Omega && du_max < 1e-3)) return false;
+      for (unsigned i = 0; i < N; ++i) nl_omega[i] += dx[i], log_fluidity[i] += dx[N + i];
+      report.final_update = dw_max / data.Omega;
+      report.history.push_back({stage + " (stalled at rounding)", it, r_w, 1.0, dw_max / data.Omega, r_u, du_max});
+      ++report.newton_iterations;
+      ++report.nonlocal_iterations;
+      nonlocal_assemble(nl_omega, log_fluidity, A, residual, nullptr);
+      report.final_residual = block_norm(residual, false);
+      report.final_residual_fluidity = block_norm(residual, true);
+      return true;
+    }
     // At most a factor e^5 in g per step (the exponential makes long steps overflow).
     double t = std::min(1.0, 5.0 / std::max(du_max, 1e-300));
     bool accepted = false;
@@ -411,7 +425,9 @@ bool Solver::Impl::nonlocal_solve() {
     int steps = 0;
     while (ok && theta < 1) {
       const double next = std::min(1.0, theta + dtheta);
-      if (nonlocal_iterate("nonlocal continuation A=" + fmt(A_of(next)), A_of(next), max_nonlocal_iterations)) {
+      // Each step starts from the last step's solution, where R_omega is at rounding: the
+      // merit's scales of a warm start.
+      if (nonlocal_iterate("nonlocal continuation A=" + fmt(A_of(next)), A_of(next), max_nonlocal_iterations, true)) {
         theta = next;
         last_w = nl_omega;
         last_u = log_fluidity;

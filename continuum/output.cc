@@ -37,8 +37,16 @@ std::string number(double x) {
 std::function<double(double, double)> pressure_from_fields(const FieldsData& f) {
   if (!f.fields.count("pressure") || f.r.empty() || f.z.empty())
     throw InputError("", "continuum/pressure file", "the fields file has no /fields/pressure");
+  // A floor of 1e-3 of the largest p for NaN bins (no material: the DEM's surface lies below
+  // the nominal fill height) and for p below it: with p = 0 over whole cells the torque
+  // balance has no stress there and the Newton matrix is singular (every strategy failed on
+  // the quick scene at H = 24 mm; issue #16). At 1e-3 p_max that layer still flows freely.
   std::vector<double> p = f.fields.at("pressure");
-  for (double& v : p) v = std::isfinite(v) ? std::max(0.0, v) : 0.0;
+  double p_max = 0;
+  for (const double v : p)
+    if (std::isfinite(v)) p_max = std::max(p_max, v);
+  const double floor = 1e-3 * p_max;
+  for (double& v : p) v = std::isfinite(v) ? std::max(floor, v) : floor;
   const std::vector<double> r = f.r, z = f.z;
   // index k and weight t of x between centres c[k] and c[k+1], clamped at both ends
   auto locate = [](const std::vector<double>& c, double x, std::size_t& k, double& t) {

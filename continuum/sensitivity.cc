@@ -89,13 +89,17 @@ namespace {
 bool same_family(const law::Law& a, const law::Law& b) { return a.index() == b.index(); }
 }  // namespace
 
-const SolveReport& Solver::resolve(const law::Law& law) {
+const SolveReport& Solver::resolve(const law::Law& law, bool from_scratch) {
   Impl& m = *impl_;
   if (!same_family(law, m.rheology.law))
     throw std::logic_error("Solver::resolve: " + law::model_name(law) + " is not the family of the solver's law (" +
                            law::model_name(m.rheology.law) + ")");
   if (mpi_size() > 1) throw InputError("", "mpi", "the flow calibration runs on one MPI rank");
   const auto start = std::chrono::steady_clock::now();
+  const Rheology last_rheology = m.rheology;
+  const VectorType last_solution = m.solution;
+  const Vector<double> last_omega = m.nl_omega, last_log_fluidity = m.log_fluidity;
+  const auto last_nonlocal = m.nonlocal;
   m.rheology = Rheology(law, m.target_regularisation);
   SolveReport& r = m.report;
   r.history.clear();
@@ -116,6 +120,15 @@ const SolveReport& Solver::resolve(const law::Law& law) {
   } else if (!nonlocal || nonlocal->A == 0) {
     ok = m.iterate("warm newton", false, m.data.max_newton_iterations, 10);
     if (ok) r.path = "warm start: newton (" + std::to_string(r.newton_iterations) + ")";
+  }
+  if (!ok && !from_scratch) {
+    m.rheology = last_rheology;
+    m.solution = last_solution;
+    m.nl_omega = last_omega;
+    m.log_fluidity = last_log_fluidity;
+    m.nonlocal = last_nonlocal;
+    throw RunError("continuum: the warm-started solve for " + law::model_name(law) + " did not converge (" +
+                   std::to_string(r.newton_iterations) + " iterations); the last solution is kept");
   }
   if (!ok) {
     // From scratch: the first solve and the fallbacks, as for a new solver.

@@ -111,31 +111,38 @@ FlowCandidate fit_flow(const continuum::ProblemData& problem, const law::Law& st
   const double Omega = p.Omega;
 
   std::unique_ptr<continuum::Solver> solver;
+  // The grid's points may be far apart (a solve from scratch when the warm start fails); the
+  // least squares' trials are near the last point, and a failed one is a shorter step.
+  bool from_scratch = true;
+  const int budget = 3 * options.max_iterations + int(starts.size());
   calibration::ModelFunction model = [&](const Eigen::VectorXd& theta, const std::vector<std::size_t>& idx,
                                          Eigen::VectorXd& f, Eigen::MatrixXd& J) {
+    if (c.fe_solves >= budget)
+      throw calibration::FitFailed("the budget of " + std::to_string(budget) + " finite-element solves is spent");
     try {
       for (std::size_t j = 0; j < ks.size(); ++j)
         if (!(theta[j] >= parameters[j].lower && theta[j] <= parameters[j].upper))
           throw std::domain_error("outside the bounds");
       const law::Law l = law_at(start, ks, theta);
+      ++c.fe_solves;  // every attempt counts, the failed ones too
       if (!solver) {
         solver = std::make_unique<continuum::Solver>(p, l);
         solver->run();
       } else {
-        solver->resolve(l);
+        solver->resolve(l, from_scratch);
       }
-      ++c.fe_solves;
       const continuum::Solver::PointSensitivities s = solver->sensitivities(ks, data.r, data.z);
       for (std::size_t i = 0; i < idx.size(); ++i) {
         f[i] = s.omega[idx[i]] / Omega;
         for (std::size_t j = 0; j < ks.size(); ++j) J(i, j) = s.d_omega[j][idx[i]] / Omega;
       }
     } catch (const std::exception&) {
-      // A law the solver cannot solve (or law.json would refuse): an infinite cost, and a
-      // fresh solver for the next trial.
+      // A law the solver cannot solve (or law.json would refuse): an infinite cost. A solver
+      // that failed from scratch is rebuilt for the next trial; a failed warm start kept its
+      // last solution.
       f.setConstant(nan);
       J.setZero();
-      solver.reset();
+      if (from_scratch) solver.reset();
     }
   };
   calibration::FitProblem problem_ls;
@@ -164,6 +171,7 @@ FlowCandidate fit_flow(const continuum::ProblemData& problem, const law::Law& st
                " start values";
   } else {
     problem_ls.start = best;
+    from_scratch = false;
     calibration::FitOptions fo;
     fo.max_iterations = options.max_iterations;
     fo.step_tolerance = 1e-6;  // relative, on log theta: far below the intervals
@@ -188,6 +196,24 @@ FlowCandidate fit_flow(const continuum::ProblemData& problem, const law::Law& st
       c.status = e.what();
     } catch (const calibration::FitFailed& e) {
       c.status = free.front() + ": " + e.what();
+      // A fit that did not converge because it slides towards a limit law says which.
+      const Eigen::VectorXd& last = e.last();
+      for (std::size_t j = 0; j < ks.size() && j < std::size_t(last.size()); ++j) {
+        const FreeParameter& f = parameters[j];
+        if (last[j] > f.upper / f.margin || last[j] < f.margin * f.lower) {
+          std::ostringstream m;
+          m << f.name << ": the fit runs towards " << (last[j] > f.upper / f.margin ? f.upper : f.lower) << " (last "
+            << last[j] << ", " << e.what() << "): " << (last[j] > f.upper / f.margin ? f.at_upper : f.at_lower);
+          c.status = m.str();
+          break;
+        }
+      }
+      if (c.status.rfind(free.front() + ": fit", 0) == 0) {
+        std::ostringstream m;
+        m << " (last";
+        for (std::size_t j = 0; j < ks.size() && j < std::size_t(last.size()); ++j) m << " " << free[j] << " = " << last[j];
+        c.status += m.str() + ")";
+      }
     }
   }
   c.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -200,7 +226,7 @@ FlowCandidate fit_flow(const continuum::ProblemData& problem, const law::Law& st
   } else {
     log << "not fitted: " << c.status << "; ";
   }
-  log << c.fe_solves << " FE solves, " << c.seconds << " s\n";
+  log << c.fe_solves << " FE solves, " << c.seconds << " s" << std::endl;
   return c;
 }
 
@@ -410,7 +436,8 @@ json calibrate_flow(const FieldsData& fields, const calibration::TransientInput&
     const auto colon = c.status.find(':');
     const std::string parameter = colon == std::string::npos ? first : c.status.substr(0, colon);
     throw InputError(file, "parameters/" + (parameter.find(' ') == std::string::npos ? parameter : first),
-                     (model.empty() ? std::string("no law family") : model) + " could be fitted to the flow: " + c.status);
+                     (model.empty() ? std::string("no law family could") : model + " cannot") + " be fitted to the flow: " +
+                         c.status);
   }
 
   json doc = stress;

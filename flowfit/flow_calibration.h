@@ -58,7 +58,7 @@ FlowData flow_data(const FieldsData& fields, const calibration::Selection& selec
 
 struct FlowFitOptions {
   double stderr_floor = 0.01;
-  int max_iterations = 40;
+  int max_iterations = 200;
 };
 
 // One family's flow fit: the law with its free parameters fitted (and its fixed ones set),

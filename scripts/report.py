@@ -74,6 +74,11 @@ def main():
         if os.path.exists(p):
             laws[m] = json.load(open(p))
     best_law = os.path.join(run, "law.json")
+    best_law_model, best_law_rule = "-", "no law.json"
+    if os.path.exists(best_law):
+        chosen = json.load(open(best_law))
+        best_law_model = chosen.get("model", "-")
+        best_law_rule = chosen.get("fit", {}).get("selected_by", "-")
     figures = []
     r, z = dem["r"], dem["z"]
     d = dem["attrs"]["d_mean"]
@@ -367,6 +372,20 @@ def main():
         claims = json.load(open(best_law)).get("claims", {})
     claim_rows = [[k, json.dumps(v)[:160]] for k, v in claims.items()]
     stage_rows = [[k, v.get("status", ""), fmt(v.get("wall_seconds"), 3)] for k, v in summary.get("stages", {}).items()]
+    # The validation matrix: every model on this scene and on each transfer scene, rms over
+    # 0.2 H <= z <= H - 2 d (summary.json models.*.validation), beside the DEM's own errors.
+    matrix_rows = []
+    scenes = [(summary["scene"]["name"] + " (calibration)", summary.get("models", {}))]
+    scenes += [(name, t.get("models", {})) for name, t in sorted(summary.get("transfer", {}).items())]
+    for name, models in scenes:
+        for m, e in models.items():
+            v = e.get("validation", {})
+            if not v.get("heights"):
+                continue
+            matrix_rows.append([name, m, fmt(v.get("R_c_rms_diameters"), 3), fmt(v.get("W_rms_percent"), 3),
+                                fmt(e.get("omega_over_Omega_error", {}).get("rms"), 3), str(v.get("heights")),
+                                fmt(v.get("dem_R_c_stderr_median_diameters"), 2),
+                                fmt(v.get("dem_W_stderr_median_percent"), 2)])
     failed = [[k, v.get("message", "")] for k, v in summary.get("stages", {}).items()
               if v.get("status") not in ("done", "")]
     page = f"""<!DOCTYPE html><html><head><meta charset="utf-8"><title>shearband report: {html.escape(summary['scene']['name'])}</title>
@@ -378,6 +397,10 @@ R_s = {1e3*Rs:.1f} mm, d = {1e3*d:.2f} mm); {html.escape(summary['source']['prog
 {html.escape(summary['source']['date'])}; report made {datetime.datetime.utcnow().strftime('%Y-%m-%d %H:%M UTC')} with Python
 {platform.python_version()}, matplotlib {matplotlib.__version__}, h5py {h5py.__version__}.</p>
 <h2>DEM</h2><p>{html.escape(json.dumps(run_info))}</p>
+<h2>Validation matrix</h2><p>Calibrated on this scene only (law.json: <b>{html.escape(str(best_law_model))}</b>,
+{html.escape(str(best_law_rule))}); the transfer scenes are only predicted. Band errors rms over 0.2 H &le; z &le; H - 2 d;
+the DEM's median standard errors of the band beside them.</p>
+{table(matrix_rows, ["scene", "model", "R_c rms [d]", "W rms [%]", "omega/Omega rms", "heights", "DEM R_c stderr [d]", "DEM W stderr [%]"]) if matrix_rows else "<p>no band to compare</p>"}
 <h2>Models against the DEM (at the highest common band height)</h2>
 {table(model_rows, ["model", "R_c [m]", "dR_c [d]", "dR_c [%]", "W [m]", "dW [d]", "dW [%]", "omega/Omega rms", "Newton its", "solve [s]"])}
 <p>Best model by the bin-wise omega/Omega error: <b>{html.escape(summary.get('best_model_by_omega_error', '-'))}</b>.</p>

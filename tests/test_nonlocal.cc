@@ -194,3 +194,32 @@ TEST_CASE("nonlocal: Couette against the 1-D reference with mu = C / r^2 and a l
     CHECK(d_log_g < 3e-3);
   }
 }
+
+// The DEM's packing ends below the nominal fill height: its top bins are empty (NaN), and with
+// p = 0 over whole cells there the Newton matrix was singular and every strategy failed
+// (continuum/pressure = dem at H = 24 mm, issue #16). The floor of pressure_from_fields keeps
+// a stress there.
+TEST_CASE("nonlocal: pressure = dem with empty bins below the fill height converges", "[nonlocal]") {
+  ProblemData d = split_bottom(2, 3);
+  FieldsData f;
+  for (double r = d.R_i + 1.25e-3; r < d.R_o; r += 2.5e-3) f.r.push_back(r);
+  for (double z = 1.35e-3; z < 1.3 * d.H; z += 2.7e-3) f.z.push_back(z);
+  f.add("pressure");
+  for (std::size_t iz = 0; iz < f.n_z(); ++iz)
+    for (std::size_t ir = 0; ir < f.n_r(); ++ir)
+      if (f.z[iz] < d.H) f.at("pressure", iz, ir) = 1200 * 9.81 * (d.H - f.z[iz]);
+  // The pattern of the quick scene at H = 24 mm: the surface falls towards the inner wall,
+  // the top two rows are empty there (12.5 mm and 35 mm from the wall).
+  for (std::size_t iz = 0; iz < f.n_z(); ++iz)
+    for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
+      const double from_wall = f.r[ir] - d.R_i, below = d.H - f.z[iz];
+      if ((below < 4e-3 && from_wall < 12.5e-3) || (below < 1.5e-3 && from_wall < 35e-3))
+        f.at("pressure", iz, ir) = NAN;
+    }
+  d.pressure = pressure_from_fields(f);
+  Solver s(d, law::NonlocalFluidity{0.1, 10.0, 0.2, 2.2e-3, 2000.0});
+  const SolveReport rep = s.run();
+  std::cout << "nonlocal with empty surface bins: " << rep.path << "\n";
+  CHECK(rep.converged);
+  CHECK(std::isfinite(s.omega(0.08, d.H - 1e-3)));
+}

@@ -49,6 +49,7 @@ json comparable(json s) {
   for (auto& [name, m] : s["models"].items()) {
     m.erase("file");
     if (m.contains("solver")) m["solver"].erase("solve_seconds");
+    if (m.contains("fit")) m["fit"].erase("seconds");  // the flow fit's wall time
   }
   if (s.contains("continuum_convergence"))
     for (auto& row : s["continuum_convergence"]["rows"]) {
