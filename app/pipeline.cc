@@ -708,6 +708,23 @@ std::string compare(const std::string& dir, std::ostream& out) {
       }
       c["reference"] = {{"degree", (*finest)["degree"]}, {"refinements", (*finest)["refinements"]}};
     }
+    // A width set by the mesh is no prediction: the convergence model's W on the next-finer
+    // mesh of the reference's degree against the reference. Above 10 % its W is marked as not
+    // converged (the other models were not checked).
+    if (finest && c.contains("model") && s["models"].contains(c["model"].get<std::string>())) {
+      const json* next = nullptr;
+      for (const auto& row : c["rows"])
+        if (row.value("status", 1) == 0 && row.contains("W_error_percent") && row["degree"] == (*finest)["degree"] &&
+            row.value("n_dofs", 0.0) < most && (!next || row.value("n_dofs", 0.0) > next->value("n_dofs", 0.0)))
+          next = &row;
+      json& v = s["models"][c["model"].get<std::string>()]["validation"];
+      if (next) {
+        const double change = (*next)["W_error_percent"].get<double>();
+        v["W_mesh_change_percent"] = change;
+        v["W_mesh_converged"] = change <= 10.0;
+        v["W_mesh_note"] = "surface W on the next-coarser mesh against the finest of the convergence study";
+      }
+    }
     s["continuum_convergence"] = c;
   }
   // Transfer scenes (calibrated here, predicted there): their model errors, and for

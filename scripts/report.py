@@ -382,7 +382,10 @@ def main():
             v = e.get("validation", {})
             if not v.get("heights"):
                 continue
-            matrix_rows.append([name, m, fmt(v.get("R_c_rms_diameters"), 3), fmt(v.get("W_rms_percent"), 3),
+            W = fmt(v.get("W_rms_percent"), 3)
+            if v.get("W_mesh_converged") is False:  # a width set by the mesh is no error figure
+                W = f"not converged in the mesh ({fmt(v.get('W_mesh_change_percent'), 2)} % per refinement)"
+            matrix_rows.append([name, m, fmt(v.get("R_c_rms_diameters"), 3), W,
                                 fmt(e.get("omega_over_Omega_error", {}).get("rms"), 3), str(v.get("heights")),
                                 fmt(v.get("dem_R_c_stderr_median_diameters"), 2),
                                 fmt(v.get("dem_W_stderr_median_percent"), 2)])

@@ -119,6 +119,30 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
                           "best_model_by_omega_error", "continuum_convergence"})
     CHECK(summary.contains(key));
   CHECK(summary["dem"]["run"]["particle_steps_per_second"].get<double>() > 0);
+  // The validation block of every model, and the mesh check of the convergence model's W.
+  for (const auto& [name, m] : summary["models"].items()) CHECK(m["validation"].contains("heights"));
+  {
+    const std::string c = summary["continuum_convergence"]["model"].get<std::string>();
+    REQUIRE(summary["models"].contains(c));
+    const json& v = summary["models"][c]["validation"];
+    REQUIRE(v.contains("W_mesh_converged"));
+    CHECK(v["W_mesh_converged"].get<bool>() == (v["W_mesh_change_percent"].get<double>() <= 10.0));
+  }
+  // law.json: a flow family chosen by its flow AIC, with the method and the FE solves recorded.
+  {
+    const json law = load(dir / "law.json");
+    INFO(law.dump().substr(0, 400));
+    if (law["fit"].value("method", "").rfind("flow", 0) == 0) {
+      CHECK(law["fit"]["fe_solves"].get<int>() > 0);
+      CHECK(law["fit"].contains("objective"));
+      CHECK(law["fit"]["selected_by"].get<std::string>().find("lowest flow aic") != std::string::npos);
+    }
+    int flow_fitted = 0;
+    for (const char* m : {"stretched_exponential", "mu_of_I", "power_law", "nonlocal_fluidity"})
+      if (fs::exists(dir / "laws" / (std::string(m) + ".json")))
+        flow_fitted += load(dir / "laws" / (std::string(m) + ".json"))["fit"].value("method", "").rfind("flow", 0) == 0;
+    CHECK(flow_fitted >= 1);
+  }
   for (const auto& [name, m] : summary["models"].items()) {
     INFO(name);
     CHECK(m.contains("parameters"));
