@@ -350,6 +350,38 @@ def main():
         save(fig, "transfer.png", "Calibrated on this scene, predicted on the transfer scenes: DEM band centres "
              "(points) and each model's (lines).")
 
+    # 8. The validation matrix as a figure: R_c(z) and W(z) on every scene, the DEM with its
+    # standard errors (bars), each model's prediction (lines); the shaded heights are outside
+    # 0.2 H <= z <= H - 2 d, where the matrix's rms is not taken.
+    profile_scenes = [(summary["scene"]["name"] + " (calibration)", run)]
+    profile_scenes += [(name, os.path.join(run, "transfer", name)) for name in sorted(summary.get("transfer", {}))]
+    profile_scenes = [(n, sd) for n, sd in profile_scenes if os.path.exists(os.path.join(sd, "fields.h5"))]
+    if profile_scenes:
+        fig, axes = plt.subplots(len(profile_scenes), 2, figsize=(7.0, 2.6 * len(profile_scenes)), squeeze=False)
+        for row, (name, sdir) in enumerate(profile_scenes):
+            fd = read_fields(os.path.join(sdir, "fields.h5"))
+            band, Hs, ds = fd["band"], fd["attrs"]["H"], fd["attrs"]["d_mean"]
+            for col, (key, label) in enumerate((("R_c", "R_c [mm]"), ("W", "W [mm]"))):
+                ax = axes[row][col]
+                err = band.get(key + "_stderr", np.zeros_like(band[key]))
+                ax.errorbar(1e3 * band[key], 1e3 * band["z"], xerr=1e3 * err, fmt="o", ms=3, color="k", lw=0.8,
+                            label="DEM")
+                for k, m in enumerate(sorted(summary.get("models", {}))):
+                    pf = os.path.join(sdir, "predictions", m, "prediction.h5")
+                    if os.path.exists(pf):
+                        pb = read_fields(pf)["band"]
+                        ax.plot(1e3 * pb[key], 1e3 * pb["z"], "-", lw=0.9, color=f"C{k}", label=m)
+                ax.axhspan(0, 1e3 * 0.2 * Hs, color="0.9", zorder=0)
+                ax.axhspan(1e3 * (Hs - 2 * ds), 1e3 * Hs, color="0.9", zorder=0)
+                ax.set_xlabel(label)
+                ax.set_ylabel("z [mm]")
+                ax.set_title(name, fontsize=8)
+                if row == 0 and col == 1:
+                    ax.legend(fontsize=6)
+        save(fig, "validation_profiles.png", "The validation matrix: R_c(z) and W(z) of the DEM (points, bars: block "
+             "standard errors) and of each model calibrated on this scene (lines), on this scene and on each transfer "
+             "scene; grey: heights outside 0.2 H <= z <= H - 2 d.")
+
     # The page.
     model_rows = []
     for name, m in models.items():
