@@ -559,6 +559,75 @@ json validation_json(const FieldsData& dem, const FieldsData& p) {
           {"dem_W_stderr_median_percent", median(w_se)}};
 }
 
+// Is the band steady over the averaging interval? The time windows (/windows) inside it are
+// split into a first and a second half; each half's mean omega/Omega per bin (standard error
+// from the windows' spread) is fitted with the erf band. The drift (second - first) of R_c and
+// W over the validation heights, against its standard error: |z| = |drift| / stderr above 2 at
+// most heights means the band still moves.
+json steadiness_json(const FieldsData& dem) {
+  const auto it = dem.windows.find("omega_over_Omega");
+  const double t0 = dem.numbers.count("averaging_start_time") ? dem.numbers.at("averaging_start_time") : NAN;
+  const double t1 = dem.numbers.count("averaging_end_time") ? dem.numbers.at("averaging_end_time") : NAN;
+  if (it == dem.windows.end() || !std::isfinite(t0) || !std::isfinite(t1))
+    return {{"status", "no /windows/omega_over_Omega or no averaging interval in fields.h5"}};
+  std::vector<std::size_t> inside;
+  for (std::size_t w = 0; w < dem.window_time.size(); ++w)
+    if (dem.window_time[w] >= t0 && dem.window_time[w] <= t1) inside.push_back(w);
+  if (inside.size() < 4) return {{"status", "fewer than 4 time windows inside the averaging interval"}};
+  const std::size_t nb = dem.n_r() * dem.n_z(), half = inside.size() / 2;
+  FieldsData part[2];
+  for (int h = 0; h < 2; ++h) {
+    part[h].r = dem.r, part[h].z = dem.z;
+    auto& mean = part[h].add("omega_over_Omega");
+    auto& se = part[h].add("omega_over_Omega_stderr");
+    const std::size_t from = h == 0 ? 0 : half, to = h == 0 ? half : inside.size();
+    for (std::size_t b = 0; b < nb; ++b) {
+      double s = 0, s2 = 0;
+      int n = 0;
+      for (std::size_t k = from; k < to; ++k) {
+        const double v = it->second[inside[k] * nb + b];
+        if (std::isfinite(v)) s += v, s2 += v * v, ++n;
+      }
+      if (n < 2) continue;
+      mean[b] = s / n;
+      se[b] = std::sqrt(std::max(0.0, (s2 / n - mean[b] * mean[b]) / (n - 1)));
+    }
+    part[h].fit_bands();
+  }
+  const double d = dem.d_mean;
+  json heights = json::array();
+  double sum_rc = 0, sum_w = 0, z_rc = 0, z_w = 0;
+  int n = 0, moving = 0;
+  for (std::size_t k = 0; k < dem.n_z(); ++k) {
+    const double z = dem.z[k];
+    if (z < 0.2 * dem.H || z > dem.H - 2 * d) continue;
+    const FieldsData &a = part[0], &b = part[1];
+    if (!std::isfinite(a.band_R_c[k]) || !std::isfinite(b.band_R_c[k])) continue;
+    const double drc = b.band_R_c[k] - a.band_R_c[k], dw = b.band_W[k] - a.band_W[k];
+    const double se_rc = std::hypot(a.band_R_c_stderr[k], b.band_R_c_stderr[k]);
+    const double se_w = std::hypot(a.band_W_stderr[k], b.band_W_stderr[k]);
+    sum_rc += drc / d, sum_w += dw / (0.5 * (a.band_W[k] + b.band_W[k]));
+    z_rc += std::abs(drc) / se_rc, z_w += std::abs(dw) / se_w;
+    moving += std::abs(drc) > 2 * se_rc || std::abs(dw) > 2 * se_w;
+    heights.push_back({{"z", z}, {"R_c_drift_diameters", drc / d}, {"R_c_drift_stderr_diameters", se_rc / d},
+                       {"W_drift_percent", 100 * dw / (0.5 * (a.band_W[k] + b.band_W[k]))},
+                       {"W_drift_stderr_percent", 100 * se_w / (0.5 * (a.band_W[k] + b.band_W[k]))}});
+    ++n;
+  }
+  if (n == 0) return {{"status", "no band in both halves of the averaging interval"}};
+  return {{"method", "erf band of the first and the second half of the time windows in the averaging interval "
+                     "(stderr from the windows' spread); drift = second - first, over 0.2 H <= z <= H - 2 d"},
+          {"windows", inside.size()},
+          {"mean_R_c_drift_diameters", sum_rc / n},
+          {"mean_W_drift_percent", 100 * sum_w / n},
+          {"mean_abs_z_R_c", z_rc / n},
+          {"mean_abs_z_W", z_w / n},
+          {"heights_drifting_beyond_2_stderr", moving},
+          {"heights", n},
+          {"steady", moving <= n / 5},
+          {"per_height", heights}};
+}
+
 // The highest height at which both have a band.
 int surface_index(const FieldsData& a, const FieldsData& b) {
   for (std::size_t k = std::min(a.band_z.size(), b.band_z.size()); k-- > 0;)
@@ -591,6 +660,7 @@ std::string compare(const std::string& dir, std::ostream& out) {
   // Fenistein & van Hecke: (R_s - R_c)/R_s = (H/R_s)^(5/2) at the surface.
   s["fenistein_van_hecke_R_c_surface"] = dem.R_s * (1 - std::pow(dem.H / dem.R_s, 2.5));
   s["dem"]["band"] = band_json(dem);
+  s["dem"]["steadiness"] = steadiness_json(dem);
   const auto dem_summary = fs::path(dir) / "dem_summary.json";
   if (fs::exists(dem_summary)) s["dem"]["run"] = read_json(dem_summary.string());
   for (const auto& key : {"samples", "blocks"})
@@ -739,6 +809,7 @@ std::string compare(const std::string& dir, std::ostream& out) {
       e["H"] = t["scene"]["H"];
       e["Omega"] = t["scene"]["Omega"];
       e["dem_band"] = t["dem"]["band"];
+      e["dem_steadiness"] = t["dem"].value("steadiness", json::object());
       for (auto it = t["models"].begin(); it != t["models"].end(); ++it)
         e["models"][it.key()] = {{"surface", it.value().value("surface", json::object())},
                                  {"omega_over_Omega_error", it.value()["omega_over_Omega_error"]},

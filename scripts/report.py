@@ -421,6 +421,19 @@ def main():
                                 fmt(e.get("omega_over_Omega_error", {}).get("rms"), 3), str(v.get("heights")),
                                 fmt(v.get("dem_R_c_stderr_median_diameters"), 2),
                                 fmt(v.get("dem_W_stderr_median_percent"), 2)])
+    # Is each scene's DEM band steady over its averaging interval (summary dem.steadiness)?
+    steady_rows = []
+    steady_scenes = [(summary["scene"]["name"] + " (calibration)", summary.get("dem", {}).get("steadiness", {}))]
+    steady_scenes += [(n, t.get("dem_steadiness", {})) for n, t in sorted(summary.get("transfer", {}).items())]
+    for name, st in steady_scenes:
+        if "heights" in st:
+            steady_rows.append([name, str(st.get("windows")), fmt(st.get("mean_R_c_drift_diameters"), 2),
+                                fmt(st.get("mean_W_drift_percent"), 2), fmt(st.get("mean_abs_z_R_c"), 2),
+                                fmt(st.get("mean_abs_z_W"), 2),
+                                f"{st.get('heights_drifting_beyond_2_stderr')} of {st.get('heights')}",
+                                "yes" if st.get("steady") else "no"])
+        elif st:
+            steady_rows.append([name, "-", "-", "-", "-", "-", html.escape(str(st.get("status", ""))), "unknown"])
     failed = [[k, v.get("message", "")] for k, v in summary.get("stages", {}).items()
               if v.get("status") not in ("done", "")]
     page = f"""<!DOCTYPE html><html><head><meta charset="utf-8"><title>shearband report: {html.escape(summary['scene']['name'])}</title>
@@ -436,6 +449,9 @@ R_s = {1e3*Rs:.1f} mm, d = {1e3*d:.2f} mm); {html.escape(summary['source']['prog
 {html.escape(str(best_law_rule))}); the transfer scenes are only predicted. Band errors rms over 0.2 H &le; z &le; H - 2 d;
 the DEM's median standard errors of the band beside them.</p>
 {table(matrix_rows, ["scene", "model", "R_c rms [d]", "W rms [%]", "omega/Omega rms", "heights", "DEM R_c stderr [d]", "DEM W stderr [%]"]) if matrix_rows else "<p>no band to compare</p>"}
+<h3>Is the DEM band steady?</h3><p>The erf band of the first and the second half of the time windows in the
+averaging interval; drift = second - first (mean over 0.2 H &le; z &le; H - 2 d), |z| = |drift| / its standard error.</p>
+{table(steady_rows, ["scene", "windows", "R_c drift [d]", "W drift [%]", "mean |z| R_c", "mean |z| W", "heights beyond 2 stderr", "steady"]) if steady_rows else "<p>no time windows in fields.h5</p>"}
 <h2>Models against the DEM (at the highest common band height)</h2>
 {table(model_rows, ["model", "R_c [m]", "dR_c [d]", "dR_c [%]", "W [m]", "dW [d]", "dW [%]", "omega/Omega rms", "Newton its", "solve [s]"])}
 <p>Best model by the bin-wise omega/Omega error: <b>{html.escape(summary.get('best_model_by_omega_error', '-'))}</b>.</p>

@@ -119,6 +119,9 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
                           "best_model_by_omega_error", "continuum_convergence"})
     CHECK(summary.contains(key));
   CHECK(summary["dem"]["run"]["particle_steps_per_second"].get<double>() > 0);
+  // The DEM band's drift between the halves of the averaging interval (the CI scene has windows).
+  REQUIRE(summary["dem"].contains("steadiness"));
+  CHECK(summary["dem"]["steadiness"].contains("heights"));
   // The validation block of every model, and the mesh check of the convergence model's W.
   for (const auto& [name, m] : summary["models"].items()) CHECK(m["validation"].contains("heights"));
   {
