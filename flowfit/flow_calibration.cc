@@ -61,6 +61,13 @@ json interval(double value, double stderr_, double t) {
   return {{"stderr", number(stderr_)}, {"ci95", {number(value - t * stderr_), number(value + t * stderr_)}}};
 }
 
+// The flow's parameters are fitted on log theta, and their linearised interval is symmetric
+// there: theta exp(+-t stderr / theta), which stays > 0 (stderr is that of theta itself).
+json log_interval(double value, double stderr_, double t) {
+  const double f = std::exp(t * stderr_ / value);
+  return {{"stderr", number(stderr_)}, {"ci95", {number(value / f), number(value * f)}}, {"scale", "log"}};
+}
+
 }  // namespace
 
 FlowData flow_data(const FieldsData& fields, const calibration::Selection& selection, double stderr_floor,
@@ -381,7 +388,8 @@ json calibrate_flow(const FieldsData& fields, const calibration::TransientInput&
     c.fixed = fixed;
     if (c.ok()) {
       const double t = c.fit.t_quantile;
-      for (std::size_t j = 0; j < free.size(); ++j) c.uncertainty[c.free[j]] = interval(c.fit.theta[j], c.fit.stderr_[j], t);
+      for (std::size_t j = 0; j < free.size(); ++j)
+        c.uncertainty[c.free[j]] = log_interval(c.fit.theta[j], c.fit.stderr_[j], t);
       if (family == "stretched_exponential") {
         for (const auto& [k, v] : in.yield_uncertainty.items()) c.uncertainty[k] = v;
       } else if (family == "power_law") {
@@ -405,7 +413,7 @@ json calibrate_flow(const FieldsData& fields, const calibration::TransientInput&
           const double power = c.free[j] == "A" ? 0.5 : c.free[j] == "I_0" ? 0.0 : 1.0;
           const double carried = power * rel * c.fit.theta[j];
           if (power > 0 && std::isfinite(carried))
-            c.uncertainty[c.free[j]] = interval(c.fit.theta[j], std::hypot(c.fit.stderr_[j], carried), t);
+            c.uncertainty[c.free[j]] = log_interval(c.fit.theta[j], std::hypot(c.fit.stderr_[j], carried), t);
         }
         c.fixed["mu_s"]["carried_into"] =
             family == "mu_of_I" ? "mu_2 (the flow fixes mu_2 / mu_s)" : "b and A (the flow fixes b / mu_s and A^2 / mu_s)";

@@ -63,7 +63,9 @@ Coverage recover(const ProblemData& d, const law::Law& truth, const std::vector<
     ++c.fits;
     for (std::size_t j = 0; j < free.size(); ++j) {
       const double t = law::parameter_value(truth, law::parameter_of(truth, free[j].name));
-      c.inside[j] += f.fit.lower[j] <= t && t <= f.fit.upper[j];
+      // The interval law.json states: symmetric on log theta (the fit's scale).
+      const double theta = f.fit.theta[j], factor = std::exp(f.fit.t_quantile * f.fit.stderr_[j] / theta);
+      c.inside[j] += theta / factor <= t && t <= theta * factor;
     }
   }
   return c;
