@@ -723,19 +723,26 @@ std::string compare(const std::string& dir, std::ostream& out) {
     // Bin-wise omega/Omega error where the DEM has data below the fill height.
     const auto& wd = dem.fields.at("omega_over_Omega");
     const auto& wp = p.fields.at("omega_over_Omega");
-    double sum2 = 0, worst = 0;
-    int bins = 0;
+    // Also over the interior bins, at least 2 d from the walls, the bottom and the surface
+    // (the calibration's selection rule): the figure the validation targets are stated in.
+    double sum2 = 0, worst = 0, interior2 = 0;
+    int bins = 0, interior = 0;
     for (std::size_t iz = 0; iz < dem.n_z(); ++iz) {
       if (dem.z[iz] > dem.H) continue;
       for (std::size_t ir = 0; ir < dem.n_r(); ++ir) {
         const std::size_t b = iz * dem.n_r() + ir;
         if (!std::isfinite(wd[b]) || !std::isfinite(wp[b])) continue;
-        sum2 += (wp[b] - wd[b]) * (wp[b] - wd[b]);
+        const double e2 = (wp[b] - wd[b]) * (wp[b] - wd[b]);
+        sum2 += e2;
         worst = std::max(worst, std::abs(wp[b] - wd[b]));
         ++bins;
+        if (dem.r[ir] > dem.R_i + 2 * d && dem.r[ir] < dem.R_o - 2 * d && dem.z[iz] > 2 * d && dem.z[iz] < dem.H - 2 * d)
+          interior2 += e2, ++interior;
       }
     }
-    m["omega_over_Omega_error"] = {{"rms", bins ? std::sqrt(sum2 / bins) : NAN}, {"max", worst}, {"bins", bins}};
+    m["omega_over_Omega_error"] = {{"rms", bins ? std::sqrt(sum2 / bins) : NAN}, {"max", worst}, {"bins", bins},
+                                   {"rms_interior", interior ? std::sqrt(interior2 / interior) : NAN},
+                                   {"bins_interior", interior}};
     s["models"][model] = m;
     char line[300];
     if (k >= 0)
