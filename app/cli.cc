@@ -376,13 +376,9 @@ int cmd_calibrate(const std::vector<std::string>& args) {
   flowfit::FlowFitOptions flow;
   flow.stderr_floor = scene.calibration.flow_stderr_floor;
   flow.max_iterations = scene.calibration.flow_max_iterations;
-  const FieldsData fields = read_fields(fields_path);
-  {
-    Hdf5File f(fields_path, Hdf5File::Mode::read);
-    if (f.has_attribute("averaging_end_time")) options.shearing_time = f.read_attribute_double("averaging_end_time");
-  }
-  const nlohmann::json document = flowfit::calibrate_flow(fields, calibration::read_transient(fields_path), options, problem, flow,
-                                                options.model, fields_path, out());
+  const calibration::CalibrationInput in = calibration::read_calibration_input(fields_path, options);
+  const nlohmann::json document = flowfit::calibrate_flow(in.fields, in.transient, in.options, problem, flow,
+                                                          options.model, fields_path, out());
   calibration::write_json_atomic(law_path, document);
   out() << "shearband calibrate: wrote " << law_path << "\n";
   return 0;

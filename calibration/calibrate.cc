@@ -838,16 +838,17 @@ void write_json_atomic(const std::string& path, const json& document) {
   }
 }
 
+CalibrationInput read_calibration_input(const std::string& fields_path, const CalibrationOptions& options) {
+  CalibrationInput in{read_fields(fields_path), read_transient(fields_path), options};
+  Hdf5File f(fields_path, Hdf5File::Mode::read);
+  if (f.has_attribute("averaging_end_time")) in.options.shearing_time = f.read_attribute_double("averaging_end_time");
+  return in;
+}
+
 json calibrate_file(const std::string& fields_path, const std::string& law_path, const CalibrationOptions& options,
                     std::ostream& log) {
-  const FieldsData fields = read_fields(fields_path);
-  CalibrationOptions o = options;
-  {
-    Hdf5File f(fields_path, Hdf5File::Mode::read);
-    if (f.has_attribute("averaging_end_time")) o.shearing_time = f.read_attribute_double("averaging_end_time");
-  }
-  const TransientInput transient = read_transient(fields_path);
-  const json document = calibrate(fields, transient, o, fields_path, log);
+  const CalibrationInput in = read_calibration_input(fields_path, options);
+  const json document = calibrate(in.fields, in.transient, in.options, fields_path, log);
   write_json_atomic(law_path, document);
   log << "shearband calibrate: wrote " << law_path << "\n";
   return document;

@@ -57,6 +57,15 @@ struct TransientInput {
 };
 TransientInput read_transient(const std::string& path);
 
+// What a calibration reads from FIELDS_PATH: the fields, the /transient (or /windows) series,
+// and OPTIONS with the shearing time from the file's averaging_end_time (which wins).
+struct CalibrationInput {
+  FieldsData fields;
+  TransientInput transient;
+  CalibrationOptions options;
+};
+CalibrationInput read_calibration_input(const std::string& fields_path, const CalibrationOptions& options);
+
 // The whole law.json document. FILE names the fields file in errors and in "source".
 nlohmann::json calibrate(const FieldsData& fields, const TransientInput& transient, const CalibrationOptions& options,
                          const std::string& file, std::ostream& log);

@@ -17,6 +17,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "common/errors.h"
 #include "continuum/problem.h"
@@ -96,10 +97,15 @@ const SolveReport& Solver::resolve(const law::Law& law, bool from_scratch) {
                            law::model_name(m.rheology.law) + ")");
   if (mpi_size() > 1) throw InputError("", "mpi", "the flow calibration runs on one MPI rank");
   const auto start = std::chrono::steady_clock::now();
-  const Rheology last_rheology = m.rheology;
-  const VectorType last_solution = m.solution;
-  const Vector<double> last_omega = m.nl_omega, last_log_fluidity = m.log_fluidity;
-  const auto last_nonlocal = m.nonlocal;
+  // The state to restore when a warm start fails without the fallbacks (unused with them).
+  struct State {
+    Rheology rheology;
+    VectorType solution;
+    Vector<double> omega, log_fluidity;
+    std::optional<law::NonlocalFluidity> nonlocal;
+  };
+  std::optional<State> last;
+  if (!from_scratch) last = State{m.rheology, m.solution, m.nl_omega, m.log_fluidity, m.nonlocal};
   m.rheology = Rheology(law, m.target_regularisation);
   SolveReport& r = m.report;
   r.history.clear();
@@ -121,12 +127,12 @@ const SolveReport& Solver::resolve(const law::Law& law, bool from_scratch) {
     ok = m.iterate("warm newton", false, m.data.max_newton_iterations, 10);
     if (ok) r.path = "warm start: newton (" + std::to_string(r.newton_iterations) + ")";
   }
-  if (!ok && !from_scratch) {
-    m.rheology = last_rheology;
-    m.solution = last_solution;
-    m.nl_omega = last_omega;
-    m.log_fluidity = last_log_fluidity;
-    m.nonlocal = last_nonlocal;
+  if (!ok && last) {
+    m.rheology = last->rheology;
+    m.solution = last->solution;
+    m.nl_omega = last->omega;
+    m.log_fluidity = last->log_fluidity;
+    m.nonlocal = last->nonlocal;
     throw RunError("continuum: the warm-started solve for " + law::model_name(law) + " did not converge (" +
                    std::to_string(r.newton_iterations) + " iterations); the last solution is kept");
   }

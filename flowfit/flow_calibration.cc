@@ -202,25 +202,24 @@ FlowCandidate fit_flow(const continuum::ProblemData& problem, const law::Law& st
     } catch (const calibration::NotIdentifiable& e) {
       c.status = e.what();
     } catch (const calibration::FitFailed& e) {
-      c.status = free.front() + ": " + e.what();
-      // A fit that did not converge because it slides towards a limit law says which.
+      // A fit that did not converge because it slides towards a limit law says which;
+      // otherwise the status gives the last iterate.
       const Eigen::VectorXd& last = e.last();
-      for (std::size_t j = 0; j < ks.size() && j < std::size_t(last.size()); ++j) {
+      std::ostringstream m;
+      m << free.front() << ": " << e.what() << " (last";
+      for (std::size_t j = 0; j < std::size_t(last.size()); ++j) m << " " << free[j] << " = " << last[j];
+      m << ")";
+      for (std::size_t j = 0; j < std::size_t(last.size()); ++j) {
         const FreeParameter& f = parameters[j];
-        if (last[j] > f.upper / f.margin || last[j] < f.margin * f.lower) {
-          std::ostringstream m;
-          m << f.name << ": the fit runs towards " << (last[j] > f.upper / f.margin ? f.upper : f.lower) << " (last "
-            << last[j] << ", " << e.what() << "): " << (last[j] > f.upper / f.margin ? f.at_upper : f.at_lower);
-          c.status = m.str();
+        const bool high = last[j] > f.upper / f.margin;
+        if (high || last[j] < f.margin * f.lower) {
+          m.str("");
+          m << f.name << ": the fit runs towards " << (high ? f.upper : f.lower) << " (last " << last[j] << ", "
+            << e.what() << "): " << (high ? f.at_upper : f.at_lower);
           break;
         }
       }
-      if (c.status.rfind(free.front() + ": fit", 0) == 0) {
-        std::ostringstream m;
-        m << " (last";
-        for (std::size_t j = 0; j < ks.size() && j < std::size_t(last.size()); ++j) m << " " << free[j] << " = " << last[j];
-        c.status += m.str() + ")";
-      }
+      c.status = m.str();
     }
   }
   c.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

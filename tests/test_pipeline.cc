@@ -23,6 +23,7 @@
 #include "app/pipeline.h"
 #include "common/parameters.h"
 #include "common/fields_file.h"
+#include "flowfit/flow_calibration.h"
 #include "dem_fixtures.h"
 
 using namespace shearband;
@@ -141,9 +142,9 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
       CHECK(law["fit"]["selected_by"].get<std::string>().find("lowest flow aic") != std::string::npos);
     }
     int flow_fitted = 0;
-    for (const char* m : {"stretched_exponential", "mu_of_I", "power_law", "nonlocal_fluidity"})
-      if (fs::exists(dir / "laws" / (std::string(m) + ".json")))
-        flow_fitted += load(dir / "laws" / (std::string(m) + ".json"))["fit"].value("method", "").rfind("flow", 0) == 0;
+    for (const auto& m : flowfit::flow_families())
+      if (fs::exists(dir / "laws" / (m + ".json")))
+        flow_fitted += load(dir / "laws" / (m + ".json"))["fit"].value("method", "").rfind("flow", 0) == 0;
     CHECK(flow_fitted >= 1);
   }
   for (const auto& [name, m] : summary["models"].items()) {
