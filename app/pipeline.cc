@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "app/band_validation.h"
 #include "app/cli.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
@@ -527,107 +528,6 @@ json band_json(const FieldsData& f) {
           {"residual", arr(f.band_residual)}};
 }
 
-// The validation figures of issue #16: R_c and W of the prediction against the DEM's, rms over
-// the heights 0.2 H <= z <= H - 2 d (away from the slit's singularity and the dilated surface),
-// in particle diameters and in percent of W, with the DEM's own median standard errors.
-json validation_json(const FieldsData& dem, const FieldsData& p) {
-  const double d = dem.d_mean;
-  double rc2 = 0, w2 = 0;
-  std::vector<double> rc_se, w_se;
-  int n = 0;
-  for (std::size_t k = 0; k < dem.band_z.size() && k < p.band_z.size(); ++k) {
-    const double z = dem.band_z[k];
-    if (z < 0.2 * dem.H || z > dem.H - 2 * d) continue;
-    if (!std::isfinite(dem.band_R_c[k]) || !std::isfinite(p.band_R_c[k]) || !(dem.band_W[k] > 0)) continue;
-    rc2 += std::pow((p.band_R_c[k] - dem.band_R_c[k]) / d, 2);
-    w2 += std::pow((p.band_W[k] - dem.band_W[k]) / dem.band_W[k], 2);
-    if (k < dem.band_R_c_stderr.size() && std::isfinite(dem.band_R_c_stderr[k])) rc_se.push_back(dem.band_R_c_stderr[k] / d);
-    if (k < dem.band_W_stderr.size() && std::isfinite(dem.band_W_stderr[k])) w_se.push_back(100 * dem.band_W_stderr[k] / dem.band_W[k]);
-    ++n;
-  }
-  auto median = [](std::vector<double> v) {
-    if (v.empty()) return json(nullptr);
-    std::sort(v.begin(), v.end());
-    return json(v[v.size() / 2]);
-  };
-  if (n == 0) return {{"heights", 0}, {"range", "0.2 H <= z <= H - 2 d"}};
-  return {{"heights", n},
-          {"range", "0.2 H <= z <= H - 2 d"},
-          {"R_c_rms_diameters", std::sqrt(rc2 / n)},
-          {"W_rms_percent", 100 * std::sqrt(w2 / n)},
-          {"dem_R_c_stderr_median_diameters", median(rc_se)},
-          {"dem_W_stderr_median_percent", median(w_se)}};
-}
-
-// Is the band steady over the averaging interval? The time windows (/windows) inside it are
-// split into a first and a second half; each half's mean omega/Omega per bin (standard error
-// from the windows' spread) is fitted with the erf band. The drift (second - first) of R_c and
-// W over the validation heights, against its standard error: |z| = |drift| / stderr above 2 at
-// most heights means the band still moves.
-json steadiness_json(const FieldsData& dem) {
-  const auto it = dem.windows.find("omega_over_Omega");
-  const double t0 = dem.numbers.count("averaging_start_time") ? dem.numbers.at("averaging_start_time") : NAN;
-  const double t1 = dem.numbers.count("averaging_end_time") ? dem.numbers.at("averaging_end_time") : NAN;
-  if (it == dem.windows.end() || !std::isfinite(t0) || !std::isfinite(t1))
-    return {{"status", "no /windows/omega_over_Omega or no averaging interval in fields.h5"}};
-  std::vector<std::size_t> inside;
-  for (std::size_t w = 0; w < dem.window_time.size(); ++w)
-    if (dem.window_time[w] >= t0 && dem.window_time[w] <= t1) inside.push_back(w);
-  if (inside.size() < 4) return {{"status", "fewer than 4 time windows inside the averaging interval"}};
-  const std::size_t nb = dem.n_r() * dem.n_z(), half = inside.size() / 2;
-  FieldsData part[2];
-  for (int h = 0; h < 2; ++h) {
-    part[h].r = dem.r, part[h].z = dem.z;
-    auto& mean = part[h].add("omega_over_Omega");
-    auto& se = part[h].add("omega_over_Omega_stderr");
-    const std::size_t from = h == 0 ? 0 : half, to = h == 0 ? half : inside.size();
-    for (std::size_t b = 0; b < nb; ++b) {
-      double s = 0, s2 = 0;
-      int n = 0;
-      for (std::size_t k = from; k < to; ++k) {
-        const double v = it->second[inside[k] * nb + b];
-        if (std::isfinite(v)) s += v, s2 += v * v, ++n;
-      }
-      if (n < 2) continue;
-      mean[b] = s / n;
-      se[b] = std::sqrt(std::max(0.0, (s2 / n - mean[b] * mean[b]) / (n - 1)));
-    }
-    part[h].fit_bands();
-  }
-  const double d = dem.d_mean;
-  json heights = json::array();
-  double sum_rc = 0, sum_w = 0, z_rc = 0, z_w = 0;
-  int n = 0, moving = 0;
-  for (std::size_t k = 0; k < dem.n_z(); ++k) {
-    const double z = dem.z[k];
-    if (z < 0.2 * dem.H || z > dem.H - 2 * d) continue;
-    const FieldsData &a = part[0], &b = part[1];
-    if (!std::isfinite(a.band_R_c[k]) || !std::isfinite(b.band_R_c[k])) continue;
-    const double drc = b.band_R_c[k] - a.band_R_c[k], dw = b.band_W[k] - a.band_W[k];
-    const double se_rc = std::hypot(a.band_R_c_stderr[k], b.band_R_c_stderr[k]);
-    const double se_w = std::hypot(a.band_W_stderr[k], b.band_W_stderr[k]);
-    sum_rc += drc / d, sum_w += dw / (0.5 * (a.band_W[k] + b.band_W[k]));
-    z_rc += std::abs(drc) / se_rc, z_w += std::abs(dw) / se_w;
-    moving += std::abs(drc) > 2 * se_rc || std::abs(dw) > 2 * se_w;
-    heights.push_back({{"z", z}, {"R_c_drift_diameters", drc / d}, {"R_c_drift_stderr_diameters", se_rc / d},
-                       {"W_drift_percent", 100 * dw / (0.5 * (a.band_W[k] + b.band_W[k]))},
-                       {"W_drift_stderr_percent", 100 * se_w / (0.5 * (a.band_W[k] + b.band_W[k]))}});
-    ++n;
-  }
-  if (n == 0) return {{"status", "no band in both halves of the averaging interval"}};
-  return {{"method", "erf band of the first and the second half of the time windows in the averaging interval "
-                     "(stderr from the windows' spread); drift = second - first, over 0.2 H <= z <= H - 2 d"},
-          {"windows", inside.size()},
-          {"mean_R_c_drift_diameters", sum_rc / n},
-          {"mean_W_drift_percent", 100 * sum_w / n},
-          {"mean_abs_z_R_c", z_rc / n},
-          {"mean_abs_z_W", z_w / n},
-          {"heights_drifting_beyond_2_stderr", moving},
-          {"heights", n},
-          {"steady", moving <= n / 5},
-          {"per_height", heights}};
-}
-
 // The highest height at which both have a band.
 int surface_index(const FieldsData& a, const FieldsData& b) {
   for (std::size_t k = std::min(a.band_z.size(), b.band_z.size()); k-- > 0;)
@@ -649,8 +549,10 @@ std::string compare(const std::string& dir, std::ostream& out) {
       if (fs::exists(pdir / model / "prediction.h5")) predictions.emplace_back(model, (pdir / model / "prediction.h5").string());
   if (fs::exists(fs::path(dir) / "prediction.h5"))
     predictions.emplace_back("prediction", (fs::path(dir) / "prediction.h5").string());
+  // Without a prediction the summary holds the DEM's band and its steadiness only.
   if (predictions.empty())
-    throw InputError(dir, "", "no prediction (predictions/MODEL/prediction.h5 or prediction.h5; run shearband predict)");
+    out << "shearband compare: no prediction in " << dir << " (predictions/MODEL/prediction.h5 or prediction.h5): "
+        << "the DEM band and its steadiness only\n";
 
   json s;
   s["scene"] = {{"name", fs::path(dir).filename().string()}, {"geometry", dem.geometry}, {"R_i", dem.R_i},

@@ -36,7 +36,7 @@ struct RunRequest {
 int run(const RunRequest& request, std::ostream& out, std::ostream& err);
 
 // fields.h5 against every prediction in DIR -> DIR/summary.json (returns its path).
-// Throws InputError when DIR has no fields.h5 or no prediction.
+// Throws InputError when DIR has no fields.h5; without a prediction, the DEM band only.
 std::string compare(const std::string& directory, std::ostream& out);
 
 // DIR/summary.json and the files it names -> DIR/report/index.html with PNG

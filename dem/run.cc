@@ -135,9 +135,14 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
       const double ke = sys.kinetic_energy() / p.n_mobile;
       if (sys.time() >= t_fall && ke < threshold) break;
       if (sys.time() > scene.particles.settle_max_time)
-        throw RunError("the packing did not settle within particles/settle max time = " +
-                       std::to_string(scene.particles.settle_max_time) + " s (E_kin per particle " +
-                       std::to_string(ke) + " J, target " + std::to_string(threshold) + " J)");
+      {
+        char why[200];
+        std::snprintf(why, sizeof why,
+                      "the packing did not settle within particles/settle max time = %g s (E_kin per particle "
+                      "%.3g J, %.3g x the target %.3g J): raise particles/settle max time",
+                      scene.particles.settle_max_time, ke, ke / threshold, threshold);
+        throw RunError(why);
+      }
       check(sys.advance(chunk), checkpoint);
       steps_done += chunk;
       if (every > 0 && sys.step % every < chunk) write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get(), windows.get());

@@ -66,7 +66,7 @@ def main():
     dem = read_fields(os.path.join(run, "fields.h5"))
     out = os.path.join(run, "report")
     os.makedirs(out, exist_ok=True)
-    models = summary.get("models", {})
+    models = summary.get("models") or {}
     preds = {m: read_fields(v["file"]) for m, v in models.items()}
     laws = {}
     for m in models:
@@ -366,7 +366,7 @@ def main():
                 err = band.get(key + "_stderr", np.zeros_like(band[key]))
                 ax.errorbar(1e3 * band[key], 1e3 * band["z"], xerr=1e3 * err, fmt="o", ms=3, color="k", lw=0.8,
                             label="DEM")
-                for k, m in enumerate(sorted(summary.get("models", {}))):
+                for k, m in enumerate(sorted((summary.get("models") or {}))):
                     pf = os.path.join(sdir, "predictions", m, "prediction.h5")
                     if os.path.exists(pf):
                         pb = read_fields(pf)["band"]
@@ -381,6 +381,25 @@ def main():
         save(fig, "validation_profiles.png", "The validation matrix: R_c(z) and W(z) of the DEM (points, bars: block "
              "standard errors) and of each model calibrated on this scene (lines), on this scene and on each transfer "
              "scene; grey: heights outside 0.2 H <= z <= H - 2 d.")
+
+    # 9. The DEM band's history: the mean R_c and W over the validation heights of successive
+    # chunks of time windows from the shear start; shaded: the averaging interval.
+    history_scenes = [(summary["scene"]["name"] + " (calibration)", summary.get("dem", {}).get("steadiness", {}))]
+    history_scenes += [(n, t.get("dem_steadiness", {})) for n, t in sorted(summary.get("transfer", {}).items())]
+    history_scenes = [(n, st) for n, st in history_scenes if st.get("history", {}).get("R_c_mean")]
+    if history_scenes:
+        fig, axes = plt.subplots(1, 2, figsize=(7.0, 2.8))
+        for k, (name, st) in enumerate(history_scenes):
+            h = st["history"]
+            for col, key in enumerate(("R_c_mean", "W_mean")):
+                axes[col].plot(h["time"], 1e3 * np.array(h[key]), "o-", ms=2.5, lw=0.8, color=f"C{k}", label=name)
+        for col, label in enumerate(("mean R_c [mm]", "mean W [mm]")):
+            axes[col].set_xlabel("time since the shear start [s]")
+            axes[col].set_ylabel(label)
+        axes[1].legend(fontsize=6)
+        save(fig, "band_history.png", "The DEM band of successive chunks of time windows (chunk length in summary.json "
+             "dem.steadiness.history), mean over the heights 0.2 H <= z <= H - 2 d that have a band in every chunk; "
+             "the steadiness test compares the two halves of each scene's averaging interval.")
 
     # The page.
     model_rows = []
@@ -407,7 +426,7 @@ def main():
     # The validation matrix: every model on this scene and on each transfer scene, rms over
     # 0.2 H <= z <= H - 2 d (summary.json models.*.validation), beside the DEM's own errors.
     matrix_rows = []
-    scenes = [(summary["scene"]["name"] + " (calibration)", summary.get("models", {}))]
+    scenes = [(summary["scene"]["name"] + " (calibration)", (summary.get("models") or {}))]
     scenes += [(name, t.get("models", {})) for name, t in sorted(summary.get("transfer", {}).items())]
     for name, models in scenes:
         for m, e in models.items():
@@ -427,9 +446,11 @@ def main():
     steady_scenes += [(n, t.get("dem_steadiness", {})) for n, t in sorted(summary.get("transfer", {}).items())]
     for name, st in steady_scenes:
         if "heights" in st:
-            steady_rows.append([name, str(st.get("windows")), fmt(st.get("mean_R_c_drift_diameters"), 2),
-                                fmt(st.get("mean_W_drift_percent"), 2), fmt(st.get("mean_abs_z_R_c"), 2),
-                                fmt(st.get("mean_abs_z_W"), 2),
+            pm = lambda v, e: f"{fmt(v, 2)} &plusmn; {fmt(e, 2)}"
+            steady_rows.append([name, str(st.get("windows")),
+                                pm(st.get("mean_R_c_drift_diameters"), st.get("mean_R_c_drift_stderr_diameters")),
+                                pm(st.get("mean_W_drift_percent"), st.get("mean_W_drift_stderr_percent")),
+                                fmt(st.get("mean_abs_z_R_c"), 2), fmt(st.get("mean_abs_z_W"), 2),
                                 f"{st.get('heights_drifting_beyond_2_stderr')} of {st.get('heights')}",
                                 "yes" if st.get("steady") else "no"])
         elif st:
@@ -452,6 +473,8 @@ the DEM's median standard errors of the band beside them.</p>
 <h3>Is the DEM band steady?</h3><p>The erf band of the first and the second half of the time windows in the
 averaging interval; drift = second - first (mean over 0.2 H &le; z &le; H - 2 d), |z| = |drift| / its standard error.</p>
 {table(steady_rows, ["scene", "windows", "R_c drift [d]", "W drift [%]", "mean |z| R_c", "mean |z| W", "heights beyond 2 stderr", "steady"]) if steady_rows else "<p>no time windows in fields.h5</p>"}
+<p>Steady: {html.escape(next((st.get("steady_rule", "") for _, st in steady_scenes if st.get("steady_rule")), ""))};
+standard errors from a jackknife over blocks of averaging/block interval.</p>
 <h2>Models against the DEM (at the highest common band height)</h2>
 {table(model_rows, ["model", "R_c [m]", "dR_c [d]", "dR_c [%]", "W [m]", "dW [d]", "dW [%]", "omega/Omega rms", "Newton its", "solve [s]"])}
 <p>Best model by the bin-wise omega/Omega error: <b>{html.escape(summary.get('best_model_by_omega_error', '-'))}</b>.</p>

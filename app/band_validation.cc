@@ -1,0 +1,204 @@
+#include "app/band_validation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "common/parameters.h"
+#include "common/scene.h"
+
+namespace shearband::pipeline {
+
+using nlohmann::json;
+
+namespace {
+
+// The erf band of the mean omega/Omega of the time windows [from, to) of `list`, with the
+// standard errors of R_c and W from a jackknife over consecutive blocks of `per_block`
+// windows (blocks at least averaging/block interval long, so that they are nearly
+// independent). Per-bin weights from a handful of blocks would be too noisy: their errors
+// understate the band's, so the fits are unweighted and the jackknife carries the error.
+FieldsData window_band(const FieldsData& dem, const std::vector<std::size_t>& list, std::size_t from,
+                       std::size_t to, std::size_t per_block) {
+  const auto& w = dem.windows.at("omega_over_Omega");
+  const std::size_t nb = dem.n_r() * dem.n_z();
+  const std::size_t blocks = (to - from) / per_block;
+  // Block sums and counts per bin.
+  std::vector<double> sum(blocks * nb, 0.0), count(blocks * nb, 0.0);
+  for (std::size_t j = 0; j < blocks; ++j)
+    for (std::size_t k = from + j * per_block; k < from + (j + 1) * per_block; ++k)
+      for (std::size_t b = 0; b < nb; ++b)
+        if (const double v = w[list[k] * nb + b]; std::isfinite(v)) sum[j * nb + b] += v, count[j * nb + b] += 1;
+  auto band_without = [&](std::size_t left_out) {
+    FieldsData part;
+    part.r = dem.r, part.z = dem.z;
+    auto& mean = part.add("omega_over_Omega");
+    for (std::size_t b = 0; b < nb; ++b) {
+      double s = 0, n = 0;
+      for (std::size_t j = 0; j < blocks; ++j)
+        if (j != left_out) s += sum[j * nb + b], n += count[j * nb + b];
+      if (n > 0) mean[b] = s / n;
+    }
+    part.fit_bands();
+    return part;
+  };
+  FieldsData all = band_without(blocks);
+  std::vector<FieldsData> jack;
+  if (blocks >= 2)
+    for (std::size_t j = 0; j < blocks; ++j) jack.push_back(band_without(j));
+  for (std::size_t k = 0; k < dem.n_z(); ++k) {
+    double rc = 0, wd = 0, rc2 = 0, w2 = 0;
+    bool ok = !jack.empty() && std::isfinite(all.band_R_c[k]);
+    for (const auto& f : jack) ok = ok && std::isfinite(f.band_R_c[k]);
+    if (!ok) {
+      all.band_R_c[k] = all.band_W[k] = all.band_R_c_stderr[k] = all.band_W_stderr[k] = NAN;
+      continue;
+    }
+    for (const auto& f : jack) rc += f.band_R_c[k], wd += f.band_W[k];
+    rc /= double(blocks), wd /= double(blocks);
+    for (const auto& f : jack) rc2 += std::pow(f.band_R_c[k] - rc, 2), w2 += std::pow(f.band_W[k] - wd, 2);
+    all.band_R_c_stderr[k] = std::sqrt((blocks - 1.0) / blocks * rc2);
+    all.band_W_stderr[k] = std::sqrt((blocks - 1.0) / blocks * w2);
+  }
+  return all;
+}
+
+}  // namespace
+
+// The validation figures: R_c and W of the prediction against the DEM's, rms over
+// the heights 0.2 H <= z <= H - 2 d (away from the slit's singularity and the dilated surface),
+// in particle diameters and in percent of W, with the DEM's own median standard errors.
+json validation_json(const FieldsData& dem, const FieldsData& p) {
+  const double d = dem.d_mean;
+  double rc2 = 0, w2 = 0;
+  std::vector<double> rc_se, w_se;
+  int n = 0;
+  for (std::size_t k = 0; k < dem.band_z.size() && k < p.band_z.size(); ++k) {
+    const double z = dem.band_z[k];
+    if (z < 0.2 * dem.H || z > dem.H - 2 * d) continue;
+    if (!std::isfinite(dem.band_R_c[k]) || !std::isfinite(p.band_R_c[k]) || !(dem.band_W[k] > 0)) continue;
+    rc2 += std::pow((p.band_R_c[k] - dem.band_R_c[k]) / d, 2);
+    w2 += std::pow((p.band_W[k] - dem.band_W[k]) / dem.band_W[k], 2);
+    if (k < dem.band_R_c_stderr.size() && std::isfinite(dem.band_R_c_stderr[k])) rc_se.push_back(dem.band_R_c_stderr[k] / d);
+    if (k < dem.band_W_stderr.size() && std::isfinite(dem.band_W_stderr[k])) w_se.push_back(100 * dem.band_W_stderr[k] / dem.band_W[k]);
+    ++n;
+  }
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return json(nullptr);
+    std::sort(v.begin(), v.end());
+    return json(v[v.size() / 2]);
+  };
+  if (n == 0) return {{"heights", 0}, {"range", "0.2 H <= z <= H - 2 d"}};
+  return {{"heights", n},
+          {"range", "0.2 H <= z <= H - 2 d"},
+          {"R_c_rms_diameters", std::sqrt(rc2 / n)},
+          {"W_rms_percent", 100 * std::sqrt(w2 / n)},
+          {"dem_R_c_stderr_median_diameters", median(rc_se)},
+          {"dem_W_stderr_median_percent", median(w_se)}};
+}
+
+// Is the band steady over the averaging interval? The time windows (/windows) inside it are
+// split into a first and a second half; each half's band is fitted to its mean omega/Omega,
+// with standard errors from a jackknife over blocks of averaging/block interval. The drift (second -
+// first) of R_c and W over the validation heights, against its standard error. The history (bands
+// of successive chunks of 4 blocks from the shear start) shows how it got there.
+json steadiness_json(const FieldsData& dem) {
+  const auto it = dem.windows.find("omega_over_Omega");
+  const double t0 = dem.numbers.count("averaging_start_time") ? dem.numbers.at("averaging_start_time") : NAN;
+  const double t1 = dem.numbers.count("averaging_end_time") ? dem.numbers.at("averaging_end_time") : NAN;
+  if (it == dem.windows.end() || !std::isfinite(t0) || !std::isfinite(t1) || dem.window_time.size() < 2)
+    return {{"status", "no /windows/omega_over_Omega or no averaging interval in fields.h5"}};
+  // Windows per block: the scene's averaging/block interval over the window length (fields
+  // without a readable scene, e.g. from other tools, take the default block interval).
+  double block_interval = Scene{}.averaging.block_interval;
+  try {
+    if (!dem.scene.empty()) block_interval = read_scene_from_string(dem.scene, "fields.h5").averaging.block_interval;
+  } catch (const std::exception&) {
+  }
+  const double window = dem.window_time[1] - dem.window_time[0];
+  const std::size_t per_block = std::max<std::size_t>(1, std::size_t(std::ceil(block_interval / window - 1e-6)));
+  std::vector<std::size_t> inside, all(dem.window_time.size());
+  for (std::size_t w = 0; w < dem.window_time.size(); ++w) {
+    all[w] = w;
+    if (dem.window_time[w] >= t0 && dem.window_time[w] <= t1) inside.push_back(w);
+  }
+  const std::size_t half = inside.size() / 2;
+  if (half < 2 * per_block)
+    return {{"status", "fewer than 2 blocks of averaging/block interval in each half of the averaging interval"}};
+  const FieldsData a = window_band(dem, inside, 0, half, per_block);
+  const FieldsData b = window_band(dem, inside, half, 2 * half, per_block);
+  const double d = dem.d_mean;
+  auto validation_height = [&](std::size_t k) { return dem.z[k] >= 0.2 * dem.H && dem.z[k] <= dem.H - 2 * d; };
+  json heights = json::array();
+  double sum_rc = 0, sum_w = 0, z_rc = 0, z_w = 0, var_rc = 0, var_w = 0;
+  int n = 0, moving = 0;
+  for (std::size_t k = 0; k < dem.n_z(); ++k) {
+    if (!validation_height(k) || !std::isfinite(a.band_R_c[k]) || !std::isfinite(b.band_R_c[k])) continue;
+    const double drc = b.band_R_c[k] - a.band_R_c[k], dw = b.band_W[k] - a.band_W[k];
+    const double se_rc = std::hypot(a.band_R_c_stderr[k], b.band_R_c_stderr[k]);
+    const double se_w = std::hypot(a.band_W_stderr[k], b.band_W_stderr[k]);
+    const double w_mean = 0.5 * (a.band_W[k] + b.band_W[k]);
+    sum_rc += drc / d, sum_w += dw / w_mean;
+    var_rc += std::pow(se_rc / d, 2), var_w += std::pow(se_w / w_mean, 2);
+    z_rc += std::abs(drc) / se_rc, z_w += std::abs(dw) / se_w;
+    moving += std::abs(drc) > 2 * se_rc || std::abs(dw) > 2 * se_w;
+    heights.push_back({{"z", dem.z[k]}, {"R_c_drift_diameters", drc / d}, {"R_c_drift_stderr_diameters", se_rc / d},
+                       {"W_drift_percent", 100 * dw / w_mean}, {"W_drift_stderr_percent", 100 * se_w / w_mean}});
+    ++n;
+  }
+  if (n == 0) return {{"status", "no band in both halves of the averaging interval"}};
+  // Steady: the mean drift over the heights is within half the validation targets (0.5 d in
+  // R_c, 10 % in W) at two standard errors, so that the matrix's errors are not the drift's.
+  const double drift_rc = sum_rc / n, drift_w = sum_w / n;
+  const double se_drift_rc = std::sqrt(var_rc) / n, se_drift_w = std::sqrt(var_w) / n;
+  const double tol_rc = 0.25, tol_w = 0.05;
+  const bool steady = std::abs(drift_rc) + 2 * se_drift_rc <= tol_rc && std::abs(drift_w) + 2 * se_drift_w <= tol_w;
+  // History: chunks of 4 blocks from the shear start; the mean band over the validation
+  // heights that have a band in every chunk.
+  const std::size_t chunk = 4 * per_block;
+  std::vector<FieldsData> chunks;
+  json times = json::array();
+  for (std::size_t k0 = 0; k0 + chunk <= all.size(); k0 += chunk) {
+    chunks.push_back(window_band(dem, all, k0, k0 + chunk, per_block));
+    times.push_back(0.5 * (dem.window_time[k0] + dem.window_time[k0 + chunk - 1]));
+  }
+  std::vector<std::size_t> common;
+  for (std::size_t k = 0; k < dem.n_z(); ++k) {
+    bool everywhere = validation_height(k) && !chunks.empty();
+    for (const auto& c : chunks) everywhere = everywhere && std::isfinite(c.band_R_c[k]);
+    if (everywhere) common.push_back(k);
+  }
+  json history = {{"time", times}, {"chunk_seconds", chunk * window}, {"heights", common.size()}};
+  if (!common.empty()) {
+    json rc = json::array(), w = json::array();
+    for (const auto& c : chunks) {
+      double sr = 0, sw = 0;
+      for (const auto k : common) sr += c.band_R_c[k], sw += c.band_W[k];
+      rc.push_back(sr / common.size()), w.push_back(sw / common.size());
+    }
+    history["R_c_mean"] = rc, history["W_mean"] = w;
+    json z = json::array();
+    for (const auto k : common) z.push_back(dem.z[k]);
+    history["z"] = z;
+  }
+  return {{"method", "erf band of the first and the second half of the time windows in the averaging interval "
+                     "(stderr: jackknife over blocks of averaging/block interval); drift = second - first, over "
+                     "0.2 H <= z <= H - 2 d"},
+          {"windows", 2 * half},
+          {"windows_per_block", per_block},
+          {"mean_R_c_drift_diameters", drift_rc},
+          {"mean_R_c_drift_stderr_diameters", se_drift_rc},
+          {"mean_W_drift_percent", 100 * drift_w},
+          {"mean_W_drift_stderr_percent", 100 * se_drift_w},
+          {"mean_abs_z_R_c", z_rc / n},
+          {"mean_abs_z_W", z_w / n},
+          {"heights_drifting_beyond_2_stderr", moving},
+          {"heights", n},
+          {"steady", steady},
+          {"drift_within_2_stderr", std::abs(drift_rc) <= 2 * se_drift_rc && std::abs(drift_w) <= 2 * se_drift_w},
+          {"steady_rule", "|mean drift| + 2 stderr <= 0.25 d in R_c and 5 % in W (half the validation targets)"},
+          {"per_height", heights},
+          {"history", history}};
+}
+
+}  // namespace shearband::pipeline

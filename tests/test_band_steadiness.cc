@@ -1,0 +1,113 @@
+// compare's steadiness test of the DEM band (app/band_validation.h) on synthetic time windows:
+// a band that moves is found moving by the amount it moved, a steady band with noise
+// correlated over a block of windows gets drift z-scores of unit size (the window-by-window
+// spread would underestimate its error), and the history follows the band.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "app/band_validation.h"
+#include "common/fields_file.h"
+
+using namespace shearband;
+
+namespace {
+
+constexpr double window = 0.1;  // s; the default averaging/block interval 0.25 s is 3 windows
+constexpr int n_windows = 80;   // 8 s of shear, averaged over 4-8 s
+
+// R_c(t) = R_c0 + rate * (t - 4 s), W = 12 mm; noise of amplitude `noise` per bin, the same
+// for `correlated` consecutive windows (counted from the averaging start).
+FieldsData windows(double rate, double noise, int correlated, unsigned seed) {
+  FieldsData f;
+  for (int i = 0; i < 36; ++i) f.r.push_back(0.021 + 0.0025 * i);
+  for (int k = 0; k < 9; ++k) f.z.push_back(0.002 + 0.004 * k);
+  f.H = 0.036, f.d_mean = 0.0015, f.R_s = 0.085;
+  f.numbers["averaging_start_time"] = 4.0;
+  f.numbers["averaging_end_time"] = 8.0;
+  const std::size_t nb = f.r.size() * f.z.size();
+  auto& w = f.windows["omega_over_Omega"];
+  w.assign(n_windows * nb, NAN);
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> gauss(0.0, noise);
+  std::vector<double> shared(nb);
+  for (int iw = 0; iw < n_windows; ++iw) {
+    const double t = (iw + 0.5) * window;
+    f.window_time.push_back(t);
+    if ((iw - 40) % correlated == 0 || iw < 40)
+      for (auto& s : shared) s = gauss(rng);
+    const double R_c = 0.075 + rate * (t - 4.0);
+    for (std::size_t iz = 0; iz < f.z.size(); ++iz)
+      for (std::size_t ir = 0; ir < f.r.size(); ++ir) {
+        const std::size_t b = iz * f.r.size() + ir;
+        w[iw * nb + b] = 0.5 + 0.5 * std::erf((f.r[ir] - R_c) / 0.012) + shared[b];
+      }
+  }
+  return f;
+}
+
+}  // namespace
+
+TEST_CASE("a band that moves through the averaging interval is not steady, and its drift is measured",
+          "[compare][steadiness]") {
+  // 1 mm/s: the halves' centres are 2 s apart, a drift of 2 mm = 1.33 d.
+  const auto s = pipeline::steadiness_json(windows(1e-3, 0.02, 1, 1));
+  REQUIRE(s.contains("steady"));
+  CHECK_FALSE(s["steady"].get<bool>());
+  CHECK(s["mean_R_c_drift_stderr_diameters"].get<double>() < 0.15);  // the trend inside each half adds to it
+  CHECK_FALSE(s["drift_within_2_stderr"].get<bool>());
+  CHECK(s["mean_R_c_drift_diameters"].get<double>() == Approx(2e-3 / 1.5e-3).epsilon(0.05));
+  CHECK(std::abs(s["mean_W_drift_percent"].get<double>()) < 2.0);
+  CHECK(s["windows_per_block"].get<int>() == 3);
+  // The history (chunks of 4 blocks = 1.2 s) follows R_c(t) from the shear start.
+  const auto& h = s["history"];
+  REQUIRE(h["R_c_mean"].size() == h["time"].size());
+  REQUIRE(h["time"].size() == 6);
+  for (std::size_t c = 0; c < h["time"].size(); ++c) {
+    const double t = h["time"][c].get<double>();
+    CHECK(h["R_c_mean"][c].get<double>() == Approx(0.075 + 1e-3 * (t - 4.0)).margin(1e-4));
+    CHECK(h["W_mean"][c].get<double>() == Approx(0.012).margin(3e-4));
+  }
+}
+
+TEST_CASE("a steady band with noise correlated over a block has drift z-scores of unit size",
+          "[compare][steadiness]") {
+  // |z| of a standard normal has mean sqrt(2/pi) = 0.80. With noise shared by the 3 windows of a
+  // block, standard errors from the windows' spread would be sqrt(3) too small (mean |z| 1.4).
+  double sum = 0;
+  int steady = 0, inside = 0;
+  const int seeds = 24;
+  for (int seed = 0; seed < seeds; ++seed) {
+    const auto s = pipeline::steadiness_json(windows(0.0, 0.03, 3, 100 + seed));
+    REQUIRE(s.contains("mean_abs_z_R_c"));
+    sum += 0.5 * (s["mean_abs_z_R_c"].get<double>() + s["mean_abs_z_W"].get<double>());
+    steady += s["steady"].get<bool>();
+    // The mean drift's own 2-sigma interval holds the true drift (0) about 95 % of the time.
+    inside += std::abs(s["mean_R_c_drift_diameters"].get<double>()) <= 2 * s["mean_R_c_drift_stderr_diameters"].get<double>();
+  }
+  const double mean_abs_z = sum / seeds;
+  CHECK(mean_abs_z > 0.55);
+  CHECK(mean_abs_z < 1.05);
+  CHECK(steady == seeds);  // the drift bound (drift + 2 stderr) is far inside 0.25 d and 5 %
+  CHECK(inside >= seeds * 3 / 4);
+}
+
+TEST_CASE("a drift too small for the validation targets leaves the band steady", "[compare][steadiness]") {
+  // 0.03 mm/s: 0.06 mm = 0.04 d between the halves' centres, against a bound of 0.25 d.
+  const auto slow = pipeline::steadiness_json(windows(3e-5, 0.02, 1, 7));
+  CHECK(slow["steady"].get<bool>());
+  // 0.2 mm/s: 0.27 d, beyond the bound.
+  const auto fast = pipeline::steadiness_json(windows(2e-4, 0.02, 1, 7));
+  CHECK_FALSE(fast["steady"].get<bool>());
+  CHECK(fast["mean_R_c_drift_diameters"].get<double>() == Approx(0.4e-3 / 1.5e-3).epsilon(0.1));
+}
+
+TEST_CASE("steadiness needs windows in the averaging interval", "[compare][steadiness]") {
+  FieldsData f = windows(0.0, 0.0, 1, 0);
+  f.numbers["averaging_start_time"] = 7.5;  // 5 windows: fewer than 2 blocks per half
+  CHECK(pipeline::steadiness_json(f).contains("status"));
+  f.windows.clear();
+  CHECK(pipeline::steadiness_json(f).contains("status"));
+}
