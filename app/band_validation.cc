@@ -97,6 +97,27 @@ json validation_json(const FieldsData& dem, const FieldsData& p) {
           {"dem_W_stderr_median_percent", median(w_se)}};
 }
 
+json mesh_check_json(const FieldsData& dem, const FieldsData& fine, const FieldsData& coarse) {
+  const double d = dem.d_mean;
+  double rc2 = 0, w2 = 0;
+  int n = 0;
+  for (std::size_t k = 0; k < fine.band_z.size() && k < coarse.band_z.size(); ++k) {
+    const double z = fine.band_z[k];
+    if (z < 0.2 * dem.H || z > dem.H - 2 * d) continue;
+    if (!std::isfinite(fine.band_R_c[k]) || !std::isfinite(coarse.band_R_c[k]) || !(fine.band_W[k] > 0)) continue;
+    rc2 += std::pow((fine.band_R_c[k] - coarse.band_R_c[k]) / d, 2);
+    w2 += std::pow((fine.band_W[k] - coarse.band_W[k]) / fine.band_W[k], 2);
+    ++n;
+  }
+  if (n == 0) return {{"W_mesh_note", "no common band height on the two meshes"}};
+  const double change = 100 * std::sqrt(w2 / n);
+  return {{"W_mesh_change_percent", change},
+          {"R_c_mesh_change_diameters", std::sqrt(rc2 / n)},
+          {"W_mesh_converged", change <= 10.0},
+          {"W_mesh_note", "rms over the validation heights of the band against the same law on the mesh refined "
+                          "once less; W is not converged in the mesh above a 10 % change"}};
+}
+
 // Is the band steady over the averaging interval? The time windows (/windows) inside it are
 // split into a first and a second half; each half's band is fitted to its mean omega/Omega,
 // with standard errors from a jackknife over blocks of averaging/block interval. The drift (second -

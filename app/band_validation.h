@@ -12,6 +12,11 @@ namespace shearband::pipeline {
 // beside the DEM's median standard errors.
 nlohmann::json validation_json(const FieldsData& dem, const FieldsData& p);
 
+// A width set by the mesh is no prediction: the band of `fine` against that of the same law
+// on the mesh refined once less (`coarse`), rms over the validation heights. W changing by
+// more than 10 % is marked W_mesh_converged = false: not an error figure.
+nlohmann::json mesh_check_json(const FieldsData& dem, const FieldsData& fine, const FieldsData& coarse);
+
 // The drift of the DEM band between the halves of the averaging interval against its
 // standard error (from /windows), and the band's history from the shear start.
 nlohmann::json steadiness_json(const FieldsData& dem);

@@ -366,13 +366,28 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
       book.finish(stage, hash, "done", r.seconds, last_line(r.out));
     }
   };
+  // A width set by the mesh is no prediction: each prediction is repeated on the mesh
+  // refined once less (PDIR/coarser/), and compare marks a band that moves between the two.
+  auto predict_and_check = [&](const std::string& stage, const std::string& scene_file, const Scene& sc,
+                               const std::string& text, std::vector<std::string> sets, const std::string& law,
+                               const std::string& pdir, const std::string& fields_file) {
+    predict_stage(stage, scene_file, sc, text, sets, law, pdir, fields_file);
+    const std::string coarser = (fs::path(pdir) / "coarser").string();
+    if (sc.continuum.refinements < 1 || !fs::exists(fs::path(pdir) / "prediction.h5")) {
+      fs::remove_all(coarser);
+      return;
+    }
+    sets.push_back("--set");
+    sets.push_back("continuum/refinements=" + std::to_string(sc.continuum.refinements - 1));
+    predict_stage("mesh_check_" + stage, scene_file, sc, text, sets, law, coarser, fields_file);
+  };
   // A family not calibrated in this run (no longer identifiable on new fields) keeps no
   // prediction from an earlier run: compare would report it against these fields.
   for (const auto& model : law_families())
     if (std::find(calibrated.begin(), calibrated.end(), model) == calibrated.end())
       fs::remove_all(fs::path(dir) / "predictions" / model);
   for (const auto& model : calibrated)
-    predict_stage("predict_" + model, req.scene_file, scene, canonical, sets_args,
+    predict_and_check("predict_" + model, req.scene_file, scene, canonical, sets_args,
                   (fs::path(dir) / "laws" / (model + ".json")).string(),
                   (fs::path(dir) / "predictions" / model).string(), fields);
 
@@ -392,7 +407,7 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
       if (std::find(calibrated.begin(), calibrated.end(), model) == calibrated.end())
         fs::remove_all(fs::path(tdir) / "predictions" / model);
     for (const auto& model : calibrated)
-      predict_stage("transfer_predict_" + other.name + "_" + model, transfer_file, other, text, {},
+      predict_and_check("transfer_predict_" + other.name + "_" + model, transfer_file, other, text, {},
                     (fs::path(dir) / "laws" / (model + ".json")).string(),
                     (fs::path(tdir) / "predictions" / model).string(), (fs::path(tdir) / "fields.h5").string());
     std::ostringstream quiet;
@@ -608,6 +623,8 @@ std::string compare(const std::string& dir, std::ostream& out) {
     m["R_c_minus_dem_diameters"] = dRc;
     m["W_minus_dem_diameters"] = dW;
     m["validation"] = validation_json(dem, p);
+    const auto coarser = fs::path(path).parent_path() / "coarser" / "prediction.h5";
+    if (fs::exists(coarser)) m["validation"].update(mesh_check_json(dem, p, read_fields(coarser.string())));
     if (heights > 0) {
       m["R_c_rms_error_diameters"] = std::sqrt(sum_rc / heights) / d;
       m["W_rms_error_diameters"] = std::sqrt(sum_w / heights) / d;
@@ -686,23 +703,6 @@ std::string compare(const std::string& dir, std::ostream& out) {
         row.erase("band");
       }
       c["reference"] = {{"degree", (*finest)["degree"]}, {"refinements", (*finest)["refinements"]}};
-    }
-    // A width set by the mesh is no prediction: the convergence model's W on the next-finer
-    // mesh of the reference's degree against the reference. Above 10 % its W is marked as not
-    // converged (the other models were not checked).
-    if (finest && c.contains("model") && s["models"].contains(c["model"].get<std::string>())) {
-      const json* next = nullptr;
-      for (const auto& row : c["rows"])
-        if (row.value("status", 1) == 0 && row.contains("W_error_percent") && row["degree"] == (*finest)["degree"] &&
-            row.value("n_dofs", 0.0) < most && (!next || row.value("n_dofs", 0.0) > next->value("n_dofs", 0.0)))
-          next = &row;
-      json& v = s["models"][c["model"].get<std::string>()]["validation"];
-      if (next) {
-        const double change = (*next)["W_error_percent"].get<double>();
-        v["W_mesh_change_percent"] = change;
-        v["W_mesh_converged"] = change <= 10.0;
-        v["W_mesh_note"] = "surface W on the next-coarser mesh against the finest of the convergence study";
-      }
     }
     s["continuum_convergence"] = c;
   }

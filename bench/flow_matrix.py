@@ -1,50 +1,51 @@
 #!/usr/bin/python3
-"""The validation matrix of the flow calibration: the band of each prediction against its DEM
-fields, rms over the heights 0.2 H <= z <= H - 2 d (the issue #16 targets), and the omega/Omega
-rms over the bins of the calibration's selection rule (2 d from the walls and below the surface).
+"""The validation matrix of the flow calibration from compare's summary.json files: for each
+scene and law, the band errors rms over 0.2 H <= z <= H - 2 d (the issue #16 targets), the W
+change on the mesh refined once less, the omega/Omega rms over the bins 2 d inside, the DEM's
+median standard errors; then whether each scene's DEM band is steady.
 
-  /usr/bin/python3 bench/flow_matrix.py SCENE_DIR:FIELDS.h5 LAW_NAME:PREDICTION.h5 ...
-Each argument after the first pair names a scene (SCENE=FIELDS) or a prediction of it
-(SCENE/LAW=PREDICTION). Prints one markdown row per prediction."""
+  /usr/bin/python3 bench/flow_matrix.py NAME=DIR ...
+DIR holds summary.json (shearband compare DIR). Prints markdown tables."""
+import json
 import sys
-import h5py
-import numpy as np
 
 
-def band_errors(fields, prediction):
-    f, p = h5py.File(fields, "r"), h5py.File(prediction, "r")
-    d, H = float(f.attrs["d_mean"]), float(f.attrs["H"])
-    rows = []
-    for z, rc, w, rcp, wp in zip(f["band/z"][:], f["band/R_c"][:], f["band/W"][:], p["band/R_c"][:], p["band/W"][:]):
-        if 0.2 * H <= z <= H - 2 * d and np.isfinite(rc) and np.isfinite(rcp) and w > 0:
-            rows.append(((rcp - rc) / d, (wp - w) / w))
-    a = np.array(rows)
-    wf, wp = f["fields/omega_over_Omega"][:], p["fields/omega_over_Omega"][:]
-    r, zz = f["grid/r"][:], f["grid/z"][:]
-    R_i, R_o = float(f.attrs["R_i"]), float(f.attrs["R_o"])
-    mask = np.zeros_like(wf, dtype=bool)
-    for iz, z in enumerate(zz):
-        for ir, x in enumerate(r):
-            mask[iz, ir] = x > R_i + 2 * d and x < R_o - 2 * d and 2 * d < z < H - 2 * d
-    mask &= np.isfinite(wf) & np.isfinite(wp)
-    omega_rms = float(np.sqrt(np.mean((wf[mask] - wp[mask]) ** 2)))
-    W_stderr = f["band/W_stderr"][:] / f["band/W"][:] if "band/W_stderr" in f else np.array([np.nan])
-    return (float(np.sqrt(np.mean(a[:, 0] ** 2))), float(np.sqrt(np.mean(a[:, 1] ** 2))), omega_rms, len(a),
-            float(np.nanmedian(W_stderr)))
+def fmt(x, digits):
+    return "-" if x is None else f"{x:.{digits}f}"
 
 
 def main(argv):
-    scenes = {}
-    print("| scene | law | R_c rms [d] | W rms [%] | omega/Omega rms | heights | DEM W stderr (median) [%] |")
-    print("|---|---|---|---|---|---|---|")
-    for arg in argv:
-        key, path = arg.split("=", 1)
-        if "/" not in key:
-            scenes[key] = path
+    runs = [(a.split("=", 1)[0], json.load(open(a.split("=", 1)[1] + "/summary.json"))) for a in argv]
+    print("| scene | law | R_c rms [d] | W rms [%] | W change, mesh r-1 [%] | omega/Omega rms (2 d inside) | heights "
+          "| DEM R_c stderr [d] | DEM W stderr [%] |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, s in runs:
+        for law, m in sorted((s.get("models") or {}).items()):
+            v = m.get("validation", {})
+            if not v.get("heights"):
+                print(f"| {name} | {law} | no common band height | | | | | | |")
+                continue
+            w = fmt(v.get("W_rms_percent"), 1)
+            if v.get("W_mesh_converged") is False:
+                w = "mesh-set (" + w + ")"
+            print(f"| {name} | {law} | {fmt(v.get('R_c_rms_diameters'), 2)} | {w} | "
+                  f"{fmt(v.get('W_mesh_change_percent'), 1)} | "
+                  f"{fmt(m.get('omega_over_Omega_error', {}).get('rms_interior'), 3)} | {v['heights']} | "
+                  f"{fmt(v.get('dem_R_c_stderr_median_diameters'), 2)} | {fmt(v.get('dem_W_stderr_median_percent'), 1)} |")
+    print()
+    print("| scene | R_c drift [d] | W drift [%] | steady | surface R_c, W [mm] | Fenistein-van Hecke R_c [mm] |")
+    print("|---|---|---|---|---|---|")
+    for name, s in runs:
+        st = s.get("dem", {}).get("steadiness", {})
+        band = s.get("dem", {}).get("band", {})
+        top = [(z, r, w) for z, r, w in zip(band.get("z", []), band.get("R_c", []), band.get("W", [])) if r is not None]
+        surface = f"{1e3 * top[-1][1]:.1f}, {1e3 * top[-1][2]:.1f}" if top else "-"
+        if "heights" not in st:
+            print(f"| {name} | {st.get('status', '-')} | | | {surface} | |")
             continue
-        scene, law = key.split("/", 1)
-        rc, w, om, n, se = band_errors(scenes[scene], path)
-        print(f"| {scene} | {law} | {rc:.2f} | {100 * w:.1f} | {om:.3f} | {n} | {100 * se:.1f} |")
+        print(f"| {name} | {st['mean_R_c_drift_diameters']:+.2f} +- {st['mean_R_c_drift_stderr_diameters']:.2f} | "
+              f"{st['mean_W_drift_percent']:+.1f} +- {st['mean_W_drift_stderr_percent']:.1f} | "
+              f"{'yes' if st['steady'] else 'no'} | {surface} | {1e3 * s['fenistein_van_hecke_R_c_surface']:.1f} |")
 
 
 if __name__ == "__main__":

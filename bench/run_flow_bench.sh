@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The flow calibration's validation matrix (issue #16): calibrate every flow family on the
-# calibration scene's DEM fields (shearband calibrate --flow, timed), predict the calibration
-# scene and every transfer scene with each law, and print the band errors (bench/flow_matrix.py).
-# Nothing is tuned on the transfer scenes: they are only predicted.
+# calibration scene's DEM fields (shearband calibrate --flow, timed) into CAL_DIR/laws/,
+# predict the calibration scene and every transfer scene with each law into DIR/predictions/
+# (and on the mesh refined once less, DIR/predictions/LAW/coarser/, the mesh check), compare
+# each DIR, and print the matrix from the summaries (bench/flow_matrix.py). The same layout
+# and measures as shearband run; nothing is tuned on the transfer scenes: they are only predicted.
 #   bash bench/run_flow_bench.sh CAL_SCENE.prm CAL_DIR [TRANSFER_SCENE.prm TRANSFER_DIR]...
 # where each DIR holds the DEM's fields.h5 (shearband dem SCENE.prm -o DIR).
 set -euo pipefail
@@ -10,7 +12,7 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 bin=${BUILD:-$here/build}/shearband
 cal_scene=$1 cal_dir=$2
 shift 2
-laws=$cal_dir/flow_laws
+laws=$cal_dir/laws
 mkdir -p "$laws"
 echo "| family | status | free parameters | flow rms | flow aic | FE solves | wall [s] |"
 echo "|---|---|---|---|---|---|---|"
@@ -30,20 +32,24 @@ PY
   fi
 done
 echo
-args=("cal=$cal_dir/fields.h5")
-predict_all() {  # name scene dir
+predict_all() {  # scene dir
+  local r
+  r=$("$bin" params "$1" | awk '/^subsection continuum/{c=1} c && /set refinements/{print $4; exit}')
   for law in "$laws"/*.json; do
     m=$(basename "$law" .json)
-    "$bin" predict "$2" --law "$law" -o "$3/flow_predictions/$m" --set "continuum/pressure file=$3/fields.h5" > /dev/null 2>&1 \
-      && args+=("$1/$m=$3/flow_predictions/$m/prediction.h5") || echo "predict $1 $m failed"
+    out=$2/predictions/$m
+    "$bin" predict "$1" --law "$law" -o "$out" --set "continuum/pressure file=$2/fields.h5" > /dev/null 2>&1 \
+      || { echo "predict $1 $m failed"; continue; }
+    [ "$r" -ge 1 ] && "$bin" predict "$1" --law "$law" -o "$out/coarser" --set "continuum/pressure file=$2/fields.h5" \
+      --set "continuum/refinements=$((r - 1))" > /dev/null 2>&1 || echo "predict $1 $m on the coarser mesh failed"
   done
+  "$bin" compare "$2" > /dev/null 2>&1 || echo "compare $2 failed"
 }
-predict_all cal "$cal_scene" "$cal_dir"
-k=0
+predict_all "$cal_scene" "$cal_dir"
+args=("$(basename "$cal_scene" .prm)=$cal_dir")
 while [ $# -ge 2 ]; do
-  k=$((k + 1)); name=$(basename "$1" .prm)
-  args+=("$name=$2/fields.h5")
-  predict_all "$name" "$1" "$2"
+  predict_all "$1" "$2"
+  args+=("$(basename "$1" .prm)=$2")
   shift 2
 done
 /usr/bin/python3 "$here/bench/flow_matrix.py" "${args[@]}"

@@ -104,6 +104,13 @@ BandFit fit_band(const std::vector<double>& r, const std::vector<double>& y, con
     fit.why = "the data do not determine R_c and W (singular normal matrix)";
     return fit;
   }
+  // An erf whose centre lies outside the data, or wider than their span, is a ramp the data
+  // cannot tell from a band (a start-up field that has not localised yet): no band.
+  if (rc < pts.front().r || rc > pts.back().r || width > span) {
+    fit.why = "the fitted band (R_c " + std::to_string(rc) + " m, W " + std::to_string(width) +
+              " m) does not lie inside the data's range: no band";
+    return fit;
+  }
   const double scale = sigma.empty() ? current / std::max<std::size_t>(1, pts.size() - 2) : 1.0;
   fit.ok = true;
   fit.R_c = rc;

@@ -61,6 +61,13 @@ TEST_CASE("band fit: exact, noisy (coverage of its own error bars), degenerate",
     CHECK_FALSE(flat.ok);
     CHECK(flat.why.find("never crosses") != std::string::npos);
     CHECK_FALSE(fit_band({0.05, 0.06, 0.07}, {0.0, 0.5, 1.0}).ok);
+    // A gentle ramp through 1/2 (a field that has not localised): its erf is wider than the
+    // data's span, and is no band.
+    std::vector<double> ramp(r.size());
+    for (std::size_t k = 0; k < r.size(); ++k) ramp[k] = 0.45 + 0.1 * (r[k] - r.front()) / (r.back() - r.front());
+    const auto wide = fit_band(r, ramp);
+    CHECK_FALSE(wide.ok);
+    CHECK(wide.why.find("inside the data") != std::string::npos);
     profile(0, rng);
     y[3] = NAN;  // a bin without data is skipped, not fitted
     const auto f = fit_band(r, y);

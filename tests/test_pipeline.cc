@@ -120,17 +120,20 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
                           "best_model_by_omega_error", "continuum_convergence"})
     CHECK(summary.contains(key));
   CHECK(summary["dem"]["run"]["particle_steps_per_second"].get<double>() > 0);
-  // The DEM band's drift between the halves of the averaging interval (the CI scene has windows).
+  // The DEM band's drift between the halves of the averaging interval: the CI scene's 0.3 s
+  // hold 6 windows of 0.05 s, fewer than 2 blocks of 0.1 s per half, which compare says (the
+  // measure itself is tested in test_band_validation.cc).
   REQUIRE(summary["dem"].contains("steadiness"));
-  CHECK(summary["dem"]["steadiness"].contains("heights"));
-  // The validation block of every model, and the mesh check of the convergence model's W.
-  for (const auto& [name, m] : summary["models"].items()) CHECK(m["validation"].contains("heights"));
-  {
-    const std::string c = summary["continuum_convergence"]["model"].get<std::string>();
-    REQUIRE(summary["models"].contains(c));
-    const json& v = summary["models"][c]["validation"];
-    REQUIRE(v.contains("W_mesh_converged"));
-    CHECK(v["W_mesh_converged"].get<bool>() == (v["W_mesh_change_percent"].get<double>() <= 10.0));
+  CHECK(summary["dem"]["steadiness"].value("status", "").find("fewer than 2 blocks") != std::string::npos);
+  // The validation block of every model, with the mesh check of its W: each prediction is
+  // repeated on the mesh refined once less.
+  for (const auto& [name, m] : summary["models"].items()) {
+    INFO(name);
+    const json& v = m["validation"];
+    CHECK(v.contains("heights"));
+    CHECK(fs::exists(dir / "predictions" / name / "coarser" / "prediction.h5"));
+    if (v.contains("W_mesh_change_percent"))
+      CHECK(v["W_mesh_converged"].get<bool>() == (v["W_mesh_change_percent"].get<double>() <= 10.0));
   }
   // law.json: a flow family chosen by its flow AIC, with the method and the FE solves recorded.
   {

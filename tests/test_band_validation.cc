@@ -1,7 +1,8 @@
-// compare's steadiness test of the DEM band (app/band_validation.h) on synthetic time windows:
-// a band that moves is found moving by the amount it moved, a steady band with noise
-// correlated over a block of windows gets drift z-scores of unit size (the window-by-window
-// spread would underestimate its error), and the history follows the band.
+// compare's band metrics (app/band_validation.h). The steadiness test of the DEM band on
+// synthetic time windows: a band that moves is found moving by the amount it moved, a steady
+// band with noise correlated over a block of windows gets drift z-scores of unit size (the
+// window-by-window spread would underestimate its error), and the history follows the band.
+// The mesh check: a width that changes with the mesh is marked as not converged.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -110,4 +111,30 @@ TEST_CASE("steadiness needs windows in the averaging interval", "[compare][stead
   CHECK(pipeline::steadiness_json(f).contains("status"));
   f.windows.clear();
   CHECK(pipeline::steadiness_json(f).contains("status"));
+}
+
+TEST_CASE("a band width that changes with the mesh is marked as not converged", "[compare][mesh]") {
+  FieldsData dem;
+  dem.H = 0.036, dem.d_mean = 0.0015;
+  auto bands = [](double w_scale) {
+    FieldsData f;
+    for (int k = 0; k < 9; ++k) {
+      f.band_z.push_back(0.002 + 0.004 * k);
+      f.band_R_c.push_back(0.075 + 0.0003 * w_scale);
+      f.band_W.push_back(0.012 * w_scale);
+    }
+    return f;
+  };
+  const FieldsData fine = bands(1.0);
+  // The rate-independent law's pattern: the width halves with each refinement.
+  const auto halving = pipeline::mesh_check_json(dem, fine, bands(2.0));
+  CHECK(halving["W_mesh_change_percent"].get<double>() == Approx(100.0));
+  CHECK_FALSE(halving["W_mesh_converged"].get<bool>());
+  const auto close = pipeline::mesh_check_json(dem, fine, bands(1.03));
+  CHECK(close["W_mesh_change_percent"].get<double>() == Approx(3.0));
+  CHECK(close["R_c_mesh_change_diameters"].get<double>() == Approx(0.0003 * 0.03 / 0.0015));
+  CHECK(close["W_mesh_converged"].get<bool>());
+  FieldsData none = bands(1.0);
+  for (auto& r : none.band_R_c) r = NAN;
+  CHECK_FALSE(pipeline::mesh_check_json(dem, fine, none).contains("W_mesh_converged"));
 }
