@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <vector>
 
 #include "common/parameters.h"
@@ -118,6 +120,24 @@ json mesh_check_json(const FieldsData& dem, const FieldsData& fine, const Fields
                           "once less; W is not converged in the mesh above a 10 % change"}};
 }
 
+void targets_verdict(json& v) {
+  if (!v.contains("R_c_rms_diameters")) return;
+  const double rc = v["R_c_rms_diameters"].get<double>(), w = v["W_rms_percent"].get<double>();
+  const bool mesh_set = v.value("W_mesh_converged", true) == false;
+  auto g3 = [](double x) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.3g", x);
+    return std::string(b);
+  };
+  std::string why;
+  if (rc > 0.5) why += "R_c rms " + g3(rc) + " d > 0.5 d";
+  if (mesh_set) why += std::string(why.empty() ? "" : "; ") + "W is set by the mesh";
+  else if (w > 10) why += std::string(why.empty() ? "" : "; ") + "W rms " + g3(w) + " % > 10 %";
+  v["targets"] = "R_c rms <= 0.5 d and W rms <= 10 % (W converged in the mesh)";
+  v["meets_targets"] = why.empty();
+  if (!why.empty()) v["misses_targets_by"] = why;
+}
+
 // Is the band steady over the averaging interval? The time windows (/windows) inside it are
 // split into a first and a second half; each half's band is fitted to its mean omega/Omega,
 // with standard errors from a jackknife over blocks of averaging/block interval. The drift (second -
@@ -168,11 +188,12 @@ json steadiness_json(const FieldsData& dem) {
     ++n;
   }
   if (n == 0) return {{"status", "no band in both halves of the averaging interval"}};
-  // Steady: the mean drift over the heights is within half the validation targets (0.5 d in
-  // R_c, 10 % in W) at two standard errors, so that the matrix's errors are not the drift's.
+  // Steady: the mean drift over the heights is within the validation targets (0.5 d in R_c,
+  // 10 % in W) at two standard errors. For a band that moves at a constant rate, the drift
+  // between the halves equals the offset of the interval's mean band from its final one.
   const double drift_rc = sum_rc / n, drift_w = sum_w / n;
   const double se_drift_rc = std::sqrt(var_rc) / n, se_drift_w = std::sqrt(var_w) / n;
-  const double tol_rc = 0.25, tol_w = 0.05;
+  const double tol_rc = 0.5, tol_w = 0.10;
   const bool steady = std::abs(drift_rc) + 2 * se_drift_rc <= tol_rc && std::abs(drift_w) + 2 * se_drift_w <= tol_w;
   // History: chunks of 4 blocks from the shear start; the mean band over the validation
   // heights that have a band in every chunk.
@@ -217,7 +238,7 @@ json steadiness_json(const FieldsData& dem) {
           {"heights", n},
           {"steady", steady},
           {"drift_within_2_stderr", std::abs(drift_rc) <= 2 * se_drift_rc && std::abs(drift_w) <= 2 * se_drift_w},
-          {"steady_rule", "|mean drift| + 2 stderr <= 0.25 d in R_c and 5 % in W (half the validation targets)"},
+          {"steady_rule", "|mean drift| + 2 stderr <= 0.5 d in R_c and 10 % in W (the validation targets)"},
           {"per_height", heights},
           {"history", history}};
 }

@@ -17,6 +17,11 @@ nlohmann::json validation_json(const FieldsData& dem, const FieldsData& p);
 // more than 10 % is marked W_mesh_converged = false: not an error figure.
 nlohmann::json mesh_check_json(const FieldsData& dem, const FieldsData& fine, const FieldsData& coarse);
 
+// Adds to a validation block (validation_json, mesh_check_json) whether it meets the
+// validation targets: R_c rms <= 0.5 d and W rms <= 10 % with a W converged in the mesh,
+// and by how much it misses them.
+void targets_verdict(nlohmann::json& validation);
+
 // The drift of the DEM band between the halves of the averaging interval against its
 // standard error (from /windows), and the band's history from the shear start.
 nlohmann::json steadiness_json(const FieldsData& dem);

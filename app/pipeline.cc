@@ -625,6 +625,7 @@ std::string compare(const std::string& dir, std::ostream& out) {
     m["validation"] = validation_json(dem, p);
     const auto coarser = fs::path(path).parent_path() / "coarser" / "prediction.h5";
     if (fs::exists(coarser)) m["validation"].update(mesh_check_json(dem, p, read_fields(coarser.string())));
+    targets_verdict(m["validation"]);
     if (heights > 0) {
       m["R_c_rms_error_diameters"] = std::sqrt(sum_rc / heights) / d;
       m["W_rms_error_diameters"] = std::sqrt(sum_w / heights) / d;

@@ -34,7 +34,7 @@ done
 echo
 predict_all() {  # scene dir
   local r
-  r=$("$bin" params "$1" | awk '/^subsection continuum/{c=1} c && /set refinements/{print $4; exit}')
+  r=$("$bin" params "$1" | awk '/^subsection continuum/{c=1} c && /set refinements/ && !done {print $4; done=1}')
   for law in "$laws"/*.json; do
     m=$(basename "$law" .json)
     out=$2/predictions/$m

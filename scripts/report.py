@@ -440,7 +440,8 @@ def main():
                                 fmt(e.get("omega_over_Omega_error", {}).get("rms_interior"), 3), str(v.get("heights")),
                                 fmt(v.get("dem_R_c_stderr_median_diameters"), 2),
                                 fmt(v.get("dem_W_stderr_median_percent"), 2),
-                                fmt(v.get("W_mesh_change_percent"), 2)])
+                                fmt(v.get("W_mesh_change_percent"), 2),
+                                "yes" if v.get("meets_targets") else html.escape(v.get("misses_targets_by", "-"))])
     # Is each scene's DEM band steady over its averaging interval (summary dem.steadiness)?
     steady_rows = []
     steady_scenes = [(summary["scene"]["name"] + " (calibration)", summary.get("dem", {}).get("steadiness", {}))]
@@ -470,7 +471,7 @@ R_s = {1e3*Rs:.1f} mm, d = {1e3*d:.2f} mm); {html.escape(summary['source']['prog
 <h2>Validation matrix</h2><p>Calibrated on this scene only (law.json: <b>{html.escape(str(best_law_model))}</b>,
 {html.escape(str(best_law_rule))}); the transfer scenes are only predicted. Band errors rms over 0.2 H &le; z &le; H - 2 d;
 the DEM's median standard errors of the band beside them.</p>
-{table(matrix_rows, ["scene", "model", "R_c rms [d]", "W rms [%]", "omega/Omega rms (2 d inside)", "heights", "DEM R_c stderr [d]", "DEM W stderr [%]", "W change, mesh refined once less [%]"]) if matrix_rows else "<p>no band to compare</p>"}
+{table(matrix_rows, ["scene", "model", "R_c rms [d]", "W rms [%]", "omega/Omega rms (2 d inside)", "heights", "DEM R_c stderr [d]", "DEM W stderr [%]", "W change, mesh refined once less [%]", "targets (0.5 d, 10 %)"]) if matrix_rows else "<p>no band to compare</p>"}
 <h3>Is the DEM band steady?</h3><p>The erf band of the first and the second half of the time windows in the
 averaging interval; drift = second - first (mean over 0.2 H &le; z &le; H - 2 d), |z| = |drift| / its standard error.</p>
 {table(steady_rows, ["scene", "windows", "R_c drift [d]", "W drift [%]", "mean |z| R_c", "mean |z| W", "heights beyond 2 stderr", "steady"]) if steady_rows else "<p>no time windows in fields.h5</p>"}

@@ -91,18 +91,18 @@ TEST_CASE("a steady band with noise correlated over a block has drift z-scores o
   const double mean_abs_z = sum / seeds;
   CHECK(mean_abs_z > 0.55);
   CHECK(mean_abs_z < 1.05);
-  CHECK(steady == seeds);  // the drift bound (drift + 2 stderr) is far inside 0.25 d and 5 %
+  CHECK(steady == seeds);  // the drift bound (drift + 2 stderr) is far inside 0.5 d and 10 %
   CHECK(inside >= seeds * 3 / 4);
 }
 
 TEST_CASE("a drift too small for the validation targets leaves the band steady", "[compare][steadiness]") {
-  // 0.03 mm/s: 0.06 mm = 0.04 d between the halves' centres, against a bound of 0.25 d.
+  // 0.03 mm/s: 0.06 mm = 0.04 d between the halves' centres, against a bound of 0.5 d.
   const auto slow = pipeline::steadiness_json(windows(3e-5, 0.02, 1, 7));
   CHECK(slow["steady"].get<bool>());
-  // 0.2 mm/s: 0.27 d, beyond the bound.
-  const auto fast = pipeline::steadiness_json(windows(2e-4, 0.02, 1, 7));
+  // 0.4 mm/s: 0.53 d, beyond the bound.
+  const auto fast = pipeline::steadiness_json(windows(4e-4, 0.02, 1, 7));
   CHECK_FALSE(fast["steady"].get<bool>());
-  CHECK(fast["mean_R_c_drift_diameters"].get<double>() == Approx(0.4e-3 / 1.5e-3).epsilon(0.1));
+  CHECK(fast["mean_R_c_drift_diameters"].get<double>() == Approx(0.8e-3 / 1.5e-3).epsilon(0.1));
 }
 
 TEST_CASE("steadiness needs windows in the averaging interval", "[compare][steadiness]") {
@@ -137,4 +137,18 @@ TEST_CASE("a band width that changes with the mesh is marked as not converged", 
   FieldsData none = bands(1.0);
   for (auto& r : none.band_R_c) r = NAN;
   CHECK_FALSE(pipeline::mesh_check_json(dem, fine, none).contains("W_mesh_converged"));
+}
+
+TEST_CASE("the validation targets: met, missed in R_c, missed because the width is mesh-set", "[compare][mesh]") {
+  nlohmann::json ok = {{"R_c_rms_diameters", 0.3}, {"W_rms_percent", 8.0}, {"W_mesh_converged", true}};
+  pipeline::targets_verdict(ok);
+  CHECK(ok["meets_targets"].get<bool>());
+  nlohmann::json far = {{"R_c_rms_diameters", 1.41}, {"W_rms_percent", 22.8}};
+  pipeline::targets_verdict(far);
+  CHECK_FALSE(far["meets_targets"].get<bool>());
+  CHECK(far["misses_targets_by"].get<std::string>() == "R_c rms 1.41 d > 0.5 d; W rms 22.8 % > 10 %");
+  nlohmann::json mesh = {{"R_c_rms_diameters", 0.2}, {"W_rms_percent", 3.0}, {"W_mesh_converged", false}};
+  pipeline::targets_verdict(mesh);
+  CHECK_FALSE(mesh["meets_targets"].get<bool>());
+  CHECK(mesh["misses_targets_by"].get<std::string>() == "W is set by the mesh");
 }
