@@ -196,6 +196,8 @@ FlowCandidate fit_flow(const continuum::ProblemData& problem, const law::Law& st
         if (v < f.margin * f.lower) m << f.name << ": the fit runs to " << v << " (bound " << f.lower << "): " << f.at_lower;
         if (!m.str().empty()) {
           c.status = m.str();
+          c.at_bound = int(j);
+          c.bound = v > f.upper / f.margin ? f.upper : f.lower;
           break;
         }
       }
@@ -216,6 +218,8 @@ FlowCandidate fit_flow(const continuum::ProblemData& problem, const law::Law& st
           m.str("");
           m << f.name << ": the fit runs towards " << (high ? f.upper : f.lower) << " (last " << last[j] << ", "
             << e.what() << "): " << (high ? f.at_upper : f.at_lower);
+          c.at_bound = int(j);
+          c.bound = high ? f.upper : f.lower;
           break;
         }
       }
@@ -234,6 +238,45 @@ FlowCandidate fit_flow(const continuum::ProblemData& problem, const law::Law& st
   }
   log << c.fe_solves << " FE solves, " << c.seconds << " s" << std::endl;
   return c;
+}
+
+FlowCandidate fit_flow_or_limit(const continuum::ProblemData& problem, const law::Law& start,
+                                const std::vector<FreeParameter>& free, const std::vector<std::vector<double>>& starts,
+                                const FlowData& data, const FlowFitOptions& options, std::ostream& log) {
+  FlowCandidate first = fit_flow(problem, start, free, starts, data, options, log);
+  if (first.ok() || first.at_bound < 0 || free.size() < 2) return first;
+  const std::size_t j = std::size_t(first.at_bound);
+  const FreeParameter& limit = free[j];
+  const bool upper = first.bound == limit.upper;
+  law::Law at_limit = start;
+  law::set_parameter(at_limit, law::parameter_of(start, limit.name), first.bound);
+  std::vector<FreeParameter> rest;
+  for (std::size_t k = 0; k < free.size(); ++k)
+    if (k != j) rest.push_back(free[k]);
+  std::vector<std::vector<double>> rest_starts;
+  for (const auto& row : starts) {
+    std::vector<double> r;
+    for (std::size_t k = 0; k < row.size(); ++k)
+      if (k != j) r.push_back(row[k]);
+    if (std::find(rest_starts.begin(), rest_starts.end(), r) == rest_starts.end()) rest_starts.push_back(r);
+  }
+  log << "shearband calibrate --flow: " << first.model << ": refitting as the limit law, " << limit.name << " = "
+      << first.bound << " (" << (upper ? limit.at_upper : limit.at_lower) << ")\n";
+  FlowCandidate second = fit_flow(problem, at_limit, rest, rest_starts, data, options, log);
+  second.fe_solves += first.fe_solves;
+  second.seconds += first.seconds;
+  if (!second.ok()) {
+    first.fe_solves = second.fe_solves, first.seconds = second.seconds;
+    first.status += "; as the limit law " + limit.name + " = " + std::to_string(first.bound) + ": " + second.status;
+    return first;
+  }
+  second.limit = {{"parameter", limit.name},
+                  {"value", first.bound},
+                  {"bound", upper ? "upper" : "lower"},
+                  {"law", upper ? limit.at_upper : limit.at_lower},
+                  {"why", first.status},
+                  {"note", "the other parameters' intervals are conditional on this value"}};
+  return second;
 }
 
 namespace {
@@ -383,11 +426,14 @@ json calibrate_flow(const FieldsData& fields, const calibration::TransientInput&
                          {"stderr", number(in.mu_s_stderr)}};
     }
     const json fixed = c.fixed;
-    c = fit_flow(problem, start, free, starts, data, options, log);
+    c = fit_flow_or_limit(problem, start, free, starts, data, options, log);
     c.fixed = fixed;
+    if (!c.limit.is_null())
+      c.fixed[c.limit["parameter"].get<std::string>()] = {
+          {"from", "the bound the flow fit runs to: " + c.limit["law"].get<std::string>()}, {"value", c.limit["value"]}};
     if (c.ok()) {
       const double t = c.fit.t_quantile;
-      for (std::size_t j = 0; j < free.size(); ++j)
+      for (std::size_t j = 0; j < c.free.size(); ++j)
         c.uncertainty[c.free[j]] = log_interval(c.fit.theta[j], c.fit.stderr_[j], t);
       if (family == "stretched_exponential") {
         for (const auto& [k, v] : in.yield_uncertainty.items()) c.uncertainty[k] = v;
@@ -408,7 +454,7 @@ json calibrate_flow(const FieldsData& fields, const calibration::TransientInput&
         // interval carries into theirs exactly (added in quadrature to the flow's).
         const double rel = in.mu_s_stderr / in.mu_s;
         c.uncertainty["mu_s"] = interval(in.mu_s, in.mu_s_stderr, t_mu);
-        for (std::size_t j = 0; j < free.size(); ++j) {
+        for (std::size_t j = 0; j < c.free.size(); ++j) {
           const double power = c.free[j] == "A" ? 0.5 : c.free[j] == "I_0" ? 0.0 : 1.0;
           const double carried = power * rel * c.fit.theta[j];
           if (power > 0 && std::isfinite(carried))
@@ -429,6 +475,7 @@ json calibrate_flow(const FieldsData& fields, const calibration::TransientInput&
   auto candidate_json = [&](const FlowCandidate& c) {
     json j = {{"model", c.model}, {"status", c.status}, {"fixed", c.fixed}, {"fe_solves", c.fe_solves},
               {"seconds", c.seconds}, {"free", c.free}};
+    if (!c.limit.is_null()) j["limit"] = c.limit;
     if (!c.ok()) return j;
     j["parameters"] = law::parameters_to_json(c.law);
     j["uncertainty"] = c.uncertainty;
@@ -482,6 +529,7 @@ json calibrate_flow(const FieldsData& fields, const calibration::TransientInput&
       {"mesh", {{"degree", problem.degree}, {"refinements", problem.refinements}}},
       {"bins", {{"used", data.size()}, {"stderr_floored", data.floored}, {"stderr_floor", data.stderr_floor}}},
       {"stress_fit", {{"model", stress["model"]}, {"fit", stress["fit"]}}}};
+  if (!chosen->limit.is_null()) doc["fit"]["limit"] = chosen->limit;
   doc["flow_candidates"] = flow_candidates;
   doc["source"]["method"] = "flow";
   log << "shearband calibrate --flow: model " << chosen->model << " (" << doc["fit"]["selected_by"].get<std::string>()

@@ -72,6 +72,11 @@ struct FlowCandidate {
   nlohmann::json uncertainty = nlohmann::json::object();  // every parameter of the law that has one
   int fe_solves = 0;
   double seconds = 0, rms = 0, chi2 = 0;
+  // A fit that ran to a bound: the index (in FREE) of the parameter, the bound it ran to.
+  int at_bound = -1;
+  double bound = 0;
+  // Set when the law is the limit law at that bound, the other parameters fitted (calibrate_flow).
+  nlohmann::json limit;
   bool ok() const { return status == "ok"; }
 };
 
@@ -92,6 +97,14 @@ struct FreeParameter {
 FlowCandidate fit_flow(const continuum::ProblemData& problem, const law::Law& start,
                        const std::vector<FreeParameter>& free, const std::vector<std::vector<double>>& starts,
                        const FlowData& data, const FlowFitOptions& options, std::ostream& log);
+
+// A fit whose parameter runs to a bound (the data cannot tell the law from its limit there)
+// is refitted as that limit law: the parameter fixed at the bound, the others fitted. When
+// that converges inside its bounds, the candidate is the limit law, said in `limit` (its
+// intervals are conditional on the fixed value); otherwise it keeps the first fit's status.
+FlowCandidate fit_flow_or_limit(const continuum::ProblemData& problem, const law::Law& start,
+                                const std::vector<FreeParameter>& free, const std::vector<std::vector<double>>& starts,
+                                const FlowData& data, const FlowFitOptions& options, std::ostream& log);
 
 // The whole law.json of `shearband calibrate FIELDS --flow`: the stress calibration (its
 // candidates and the seed's claims), then the flow fit of every flow family (or only MODEL),

@@ -121,3 +121,42 @@ TEST_CASE("flow calibration: a field with no band is refused, naming the paramet
     }
   }
 }
+
+TEST_CASE("flow calibration: a parameter that runs to its bound gives the limit law, the others fitted",
+          "[flow][flowfit]") {
+  // Synthetic flow of the nonlocal law at b = 10, A = 0.3. With b's upper bound at 12 the fit
+  // ends within the margin (3x) of it: the refit fixes b = 12 (the limit law of that bound) and
+  // fits A alone, at the noise level. With the wide bounds the same data give no limit.
+  ProblemData d = test::split_bottom_seed(1, 3);
+  const law::Law truth = law::NonlocalFluidity{0.1, 10.0, 0.3, 2.2e-3, 2000.0};
+  flowfit::FlowData data;
+  bin_centres(d, data.r, data.z);
+  Solver exact(d, truth);
+  exact.run();
+  const std::vector<double> omega = exact.sensitivities({}, data.r, data.z).omega;
+  const double sigma = 0.02;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, sigma);
+  for (const double w : omega) data.omega_over_Omega.push_back(w / d.Omega + noise(rng));
+  data.sigma.assign(data.r.size(), sigma);
+  const law::Law start = law::NonlocalFluidity{0.1, 3.0, 0.1, 2.2e-3, 2000.0};
+  const std::vector<std::vector<double>> starts = {{3.0, 0.1}, {3.0, 0.6}};
+  std::ostringstream log;
+  const flowfit::FreeParameter A = {"A", 1e-3, 10, "the local limit", "the cell's size"};
+  const flowfit::FlowCandidate f =
+      flowfit::fit_flow_or_limit(d, start, {{"b", 1e-3, 12, "no local rheology", "b capped at 12"}, A}, starts, data, {}, log);
+  INFO(log.str());
+  REQUIRE(f.ok());
+  REQUIRE(f.limit.is_object());
+  CHECK(f.limit["parameter"] == "b");
+  CHECK(f.limit["bound"] == "upper");
+  CHECK(f.limit["law"] == "b capped at 12");
+  CHECK(std::get<law::NonlocalFluidity>(f.law).b == 12.0);
+  REQUIRE(f.free == std::vector<std::string>{"A"});
+  CHECK(f.rms == Approx(sigma).epsilon(0.25));  // the limit law fits at the noise level
+  const flowfit::FlowCandidate wide =
+      flowfit::fit_flow_or_limit(d, start, {{"b", 1e-3, 1e5, "", ""}, A}, starts, data, {}, log);
+  REQUIRE(wide.ok());
+  CHECK(wide.limit.is_null());
+  CHECK(wide.free.size() == 2);
+}
