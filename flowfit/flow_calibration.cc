@@ -413,11 +413,15 @@ json calibrate_flow(const FieldsData& fields, const calibration::TransientInput&
         for (const double m2 : {1.5, 3.0})
           for (const double i0 : {0.1, 1.0, 10.0}) starts.push_back({m2 * in.mu_s, i0 * in.band_I});
       } else {
-        start = law::NonlocalFluidity{in.mu_s, 1.0, 0.5, fields.d_mean, fields.rho_p};
-        free = {{"b", 1e-3, 1e5, "no local rheology below the band's I", "no local rheology (g_loc -> 0)"},
+        // Below b = 0.01 mu_s / I_band the local rate term b I is under 1 % of mu_s at the band's
+        // I: the flow cannot tell it from b -> 0, whose limit law is stiff for the solver.
+        const double b_low = std::isfinite(in.band_I) && in.band_I > 0 ? 0.01 * in.mu_s / in.band_I : 1e-3;
+        start = law::NonlocalFluidity{in.mu_s, std::max(1.0, 3 * b_low), 0.5, fields.d_mean, fields.rho_p};
+        free = {{"b", b_low, 1e5, "no local rate dependence at the band's I (b I < 1 % of mu_s)",
+                 "no local rheology (g_loc -> 0)"},
                 {"A", 1e-3, 10, "the local limit mu = mu_s + b I (no cooperativity)",
                  "a cooperativity length of the cell's size"}};
-        for (const double b : {1.0, 10.0})
+        for (const double b : {std::max(1.0, 3 * b_low), std::max(10.0, 30 * b_low)})
           for (const double A : {0.1, 0.5}) starts.push_back({b, A});
       }
       c.fixed["mu_s"] = {{"from", "the yield value: the local limit mu = mu_s + b I fitted to the flowing bins' "
