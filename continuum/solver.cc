@@ -12,6 +12,7 @@
 //   Jacobian    J_ij = int c grad phi_j . grad phi_i + c'(q) (r^2/4) / q (g . grad phi_j)(g . grad phi_i)
 // D is convex when mu(q) q is non-decreasing in q, so Newton's direction is a descent
 // direction of D and the line search is done on D itself (Armijo).
+#include "continuum/gmsh_check.h"
 #include "continuum/problem.h"
 
 #include <deal.II/base/function.h>
@@ -181,6 +182,7 @@ void Solver::Impl::make_mesh() {
 // 0/1/2 from the physical tags of the boundary lines.
 void Solver::Impl::read_mesh() {
   const std::string entry = "continuum/mesh file";
+  check_gmsh_file(data.mesh_file, entry);  // before GridIn allocates by the file's counts
   std::ifstream in(data.mesh_file);
   if (!in) throw InputError(data.mesh_file, entry, "cannot open the mesh file");
   GridIn<2> grid_in;

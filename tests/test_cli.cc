@@ -288,3 +288,30 @@ TEST_CASE("cli: the shearband binary's exit statuses and messages", "[cli]") {
   CHECK(r[2].status == 2);
   CHECK(contains(r[2].err, "fields.h5: cannot open as an HDF5 file"));
 }
+
+TEST_CASE("cli: a truncated or lying Gmsh mesh is refused before it is read, in bounded memory", "[cli]") {
+  Workdir wd;
+  const std::string law = wd.write("law.json", R"({"model": "power_law", "parameters": {"mu_ref": 0.4, "gamma_dot_ref": 1.0, "n": 0.5}})");
+  const std::string scene = std::string(SHEARBAND_SOURCE_DIR) + "/inputs/couette.prm";
+  const std::string head = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n";
+  const std::vector<std::pair<std::string, std::string>> meshes = {
+      {head + "$Nodes\n", "no count line"},                                      // truncated after $Nodes
+      {head + "$Nodes\n1000000000000\n1 0.05 0 0\n", "more than a file of"},       // a count the file cannot hold
+      {head + "$Nodes\n2\n1 0.05 0 0\n2 0.06 0 0\n", "not closed by $EndNodes"},  // cut inside the section
+      {"$MeshFormat\n4.1 1 8\n$EndMeshFormat\n", "binary"},
+      {"$Nodes\n", "does not start with $MeshFormat"}};
+  for (const auto& [text, why] : meshes) {
+    const std::string mesh = wd.write("bad.msh", text);
+    // 4 GB of address space: the unchecked reader grew to 23 GB on the first of these.
+    const std::string cmd = "ulimit -v 4000000; " + shell_quote(SHEARBAND_BINARY) + " predict " + shell_quote(scene) +
+                            " --law " + shell_quote(law) + " -o out --set " +
+                            shell_quote("continuum/mesh file=" + mesh) + " > out.txt 2> err.txt";
+    const int raw = std::system(("bash -c " + shell_quote(cmd)).c_str());
+    INFO(text << " -> " << slurp("err.txt"));
+    REQUIRE(WIFEXITED(raw));
+    CHECK(WEXITSTATUS(raw) == 2);
+    CHECK(contains(slurp("err.txt"), why));
+    CHECK(contains(slurp("err.txt"), "'continuum/mesh file'"));
+    CHECK_FALSE(fs::exists(wd.path / "out" / "prediction.h5"));
+  }
+}
