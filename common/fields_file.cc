@@ -95,6 +95,13 @@ FieldsData read_fields(const std::string& path) {
   FieldsData d;
   d.r = f.read_double("/grid/r");
   d.z = f.read_double("/grid/z");
+  for (const auto* axis : {&d.r, &d.z}) {
+    const char* name = axis == &d.r ? "/grid/r" : "/grid/z";
+    if (axis->empty()) throw InputError(path, "", std::string(name) + " is empty");
+    for (std::size_t k = 0; k < axis->size(); ++k)
+      if (!std::isfinite((*axis)[k]) || (k > 0 && !((*axis)[k] > (*axis)[k - 1])))
+        throw InputError(path, "", std::string(name) + " is not finite and increasing (entry " + std::to_string(k) + ")");
+  }
   d.R_i = f.read_attribute_double("R_i");
   d.R_s = f.read_attribute_double("R_s");
   d.R_o = f.read_attribute_double("R_o");
@@ -104,8 +111,9 @@ FieldsData read_fields(const std::string& path) {
   d.rho_p = f.read_attribute_double("rho_p");
   d.geometry = f.read_attribute_string("geometry");
   d.coordinates = f.read_attribute_string("coordinates");
-  d.source = f.read_attribute_string("source");
-  d.scene = f.read_attribute_string("scene");
+  // Where the file came from and its scene: optional (another tool may not know them).
+  if (f.has_attribute("source")) d.source = f.read_attribute_string("source");
+  if (f.has_attribute("scene")) d.scene = f.read_attribute_string("scene");
   for (const auto& name : f.numeric_attribute_names())
     if (name != "R_i" && name != "R_s" && name != "R_o" && name != "H" && name != "Omega" && name != "d_mean" &&
         name != "rho_p")
@@ -130,9 +138,15 @@ FieldsData read_fields(const std::string& path) {
     d.band_z = f.read_double("/band/z");
     d.band_R_c = f.read_double("/band/R_c");
     d.band_W = f.read_double("/band/W");
-    d.band_R_c_stderr = f.read_double("/band/R_c_stderr");
-    d.band_W_stderr = f.read_double("/band/W_stderr");
-    d.band_residual = f.read_double("/band/residual");
+    // The errors and residuals of the band are optional.
+    auto optional = [&](const std::string& name) {
+      return f.exists(name) ? f.read_double(name) : std::vector<double>(d.band_z.size(), NAN);
+    };
+    d.band_R_c_stderr = optional("/band/R_c_stderr");
+    d.band_W_stderr = optional("/band/W_stderr");
+    d.band_residual = optional("/band/residual");
+    for (const auto* v : {&d.band_R_c, &d.band_W, &d.band_R_c_stderr, &d.band_W_stderr, &d.band_residual})
+      if (v->size() != d.band_z.size()) throw InputError(path, "", "the /band datasets are not all of /band/z's length");
   }
   return d;
 }

@@ -107,11 +107,13 @@ void Hdf5File::write_attribute(const std::string& name, double v) {
 void Hdf5File::write_attribute(const std::string& name, std::int64_t v) {
   write_attr(file_, path_, name, H5T_NATIVE_INT64, &v);
 }
+// Variable-length UTF-8, as h5py writes a str: h5py then returns str, not bytes.
 void Hdf5File::write_attribute(const std::string& name, const std::string& v) {
   Handle type{H5Tcopy(H5T_C_S1), H5Tclose};
-  H5Tset_size(type.id, v.size() + 1);
+  H5Tset_size(type.id, H5T_VARIABLE);
   H5Tset_cset(type.id, H5T_CSET_UTF8);
-  write_attr(file_, path_, name, type.id, v.c_str());
+  const char* text = v.c_str();
+  write_attr(file_, path_, name, type.id, &text);
 }
 
 bool Hdf5File::exists(const std::string& p) const { return H5Lexists(file_, p.c_str(), H5P_DEFAULT) > 0; }
@@ -175,17 +177,35 @@ double Hdf5File::read_attribute_double(const std::string& n) const {
 std::int64_t Hdf5File::read_attribute_int64(const std::string& n) const {
   return read_attr<std::int64_t>(file_, path_, n, H5T_NATIVE_INT64);
 }
+// Both kinds of string attribute: variable length (ours, h5py's str) and fixed length
+// (np.bytes_: NULLPAD, no terminator, so the memory type needs one byte more). A scalar or a
+// one-element array.
 std::string Hdf5File::read_attribute_string(const std::string& n) const {
   if (H5Aexists(file_, n.c_str()) <= 0) throw InputError(path_, "", "missing attribute " + n);
   Handle a{H5Aopen(file_, n.c_str(), H5P_DEFAULT), H5Aclose};
   Handle type{H5Aget_type(a.id), H5Tclose};
-  const std::size_t size = H5Tget_size(type.id);
-  std::string s(size, '\0');
+  Handle space{H5Aget_space(a.id), H5Sclose};
+  if (H5Tget_class(type.id) != H5T_STRING) throw InputError(path_, "", "attribute " + n + " is not a string");
+  if (H5Sget_simple_extent_npoints(space.id) != 1)
+    throw InputError(path_, "", "attribute " + n + " is not a single string");
   Handle mem{H5Tcopy(H5T_C_S1), H5Tclose};
-  H5Tset_size(mem.id, size);
   H5Tset_cset(mem.id, H5Tget_cset(type.id));
-  if (H5Aread(a.id, mem.id, s.data()) < 0) throw InputError(path_, "", "cannot read attribute " + n);
-  while (!s.empty() && s.back() == '\0') s.pop_back();
+  std::string s;
+  if (H5Tis_variable_str(type.id) > 0) {
+    H5Tset_size(mem.id, H5T_VARIABLE);
+    char* text = nullptr;
+    if (H5Aread(a.id, mem.id, &text) < 0) throw InputError(path_, "", "cannot read attribute " + n);
+    if (text) s = text;
+    H5free_memory(text);
+  } else {
+    const std::size_t size = H5Tget_size(type.id);
+    s.assign(size + 1, '\0');
+    H5Tset_size(mem.id, size + 1);
+    H5Tset_strpad(mem.id, H5T_STR_NULLTERM);
+    if (H5Aread(a.id, mem.id, s.data()) < 0) throw InputError(path_, "", "cannot read attribute " + n);
+  }
+  const auto end = s.find('\0');
+  if (end != std::string::npos) s.resize(end);
   return s;
 }
 

@@ -82,6 +82,16 @@ class Parser {
       DumpSnapshot s;
       s.time = NAN;
       s.first_line = in_.number();
+      // dump_modify units yes: the unit style first. Only si is read (no conversions here).
+      if (starts_with(line, "ITEM: UNITS")) {
+        if (!in_.next(line)) fail(in_.number() + 1, "the file ends after ITEM: UNITS (truncated snapshot)");
+        const auto b = line.find_first_not_of(" \t\r"), e = line.find_last_not_of(" \t\r");
+        const std::string style = b == std::string::npos ? "" : line.substr(b, e - b + 1);
+        if (style != "si")
+          fail(in_.number(), "units '" + shorten(style) + "': shearband reads dumps in LAMMPS units si (SI: m, s, kg)");
+        have = in_.next(line);
+        if (!have) fail(in_.number() + 1, "the file ends after ITEM: UNITS (truncated snapshot)");
+      }
       if (starts_with(line, "ITEM: TIME") && !starts_with(line, "ITEM: TIMESTEP")) {
         s.time = number_line("the time after ITEM: TIME");
         have = in_.next(line);
@@ -194,6 +204,7 @@ DumpKind dump_kind(const std::string& path) {
   LineReader in(path);
   std::string line;
   if (!in.ok() || !in.next(line)) return DumpKind::not_a_dump;
+  if (starts_with(line, "ITEM: UNITS") && !(in.next(line) && in.next(line))) return DumpKind::not_a_dump;
   if (!starts_with(line, "ITEM: TIMESTEP") && !starts_with(line, "ITEM: TIME")) return DumpKind::not_a_dump;
   for (int k = 0; k < 40 && in.next(line); ++k) {
     if (starts_with(line, "ITEM: ATOMS")) return DumpKind::atoms;

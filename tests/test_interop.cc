@@ -129,6 +129,18 @@ TEST_CASE("interop: LAMMPS dump reader and import", "[interop]") {
     CHECK(p.velocity[0] == 0);
   }
 
+  SECTION("dump_modify units yes: ITEM: UNITS si before each snapshot") {
+    const std::string text = "ITEM: UNITS\nsi\nITEM: TIME\n0.25\nITEM: TIMESTEP\n5\nITEM: NUMBER OF ATOMS\n1\n"
+                             "ITEM: BOX BOUNDS pp pp fm\n-0.01 0.01\n0 0.04\n0 0.02\nITEM: ATOMS id x y z radius\n"
+                             "1 0.005 0.02 0.005 0.001\n";
+    const std::string file = write(dir / "u.dump", text + text);
+    CHECK(interop::dump_kind(file) == interop::DumpKind::atoms);
+    const auto snaps = interop::read_dump_file(file);
+    REQUIRE(snaps.size() == 2);
+    CHECK(snaps[1].time == 0.25);
+    CHECK(snaps[1].timestep == 5);
+  }
+
   SECTION("gzip: the same snapshots; particles/initial file takes the last one") {
     const std::string gz = (dir / "a.dump.gz").string();
     gzFile f = gzopen(gz.c_str(), "wb");
@@ -274,6 +286,8 @@ TEST_CASE("interop: malformed dumps give exit 2 and one line naming the file and
                    head + "ITEM: ATOMS id x y z radius\n1 0.001 0.001 0.001 0.001\n2 0.003 0.001 0.001 0.001\n"
                           "3 0.005 0.001 0.001 0.001\n",
                    "line 12", "more rows than the 2 atoms"});
+  cases.push_back({"units_real", "ITEM: UNITS\nreal\n" + head + "ITEM: ATOMS id x y z radius\n", "line 2",
+                   "units 'real': shearband reads dumps in LAMMPS units si"});
   for (const auto& c : cases) {
     SECTION(c.name) {
       const std::string file = write(dir / (std::string(c.name) + ".dump"), c.text);
