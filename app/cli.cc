@@ -14,12 +14,14 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "calibration/calibrate.h"
+#include "common/directory_lock.h"
 #include "common/errors.h"
 #include "common/parameters.h"
 #include "common/scene.h"
@@ -223,11 +225,7 @@ int cmd_dem(const std::vector<std::string>& args) {
                      "--resume needs the checkpoint of an earlier run in the output directory; "
                      "there is none");
 
-  fs::create_directories(dir, ec);
-  if (ec)
-    throw RunError("shearband dem: cannot create the output directory '" +
-                   options.output_directory + "': " + ec.message());
-
+  const DirectoryLock lock(options.output_directory);
   const dem::RunSummary s = dem::run(scene, options);
   char line[400];
   std::snprintf(
@@ -275,8 +273,7 @@ int cmd_average(const std::vector<std::string>& args) {
   const FieldsData fields =
       directory ? dem::average_snapshots(scene, dir) : interop::average_files(scene, a.positional);
   const std::string out_dir = a.values.count("output") ? a.values.at("output") : (dir.empty() ? "." : dir);
-  std::error_code ec;
-  fs::create_directories(out_dir, ec);
+  const DirectoryLock lock(out_dir);
   const std::string path = (fs::path(out_dir) / "fields.h5").string();
   write_fields(path, fields);
   out() << "shearband average: " << fields.numbers.at("samples") << " snapshots, " << fields.n_r() << " x "
@@ -401,6 +398,10 @@ int cmd_predict(const std::vector<std::string>& args) {
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
     throw InputError(dir, "", "the output directory is a file");
 
+  // Under mpirun only rank 0 writes, so only it holds the directory.
+  const char* rank = std::getenv("OMPI_COMM_WORLD_RANK");
+  std::unique_ptr<DirectoryLock> lock;
+  if (!rank || std::string(rank) == "0") lock = std::make_unique<DirectoryLock>(dir);
   continuum::SolveReport rep;
   const FieldsData f = continuum::predict(scene, law, dir, &rep);
   if (continuum::mpi_rank() != 0) return 0;  // under mpirun: rank 0 reports
@@ -429,6 +430,7 @@ int cmd_compare(const std::vector<std::string>& args) {
   const Args a = parse("compare", args, {}, {}, false);
   expect_positional("compare", a, 1, 1, "the run directory (shearband compare DIR)");
   require_exists(a.positional[0], "the run directory", true);
+  const DirectoryLock lock(a.positional[0]);
   pipeline::compare(a.positional[0], out());
   pipeline::report(a.positional[0], out());
   return 0;

@@ -14,6 +14,7 @@
 
 #include "app/band_validation.h"
 #include "app/cli.h"
+#include "common/directory_lock.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
 #include "common/parameters.h"
@@ -205,7 +206,7 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     sets.push_back(set);
     read_scene(req.scene_file, sets);
   }
-  fs::create_directories(dir);
+  const DirectoryLock lock(dir);  // the stages, called in-process, share it
   StageBook book(dir);
   const std::string canonical = scene_to_prm(scene);
   std::vector<std::string> sets_args;

@@ -1,7 +1,7 @@
 # common/: the data contracts shared by every stage.
 
 # Scene, the error types, the contact-law closed forms, the HDF5 layer. No deal.II.
-add_library(shearband_common STATIC hdf5_file.cc band_fit.cc fields_file.cc)
+add_library(shearband_common STATIC hdf5_file.cc band_fit.cc fields_file.cc directory_lock.cc)
 target_include_directories(shearband_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_features(shearband_common PUBLIC cxx_std_17)
 target_link_libraries(shearband_common PUBLIC shearband_hdf5)

@@ -315,3 +315,23 @@ TEST_CASE("cli: a truncated or lying Gmsh mesh is refused before it is read, in 
     CHECK_FALSE(fs::exists(wd.path / "out" / "prediction.h5"));
   }
 }
+
+TEST_CASE("cli: a second writer into one output directory is refused while the first runs", "[cli]") {
+  Workdir wd;
+  const std::string scene = std::string(SHEARBAND_SOURCE_DIR) + "/inputs/split_bottom_ci.prm";
+  const std::vector<std::string> dem = {"dem", scene, "-o", "shared", "--quiet", "--threads", "1",
+                                        "--set", "averaging/enabled=false", "--set", "dem/end time=0.05"};
+  const auto r = binary(wd, {dem, dem});
+  INFO("first: " << r[0].status << " " << r[0].err << "second: " << r[1].status << " " << r[1].err);
+  // Exactly one ran; the other was refused up front, naming the directory and the holder.
+  REQUIRE(r[0].status + r[1].status == 2);
+  const Result& refused = r[0].status == 2 ? r[0] : r[1];
+  CHECK(contains(refused.err, "shared"));
+  CHECK(contains(refused.err, "in use by another shearband process"));
+  CHECK(fs::exists(wd.path / "shared" / "checkpoint.h5"));
+  // Once the first has ended, the directory is free again.
+  const auto again = binary(wd, {{"dem", scene, "-o", "shared", "--quiet", "--threads", "1", "--resume", "--set",
+                                  "averaging/enabled=false", "--set", "dem/end time=0.06"}});
+  INFO(again[0].err);
+  CHECK(again[0].status == 0);
+}
