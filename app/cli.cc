@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "calibration/calibrate.h"
+#include "common/code_version.h"
 #include "common/directory_lock.h"
 #include "common/errors.h"
 #include "common/parameters.h"
@@ -84,8 +85,10 @@ const char* const usage_text =
     "      continuum (finite-element) prediction -> DIR/prediction.h5\n"
     "  compare DIR\n"
     "      fields.h5 vs prediction.h5 -> summary.json and the report\n"
-    "  run SCENE.prm [-o DIR] [--set PATH=VALUE]... [--threads N] [--transfer A.prm,B.prm]\n"
-    "      all stages; a stage whose inputs are unchanged is not redone\n"
+    "  run SCENE.prm [-o DIR] [--set PATH=VALUE]... [--threads N] [--transfer A.prm,B.prm] [--force[=STAGE]]\n"
+    "      all stages; a stage whose inputs and code are unchanged is not redone (a DEM run\n"
+    "      from other code is reused, and said so); --force redoes every stage, --force=STAGE\n"
+    "      that stage and those named STAGE_... (e.g. dem, calibrate, predict, transfer)\n"
     "  params [SCENE.prm] [--set PATH=VALUE]...\n"
     "      every parameter with its default, range and documentation (with the\n"
     "      scene's values if given); the output is itself a scene file\n"
@@ -189,6 +192,35 @@ std::string default_output(const Scene& scene) {
 
 const std::map<std::string, std::string> output_flag = {{"-o", "output"}, {"--output", "output"}};
 
+// --resume continues the checkpoint's run: a scene whose physics differs from the one stored
+// in the checkpoint would continue another run under its name (and the stored scene would
+// misstate it). Only the run's length, its output intervals and its performance knobs may
+// change; anything else is refused, naming the entry.
+void check_resume_scene(const Scene& scene, const std::string& checkpoint) {
+  static const std::set<std::string> may_change = {
+      "dem/end time",    "dem/checkpoint interval", "dem/snapshot interval", "dem/vtu interval",
+      "dem/threads",     "dem/load balance",        "dem/progress interval", "dem/overlap limit",
+      "dem/sort interval", "dem/skin"};
+  std::string text;
+  {
+    const Hdf5File f(checkpoint, Hdf5File::Mode::read);
+    if (!f.has_attribute("scene")) return;  // a checkpoint without its scene: nothing to compare
+    text = f.read_attribute_string("scene");
+  }
+  const Scene stored = read_scene_from_string(text, checkpoint + " (scene)");
+  for (const auto& path : parameter_paths()) {
+    if (may_change.count(path) || path.rfind("calibration/", 0) == 0 || path.rfind("continuum/", 0) == 0 ||
+        path.rfind("output/", 0) == 0)
+      continue;
+    const std::string now = parameter_value(scene, path), then = parameter_value(stored, path);
+    if (now != then)
+      throw InputError(scene.file, path,
+                       "--resume with " + now + " where the checkpoint's run has " + then +
+                           ": resuming would continue another run's physics; start a new run (without "
+                           "--resume), or resume with the checkpoint's value");
+  }
+}
+
 int cmd_dem(const std::vector<std::string>& args) {
   auto valued = output_flag;
   valued["--threads"] = "threads";
@@ -224,6 +256,7 @@ int cmd_dem(const std::vector<std::string>& args) {
     throw InputError((dir / "checkpoint.h5").string(), "",
                      "--resume needs the checkpoint of an earlier run in the output directory; "
                      "there is none");
+  if (options.resume) check_resume_scene(scene, (dir / "checkpoint.h5").string());
 
   const DirectoryLock lock(options.output_directory);
   const dem::RunSummary s = dem::run(scene, options);
@@ -323,7 +356,7 @@ int cmd_calibrate(const std::vector<std::string>& args) {
                                : (fs::path(fields_path).parent_path() / "law.json").string();
   calibration::CalibrationOptions options;
   if (a.values.count("model")) options.model = a.values.at("model");
-  options.program = std::string("shearband ") + SHEARBAND_VERSION + " calibrate";
+  options.program = std::string("shearband ") + SHEARBAND_VERSION + " calibrate (" + code_identity() + ")";
   // The calibration/ entries (bin selection, flowing fraction) and dem/end time (for
   // the shear path; the file's averaging_end_time attribute wins inside calibrate_file):
   // from --scene, else from the scene the fields were made with. --scene lets a user
@@ -436,10 +469,16 @@ int cmd_compare(const std::vector<std::string>& args) {
   return 0;
 }
 
-int cmd_run(const std::vector<std::string>& args) {
+int cmd_run(const std::vector<std::string>& raw) {
   auto valued = output_flag;
   valued["--threads"] = "threads";
   valued["--transfer"] = "transfer";
+  std::vector<std::string> args, force;
+  for (const auto& arg : raw) {
+    if (arg == "--force") force.push_back("all");
+    else if (arg.rfind("--force=", 0) == 0 && arg.size() > 8) force.push_back(arg.substr(8));
+    else args.push_back(arg);
+  }
   const Args a = parse("run", args, valued, {}, true);
   expect_positional("run", a, 1, 1, "the scene file (shearband run SCENE.prm)");
   pipeline::RunRequest request;
@@ -447,6 +486,7 @@ int cmd_run(const std::vector<std::string>& args) {
   request.sets = a.sets;
   if (a.values.count("output")) request.output_directory = a.values.at("output");
   if (a.values.count("threads")) request.threads = a.values.at("threads");
+  request.force = force;
   if (a.values.count("transfer")) {  // comma-separated scene files
     std::stringstream list(a.values.at("transfer"));
     for (std::string item; std::getline(list, item, ',');)
@@ -478,7 +518,7 @@ int dispatch(const std::vector<std::string>& args) {
   }
   if (args[0] == "--version" || args[0] == "version") {
     out() << "shearband " << SHEARBAND_VERSION << " (deal.II " << SHEARBAND_DEAL_II_VERSION
-              << ")\n";
+              << "; git " << code_git() << ", binary " << code_digest() << ")\n";
     return 0;
   }
   static const std::map<std::string, int (*)(const std::vector<std::string>&)> commands = {

@@ -14,6 +14,7 @@
 
 #include "app/band_validation.h"
 #include "app/cli.h"
+#include "common/code_version.h"
 #include "common/directory_lock.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
@@ -113,14 +114,22 @@ class StageBook {
     if (fs::exists(path_)) book_ = read_json(path_);
     if (!book_.is_object()) book_ = json::object();
   }
+  // --force[=STAGE]: "all", or a stage name, which also forces the stages named NAME_... .
+  void force(const std::vector<std::string>& stages) { force_ = stages; }
+  bool forced(const std::string& stage) const {
+    for (const auto& f : force_)
+      if (f == "all" || stage == f || stage.rfind(f + "_", 0) == 0) return true;
+    return false;
+  }
   bool up_to_date(const std::string& stage, const std::string& hash, const std::vector<std::string>& outputs) const {
+    if (forced(stage)) return false;
     if (!book_.contains(stage) || book_[stage].value("hash", "") != hash) return false;
     for (const auto& o : outputs)
       if (!fs::exists(o)) return false;
     return true;
   }
   bool started_with(const std::string& stage, const std::string& hash) const {
-    return book_.contains(stage) && book_[stage].value("started_hash", "") == hash;
+    return !forced(stage) && book_.contains(stage) && book_[stage].value("started_hash", "") == hash;
   }
   const json& entry(const std::string& stage) const { return book_.at(stage); }
   bool has(const std::string& stage) const { return book_.contains(stage); }
@@ -136,11 +145,13 @@ class StageBook {
     book_[stage]["wall_seconds"] = seconds;
     book_[stage]["message"] = message;
     book_[stage]["finished"] = now_utc();
+    book_[stage]["code"] = code_identity();
     save();
   }
   json all() const { return book_; }
 
  private:
+  std::vector<std::string> force_;
   void save() const { write_json(path_, book_); }
   std::string path_;
   json book_;
@@ -208,6 +219,8 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
   }
   const DirectoryLock lock(dir);  // the stages, called in-process, share it
   StageBook book(dir);
+  book.force(req.force);
+  const std::string code = code_digest();
   const std::string canonical = scene_to_prm(scene);
   std::vector<std::string> sets_args;
   for (const auto& s : req.sets) { sets_args.push_back("--set"); sets_args.push_back(s); }
@@ -219,7 +232,14 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     const std::string f = (fs::path(dem_dir) / "fields.h5").string();
     const std::string hash = Hash().add(SHEARBAND_VERSION).add(text).hex();
     if (book.up_to_date(stage, hash, {f, (fs::path(dem_dir) / "dem_summary.json").string()})) {
-      note(stage, "up to date");
+      // The policy: a DEM run (minutes to hours) is reused across code versions, loudly; every
+      // other stage is redone when the code changes (its hash holds the code's digest).
+      const std::string made_by = book.entry(stage).value("code", std::string("an unrecorded code version"));
+      if (made_by != code_identity())
+        note(stage, "REUSING a DEM run made by " + made_by + " (this is " + code_identity() +
+                        "); --force=" + stage + " redoes it");
+      else
+        note(stage, "up to date");
       return 0;
     }
     const bool resume = book.started_with(stage, hash) && fs::exists(fs::path(dem_dir) / "checkpoint.h5");
@@ -268,7 +288,7 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
     const bool on_flow = std::find(flow.begin(), flow.end(), model) != flow.end();
     const std::string stage = "calibrate_" + model,
-                      hash = Hash().add(SHEARBAND_VERSION).add(fields_hash).add(model).add(calibration_values)
+                      hash = Hash().add(code).add(fields_hash).add(model).add(calibration_values)
                                  .add(on_flow ? "flow\n" + flow_values : "stress").hex();
     if (book.up_to_date(stage, hash, {}) && (book.entry(stage).value("status", "") != "done" || fs::exists(law))) {
       note(stage, "up to date (" + book.entry(stage).value("status", "") + ")");
@@ -298,7 +318,7 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
   const std::string best_law = (fs::path(dir) / "law.json").string();
   {
     Hash h;
-    h.add(SHEARBAND_VERSION).add(fields_hash).add(calibration_values).add("best");
+    h.add(code).add(fields_hash).add(calibration_values).add("best");
     for (const auto& model : flow) {
       const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
       if (fs::exists(law)) h.add_file(law);
@@ -347,7 +367,7 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
                            const std::string& text, const std::vector<std::string>& sets, const std::string& law,
                            const std::string& pdir, const std::string& fields_file) {
     const std::string prediction = (fs::path(pdir) / "prediction.h5").string();
-    const std::string hash = Hash().add(SHEARBAND_VERSION).add(text).add_file(law).hex();
+    const std::string hash = Hash().add(code).add(text).add_file(law).hex();
     if (book.up_to_date(stage, hash, {}) && (book.entry(stage).value("status", "") != "done" || fs::exists(prediction))) {
       note(stage, "up to date (" + book.entry(stage).value("status", "") + ")");
       return;
@@ -429,7 +449,7 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
   const std::string convergence = (fs::path(dir) / "convergence.json").string();
   if (!convergence_model.empty() && scene.continuum.convergence_refinements > 0) {
     const std::string law = (fs::path(dir) / "laws" / (convergence_model + ".json")).string();
-    const std::string hash = Hash().add(SHEARBAND_VERSION).add(canonical).add_file(law).hex();
+    const std::string hash = Hash().add(code).add(canonical).add_file(law).hex();
     if (book.up_to_date("convergence", hash, {convergence})) {
       note("convergence", "up to date");
     } else {
@@ -490,7 +510,7 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
 
   // --- Compare and report.
   Hash inputs;
-  inputs.add(SHEARBAND_VERSION).add(fields_hash);
+  inputs.add(code).add(fields_hash);
   for (const auto& d : size_dirs) inputs.add_fields((fs::path(d) / "fields.h5").string()).add(d);
   if (fs::exists(convergence)) inputs.add_file(convergence);
   for (const auto& t : transfer_dirs) inputs.add_fields((fs::path(t) / "fields.h5").string()).add(t);
@@ -573,7 +593,7 @@ std::string compare(const std::string& dir, std::ostream& out) {
   json s;
   s["scene"] = {{"name", fs::path(dir).filename().string()}, {"geometry", dem.geometry}, {"R_i", dem.R_i},
                 {"R_s", dem.R_s}, {"R_o", dem.R_o}, {"H", dem.H}, {"Omega", dem.Omega}, {"d_mean", dem.d_mean}};
-  s["source"] = {{"program", std::string("shearband ") + SHEARBAND_VERSION}, {"date", now_utc()}};
+  s["source"] = {{"program", std::string("shearband ") + SHEARBAND_VERSION}, {"code", code_identity()}, {"date", now_utc()}};
   const double d = dem.d_mean;
   // Fenistein & van Hecke: (R_s - R_c)/R_s = (H/R_s)^(5/2) at the surface.
   s["fenistein_van_hecke_R_c_surface"] = dem.R_s * (1 - std::pow(dem.H / dem.R_s, 2.5));

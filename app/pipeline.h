@@ -30,6 +30,9 @@ struct RunRequest {
   // Calibrate here, predict there: scenes (other fill heights, rotation rates) whose
   // DEM runs in DIR/transfer/NAME/ and is predicted with this scene's laws.
   std::vector<std::string> transfer_scenes;
+  // --force (all stages) or --force=STAGE (that stage and those named STAGE_...): redone even
+  // when up to date.
+  std::vector<std::string> force;
 };
 
 // Runs every stage that is not up to date; returns the exit status.

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "common/band_fit.h"
+#include "common/code_version.h"
 #include "common/errors.h"
 #include "common/hdf5_file.h"
 #include "common/scene.h"
@@ -85,6 +86,7 @@ void write_fields(const std::string& path, const FieldsData& d) {
     f.write_attribute("coordinates", d.coordinates);
     f.write_attribute("source", d.source);
     f.write_attribute("scene", d.scene);
+    f.write_attribute("code", code_identity());  // the code that wrote this file
     for (const auto& [name, value] : d.numbers) f.write_attribute(name, value);
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) throw RunError("cannot rename " + tmp + " to " + path);
@@ -114,6 +116,7 @@ FieldsData read_fields(const std::string& path) {
   // Where the file came from and its scene: optional (another tool may not know them).
   if (f.has_attribute("source")) d.source = f.read_attribute_string("source");
   if (f.has_attribute("scene")) d.scene = f.read_attribute_string("scene");
+  if (f.has_attribute("code")) d.code = f.read_attribute_string("code");
   for (const auto& name : f.numeric_attribute_names())
     if (name != "R_i" && name != "R_s" && name != "R_o" && name != "H" && name != "Omega" && name != "d_mean" &&
         name != "rho_p")

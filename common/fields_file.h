@@ -4,7 +4,7 @@
 //   /band/{z,R_c,W,R_c_stderr,W_stderr,residual}   the erf fit per height (NaN: no band)
 //   /windows/time (n_w), /windows/NAME (n_w x n_z x n_r)   optional: fields of successive
 //                                       time windows after the shear starts (start-up transient)
-//   root attributes R_i R_s R_o H Omega d_mean rho_p geometry coordinates source scene
+//   root attributes R_i R_s R_o H Omega d_mean rho_p geometry coordinates source scene code
 #pragma once
 
 #include <map>
@@ -28,6 +28,7 @@ struct FieldsData {
   std::vector<double> band_z, band_R_c, band_W, band_R_c_stderr, band_W_stderr, band_residual;
   double R_i = 0, R_s = 0, R_o = 0, H = 0, Omega = 0, d_mean = 0, rho_p = 0;
   std::string geometry, coordinates, source, scene;
+  std::string code;  // the code that wrote the file (code_identity()), empty if unknown
   std::map<std::string, double> numbers;  // further root attributes (e.g. snapshots, t_start)
   std::vector<double> window_time;        // centre of each time window [s since the shear started]
   std::map<std::string, std::vector<double>> windows;  // index (iw * n_z + iz) * n_r + ir

@@ -963,6 +963,12 @@ void check(const Scene& s, const std::function<std::string(const std::string&)>&
          fmt(g.fill_height) + m + " is not allowed: it must exceed 2 particles/radius max = " +
              approx(2 * pa.radius_max) + m);
 
+  // A run that would average nothing is refused before it runs, not found out after it.
+  if (s.averaging.enabled && !(s.averaging.start_time < s.dem.end_time))
+    fail("averaging/start time",
+         fmt(s.averaging.start_time) + " s is not allowed: it must be before dem/end time = " + fmt(s.dem.end_time) +
+             " s, or the run averages nothing (set averaging/enabled = false for a run without fields)");
+
   // Contact duration of two smallest particles (DESIGN.md §2).
   const double t_c = shortest_contact_duration(c.normal_stiffness, c.normal_damping,
                                                pa.radius_min, pa.density);

@@ -1,5 +1,7 @@
 #include "dem/checkpoint.h"
 
+#include "common/code_version.h"
+
 #include <cstdio>
 #include <sstream>
 
@@ -54,6 +56,7 @@ void write_checkpoint(const std::string& path, const System& s, const RunClock& 
     r << rng;
     f.write_attribute("rng", r.str());
     f.write_attribute("scene", scene_text);
+    f.write_attribute("code", code_identity());
     f.write("/particles/x", head(p.x, n)); f.write("/particles/y", head(p.y, n)); f.write("/particles/z", head(p.z, n));
     f.write("/particles/vx", head(p.vx, n)); f.write("/particles/vy", head(p.vy, n)); f.write("/particles/vz", head(p.vz, n));
     f.write("/particles/fx", head(p.fx, n)); f.write("/particles/fy", head(p.fy, n)); f.write("/particles/fz", head(p.fz, n));
@@ -182,6 +185,7 @@ void write_snapshot(const std::string& path, const System& s, const std::string&
     f.write_attribute("n_mobile", std::int64_t(p.n_mobile));
     f.write_attribute("Omega", s.shearing ? s.geometry.omega : 0.0);
     f.write_attribute("scene", scene_text);
+    f.write_attribute("code", code_identity());
     f.write("/particles/id", fr.id);
     f.write("/particles/motion", fr.motion);
     f.write("/particles/radius", fr.radius);

@@ -1,5 +1,7 @@
 #include "dem/run.h"
 
+#include "common/code_version.h"
+
 #include <algorithm>
 #include <chrono>
 #include <limits>
@@ -241,7 +243,7 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
       std::fprintf(f, "], \"load_balance\": \"%s\", \"work_shares\": [", sys.adaptive_balance ? "adaptive" : "fixed");
       for (std::size_t t = 0; t < sys.work_shares().size(); ++t)
         std::fprintf(f, "%s%.4f", t ? ", " : "", sys.work_shares()[t]);
-      std::fprintf(f, "]}\n");
+      std::fprintf(f, "], \"code\": \"%s\"}\n", code_identity().c_str());
       std::fclose(f);
       fs::rename(tmp, fs::path(dir) / "dem_summary.json");
     }

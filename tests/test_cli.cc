@@ -164,6 +164,10 @@ TEST_CASE("cli: bad input exits 2 with one line naming file and entry, writes no
     expect_bad_input("subsection geometry\n set sector angle = 720\nend\n",
                      "geometry/sector angle");
   }
+  SECTION("averaging starts after the run ends") {
+    expect_bad_input("subsection dem\n set end time = 0.1\nend\nsubsection averaging\n set start time = 1.5\nend\n",
+                     "averaging/start time");
+  }
   SECTION("R_i >= R_s") {
     expect_bad_input("subsection geometry\n set inner radius = 0.1\nend\n",
                      "geometry/inner radius");
@@ -334,4 +338,31 @@ TEST_CASE("cli: a second writer into one output directory is refused while the f
                                   "averaging/enabled=false", "--set", "dem/end time=0.06"}});
   INFO(again[0].err);
   CHECK(again[0].status == 0);
+}
+
+TEST_CASE("cli: --resume refuses a scene whose physics differs from the checkpoint's, naming the entry", "[cli]") {
+  Workdir wd;
+  const std::string scene = std::string(SHEARBAND_SOURCE_DIR) + "/inputs/split_bottom_ci.prm";
+  const std::vector<std::string> base = {"dem", scene, "-o", "run", "--quiet", "--threads", "1",
+                                         "--set", "averaging/enabled=false"};
+  auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = base;
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  };
+  REQUIRE(binary(wd, {with({"--set", "dem/end time=0.03"})})[0].status == 0);
+  const std::string before = slurp(wd.path / "run" / "dem_summary.json");
+  REQUIRE_FALSE(before.empty());
+  for (const auto& [entry, value] : std::vector<std::pair<std::string, std::string>>{
+           {"dem/gravity", "5"}, {"drive/rotation rate", "0.04"}, {"dem/seed", "7"}, {"geometry/wall coverage", "0.5"}}) {
+    const auto r = binary(wd, {with({"--resume", "--set", "dem/end time=0.04", "--set", entry + "=" + value})});
+    INFO(entry << ": " << r[0].err);
+    check_refused(r[0], "", entry);
+    CHECK(contains(r[0].err, "--resume with"));
+    CHECK(slurp(wd.path / "run" / "dem_summary.json") == before);  // the run directory is untouched
+  }
+  // The run's length and its performance knobs may change.
+  const auto longer = binary(wd, {with({"--resume", "--set", "dem/end time=0.04", "--set", "dem/skin=0.0004"})});
+  INFO(longer[0].err);
+  CHECK(longer[0].status == 0);
 }

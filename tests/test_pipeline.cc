@@ -263,6 +263,33 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
   CHECK(text.find("resuming from the checkpoint") != std::string::npos);
   CHECK(comparable(load(killed / "summary.json")) == comparable(summary));
 
+  // Other code (the shearband binary is not this test binary: another digest): every stage
+  // but the DEM is redone, and the DEM is reused loudly. --force=STAGE redoes that stage.
+  {
+    const fs::path out = fs::path(test::temp_dir("pipeline_killed_log")) / "other_code.txt";
+    auto other_code = [&](const std::string& extra) {
+      const std::string command = std::string("'") + SHEARBAND_BINARY + "' run '" + scene + "' -o '" + killed.string() +
+                                  "' --threads 1 " + extra + " > '" + out.string() + "' 2>&1";
+      REQUIRE(std::system(command.c_str()) == 0);
+      std::ifstream f(out);
+      std::stringstream t;
+      t << f.rdbuf();
+      return t.str();
+    };
+    const std::string first = other_code("");
+    INFO(first);
+    CHECK(first.find("[run] dem: REUSING a DEM run made by shearband") != std::string::npos);
+    CHECK(first.find("calibrate_power_law: up to date") == std::string::npos);
+    CHECK(first.find("predict_power_law: up to date") == std::string::npos);
+    CHECK(load(killed / "summary.json")["source"]["code"].get<std::string>().find("binary ") != std::string::npos);
+    CHECK(read_fields((killed / "fields.h5").string()).code.find("git ") != std::string::npos);
+    const std::string forced = other_code("--force=calibrate_power_law");
+    INFO(forced);
+    CHECK(forced.find("[run] dem: REUSING") != std::string::npos);  // still the other code's DEM
+    CHECK(forced.find("calibrate_power_law: up to date") == std::string::npos);
+    CHECK(forced.find("calibrate_rate_independent: up to date") != std::string::npos);
+  }
+
   // The report: every figure it references exists; headless Chromium renders it.
   std::ifstream page(dir / "report" / "index.html");
   std::stringstream html;
