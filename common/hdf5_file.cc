@@ -2,6 +2,8 @@
 
 #include <hdf5.h>
 
+#include <algorithm>
+
 #include "common/errors.h"
 
 namespace shearband {
@@ -29,7 +31,17 @@ void write_dataset(hid_t file, const std::string& name, const std::string& path,
   Handle space{H5Screate_simple(int(hd.size()), hd.data(), nullptr), H5Sclose};
   Handle lcpl{H5Pcreate(H5P_LINK_CREATE), H5Pclose};
   H5Pset_create_intermediate_group(lcpl.id, 1);
-  Handle set{H5Dcreate2(file, path.c_str(), type, space.id, lcpl.id, H5P_DEFAULT, H5P_DEFAULT), H5Dclose};
+  // Every dataset with data carries a Fletcher-32 checksum (HDF5 verifies it on read), which
+  // needs chunks: whole rows, up to about 4 MB a chunk.
+  Handle dcpl{H5Pcreate(H5P_DATASET_CREATE), H5Pclose};
+  if (n > 0) {
+    std::vector<hsize_t> chunk = hd;
+    const std::size_t row = H5Tget_size(type) * std::size_t(n / hd[0]);
+    chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(hd[0], (std::size_t(4) << 20) / std::max<std::size_t>(row, 1)));
+    if (H5Pset_chunk(dcpl.id, int(chunk.size()), chunk.data()) < 0 || H5Pset_fletcher32(dcpl.id) < 0)
+      fail(name, "cannot set the checksum of dataset " + path);
+  }
+  Handle set{H5Dcreate2(file, path.c_str(), type, space.id, lcpl.id, dcpl.id, H5P_DEFAULT), H5Dclose};
   if (set.id < 0) fail(name, "cannot create dataset " + path);
   if (n > 0 && H5Dwrite(set.id, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
     fail(name, "cannot write dataset " + path);
@@ -45,7 +57,7 @@ std::vector<T> read_dataset(hid_t file, const std::string& name, const std::stri
   const hssize_t n = H5Sget_simple_extent_npoints(space.id);
   std::vector<T> out(std::size_t(n > 0 ? n : 0));
   if (n > 0 && H5Dread(set.id, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0)
-    throw InputError(name, "", "cannot read dataset " + path);
+    throw InputError(name, "", "cannot read dataset " + path + " (its checksum fails, or the file is damaged)");
   return out;
 }
 
@@ -73,7 +85,10 @@ Hdf5File::Hdf5File(const std::string& path, Mode mode) : path_(path) {
     file_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
     if (file_ < 0) throw InputError(path, "", "cannot open as an HDF5 file");
   } else {
-    file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    // The HDF5 1.10 format: its object headers (and so the attributes) carry checksums too.
+    Handle fapl{H5Pcreate(H5P_FILE_ACCESS), H5Pclose};
+    H5Pset_libver_bounds(fapl.id, H5F_LIBVER_V110, H5F_LIBVER_LATEST);
+    file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.id);
     if (file_ < 0) fail(path, "cannot create");
   }
 }

@@ -1,12 +1,18 @@
 // fields.h5 from the rest of the ecosystem: a file written with h5py (variable-length str
 // attributes, fixed-length np.bytes_ ones, no optional /band datasets) is read as written,
 // ours are read by h5py as str, and a grid that is not finite and increasing is refused.
+// Checksums: a damaged file is refused or read identically, never misread.
 #include <catch2/catch.hpp>
+
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <random>
 #include <string>
 
 #include "common/errors.h"
@@ -76,6 +82,99 @@ TEST_CASE("fields.h5 written by h5py is read as written", "[fields][interop]") {
                    "f['grid/r'][2] = np.nan\n"
                    "f.close()\n") == 0);
     CHECK_THROWS_WITH(read_fields(path), Catch::Contains("/grid/r is not finite and increasing"));
+  }
+  fs::remove(path);
+}
+
+namespace {
+
+bool same(const FieldsData& a, const FieldsData& b) {
+  auto eq = [](const std::vector<double>& x, const std::vector<double>& y) {
+    if (x.size() != y.size()) return false;
+    for (std::size_t k = 0; k < x.size(); ++k)
+      if (!(x[k] == y[k] || (std::isnan(x[k]) && std::isnan(y[k])))) return false;
+    return true;
+  };
+  if (!eq(a.r, b.r) || !eq(a.z, b.z) || !eq(a.band_R_c, b.band_R_c) || !eq(a.band_W, b.band_W)) return false;
+  if (a.fields.size() != b.fields.size() || a.numbers != b.numbers) return false;
+  for (const auto& [k, v] : a.fields)
+    if (!b.fields.count(k) || !eq(v, b.fields.at(k))) return false;
+  return a.geometry == b.geometry && a.scene == b.scene && a.code == b.code && a.R_s == b.R_s && a.H == b.H;
+}
+
+FieldsData sample_fields() {
+  FieldsData d;
+  for (int i = 0; i < 60; ++i) d.r.push_back(0.015 + 0.0016 * i);
+  for (int k = 0; k < 40; ++k) d.z.push_back(0.0014 + 0.0009 * k);
+  d.R_i = 0.0147, d.R_s = 0.085, d.R_o = 0.11, d.H = 0.036, d.Omega = 0.1257, d.d_mean = 0.0022, d.rho_p = 2000;
+  d.geometry = "split_bottom", d.coordinates = "rz", d.source = "test", d.scene = "subsection dem\nend\n";
+  for (const char* name : {"omega_over_Omega", "pressure", "packing_fraction"}) {
+    auto& f = d.add(name);
+    for (std::size_t q = 0; q < f.size(); ++q) f[q] = 0.25 + 1e-3 * double(q) + (name[0] == 'p' ? 1.0 : 0.0);
+  }
+  d.numbers["samples"] = 600;
+  d.fit_bands();
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("fields.h5 carries checksums: a damaged file is refused, never misread", "[fields]") {
+  const FieldsData written = sample_fields();
+  const std::string path = (fs::path(SHEARBAND_TEST_TMP) / "checksummed.h5").string();
+  write_fields(path, written);
+  const FieldsData clean = read_fields(path);  // what the undamaged file reads as
+  REQUIRE(clean.fields.at("pressure") == written.fields.at("pressure"));
+  REQUIRE(!clean.code.empty());
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  SECTION("one flipped bit in a dataset's data fails its Fletcher-32 checksum") {
+    // The pressure field's first value (1.25) as it is stored, little-endian.
+    const double first = clean.fields.at("pressure")[0];
+    const std::string pattern(reinterpret_cast<const char*>(&first), sizeof first);
+    const auto at = bytes.find(pattern);
+    REQUIRE(at != std::string::npos);
+    std::string damaged = bytes;
+    damaged[at + 3] = char(damaged[at + 3] ^ 0x10);
+    std::ofstream(path, std::ios::binary) << damaged;
+    CHECK_THROWS_WITH(read_fields(path), Catch::Contains("checksum"));
+  }
+  SECTION("4 KB overwritten at random places: exit 2 or the clean file's data, never a crash, a hang or a "
+          "silent difference") {
+    std::mt19937 rng(2026);
+    int refused = 0, identical = 0;
+    for (int trial = 0; trial < 20; ++trial) {
+      std::string damaged = bytes;
+      const std::size_t at = std::uniform_int_distribution<std::size_t>(0, bytes.size() - 1)(rng);
+      for (std::size_t k = at; k < std::min(bytes.size(), at + 4096); ++k) damaged[k] = char(rng());
+      std::ofstream(path, std::ios::binary) << damaged;
+      const pid_t child = fork();
+      REQUIRE(child >= 0);
+      if (child == 0) {
+        alarm(30);  // a hang ends as a signal, which the parent counts as a failure
+        int code = 3;
+        try {
+          code = same(read_fields(path), clean) ? 0 : 1;
+        } catch (const InputError&) {
+          code = 2;
+        } catch (...) {
+          code = 4;
+        }
+        std::_Exit(code);
+      }
+      int status = 0;
+      waitpid(child, &status, 0);
+      INFO("trial " << trial << " at byte " << at << " of " << bytes.size());
+      REQUIRE(WIFEXITED(status));
+      const int code = WEXITSTATUS(status);
+      CHECK((code == 0 || code == 2));
+      refused += code == 2, identical += code == 0;
+    }
+    CHECK(refused + identical == 20);
+    CHECK(refused > 0);
   }
   fs::remove(path);
 }
