@@ -221,6 +221,15 @@ void check_resume_scene(const Scene& scene, const std::string& checkpoint) {
   }
 }
 
+// --threads N of dem and run: checked before anything is written.
+std::string checked_threads(const std::string& t) {
+  char* end = nullptr;
+  const long n = std::strtol(t.c_str(), &end, 10);
+  if (t.empty() || *end != '\0' || n < 1 || n > 4096)
+    throw InputError("--threads", "dem/threads", "'" + t + "' is not allowed: expected an integer n with 1 <= n <= 4096");
+  return t;
+}
+
 int cmd_dem(const std::vector<std::string>& args) {
   auto valued = output_flag;
   valued["--threads"] = "threads";
@@ -229,15 +238,7 @@ int cmd_dem(const std::vector<std::string>& args) {
   expect_positional("dem", a, 1, 1, "the scene file (shearband dem SCENE.prm)");
 
   std::vector<std::string> overrides = a.sets;
-  if (a.values.count("threads")) {
-    const std::string& t = a.values.at("threads");
-    char* end = nullptr;
-    const long n = std::strtol(t.c_str(), &end, 10);
-    if (t.empty() || *end != '\0' || n < 1 || n > 4096)
-      throw InputError("--threads", "dem/threads",
-                       "'" + t + "' is not allowed: expected an integer n with 1 <= n <= 4096");
-    overrides.push_back("dem/threads=" + t);
-  }
+  if (a.values.count("threads")) overrides.push_back("dem/threads=" + checked_threads(a.values.at("threads")));
 
   // Everything is checked before anything is written.
   const Scene scene = read_scene(a.positional[0], overrides);
@@ -258,8 +259,21 @@ int cmd_dem(const std::vector<std::string>& args) {
                      "there is none");
   if (options.resume) check_resume_scene(scene, (dir / "checkpoint.h5").string());
 
+  // A run refused while it prepares (an initial file it cannot place, say) leaves no
+  // directory behind that it created itself.
+  const bool existed = fs::exists(dir, ec);
   const DirectoryLock lock(options.output_directory);
-  const dem::RunSummary s = dem::run(scene, options);
+  dem::RunSummary s;
+  try {
+    s = dem::run(scene, options);
+  } catch (const InputError&) {
+    if (!existed) {
+      std::size_t entries = 0;
+      for (const auto& e : fs::directory_iterator(dir, ec)) entries += e.path().filename() != ".shearband.lock";
+      if (entries == 0) fs::remove_all(dir, ec);
+    }
+    throw;
+  }
   char line[400];
   std::snprintf(
       line, sizeof line,
@@ -485,7 +499,7 @@ int cmd_run(const std::vector<std::string>& raw) {
   request.scene_file = a.positional[0];
   request.sets = a.sets;
   if (a.values.count("output")) request.output_directory = a.values.at("output");
-  if (a.values.count("threads")) request.threads = a.values.at("threads");
+  if (a.values.count("threads")) request.threads = checked_threads(a.values.at("threads"));
   request.force = force;
   if (a.values.count("transfer")) {  // comma-separated scene files
     std::stringstream list(a.values.at("transfer"));

@@ -366,3 +366,22 @@ TEST_CASE("cli: --resume refuses a scene whose physics differs from the checkpoi
   INFO(longer[0].err);
   CHECK(longer[0].status == 0);
 }
+
+TEST_CASE("cli: refusals found while a run prepares write nothing either", "[cli]") {
+  Workdir wd;
+  const std::string scene = std::string(SHEARBAND_SOURCE_DIR) + "/inputs/split_bottom_ci.prm";
+  const auto before = wd.listing();
+  // run --threads abc: refused before stages.json (or anything else) is written.
+  check_refused(cli({"run", scene, "-o", "out", "--threads", "abc"}), "--threads", "dem/threads");
+  CHECK(wd.listing() == before);
+  // An initial file with a particle outside the cell is found while the DEM prepares: the run
+  // directory it had created is removed again.
+  const std::string dump = wd.write("outside.dump",
+                                    "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp fm\n"
+                                    "-1 1\n-1 1\n0 1\nITEM: ATOMS id x y z radius\n1 0.5 0.5 0.5 0.001\n");
+  const auto after_dump = wd.listing();
+  const Result r = cli({"dem", scene, "-o", "out", "--set", "particles/initial file=" + dump});
+  check_refused(r, dump, "particles/initial file");
+  CHECK(wd.listing() == after_dump);
+  CHECK_FALSE(fs::exists(wd.path / "out"));
+}
