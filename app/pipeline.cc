@@ -14,6 +14,7 @@
 
 #include "app/band_validation.h"
 #include "app/cli.h"
+#include "calibration/laws.h"
 #include "common/code_version.h"
 #include "common/directory_lock.h"
 #include "common/errors.h"
@@ -597,6 +598,11 @@ std::string compare(const std::string& dir, std::ostream& out) {
   const double d = dem.d_mean;
   // Fenistein & van Hecke: (R_s - R_c)/R_s = (H/R_s)^(5/2) at the surface.
   s["fenistein_van_hecke_R_c_surface"] = dem.R_s * (1 - std::pow(dem.H / dem.R_s, 2.5));
+  s["references"]["band"] = {
+      "D. Fenistein, M. van Hecke, Wide shear zones in granular bulk flow, Nature 425, 256 (2003)",
+      "D. Fenistein, J. W. van de Meent, M. van Hecke, Universal and wide shear zones in granular bulk flow, "
+      "Phys. Rev. Lett. 92, 094301 (2004)"};
+  for (const auto& model : law_families()) s["references"]["models"][model] = law::model_references(model);
   s["dem"]["band"] = band_json(dem);
   s["dem"]["steadiness"] = steadiness_json(dem);
   const auto dem_summary = fs::path(dir) / "dem_summary.json";

@@ -810,6 +810,7 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
   log << "shearband calibrate: model " << chosen->model << " (" << fit["selected_by"].get<std::string>()
       << "), fitted to " << chosen->fit.n << " of " << n << " selected bins\n";
   return {{"model", chosen->model},
+          {"references", law::model_references(chosen->model)},
           {"parameters", parameters},
           {"uncertainty", uncertainty},
           {"fit", fit},

@@ -445,4 +445,26 @@ json parameters_to_json(const Law& law) {
 
 json law_to_json(const Law& law) { return {{"model", model_name(law)}, {"parameters", parameters_to_json(law)}}; }
 
+std::vector<std::string> model_references(const std::string& model) {
+  const std::string seed =
+      "S. Luding, Constitutive relations for the shear band evolution in granular matter under large strain, "
+      "Particuology 6, 501-505 (2008)";
+  if (model == "stretched_exponential" || model == "rate_independent") {
+    std::vector<std::string> r = {seed};
+    if (model == "rate_independent")
+      r.push_back("T. Unger, J. Torok, J. Kertesz, D. E. Wolf, Shear band formation in granular media as a "
+                  "variational problem, Phys. Rev. Lett. 92, 214301 (2004)");
+    return r;
+  }
+  if (model == "mu_of_I")
+    return {"P. Jop, Y. Forterre, O. Pouliquen, A constitutive law for dense granular flows, Nature 441, 727-730 "
+            "(2006)"};
+  if (model == "nonlocal_fluidity")
+    return {"D. L. Henann, K. Kamrin, A predictive, size-dependent continuum model for dense granular flows, "
+            "PNAS 110, 6730-6735 (2013)",
+            "K. Kamrin, G. Koval, Nonlocal constitutive relation for steady granular flow, Phys. Rev. Lett. 108, "
+            "178301 (2012)"};
+  return {};
+}
+
 }  // namespace shearband::law

@@ -99,6 +99,9 @@ double mu_parameter_derivative(const Law& law, Parameter k, double gamma_dot, do
 // "power_law", "stretched_exponential", "mu_of_I", "rate_independent", "nonlocal_fluidity".
 std::string model_name(const Law& law);
 
+// The publications a law family comes from, for law.json and the report (empty: none).
+std::vector<std::string> model_references(const std::string& model);
+
 // law.json (DESIGN.md §6): reads "model" and "parameters". A missing, non-numeric,
 // out-of-range or unknown parameter is an InputError naming FILE and "parameters/NAME".
 Law law_from_json(const nlohmann::json& document, const std::string& file);

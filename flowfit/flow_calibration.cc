@@ -513,6 +513,7 @@ json calibrate_flow(const FieldsData& fields, const calibration::TransientInput&
     }
   }
   doc["model"] = chosen->model;
+  doc["references"] = law::model_references(chosen->model);
   doc["parameters"] = parameters;
   doc["uncertainty"] = uncertainty;
   doc["fit"] = {

@@ -510,6 +510,13 @@ standard errors from a jackknife over blocks of averaging/block interval.</p>
         page += ("<h2>Calibrate here, predict there</h2><p>No transfer scenes in this run "
                  "(shearband run SCENE.prm --transfer OTHER.prm,...).</p>")
     page += "<h2>Stages</h2>" + table(stage_rows, ["stage", "status", "wall time [s]"])
+    # The publications of the band measure and of the models in this report.
+    refs = summary.get("references", {})
+    cited = list(refs.get("band", []))
+    for m in sorted(models):
+        cited += [r for r in refs.get("models", {}).get(m, []) if r not in cited]
+    if cited:
+        page += "<h2>References</h2><ul>" + "".join(f"<li>{html.escape(r)}</li>" for r in cited) + "</ul>"
     page += "</body></html>\n"
     tmp = os.path.join(out, "index.html.tmp")
     with open(tmp, "w") as fh:

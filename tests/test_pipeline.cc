@@ -135,9 +135,13 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
     if (v.contains("W_mesh_change_percent"))
       CHECK(v["W_mesh_converged"].get<bool>() == (v["W_mesh_change_percent"].get<double>() <= 10.0));
   }
+  // The publications: of the band measure and of every model; law.json lists its model's.
+  CHECK(summary["references"]["band"].size() == 2);
+  CHECK(summary["references"]["models"]["nonlocal_fluidity"][0].get<std::string>().find("Henann") != std::string::npos);
   // law.json: a flow family chosen by its flow AIC, with the method and the FE solves recorded.
   {
     const json law = load(dir / "law.json");
+    CHECK(law["references"] == summary["references"]["models"][law["model"].get<std::string>()]);
     INFO(law.dump().substr(0, 400));
     if (law["fit"].value("method", "").rfind("flow", 0) == 0) {
       CHECK(law["fit"]["fe_solves"].get<int>() > 0);
@@ -303,6 +307,8 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
     ++figures;
   }
   CHECK(figures >= 5);
+  CHECK(h.find("<h2>References</h2>") != std::string::npos);
+  CHECK(h.find("Fenistein") != std::string::npos);
   // The DEM cost table holds both system sizes.
   CHECK(h.find(summary["scene"]["name"].get<std::string>() + " (") != std::string::npos);
   CHECK(h.find("sector_20 (") != std::string::npos);
