@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -109,6 +110,45 @@ std::string now_utc() {
 }
 
 // The record of what was done: stage name -> {hash, status, wall_seconds, message}.
+// A stream buffer that writes to the console as it is and to the log with the time at the
+// start of each line.
+class TimedTee : public std::streambuf {
+ public:
+  TimedTee(std::streambuf* console, std::streambuf* log) : console_(console), log_(log) {}
+
+ protected:
+  int overflow(int c) override {
+    if (c == traits_type::eof()) return traits_type::not_eof(c);
+    if (line_start_) {
+      const std::time_t t = std::time(nullptr);
+      char stamp[16];
+      std::strftime(stamp, sizeof stamp, "%H:%M:%S ", std::gmtime(&t));
+      log_->sputn(stamp, std::streamsize(std::strlen(stamp)));
+    }
+    line_start_ = c == '\n';
+    log_->sputc(char(c));
+    return console_->sputc(char(c));
+  }
+  int sync() override {
+    log_->pubsync();
+    return console_->pubsync();
+  }
+
+ private:
+  std::streambuf *console_, *log_;
+  bool line_start_ = true;
+};
+
+// Written to PATH.tmp and renamed: a crash leaves the old file or the new one.
+void write_text_atomic(const std::string& path, const std::string& text) {
+  {
+    std::ofstream f(path + ".tmp");
+    f << text;
+    if (!f) throw RunError("cannot write " + path + ".tmp");
+  }
+  fs::rename(path + ".tmp", path);
+}
+
 class StageBook {
  public:
   explicit StageBook(const std::string& dir) : path_((fs::path(dir) / "stages.json").string()) {
@@ -203,7 +243,7 @@ json band_json(const FieldsData& f);
 
 }  // namespace
 
-int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
+int run(const RunRequest& req, std::ostream& console, std::ostream& console_err) {
   const Scene scene = read_scene(req.scene_file, req.sets);
   const std::string dir = req.output_directory.empty() ? (fs::path("runs") / scene.name).string() : req.output_directory;
   if (scene.geometry.type == GeometryType::box)
@@ -219,6 +259,13 @@ int run(const RunRequest& req, std::ostream& out, std::ostream& err) {
     read_scene(req.scene_file, sets);
   }
   const DirectoryLock lock(dir);  // the stages, called in-process, share it
+  // What the console shows also goes to DIR/run.log, each line with its time; the scene as
+  // run (with the --set values) to DIR/scene.prm.
+  std::ofstream log_file(fs::path(dir) / "run.log", std::ios::app);
+  log_file << "\n[" << now_utc() << "] " << code_identity() << ": shearband run " << req.scene_file << "\n";
+  TimedTee out_buffer(console.rdbuf(), log_file.rdbuf()), err_buffer(console_err.rdbuf(), log_file.rdbuf());
+  std::ostream out(&out_buffer), err(&err_buffer);
+  write_text_atomic((fs::path(dir) / "scene.prm").string(), scene_to_prm(scene));
   StageBook book(dir);
   book.force(req.force);
   const std::string code = code_digest();

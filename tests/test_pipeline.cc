@@ -88,6 +88,16 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
                          size_study},
                         &text) == 0);
 
+  // The run's log (the console's lines with their times) and the scene as run.
+  {
+    std::ifstream f(dir / "run.log");
+    std::stringstream t;
+    t << f.rdbuf();
+    CHECK(std::regex_search(t.str(), std::regex("\\n[0-9]{2}:[0-9]{2}:[0-9]{2} \\[run\\] done: ")));
+    CHECK(t.str().find("binary ") != std::string::npos);
+    const Scene as_run = read_scene((dir / "scene.prm").string());
+    CHECK(scene_to_prm(as_run) == scene_to_prm(read_scene(scene, {size_study})));
+  }
   // Every stage's output exists and parses.
   const FieldsData fields = read_fields((dir / "fields.h5").string());
   CHECK(fields.fields.count("omega_over_Omega") == 1);
