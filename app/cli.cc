@@ -192,6 +192,24 @@ std::string default_output(const Scene& scene) {
 
 const std::map<std::string, std::string> output_flag = {{"-o", "output"}, {"--output", "output"}};
 
+// `shearband COMMAND --help`: that command's lines of the usage text, and the options.
+std::string command_usage(const std::string& command) {
+  std::istringstream in(usage_text);
+  std::string line, text = "Usage: shearband " + command + " ...\n\n", options;
+  bool in_command = false, in_options = false;
+  while (std::getline(in, line)) {
+    if (line.rfind("Options:", 0) == 0) in_options = true;
+    if (in_options) {
+      options += line + "\n";
+      continue;
+    }
+    if (line.rfind("  ", 0) == 0 && line.rfind("      ", 0) != 0)  // a command's first line
+      in_command = line.rfind("  " + command + " ", 0) == 0 || line == "  " + command;
+    if (in_command) text += line + "\n";
+  }
+  return text + "\n" + options;
+}
+
 // --resume continues the checkpoint's run: a scene whose physics differs from the one stored
 // in the checkpoint would continue another run under its name (and the stored scene would
 // misstate it). Only the run's length, its output intervals and its performance knobs may
@@ -545,7 +563,7 @@ int dispatch(const std::vector<std::string>& args) {
     throw UsageError("shearband: unknown command '" + args[0] + "' (see shearband --help)");
   const std::vector<std::string> rest(args.begin() + 1, args.end());
   if (wants_help(rest)) {
-    out() << usage_text;
+    out() << command_usage(args[0]);
     return 0;
   }
   return it->second(rest);

@@ -261,10 +261,19 @@ TEST_CASE("cli: params, stages not built yet, usage", "[cli]") {
     CHECK(r.status == 0);
     CHECK(contains(r.out, "Usage: shearband"));
     CHECK(cli({"--help"}).status == 0);
-    CHECK(cli({"dem", "--help"}).status == 0);
+    // Per command: its own lines of the usage and the options, not the other commands'.
+    r = cli({"dem", "--help"});
+    CHECK(r.status == 0);
+    CHECK(contains(r.out, "  dem SCENE.prm"));
+    CHECK_FALSE(contains(r.out, "  predict SCENE.prm"));
+    CHECK(contains(r.out, "Options:"));
+    r = cli({"run", "-h"});
+    CHECK(contains(r.out, "--force[=STAGE]"));
+    CHECK_FALSE(contains(r.out, "  dem SCENE.prm"));
     r = cli({"--version"});
     CHECK(r.status == 0);
     CHECK(contains(r.out, "shearband "));
+    CHECK(contains(r.out, "git "));
     r = cli({"frobnicate"});
     CHECK(r.status == 2);
     CHECK(contains(r.err, "frobnicate"));
