@@ -89,7 +89,7 @@ const char* const usage_text =
     "      all stages; a stage whose inputs and code are unchanged is not redone (a DEM run\n"
     "      from other code is reused, and said so); --force redoes every stage, --force=STAGE\n"
     "      that stage and those named STAGE_... (e.g. dem, calibrate, predict, transfer)\n"
-    "  params [SCENE.prm] [--set PATH=VALUE]...\n"
+    "  params [SCENE.prm] [--set PATH=VALUE]... [--format prm|json]\n"
     "      every parameter with its default, range and documentation (with the\n"
     "      scene's values if given); the output is itself a scene file\n"
     "\n"
@@ -531,15 +531,27 @@ int cmd_run(const std::vector<std::string>& raw) {
 }
 
 int cmd_params(const std::vector<std::string>& args) {
-  const Args a = parse("params", args, {}, {}, true);
+  const Args a = parse("params", args, {{"--format", "format"}}, {}, true);
   expect_positional("params", a, 0, 1, "");
-  if (a.positional.empty()) {
-    if (!a.sets.empty()) throw UsageError("shearband params: --set needs a scene file");
-    print_parameters(out(), nullptr);
-  } else {
-    const Scene scene = read_scene(a.positional[0], a.sets);
-    print_parameters(out(), &scene);
+  const std::string format = a.values.count("format") ? a.values.at("format") : "prm";
+  if (format != "prm" && format != "json")
+    throw UsageError("shearband params: --format " + format + " is not allowed; allowed: prm, json");
+  if (a.positional.empty() && !a.sets.empty()) throw UsageError("shearband params: --set needs a scene file");
+  std::optional<Scene> scene;
+  if (!a.positional.empty()) scene = read_scene(a.positional[0], a.sets);
+  if (format == "prm") {
+    print_parameters(out(), scene ? &*scene : nullptr);
+    return 0;
   }
+  // JSON: every parameter with its documentation, the values allowed, the default and the
+  // value (the scene's, if given), for scripts and GUIs.
+  nlohmann::ordered_json doc = nlohmann::ordered_json::object();  // in declaration order
+  for (const auto& p : parameter_info())
+    doc[p.path] = {{"doc", p.doc},
+                   {"allowed", p.allowed},
+                   {"default", p.default_value},
+                   {"value", scene ? parameter_value(*scene, p.path) : p.default_value}};
+  out() << doc.dump(2) << "\n";
   return 0;
 }
 

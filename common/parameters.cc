@@ -1133,6 +1133,13 @@ std::string parameter_value(const Scene& scene, const std::string& path) {
   return p->get(scene);
 }
 
+std::vector<ParameterInfo> parameter_info() {
+  const Scene defaults;
+  std::vector<ParameterInfo> out;
+  for (const auto& p : table()) out.push_back({p.path, p.doc, p.allowed, p.get(defaults)});
+  return out;
+}
+
 void print_parameters(std::ostream& out, const Scene* current) {
   const Scene defaults;
   out << "# shearband scene parameters (deal.II ParameterHandler format).\n"

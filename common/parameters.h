@@ -66,6 +66,12 @@ std::string scene_to_prm(const Scene& scene);
 // The declared parameter paths, in declaration order ("geometry/type", ...).
 std::vector<std::string> parameter_paths();
 
+// Each parameter as declared: its path, documentation, the values allowed and the default.
+struct ParameterInfo {
+  std::string path, doc, allowed, default_value;
+};
+std::vector<ParameterInfo> parameter_info();
+
 // The value of one parameter of SCENE as it would be written in a .prm file;
 // throws InputError for an unknown path.
 std::string parameter_value(const Scene& scene, const std::string& path);

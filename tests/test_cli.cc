@@ -7,6 +7,8 @@
 // parallel, to check what only it can show (exit statuses, stderr).
 #include <catch2/catch.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -19,6 +21,7 @@
 #include <vector>
 
 #include "app/cli.h"
+#include "common/parameters.h"
 
 #ifndef SHEARBAND_BINARY
 #error "tests/CMakeLists.txt must define SHEARBAND_BINARY"
@@ -274,6 +277,15 @@ TEST_CASE("cli: params, stages not built yet, usage", "[cli]") {
     CHECK(r.status == 0);
     CHECK(contains(r.out, "shearband "));
     CHECK(contains(r.out, "git "));
+    // params --format json: every declared parameter, with the scene's value.
+    r = cli({"params", std::string(SHEARBAND_SOURCE_DIR) + "/inputs/split_bottom_quick.prm", "--format", "json"});
+    REQUIRE(r.status == 0);
+    const auto params = nlohmann::json::parse(r.out);
+    CHECK(params.size() == shearband::parameter_paths().size());
+    CHECK(params["dem/end time"]["value"] == "24");
+    CHECK(params["dem/end time"]["default"] == "1");
+    CHECK(contains(params["dem/end time"]["doc"].get<std::string>(), "[s]"));
+    CHECK(cli({"params", "--format", "yaml"}).status == 2);
     r = cli({"frobnicate"});
     CHECK(r.status == 2);
     CHECK(contains(r.err, "frobnicate"));
