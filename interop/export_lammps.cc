@@ -242,28 +242,51 @@ struct Stl {
   }
 };
 
-constexpr int stl_segments = 360;  // facets around the axis: chord error R (1 - cos(pi/360)) < 4e-6 R
+// Facets about one mean diameter wide and high: LIGGGHTS refuses a mesh/surface with very
+// thin triangles and imports large meshes slowly. The chord error of a facet of width d on
+// radius R is about d^2 / (8 R), a small fraction of d on the radii of a ring cell.
+struct Facets {
+  int segments;  // around the axis
+  double size;   // the target edge length [m]
+};
 
-void write_cylinder(const std::string& path, double radius, double height) {
+Facets facets_for(double radius, double diameter) {
+  return {std::max(72, int(std::ceil(2 * pi * radius / diameter))), diameter};
+}
+
+int subdivisions(double length, double size) { return std::max(1, int(std::ceil(length / size))); }
+
+void write_cylinder(const std::string& path, double radius, double height, double diameter) {
   Stl stl("cylinder");
-  for (int k = 0; k < stl_segments; ++k) {
-    const double a0 = 2 * pi * k / stl_segments, a1 = 2 * pi * (k + 1) / stl_segments;
-    const double p0[3] = {radius * std::cos(a0), radius * std::sin(a0), 0}, p1[3] = {radius * std::cos(a1), radius * std::sin(a1), 0};
-    const double q0[3] = {p0[0], p0[1], height}, q1[3] = {p1[0], p1[1], height};
-    stl.triangle(p0, p1, q1);
-    stl.triangle(p0, q1, q0);
+  const Facets f = facets_for(radius, diameter);
+  const int stl_segments = f.segments, rows = subdivisions(height, f.size);
+  for (int j = 0; j < rows; ++j) {
+    const double z0 = height * j / rows, z1 = height * (j + 1) / rows;
+    for (int k = 0; k < stl_segments; ++k) {
+      const double a0 = 2 * pi * k / stl_segments, a1 = 2 * pi * (k + 1) / stl_segments;
+      const double p0[3] = {radius * std::cos(a0), radius * std::sin(a0), z0};
+      const double p1[3] = {radius * std::cos(a1), radius * std::sin(a1), z0};
+      const double q0[3] = {p0[0], p0[1], z1}, q1[3] = {p1[0], p1[1], z1};
+      stl.triangle(p0, p1, q1);
+      stl.triangle(p0, q1, q0);
+    }
   }
   stl.save(path, "cylinder");
 }
 
-void write_annulus(const std::string& path, double r0, double r1) {
+void write_annulus(const std::string& path, double r_in, double r_out, double diameter) {
   Stl stl("annulus");
-  for (int k = 0; k < stl_segments; ++k) {
-    const double a0 = 2 * pi * k / stl_segments, a1 = 2 * pi * (k + 1) / stl_segments;
-    const double p0[3] = {r0 * std::cos(a0), r0 * std::sin(a0), 0}, p1[3] = {r0 * std::cos(a1), r0 * std::sin(a1), 0};
-    const double q0[3] = {r1 * std::cos(a0), r1 * std::sin(a0), 0}, q1[3] = {r1 * std::cos(a1), r1 * std::sin(a1), 0};
-    stl.triangle(p0, q0, q1);
-    stl.triangle(p0, q1, p1);
+  const Facets f = facets_for(r_out, diameter);
+  const int stl_segments = f.segments, rings = subdivisions(r_out - r_in, f.size);
+  for (int j = 0; j < rings; ++j) {
+    const double r0 = r_in + (r_out - r_in) * j / rings, r1 = r_in + (r_out - r_in) * (j + 1) / rings;
+    for (int k = 0; k < stl_segments; ++k) {
+      const double a0 = 2 * pi * k / stl_segments, a1 = 2 * pi * (k + 1) / stl_segments;
+      const double p0[3] = {r0 * std::cos(a0), r0 * std::sin(a0), 0}, p1[3] = {r0 * std::cos(a1), r0 * std::sin(a1), 0};
+      const double q0[3] = {r1 * std::cos(a0), r1 * std::sin(a0), 0}, q1[3] = {r1 * std::cos(a1), r1 * std::sin(a1), 0};
+      stl.triangle(p0, q0, q1);
+      stl.triangle(p0, q1, p1);
+    }
   }
   stl.save(path, "annulus");
 }
@@ -317,14 +340,15 @@ ExportResult export_ring(const Scene& scene, const std::string& dir) {
   const long long every = sched.every, start = sched.start, steps = sched.steps, settle = sched.settle;
 
   const fs::path out(dir);
-  write_cylinder((out / "inner_cylinder.stl").string(), g.inner_radius, h_wall);
-  write_cylinder((out / "outer_cylinder.stl").string(), g.outer_radius, h_wall);
+  const double facet = 2 * pp.mean_radius;
+  write_cylinder((out / "inner_cylinder.stl").string(), g.inner_radius, h_wall, facet);
+  write_cylinder((out / "outer_cylinder.stl").string(), g.outer_radius, h_wall, facet);
   const bool split = g.type == GeometryType::split_bottom && g.bottom == BottomType::split;
   if (split) {
-    write_annulus((out / "inner_disk.stl").string(), g.inner_radius, g.split_radius);
-    write_annulus((out / "outer_ring.stl").string(), g.split_radius, g.outer_radius);
+    write_annulus((out / "inner_disk.stl").string(), g.inner_radius, g.split_radius, facet);
+    write_annulus((out / "outer_ring.stl").string(), g.split_radius, g.outer_radius, facet);
   } else {
-    write_annulus((out / "bottom.stl").string(), g.inner_radius, g.outer_radius);
+    write_annulus((out / "bottom.stl").string(), g.inner_radius, g.outer_radius, facet);
   }
   {
     std::ofstream f(out / "particles.data");
@@ -350,9 +374,9 @@ ExportResult export_ring(const Scene& scene, const std::string& dir) {
   std::ostringstream d;
   d << "# LIGGGHTS input deck written by shearband export-lammps for the scene '" << scene.name << "' (" << scene.file
     << ").\n"
-    << "# NOT TESTED HERE: Debian has no LIGGGHTS package, so this deck has never been run by shearband's tests.\n"
-    << "# Check against your LIGGGHTS version: the hooke/stiffness model with absolute_damping (gamma in kg/s)\n"
-    << "# and the columns of compute pair/gran/local id force (id1 id2 periodic-flag fx fy fz assumed).\n"
+    << "# Written for LIGGGHTS-PUBLIC 3.8.0 (Debian's liggghts), which shearband's tests run it with:\n"
+    << "# the hooke/stiffness model with absolute_damping (gamma in kg/s); compute pair/gran/local id force\n"
+    << "# gives id1 id2 periodic-flag fx fy fz.\n"
     << "#\n"
     << "# Geometry: " << (split ? "split-bottom" : "Couette") << " ring cell, R_i = " << num(g.inner_radius)
     << " m, R_o = " << num(g.outer_radius) << " m" << (split ? ", R_s = " + num(g.split_radius) + " m" : std::string())
@@ -391,23 +415,29 @@ ExportResult export_ring(const Scene& scene, const std::string& dir) {
   if (split)
     d << "fix             disk all mesh/surface file inner_disk.stl type 4\n"
       << "fix             ring all mesh/surface file outer_ring.stl type 4\n"
-      << "fix             walls all wall/gran model hooke/stiffness tangential history absolute_damping on mesh n_meshes 4 meshes inner outer disk ring\n";
+      << "fix             walls all wall/gran model hooke/stiffness tangential history mesh n_meshes 4 meshes inner outer disk ring absolute_damping on\n";
   else
     d << "fix             bottom all mesh/surface file bottom.stl type 4\n"
-      << "fix             walls all wall/gran model hooke/stiffness tangential history absolute_damping on mesh n_meshes 3 meshes inner outer bottom\n";
+      << "fix             walls all wall/gran model hooke/stiffness tangential history mesh n_meshes 3 meshes inner outer bottom absolute_damping on\n";
   d << "group           mobile type 1\n"
     << "group           glued_turning type 3\n"
     << "fix             integrate mobile nve/sphere\n"
+    << "# LIGGGHTS requires pair/gran/local to exist before the first run.\n"
+    << "compute         sb_pair all pair/gran/local id force\n"
+    << "variable        glued atom type>1\n"
     << "thermo          " << std::max(1LL, steps / 10) << "\n";
-  if (!settled) d << "# settling with the walls at rest (particles/settle max time)\nrun             " << settle << "\n";
+  if (!settled)
+    d << "# settling with the walls at rest (particles/settle max time); the settled packing is also the\n"
+      << "# embedded engine's start: --set \"particles/initial file=settled.dump\" \n"
+      << "# (a scene of geometry/sector angle = 360 with the same seed, which glues the same wall particles)\n"
+      << "run             " << settle << "\n"
+      << "write_dump      mobile custom settled.dump id x y z radius vx vy vz\n";
   d << "reset_timestep  0\n"
     << "fix             turn_outer all move/mesh mesh outer rotate origin 0. 0. 0. axis 0. 0. 1. period " << num(period) << "\n";
   if (split) d << "fix             turn_ring all move/mesh mesh ring rotate origin 0. 0. 0. axis 0. 0. 1. period " << num(period) << "\n";
   d << "fix             turn_glued glued_turning move rotate 0 0 0 0 0 1 " << num(period) << "\n";
   if (start > 0) d << "run             " << start << "\n";
-  d << "variable        glued atom type>1\n"
-    << "compute         sb_pair all pair/gran/local id force\n"
-    << "dump            sb_particles all custom " << every << " particles.dump id x y z radius vx vy vz v_glued\n"
+  d << "dump            sb_particles all custom " << every << " particles.dump id x y z radius vx vy vz v_glued\n"
     << "# columns: id1 id2 fx fy fz, the force on id1 (shearband reads this order)\n"
     << "dump            sb_contacts all local " << every
     << " contacts.dump c_sb_pair[1] c_sb_pair[2] c_sb_pair[4] c_sb_pair[5] c_sb_pair[6]\n"
@@ -416,7 +446,7 @@ ExportResult export_ring(const Scene& scene, const std::string& dir) {
   r.files = {"in.liggghts", "particles.data", "inner_cylinder.stl", "outer_cylinder.stl"};
   if (split) { r.files.push_back("inner_disk.stl"); r.files.push_back("outer_ring.stl"); }
   else r.files.push_back("bottom.stl");
-  r.run_command = "cd " + dir + " && mpirun -np 8 liggghts -in in.liggghts  (untested here: no LIGGGHTS on Debian)";
+  r.run_command = "cd " + dir + " && liggghts -in in.liggghts  (or mpirun -np N liggghts -in in.liggghts)";
   return r;
 }
 

@@ -4,8 +4,8 @@
 //    periodic x and y, fix wall/gran at z = 0, dumps particles.dump (dump custom:
 //    id x y z radius vx vy vz) and contacts.dump (compute property/local patom1 patom2
 //    + compute pair/local fx fy fz, dump local).
-//  - split_bottom / couette: a LIGGGHTS deck with STL mesh walls (not tested here:
-//    Debian has no LIGGGHTS).
+//  - split_bottom / couette: a LIGGGHTS deck with STL mesh walls, the full ring
+//    (tested with LIGGGHTS 3.8.0 in tests/test_interop.cc).
 #pragma once
 
 #include <string>

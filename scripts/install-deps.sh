@@ -13,8 +13,8 @@ packages=(
   # gzip-compressed LAMMPS dumps (interop/)
   zlib1g-dev
   openmpi-bin
-  # benchmarks: the LAMMPS anchor
-  lammps
+  # benchmarks: the LAMMPS anchor; the interop round trips (LAMMPS box, LIGGGHTS ring cell)
+  lammps liggghts
   # report and h5py checks: Debian's python (/usr/bin/python3), not pyenv's
   python3-numpy python3-h5py python3-matplotlib
   # the report's rendering test (headless)

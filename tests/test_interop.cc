@@ -1,5 +1,6 @@
 // interop/ (issue #7): the LAMMPS dump reader, the LAMMPS and MercuryDPM import,
 // the messages for malformed dumps, and the round trip with LAMMPS on the box.
+#include <array>
 #include <catch2/catch.hpp>
 
 #include <zlib.h>
@@ -18,6 +19,7 @@
 #include "common/contact_law.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
+#include "common/parameters.h"
 #include "common/scene.h"
 #include "dem/averaging.h"
 #include "dem/preparation.h"
@@ -380,6 +382,87 @@ TEST_CASE("interop: round trip with LAMMPS on the box scene", "[interop][lammps]
   CHECK(p0a < p0b - 5 * std::hypot(s0a, s0b));
 }
 
+TEST_CASE("interop: round trip with LIGGGHTS on a small split-bottom ring", "[interop][liggghts]") {
+  // A full ring (R_i 6 mm, R_s 14 mm, R_o 22 mm, H 8 mm; 1202 mobile spheres and the glued
+  // wall particles) exported with STL mesh walls; LIGGGHTS settles it for 0.5 s, writes the
+  // settled packing, and shears it for 0.4 s at f_o = 0.25 /s with dumps every 2 ms from 0.1 s.
+  // The embedded engine starts from LIGGGHTS' settled packing (the same seed glues the same
+  // wall particles) and runs the same 0.4 s. The trajectories part within milliseconds, so
+  // the two are compared as two realizations of the same flow.
+  if (std::system("command -v liggghts > /dev/null 2>&1") != 0)
+    FAIL("liggghts (Debian package 'liggghts') is not installed: run scripts/install-deps.sh");
+  const fs::path dir = scratch("liggghts");
+  const std::string scene = write(dir / "ring_small.prm",
+      "subsection geometry\n set type = split_bottom\n set inner radius = 0.006\n set split radius = 0.014\n"
+      " set outer radius = 0.022\n set fill height = 0.008\n set sector angle = 360\nend\n"
+      "subsection particles\n set mean radius = 0.0011\n set radius min = 0.001\n set radius max = 0.0012\n"
+      " set settle max time = 0.5\nend\n"
+      "subsection drive\n set rotation rate = 0.25\nend\n"
+      "subsection dem\n set end time = 0.4\n set checkpoint interval = 0\n set threads = 1\nend\n"
+      "subsection averaging\n set start time = 0.1\n set dr = 0.0022\n set dz = 0.0022\n set sample interval = 0.002\n"
+      " set block interval = 0.02\nend\n");
+  const std::string deck = (dir / "liggghts").string();
+  const interop::ExportResult exported = interop::export_lammps(read_scene(scene), deck);
+  REQUIRE(exported.engine == "LIGGGHTS");
+  // LIGGGHTS 3.8.0 crashes at exit with -screen none: its screen output goes to a file.
+  REQUIRE(std::system(("cd '" + deck + "' && liggghts -in in.liggghts -log none > liggghts.out 2>&1").c_str()) == 0);
+  char time_step[64];
+  std::snprintf(time_step, sizeof time_step, "dem/time step=%.17g", exported.time_step);
+  REQUIRE(run_cli({"average", deck + "/particles.dump", deck + "/contacts.dump", "--scene", scene, "-o",
+                   (dir / "imported").string(), "--set", time_step}) == 0);
+  REQUIRE(run_cli({"dem", scene, "-q", "-o", (dir / "embedded").string(), "--set",
+                   "particles/initial file=" + deck + "/settled.dump"}) == 0);
+  const FieldsData a = read_fields((dir / "imported" / "fields.h5").string());
+  const FieldsData b = read_fields((dir / "embedded" / "fields.h5").string());
+  REQUIRE(a.r == b.r);
+  REQUIRE(a.z == b.z);
+  CHECK(a.numbers.at("samples") == 150);
+  CHECK(b.numbers.at("samples") == 150);
+
+  // The same particles: the averaged mass, sum of rho 2 pi r dr dz, agrees to rounding.
+  const double dr = a.r[1] - a.r[0], dz = a.z[1] - a.z[0];
+  double mass_a = 0, mass_b = 0;
+  for (std::size_t iz = 0; iz < a.n_z(); ++iz)
+    for (std::size_t ir = 0; ir < a.n_r(); ++ir) {
+      mass_a += a.at("density", iz, ir) * 2 * pi * a.r[ir] * dr * dz;
+      mass_b += b.at("density", iz, ir) * 2 * pi * b.r[ir] * dr * dz;
+    }
+  CHECK(mass_a == Approx(mass_b).epsilon(1e-6));
+
+  // The bulk: rows below the free surface, without the bins at the walls (LIGGGHTS' mesh
+  // contacts are not in pair/gran/local).
+  double chi2 = 0, p_a = 0, p_b = 0;
+  std::size_t bins = 0;
+  for (std::size_t iz = 0; iz < a.n_z(); ++iz) {
+    if (!(a.at("volume_fraction", iz, a.n_r() / 2) > 0.4 && b.at("volume_fraction", iz, b.n_r() / 2) > 0.4)) continue;
+    for (std::size_t ir = 1; ir + 1 < a.n_r(); ++ir) {
+      const double diff = a.at("omega_over_Omega", iz, ir) - b.at("omega_over_Omega", iz, ir);
+      const double se = std::hypot(a.at("omega_over_Omega_stderr", iz, ir), b.at("omega_over_Omega_stderr", iz, ir));
+      chi2 += diff * diff / (se * se);
+      p_a += a.at("pressure", iz, ir);
+      p_b += b.at("pressure", iz, ir);
+      ++bins;
+    }
+  }
+  REQUIRE(bins >= 15);
+  INFO("omega/Omega chi^2 per bin " << chi2 / bins << " over " << bins << " bins; mean pressure " << p_a / bins
+                                    << " Pa (LIGGGHTS) vs " << p_b / bins << " Pa (embedded)");
+  // omega/Omega agrees within its standard errors: two embedded realizations of this scene
+  // (different packings) give chi^2 per bin 1.5, the block errors being slightly optimistic.
+  CHECK(chi2 / bins < 3);
+  // The mean pressure of the bulk: two embedded realizations differ by 2 %.
+  CHECK(p_a == Approx(p_b).epsilon(0.05));
+  // LIGGGHTS' walls turn: the bottom bin at the rotating outer wall moves with it, at the
+  // inner wall it stays nearly at rest (the band sits near R_s).
+  CHECK(a.at("omega_over_Omega", 0, a.n_r() - 1) > 0.9);
+  CHECK(a.at("omega_over_Omega", 0, 0) < 0.2);
+  // The band centre at the two lowest heights within the validation target, 0.5 d.
+  for (std::size_t k = 0; k < 2; ++k) {
+    INFO("z = " << a.band_z[k] << ": R_c " << a.band_R_c[k] << " (LIGGGHTS) vs " << b.band_R_c[k] << " m");
+    CHECK(std::abs(a.band_R_c[k] - b.band_R_c[k]) < 0.5 * 2 * 0.0011);
+  }
+}
+
 TEST_CASE("interop: export-lammps decks", "[interop]") {
   const fs::path dir = scratch("export");
 
@@ -429,21 +512,41 @@ TEST_CASE("interop: export-lammps decks", "[interop]") {
     std::getline(data, line);
     std::getline(data, line);
     CHECK(line == std::to_string(r.particles) + " atoms");
-    // every vertex of the outer cylinder lies on r = R_o
-    std::ifstream stl(dir / "ring" / "outer_cylinder.stl");
-    double worst = 0;
-    std::size_t vertices = 0;
-    while (std::getline(stl, line)) {
-      std::istringstream w(line);
-      std::string key;
-      double x, y, z;
-      if (w >> key && key == "vertex" && w >> x >> y >> z) {
-        worst = std::max(worst, std::abs(std::hypot(x, y) - s.geometry.outer_radius));
+    // Every vertex of the outer cylinder lies on r = R_o. No facet is thin (LIGGGHTS refuses
+    // thin facets; an annulus of one ring of radial facets failed) or longer than 1.5 d.
+    for (const char* name : {"outer_cylinder.stl", "inner_disk.stl"}) {
+      std::ifstream stl(dir / "ring" / name);
+      double off_radius = 0, smallest_angle = 180, longest_edge = 0;
+      std::size_t vertices = 0;
+      std::vector<std::array<double, 3>> facet;
+      while (std::getline(stl, line)) {
+        std::istringstream w(line);
+        std::string key;
+        double x, y, z;
+        if (!(w >> key && key == "vertex" && w >> x >> y >> z)) continue;
+        off_radius = std::max(off_radius, std::abs(std::hypot(x, y) - s.geometry.outer_radius));
         ++vertices;
+        facet.push_back({x, y, z});
+        if (facet.size() < 3) continue;
+        for (int k = 0; k < 3; ++k) {
+          const auto &a = facet[k], &b = facet[(k + 1) % 3], &c = facet[(k + 2) % 3];
+          const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+          const double lu = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+          const double lv = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+          smallest_angle = std::min(smallest_angle,
+                                    std::acos((u[0] * v[0] + u[1] * v[1] + u[2] * v[2]) / (lu * lv)) * 180 / pi);
+          longest_edge = std::max(longest_edge, lu);
+        }
+        facet.clear();
       }
+      INFO(name << ": " << vertices << " vertices, smallest angle " << smallest_angle << " degrees, longest edge "
+                << longest_edge << " m");
+      CHECK(vertices % 3 == 0);
+      CHECK(vertices > 0);
+      if (std::string(name) == "outer_cylinder.stl") CHECK(off_radius < 1e-10);
+      CHECK(smallest_angle > 5);
+      CHECK(longest_edge < 1.5 * 2 * s.particles.mean_radius);
     }
-    CHECK(vertices == 360 * 2 * 3);
-    CHECK(worst < 1e-10);
     for (const char* f : {"in.liggghts", "inner_cylinder.stl", "inner_disk.stl", "outer_ring.stl"})
       CHECK(fs::exists(dir / "ring" / f));
     s.geometry.sector_angle = 35;  // 360/35 is not whole: no full ring from copies
