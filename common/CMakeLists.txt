@@ -7,7 +7,7 @@ add_custom_target(shearband_code_version
           -DPROJECT_VERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/code_version.cmake
   BYPRODUCTS ${PROJECT_BINARY_DIR}/generated/shearband_code_version.h
   COMMENT "shearband: git describe")
-add_library(shearband_common STATIC hdf5_file.cc band_fit.cc fields_file.cc directory_lock.cc code_version.cc)
+add_library(shearband_common STATIC hdf5_file.cc band_fit.cc fields_file.cc field_units.cc xdmf.cc directory_lock.cc code_version.cc)
 add_dependencies(shearband_common shearband_code_version)
 target_include_directories(shearband_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(shearband_common PRIVATE ${PROJECT_BINARY_DIR}/generated)

@@ -3,12 +3,15 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 
 #include "common/band_fit.h"
 #include "common/code_version.h"
 #include "common/errors.h"
+#include "common/field_units.h"
 #include "common/hdf5_file.h"
 #include "common/scene.h"
+#include "common/xdmf.h"
 
 namespace shearband {
 
@@ -57,23 +60,38 @@ void FieldsData::fit_bands() {
 }
 
 void write_fields(const std::string& path, const FieldsData& d) {
+  // A field without a declared unit is refused before a file is created.
+  for (const auto& entry : d.fields) field_units(entry.first);
+  for (const auto& entry : d.windows) field_units(entry.first);
   const std::string tmp = path + ".tmp";
   {
     Hdf5File f(tmp, Hdf5File::Mode::truncate);
+    // Every dataset carries its SI unit (h5py: dataset.attrs["units"]).
+    auto with_units = [&f](const std::string& path, const std::string& units) { f.write_attribute_on(path, "units", units); };
     f.write("/grid/r", d.r);
     f.write("/grid/z", d.z);
-    for (const auto& [name, v] : d.fields) f.write("/fields/" + name, v, {d.z.size(), d.r.size()});
+    with_units("/grid/r", "m");
+    with_units("/grid/z", "m");
+    for (const auto& [name, v] : d.fields) {
+      f.write("/fields/" + name, v, {d.z.size(), d.r.size()});
+      with_units("/fields/" + name, field_units(name));
+    }
     if (!d.band_z.empty()) {
-      f.write("/band/z", d.band_z);
-      f.write("/band/R_c", d.band_R_c);
-      f.write("/band/W", d.band_W);
-      f.write("/band/R_c_stderr", d.band_R_c_stderr);
-      f.write("/band/W_stderr", d.band_W_stderr);
-      f.write("/band/residual", d.band_residual);
+      const std::pair<const char*, const std::vector<double>*> band[] = {
+          {"z", &d.band_z}, {"R_c", &d.band_R_c}, {"W", &d.band_W}, {"R_c_stderr", &d.band_R_c_stderr},
+          {"W_stderr", &d.band_W_stderr}, {"residual", &d.band_residual}};
+      for (const auto& [name, v] : band) {
+        f.write(std::string("/band/") + name, *v);
+        with_units(std::string("/band/") + name, band_units(name));
+      }
     }
     if (!d.window_time.empty()) {
       f.write("/windows/time", d.window_time);
-      for (const auto& [name, v] : d.windows) f.write("/windows/" + name, v, {d.window_time.size(), d.z.size(), d.r.size()});
+      with_units("/windows/time", "s");
+      for (const auto& [name, v] : d.windows) {
+        f.write("/windows/" + name, v, {d.window_time.size(), d.z.size(), d.r.size()});
+        with_units("/windows/" + name, field_units(name));
+      }
     }
     f.write_attribute("R_i", d.R_i);
     f.write_attribute("R_s", d.R_s);
@@ -90,6 +108,11 @@ void write_fields(const std::string& path, const FieldsData& d) {
     for (const auto& [name, value] : d.numbers) f.write_attribute(name, value);
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) throw RunError("cannot rename " + tmp + " to " + path);
+  // ParaView's view of the file: X.h5 -> X.xmf beside it.
+  const std::filesystem::path h5(path);
+  std::filesystem::path xmf = h5;
+  xmf.replace_extension(".xmf");
+  write_xdmf(xmf.string(), {{h5.stem().string(), h5.filename().string(), &d}});
 }
 
 FieldsData read_fields(const std::string& path) {

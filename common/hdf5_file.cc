@@ -131,6 +131,16 @@ void Hdf5File::write_attribute(const std::string& name, const std::string& v) {
   write_attr(file_, path_, name, type.id, &text);
 }
 
+void Hdf5File::write_attribute_on(const std::string& object, const std::string& name, const std::string& v) {
+  Handle o{H5Oopen(file_, object.c_str(), H5P_DEFAULT), H5Oclose};
+  if (o.id < 0) fail(path_, "cannot open " + object + " for its attribute " + name);
+  Handle type{H5Tcopy(H5T_C_S1), H5Tclose};
+  H5Tset_size(type.id, H5T_VARIABLE);
+  H5Tset_cset(type.id, H5T_CSET_UTF8);
+  const char* text = v.c_str();
+  write_attr(o.id, path_ + ":" + object, name, type.id, &text);
+}
+
 bool Hdf5File::exists(const std::string& p) const { return H5Lexists(file_, p.c_str(), H5P_DEFAULT) > 0; }
 std::vector<std::string> Hdf5File::members(const std::string& group) const {
   std::vector<std::string> names;
@@ -195,9 +205,14 @@ std::int64_t Hdf5File::read_attribute_int64(const std::string& n) const {
 // Both kinds of string attribute: variable length (ours, h5py's str) and fixed length
 // (np.bytes_: NULLPAD, no terminator, so the memory type needs one byte more). A scalar or a
 // one-element array.
-std::string Hdf5File::read_attribute_string(const std::string& n) const {
-  if (H5Aexists(file_, n.c_str()) <= 0) throw InputError(path_, "", "missing attribute " + n);
-  Handle a{H5Aopen(file_, n.c_str(), H5P_DEFAULT), H5Aclose};
+std::string Hdf5File::read_attribute_string(const std::string& n) const { return read_attribute_string_on("/", n); }
+
+std::string Hdf5File::read_attribute_string_on(const std::string& object, const std::string& n) const {
+  if (object != "/" && !exists(object)) throw InputError(path_, "", "missing " + object);
+  Handle o{H5Oopen(file_, object.c_str(), H5P_DEFAULT), H5Oclose};
+  if (o.id < 0) throw InputError(path_, "", "cannot open " + object);
+  if (H5Aexists(o.id, n.c_str()) <= 0) throw InputError(path_, "", "missing attribute " + n);
+  Handle a{H5Aopen(o.id, n.c_str(), H5P_DEFAULT), H5Aclose};
   Handle type{H5Aget_type(a.id), H5Tclose};
   Handle space{H5Aget_space(a.id), H5Sclose};
   if (H5Tget_class(type.id) != H5T_STRING) throw InputError(path_, "", "attribute " + n + " is not a string");

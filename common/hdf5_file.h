@@ -27,6 +27,8 @@ class Hdf5File {
   void write_attribute(const std::string& name, double value);
   void write_attribute(const std::string& name, std::int64_t value);
   void write_attribute(const std::string& name, const std::string& value);
+  // A string attribute on the dataset or group at `object` (e.g. a dataset's units).
+  void write_attribute_on(const std::string& object, const std::string& name, const std::string& value);
 
   bool exists(const std::string& path) const;
   std::vector<std::string> members(const std::string& group) const;  // names in a group
@@ -38,6 +40,7 @@ class Hdf5File {
   double read_attribute_double(const std::string& name) const;
   std::int64_t read_attribute_int64(const std::string& name) const;
   std::string read_attribute_string(const std::string& name) const;
+  std::string read_attribute_string_on(const std::string& object, const std::string& name) const;
   bool has_attribute(const std::string& name) const;
   std::vector<std::string> numeric_attribute_names() const;  // root attributes of floating-point type
 

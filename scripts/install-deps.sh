@@ -17,6 +17,8 @@ packages=(
   lammps liggghts
   # report and h5py checks: Debian's python (/usr/bin/python3), not pyenv's
   python3-numpy python3-h5py python3-matplotlib
+  # the ParaView-format tests read the VTU files with VTK's own reader
+  python3-vtk9
   # the report's rendering test (headless)
   chromium
 )

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <iomanip>
 #include <random>
 #include <sstream>
 
@@ -337,6 +338,27 @@ TEST_CASE("snapshot: walls and glued particles carry the weight of a packing at 
   collection << pvd.rdbuf();
   CHECK(collection.str().find("file=\"particles_000001.vtu\"") != std::string::npos);
   CHECK(collection.str().find("file=\"particles_000002.vtu\"") != std::string::npos);
+  CHECK(collection.str().find("part=\"1\" file=\"walls.vtu\"") != std::string::npos);
+  // VTK's own reader (ParaView's) reads the binary file: the radii as in the snapshot, and
+  // walls that enclose the cell (R_i to R_o, the bottom at z = 0).
+  const std::string script = options.output_directory + "/read_vtu.py";
+  std::ofstream(script) << "import sys, vtk\n"
+                           "from vtk.util.numpy_support import vtk_to_numpy\n"
+                           "def read(name):\n"
+                           "    r = vtk.vtkXMLUnstructuredGridReader()\n"
+                           "    r.SetFileName('" << options.output_directory << "/vtu/' + name)\n"
+                           "    r.Update()\n"
+                           "    return r.GetOutput()\n"
+                           "p = read('particles_000002.vtu')\n"
+                           "radius = vtk_to_numpy(p.GetPointData().GetArray('radius'))\n"
+                           "w = read('walls.vtu')\n"
+                           "b = w.GetBounds()\n"
+                           "ok = p.GetNumberOfPoints() == " << ids.size() << " and abs(radius.sum() - " << std::setprecision(17)
+                        << [&] { double s = 0; for (double a : radius) s += a; return s; }() << ") < 1e-12\n"
+                           "ok = ok and w.GetNumberOfCells() > 0 and abs(b[4]) < 1e-12\n"
+                           "ok = ok and abs(max(b[1], b[3]) - " << scene.geometry.outer_radius << ") < 1e-9\n"
+                           "sys.exit(0 if ok else 1)\n";
+  CHECK(std::system(("/usr/bin/python3 '" + script + "'").c_str()) == 0);
 }
 
 TEST_CASE("a settled packing at rest: sigma_zz(z) against the weight of the material above", "[dem][averaging][lithostatic]") {

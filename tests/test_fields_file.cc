@@ -17,6 +17,7 @@
 
 #include "common/errors.h"
 #include "common/fields_file.h"
+#include "common/hdf5_file.h"
 
 using namespace shearband;
 namespace fs = std::filesystem;
@@ -108,7 +109,7 @@ FieldsData sample_fields() {
   for (int k = 0; k < 40; ++k) d.z.push_back(0.0014 + 0.0009 * k);
   d.R_i = 0.0147, d.R_s = 0.085, d.R_o = 0.11, d.H = 0.036, d.Omega = 0.1257, d.d_mean = 0.0022, d.rho_p = 2000;
   d.geometry = "split_bottom", d.coordinates = "rz", d.source = "test", d.scene = "subsection dem\nend\n";
-  for (const char* name : {"omega_over_Omega", "pressure", "packing_fraction"}) {
+  for (const char* name : {"omega_over_Omega", "pressure", "volume_fraction"}) {
     auto& f = d.add(name);
     for (std::size_t q = 0; q < f.size(); ++q) f[q] = 0.25 + 1e-3 * double(q) + (name[0] == 'p' ? 1.0 : 0.0);
   }
@@ -118,6 +119,64 @@ FieldsData sample_fields() {
 }
 
 }  // namespace
+
+TEST_CASE("every dataset of fields.h5 carries its SI unit", "[fields]") {
+  const std::string out = (fs::path(SHEARBAND_TEST_TMP) / "units_fields.h5").string();
+  FieldsData d = sample_fields();
+  d.add("sigma_rz");
+  d.add("v_phi_stderr");
+  d.window_time = {0.5, 1.5};
+  d.windows["mu"].assign(2 * d.z.size() * d.r.size(), 0.3);
+  write_fields(out, d);
+  const Hdf5File f(out, Hdf5File::Mode::read);
+  CHECK(f.read_attribute_string_on("/grid/r", "units") == "m");
+  CHECK(f.read_attribute_string_on("/fields/pressure", "units") == "Pa");
+  CHECK(f.read_attribute_string_on("/fields/omega_over_Omega", "units") == "1");
+  CHECK(f.read_attribute_string_on("/fields/volume_fraction", "units") == "1");
+  CHECK(f.read_attribute_string_on("/fields/sigma_rz", "units") == "Pa");
+  CHECK(f.read_attribute_string_on("/fields/v_phi_stderr", "units") == "m/s");
+  CHECK(f.read_attribute_string_on("/band/W", "units") == "m");
+  CHECK(f.read_attribute_string_on("/band/residual", "units") == "1");
+  CHECK(f.read_attribute_string_on("/windows/time", "units") == "s");
+  CHECK(f.read_attribute_string_on("/windows/mu", "units") == "1");
+  // h5py sees them as str.
+  CHECK(python("import h5py, sys\n"
+               "f = h5py.File('" + out + "', 'r')\n"
+               "sys.exit(0 if f['fields/pressure'].attrs['units'] == 'Pa' and f['band/R_c'].attrs['units'] == 'm' else 1)\n") == 0);
+  // A field without a declared unit is refused before anything is written.
+  d.add("made_up_field");
+  const std::string refused = (fs::path(SHEARBAND_TEST_TMP) / "units_refused.h5").string();
+  fs::remove(refused);
+  CHECK_THROWS_WITH(write_fields(refused, d), Catch::Contains("made_up_field") && Catch::Contains("no declared unit"));
+  CHECK(!fs::exists(refused));
+  CHECK(!fs::exists(refused + ".tmp"));
+  fs::remove(out);
+}
+
+TEST_CASE("an XDMF file beside fields.h5 describes every field for ParaView", "[fields]") {
+  const fs::path dir = fs::path(SHEARBAND_TEST_TMP) / "xdmf";
+  fs::create_directories(dir);
+  const FieldsData d = sample_fields();
+  write_fields((dir / "fields.h5").string(), d);
+  REQUIRE(fs::exists(dir / "fields.xmf"));
+  // Every DataItem names a dataset of the file with the stated dimensions; every field is an
+  // attribute on the (z, r) rectilinear mesh.
+  CHECK(python("import h5py, os, sys, xml.etree.ElementTree as ET\n"
+               "xmf = '" + (dir / "fields.xmf").string() + "'\n"
+               "grid = ET.parse(xmf).getroot().find('Domain/Grid')\n"
+               "topo = grid.find('Topology')\n"
+               "ok = topo.get('TopologyType') == '2DRectMesh' and topo.get('Dimensions') == '40 60'\n"
+               "names = set()\n"
+               "for item in grid.iter('DataItem'):\n"
+               "    file, path = item.text.split(':')\n"
+               "    with h5py.File(os.path.join(os.path.dirname(xmf), file), 'r') as f:\n"
+               "        ok = ok and tuple(int(n) for n in item.get('Dimensions').split()) == f[path].shape\n"
+               "for a in grid.iter('Attribute'):\n"
+               "    names.add(a.get('Name'))\n"
+               "ok = ok and names == {'omega_over_Omega', 'pressure', 'volume_fraction'}\n"
+               "sys.exit(0 if ok else 1)\n") == 0);
+  fs::remove_all(dir);
+}
 
 TEST_CASE("fields.h5 carries checksums: a damaged file is refused, never misread", "[fields]") {
   const FieldsData written = sample_fields();
