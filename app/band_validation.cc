@@ -243,4 +243,69 @@ json steadiness_json(const FieldsData& dem) {
           {"history", history}};
 }
 
+json cost_curve_json(const FieldsData& dem, const std::string& label, const json& run) {
+  json curve = {{"label", label}, {"rows", json::array()}};
+  const auto it = dem.windows.find("omega_over_Omega");
+  const double t0 = dem.numbers.count("averaging_start_time") ? dem.numbers.at("averaging_start_time") : NAN;
+  if (it == dem.windows.end() || !std::isfinite(t0) || dem.window_time.size() < 2 || !run.is_object()) {
+    curve["status"] = "no /windows/omega_over_Omega, no averaging start time or no dem_summary.json";
+    return curve;
+  }
+  const double d = dem.d_mean;
+  std::size_t top = dem.n_z();
+  for (std::size_t k = 0; k < dem.n_z(); ++k)
+    if (dem.z[k] <= dem.H - 2 * d) top = k;
+  if (top == dem.n_z()) {
+    curve["status"] = "no height at least 2 d below the surface";
+    return curve;
+  }
+  std::vector<std::size_t> use;
+  for (std::size_t w = 0; w < dem.window_time.size(); ++w)
+    if (dem.window_time[w] >= t0) use.push_back(w);
+  const double particles = run.value("mobile_particles", 0.0), rate = run.value("particle_steps_per_second", 0.0);
+  const double dt = run.value("time_step", 0.0);
+  const double window = dem.numbers.count("window_interval") ? dem.numbers.at("window_interval")
+                                                             : dem.window_time[1] - dem.window_time[0];
+  curve["particles"] = particles;
+  curve["z"] = dem.z[top];
+  const std::size_t nr = dem.n_r();
+  // The band at the height `top` of the mean omega/Omega of windows use[from, to).
+  auto group_band = [&](std::size_t from, std::size_t to) {
+    FieldsData part;
+    part.r = dem.r, part.z = {dem.z[top]};
+    auto& mean = part.add("omega_over_Omega");
+    for (std::size_t ir = 0; ir < nr; ++ir) {
+      double sum = 0, n = 0;
+      for (std::size_t k = from; k < to; ++k)
+        if (const double v = it->second[(use[k] * dem.n_z() + top) * nr + ir]; std::isfinite(v)) sum += v, n += 1;
+      if (n > 0) mean[ir] = sum / n;
+    }
+    part.fit_bands();
+    return std::pair<double, double>{part.band_R_c[0], part.band_W[0]};
+  };
+  auto sample_std = [](const std::vector<double>& x) {
+    double mean = 0, var = 0;
+    for (const double v : x) mean += v / x.size();
+    for (const double v : x) var += (v - mean) * (v - mean) / (x.size() - 1);
+    return std::sqrt(var);
+  };
+  std::size_t last_groups = 0;
+  for (std::size_t m = 1; m <= use.size() / 2; ++m) {
+    const std::size_t groups = use.size() / m;
+    if (groups < 2 || groups == last_groups) continue;
+    last_groups = groups;
+    std::vector<double> rc, w;
+    for (std::size_t g = 0; g < groups; ++g) {
+      const auto [c, width] = group_band(g * m, (g + 1) * m);
+      if (std::isfinite(c)) rc.push_back(c), w.push_back(width);
+    }
+    if (rc.size() < 2) continue;
+    const double simulated = m * window;
+    curve["rows"].push_back({{"m", m}, {"groups", groups}, {"fitted", rc.size()}, {"simulated_s", simulated},
+                             {"wall_s", dt > 0 && rate > 0 ? simulated / dt * particles / rate : NAN},
+                             {"sigma_R_c_d", sample_std(rc) / d}, {"sigma_W_d", sample_std(w) / d}});
+  }
+  return curve;
+}
+
 }  // namespace shearband::pipeline

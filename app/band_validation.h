@@ -26,4 +26,12 @@ void targets_verdict(nlohmann::json& validation);
 // standard error (from /windows), and the band's history from the shear start.
 nlohmann::json steadiness_json(const FieldsData& dem);
 
+// The DEM's cost against the statistical error of its band, at the highest height at least
+// 2 d below the surface: the windows after the averaging start are split into groups of m
+// consecutive windows, and the scatter (sample standard deviation) of the band fitted to each
+// group is the error of an averaging time of m windows; its wall time follows from the run's
+// particle-steps per second (`run`: the run's dem_summary.json). Rows for every m giving a new
+// number of groups, at least 2 of them fitted.
+nlohmann::json cost_curve_json(const FieldsData& dem, const std::string& label, const nlohmann::json& run);
+
 }  // namespace shearband::pipeline

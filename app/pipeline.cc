@@ -22,6 +22,7 @@
 #include "common/fields_file.h"
 #include "common/parameters.h"
 #include "common/scene.h"
+#include "common/xdmf.h"
 #include "flowfit/flow_calibration.h"
 
 #ifndef SHEARBAND_VERSION
@@ -654,6 +655,7 @@ std::string compare(const std::string& dir, std::ostream& out) {
   s["dem"]["steadiness"] = steadiness_json(dem);
   const auto dem_summary = fs::path(dir) / "dem_summary.json";
   if (fs::exists(dem_summary)) s["dem"]["run"] = read_json(dem_summary.string());
+  s["dem"]["cost_curves"] = json::array({cost_curve_json(dem, s["scene"]["name"], s["dem"].value("run", json()))});
   for (const auto& key : {"samples", "blocks"})
     if (dem.numbers.count(key)) s["dem"][key] = dem.numbers.at(key);
   if (fs::exists(fs::path(dir) / "stages.json")) {
@@ -663,10 +665,16 @@ std::string compare(const std::string& dir, std::ostream& out) {
                                {"wall_seconds", it.value().value("wall_seconds", 0.0)},
                                {"message", it.value().value("message", "")}};
   }
+  // ParaView: DIR/compare.xmf opens the DEM fields and every prediction side by side.
+  std::vector<FieldsData> predicted;
+  predicted.reserve(predictions.size());
+  std::vector<XdmfGrid> grids = {{"DEM", "fields.h5", &dem}};
   for (const auto& [model, path] : predictions) {
-    const FieldsData p = read_fields(path);
+    predicted.push_back(read_fields(path));
+    const FieldsData& p = predicted.back();
     if (p.r != dem.r || p.z != dem.z)  // both sides use averaging_grid: equal, not close
       throw InputError(path, "", "the prediction is not on the grid of fields.h5 (another scene or averaging grid?)");
+    grids.push_back({model, fs::relative(path, dir).string(), &p});
     json m;
     m["file"] = path;
     m["band"] = band_json(p);
@@ -819,7 +827,9 @@ std::string compare(const std::string& dir, std::ostream& out) {
   const fs::path sdir = fs::path(dir) / "size";
   if (fs::is_directory(sdir)) {
     const Scene this_scene = read_scene_from_string(dem.scene, fields_path + " (scene)");
-    for (const auto& entry : fs::directory_iterator(sdir)) {
+    std::vector<fs::directory_entry> entries(fs::directory_iterator(sdir), fs::directory_iterator{});
+    std::sort(entries.begin(), entries.end());  // the cost curves in a stable order
+    for (const auto& entry : entries) {
       const auto summary = entry.path() / "dem_summary.json", fields = entry.path() / "fields.h5";
       if (!fs::exists(summary) || !fs::exists(fields)) continue;
       const FieldsData f = read_fields(fields.string());
@@ -831,8 +841,10 @@ std::string compare(const std::string& dir, std::ostream& out) {
             << " left out of the size study: its scene differs from this run's in more than the sector angle\n";
         continue;
       }
+      const json run = read_json(summary.string());
       s["dem_size_study"][entry.path().filename().string()] = {
-          {"run", read_json(summary.string())}, {"sector_angle_degrees", size_scene.geometry.sector_angle}, {"band", band_json(f)}};
+          {"run", run}, {"sector_angle_degrees", size_scene.geometry.sector_angle}, {"band", band_json(f)}};
+      s["dem"]["cost_curves"].push_back(cost_curve_json(f, entry.path().filename().string(), run));
     }
   }
   // The best model by the rms omega error.
@@ -843,6 +855,7 @@ std::string compare(const std::string& dir, std::ostream& out) {
     if (e.is_number() && e.get<double>() < best_error) { best_error = e.get<double>(); best = it.key(); }
   }
   s["best_model_by_omega_error"] = best;
+  write_xdmf((fs::path(dir) / "compare.xmf").string(), grids);
   const std::string path = (fs::path(dir) / "summary.json").string();
   write_json(path, s);
   out << "shearband compare: " << path << "\n";

@@ -743,6 +743,10 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
               {"method", "CVODES (BDF, rtol 1e-10) with forward sensitivities; Gauss-Newton"},
               {"status", transient.status}};
     if (transient.present) {
+      // The series the law is fitted to, for the report's figure of the transient.
+      const TransientData& data = transient.data;
+      j["data"] = {{"time", data.t}, {"strain_rate", data.gamma_dot}, {"strain", data.accumulated_strain()},
+                   {"anisotropy", data.a}, {"anisotropy_stderr", data.a_stderr}};
       try {
         const FitResult r = fit_evolution(transient.data);
         j["parameters"] = parameters_json(r);

@@ -14,8 +14,9 @@ co-axiality measures and the fraction of interior bins with sigma_D/p > mu_macro
 import argparse
 import json
 
-import h5py
 import numpy as np
+
+import shearband_io
 
 
 def main():
@@ -23,11 +24,13 @@ def main():
     ap.add_argument("fields")
     ap.add_argument("--json", help="also write the numbers to this file")
     args = ap.parse_args()
-    with h5py.File(args.fields, "r") as f:
-        r, z = f["grid/r"][:], f["grid/z"][:]
-        F = {k: f["fields"][k][:] for k in f["fields"]}
-        band = {k: f["band"][k][:] for k in f["band"]}
-        A = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+    try:
+        data = shearband_io.load_fields(args.fields)
+    except shearband_io.RunFileError as e:
+        raise SystemExit(f"fields_claims.py: {e}")
+    r, z, F, band, A = data.r, data.z, data.fields, data.band, data.attrs
+    if not band:
+        raise SystemExit(f"fields_claims.py: {args.fields} has no /band (no omega/Omega averaged?)")
     if A["coordinates"] != "rz":
         raise SystemExit("fields_claims.py: needs a ring cell (coordinates rz)")
     for need in ("pressure", "sigma_rz", "shear_stress", "anisotropy", "mu", "coaxiality"):
@@ -43,12 +46,14 @@ def main():
     out = {"bins_interior": int(interior.sum()), "bins_band": int(in_band.sum())}
 
     # Band profile.
+    # The errors and residuals of the band are optional in the layout: NaN without them.
+    nan = np.full(band["z"].shape, np.nan)
     rows = []
     for k, zz in enumerate(band["z"]):
         if np.isfinite(band["R_c"][k]):
-            rows.append({"z": float(zz), "R_c": float(band["R_c"][k]), "R_c_stderr": float(band["R_c_stderr"][k]),
-                         "W": float(band["W"][k]), "W_stderr": float(band["W_stderr"][k]),
-                         "residual": float(band["residual"][k])})
+            rows.append({"z": float(zz), "R_c": float(band["R_c"][k]),
+                         "R_c_stderr": float(band.get("R_c_stderr", nan)[k]), "W": float(band["W"][k]),
+                         "W_stderr": float(band.get("W_stderr", nan)[k]), "residual": float(band.get("residual", nan)[k])})
     out["band"] = rows
     # Fenistein & van Hecke at the surface: (R_s - R_c)/R_s = (H/R_s)^(5/2).
     out["R_c_surface_fenistein_van_hecke"] = float(Rs * (1 - (H / Rs) ** 2.5))

@@ -152,3 +152,48 @@ TEST_CASE("the validation targets: met, missed in R_c, missed because the width 
   CHECK_FALSE(mesh["meets_targets"].get<bool>());
   CHECK(mesh["misses_targets_by"].get<std::string>() == "W is set by the mesh");
 }
+
+TEST_CASE("the DEM cost curve: the scatter of the band over groups of m windows, and its wall time",
+          "[compare][cost]") {
+  // No noise; R_c alternates 75 mm +- 1 mm from window to window. Groups of one window scatter
+  // by 1 mm (sample standard deviation over the 40 windows of the averaging interval); groups
+  // of two windows all hold the same mean profile, so their bands agree exactly.
+  FieldsData f = windows(0.0, 0.0, 1, 1);
+  const std::size_t nb = f.r.size() * f.z.size();
+  auto& w = f.windows["omega_over_Omega"];
+  for (int iw = 0; iw < n_windows; ++iw) {
+    const double R_c = 0.075 + (iw % 2 == 0 ? 1e-3 : -1e-3);
+    for (std::size_t iz = 0; iz < f.z.size(); ++iz)
+      for (std::size_t ir = 0; ir < f.r.size(); ++ir)
+        w[iw * nb + iz * f.r.size() + ir] = 0.5 + 0.5 * std::erf((f.r[ir] - R_c) / 0.012);
+  }
+  const nlohmann::json run = {{"mobile_particles", 1000}, {"particle_steps_per_second", 1e6}, {"time_step", 1e-5}};
+  const auto c = pipeline::cost_curve_json(f, "test scene", run);
+  CHECK(c["label"] == "test scene");
+  CHECK(c["z"].get<double>() == Approx(0.030));  // the highest bin centre <= H - 2 d
+  const auto& rows = c["rows"];
+  REQUIRE(rows.size() >= 5);
+  CHECK(rows[0]["m"] == 1);
+  CHECK(rows[0]["groups"] == 40);
+  CHECK(rows[0]["fitted"] == 40);
+  CHECK(rows[0]["sigma_R_c_d"].get<double>() == Approx(1e-3 * std::sqrt(40.0 / 39.0) / 1.5e-3).epsilon(1e-6));
+  CHECK(rows[0]["sigma_W_d"].get<double>() < 1e-6);
+  // One window: 0.1 s = 1e4 steps of 1000 particles at 1e6 particle-steps/s, 10 s of wall time.
+  CHECK(rows[0]["simulated_s"].get<double>() == Approx(0.1));
+  CHECK(rows[0]["wall_s"].get<double>() == Approx(10.0));
+  CHECK(rows[1]["m"] == 2);
+  CHECK(rows[1]["groups"] == 20);
+  CHECK(rows[1]["sigma_R_c_d"].get<double>() < 1e-9);
+  std::size_t previous = 0;
+  for (const auto& row : rows) {  // each row a new number of groups, at least 2
+    CHECK(row["groups"].get<std::size_t>() >= 2);
+    CHECK(row["groups"].get<std::size_t>() != previous);
+    previous = row["groups"].get<std::size_t>();
+  }
+  // Without windows the curve says why it is empty.
+  FieldsData none = f;
+  none.windows.clear();
+  const auto empty = pipeline::cost_curve_json(none, "x", run);
+  CHECK(empty["rows"].empty());
+  CHECK(empty.contains("status"));
+}

@@ -47,6 +47,7 @@ json comparable(json s) {
   s.erase("transfer");       // the killed run has no transfer scene
   s.erase("dem_size_study");  // nor a size study
   if (s.contains("dem") && s["dem"].contains("run")) s["dem"].erase("run");
+  if (s.contains("dem")) s["dem"].erase("cost_curves");  // wall times, and the size study's curve
   for (auto& [name, m] : s["models"].items()) {
     m.erase("file");
     if (m.contains("solver")) m["solver"].erase("solve_seconds");
@@ -314,9 +315,23 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
   for (auto it = std::sregex_iterator(h.begin(), h.end(), img); it != std::sregex_iterator(); ++it) {
     INFO((*it)[1]);
     CHECK(fs::exists(dir / "report" / (*it)[1].str()));
+    // Every figure also as SVG (print).
+    CHECK(fs::exists((dir / "report" / (*it)[1].str()).replace_extension(".svg")));
     ++figures;
   }
   CHECK(figures >= 5);
+  // No table of raw JSON: the DEM run and the claims are tables.
+  CHECK(h.find("{&quot;") == std::string::npos);
+  CHECK(h.find("{\"") == std::string::npos);
+  // ParaView: the DEM fields and every prediction in one XDMF collection.
+  {
+    std::ifstream xmf(dir / "compare.xmf");
+    std::stringstream x;
+    x << xmf.rdbuf();
+    CHECK(x.str().find("CollectionType=\"Spatial\"") != std::string::npos);
+    for (const auto& model : summary["models"].items())
+      CHECK(x.str().find("predictions/" + model.key() + "/prediction.h5:/fields/omega_over_Omega") != std::string::npos);
+  }
   CHECK(h.find("<h2>References</h2>") != std::string::npos);
   CHECK(h.find("Fenistein") != std::string::npos);
   // The DEM cost table holds both system sizes.
