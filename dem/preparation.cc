@@ -1,5 +1,8 @@
 #include "dem/preparation.h"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -115,39 +118,86 @@ std::vector<Glued> make_glued(const Scene& scene, const Geometry& geo, const Rad
 // Candidate centres on a face-centred cubic lattice of nearest-neighbour
 // distance s (square layers of spacing s, each offset by (s/2, s/2), s/sqrt 2
 // apart): the densest simple insertion, so the settling fall is short.
-std::vector<std::array<double, 3>> lattice(const Geometry& geo, double s, double z0, long long count) {
+// The sites of lattice layer `layer` (z = z0 + layer s / sqrt 2; odd layers offset by s/2).
+std::vector<std::array<double, 3>> layer_sites(const Geometry& geo, double s, double z0, int layer) {
   std::vector<std::array<double, 3>> sites;
-  const double layer_height = s / std::sqrt(2.0);
+  const double z = z0 + layer * s / std::sqrt(2.0), half = 0.5 * s;
   if (geo.ring()) {
-    const double half = 0.5 * s;
     const double lo = geo.periodic_sector && geo.sector <= 3.14159265358979 / 2 ? 0.0 : -geo.r_out;
-    for (int layer = 0; (long long)sites.size() < count; ++layer) {
-      const std::size_t before = sites.size();
-      const double z = z0 + layer * layer_height, offset = (layer % 2) * half;
-      for (double x = lo + half + offset; x < geo.r_out; x += s)
-        for (double y = -geo.r_out + half + offset; y < geo.r_out; y += s) {
-          const double r = std::hypot(x, y);
-          // One full spacing from the cylinders: their glued particles reach in by a_max.
-          if (r < geo.r_in + s || r > geo.r_out - s) continue;
-          double ang = std::atan2(y, x);
-          if (ang < 0) ang += 2 * 3.14159265358979323846;
-          if (ang >= geo.sector || geo.distance_to_periodic_planes(x, y) < half) continue;
-          sites.push_back({x, y, z});
-          if ((long long)sites.size() == count) return sites;
-        }
-      if (sites.size() == before) throw InputError("", "geometry/sector angle", "the sector is too narrow for one particle");
-    }
+    const double offset = (layer % 2) * half;
+    for (double x = lo + half + offset; x < geo.r_out; x += s)
+      for (double y = -geo.r_out + half + offset; y < geo.r_out; y += s) {
+        const double r = std::hypot(x, y);
+        // One full spacing from the cylinders: their glued particles reach in by a_max.
+        if (r < geo.r_in + s || r > geo.r_out - s) continue;
+        double ang = std::atan2(y, x);
+        if (ang < 0) ang += 2 * 3.14159265358979323846;
+        if (ang >= geo.sector || geo.distance_to_periodic_planes(x, y) < half) continue;
+        sites.push_back({x, y, z});
+      }
   } else {
     const int nx = std::max(1, int(geo.lx / s)), ny = std::max(1, int(geo.ly / s));
-    const double hx = geo.lx / nx, hy = geo.ly / ny;
-    for (int layer = 0; (long long)sites.size() < count; ++layer) {
-      const double offset = (layer % 2) * 0.5;
-      for (int i = 0; i < nx && (long long)sites.size() < count; ++i)
-        for (int j = 0; j < ny && (long long)sites.size() < count; ++j)
-          sites.push_back({(i + 0.5 + offset) * hx, (j + 0.5 + offset) * hy, z0 + layer * layer_height});
-    }
+    const double hx = geo.lx / nx, hy = geo.ly / ny, offset = (layer % 2) * 0.5;
+    for (int i = 0; i < nx; ++i)
+      for (int j = 0; j < ny; ++j) sites.push_back({(i + 0.5 + offset) * hx, (j + 0.5 + offset) * hy, z});
   }
   return sites;
+}
+
+// The layers `count` sites need; refuses a count whose column would rise above the
+// cell's ceiling (Geometry::z_ceiling), before anything is allocated.
+int lattice_layers(const Scene& scene, const Geometry& geo, double s, double z0, long long count) {
+  const std::size_t per_layer = std::min(layer_sites(geo, s, z0, 0).size(), layer_sites(geo, s, z0, 1).size());
+  if (per_layer == 0) throw InputError(scene.file, "geometry/sector angle", "the sector is too narrow for one particle");
+  const long long layers = (count + (long long)per_layer - 1) / (long long)per_layer;
+  const double top = z0 + double(layers - 1) * s / std::sqrt(2.0) + scene.particles.radius_max;
+  if (top > geo.z_ceiling) {
+    const long long fit = (long long)per_layer * (long long)((geo.z_ceiling - z0 - scene.particles.radius_max) /
+                                                             (s / std::sqrt(2.0)) + 1);
+    throw InputError(scene.file, "particles/number",
+                     std::to_string(count) + " particles do not fit this cell: on the insertion lattice (" +
+                         std::to_string(per_layer) + " per layer) they would reach z = " + std::to_string(top) +
+                         " m, above the cell's ceiling of " + std::to_string(geo.z_ceiling) + " m; at most " +
+                         std::to_string(fit) + " fit (raise geometry/fill height, or 0 = as many as fill it)");
+  }
+  return int(layers);
+}
+
+std::vector<std::array<double, 3>> lattice(const Geometry& geo, double s, double z0, long long count, int layers) {
+  std::vector<std::array<double, 3>> sites;
+  sites.reserve(std::size_t(count));
+  for (int layer = 0; layer < layers && (long long)sites.size() < count; ++layer)
+    for (const auto& site : layer_sites(geo, s, z0, layer)) {
+      sites.push_back(site);
+      if ((long long)sites.size() == count) break;
+    }
+  return sites;
+}
+
+// The engine's memory per particle, an upper estimate: the particle arrays (18 doubles and
+// the id), the neighbour list and cell grid, the threads' force buffers, and with friction
+// the tangential springs of its contacts.
+double bytes_per_particle(const Scene& scene) {
+  return 512.0 + (scene.contact.friction > 0 ? Particles::spring_slots * 4.0 * 8.0 : 0.0);
+}
+
+// The memory this process may use: the physical memory, or a lower address-space limit.
+double usable_memory_bytes() {
+  double bytes = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGE_SIZE));
+  rlimit limit{};
+  if (getrlimit(RLIMIT_AS, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY) bytes = std::min(bytes, double(limit.rlim_cur));
+  return bytes;
+}
+
+void check_memory(const Scene& scene, long long particles, const std::string& entry, const std::string& file) {
+  const double need = double(particles) * bytes_per_particle(scene), have = usable_memory_bytes();
+  if (need > have) {
+    char what[320];
+    std::snprintf(what, sizeof what,
+                  "%lld particles need about %.3g GB (%.0f bytes each), more than the %.3g GB this process may use",
+                  particles, need / 1e9, bytes_per_particle(scene), have / 1e9);
+    throw InputError(file, entry, what);
+  }
 }
 
 }  // namespace
@@ -200,15 +250,20 @@ void populate(System& system, const Scene& scene, std::mt19937_64& rng) {
   std::vector<Mobile> mobile;
   if (!pp.initial_file.empty()) {
     for (const auto& d : read_lammps_dump(pp.initial_file)) mobile.push_back({d.x, d.y, d.z, d.radius, d.vx, d.vy, d.vz});
+    check_memory(scene, (long long)(mobile.size() + glued.size()), "particles/initial file", pp.initial_file);
+    for (const auto& m : mobile)
+      if (geo.outside(m.x, m.y, m.z, m.a))
+        throw InputError(pp.initial_file, "particles/initial file", "a particle lies outside the scene's geometry");
   } else {
     const long long n = pp.number > 0 ? pp.number : mobile_count_for_fill_height(scene);
+    const std::string entry = pp.number > 0 ? "particles/number" : "geometry/fill height";
+    check_memory(scene, n + (long long)glued.size(), entry, scene.file);
     const double spacing = 2.0 * pp.radius_max * 1.05;
     const double z0 = (geo.ring() && geo.bottom != BottomType::free ? 2.0 : 1.0) * pp.radius_max * 1.05;
-    for (const auto& s : lattice(geo, spacing, z0, n)) mobile.push_back({s[0], s[1], s[2], radii(rng), 0, 0, 0});
+    const int layers = lattice_layers(scene, geo, spacing, z0, n);
+    mobile.reserve(std::size_t(n));
+    for (const auto& s : lattice(geo, spacing, z0, n, layers)) mobile.push_back({s[0], s[1], s[2], radii(rng), 0, 0, 0});
   }
-  for (const auto& m : mobile)
-    if (geo.outside(m.x, m.y, m.z, m.a))
-      throw InputError(pp.initial_file, "particles/initial file", "a particle lies outside the scene's geometry");
 
   auto& p = system.particles;
   p.n_mobile = mobile.size();

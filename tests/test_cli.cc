@@ -341,6 +341,29 @@ TEST_CASE("cli: a truncated or lying Gmsh mesh is refused before it is read, in 
   }
 }
 
+TEST_CASE("cli: a particle count the cell or the memory cannot hold is refused up front", "[cli]") {
+  Workdir wd;
+  const std::string scene = std::string(SHEARBAND_SOURCE_DIR) + "/inputs/split_bottom_ci.prm";
+  // 3e7 and 2e9 ended in std::bad_alloc after 20-40 s; 1e5 named particles/initial file.
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"2000000000", "GB (512 bytes each), more than the"},
+      {"30000000", "GB (512 bytes each), more than the"},
+      {"100000", "do not fit this cell"}};
+  for (const auto& [number, why] : cases) {
+    // 4 GB of address space: the refusal must come before the allocation.
+    const std::string cmd = "ulimit -v 4000000; " + shell_quote(SHEARBAND_BINARY) + " dem " + shell_quote(scene) +
+                            " -o out --set " + shell_quote("particles/number=" + number) + " > out.txt 2> err.txt";
+    const int raw = std::system(("bash -c " + shell_quote(cmd)).c_str());
+    INFO(number << " -> " << slurp("err.txt"));
+    REQUIRE(WIFEXITED(raw));
+    CHECK(WEXITSTATUS(raw) == 2);
+    CHECK(contains(slurp("err.txt"), why));
+    CHECK(contains(slurp("err.txt"), "'particles/number'"));
+    CHECK_FALSE(contains(slurp("err.txt"), "initial file"));
+    CHECK_FALSE(fs::exists(wd.path / "out"));  // a refused run leaves nothing
+  }
+}
+
 TEST_CASE("cli: a second writer into one output directory is refused while the first runs", "[cli]") {
   Workdir wd;
   const std::string scene = std::string(SHEARBAND_SOURCE_DIR) + "/inputs/split_bottom_ci.prm";
