@@ -54,6 +54,7 @@ namespace {
 // test's string streams).
 std::ostream* out_stream = &std::cout;
 std::ostream* err_stream = &std::cerr;
+std::ostream* progress_stream = &std::cerr;
 std::ostream& out() { return *out_stream; }
 
 // A malformed command line (unknown subcommand or flag, missing argument).
@@ -266,6 +267,7 @@ int cmd_dem(const std::vector<std::string>& args) {
   options.output_directory = a.values.count("output") ? a.values.at("output") : default_output(scene);
   options.resume = a.switches.count("resume") > 0;
   options.quiet = a.switches.count("quiet") > 0;
+  options.log = progress_stream;
 
   std::error_code ec;
   const fs::path dir(options.output_directory);
@@ -595,6 +597,12 @@ std::string prefixed(const std::string& what) {
 }
 
 }  // namespace
+
+std::ostream* set_progress_stream(std::ostream* stream) {
+  std::ostream* previous = progress_stream;
+  progress_stream = stream ? stream : &std::cerr;
+  return previous;
+}
 
 int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   // run() is re-entrant (shearband run calls the stages through it): restore the

@@ -266,6 +266,12 @@ int run(const RunRequest& req, std::ostream& console, std::ostream& console_err)
   log_file << "\n[" << now_utc() << "] " << code_identity() << ": shearband run " << req.scene_file << "\n";
   TimedTee out_buffer(console.rdbuf(), log_file.rdbuf()), err_buffer(console_err.rdbuf(), log_file.rdbuf());
   std::ostream out(&out_buffer), err(&err_buffer);
+  // The DEM stages' progress lines, live on the console and in run.log.
+  struct ProgressTo {
+    std::ostream* previous;
+    explicit ProgressTo(std::ostream& s) : previous(cli::set_progress_stream(&s)) {}
+    ~ProgressTo() { cli::set_progress_stream(previous); }
+  } progress_to(err);
   write_text_atomic((fs::path(dir) / "scene.prm").string(), scene_to_prm(scene));
   StageBook book(dir);
   book.force(req.force);

@@ -121,7 +121,8 @@ std::vector<Glued> make_glued(const Scene& scene, const Geometry& geo, const Rad
 // The sites of lattice layer `layer` (z = z0 + layer s / sqrt 2; odd layers offset by s/2).
 std::vector<std::array<double, 3>> layer_sites(const Geometry& geo, double s, double z0, int layer) {
   std::vector<std::array<double, 3>> sites;
-  const double z = z0 + layer * s / std::sqrt(2.0), half = 0.5 * s;
+  const double layer_height = s / std::sqrt(2.0);
+  const double z = z0 + layer * layer_height, half = 0.5 * s;
   if (geo.ring()) {
     const double lo = geo.periodic_sector && geo.sector <= 3.14159265358979 / 2 ? 0.0 : -geo.r_out;
     const double offset = (layer % 2) * half;

@@ -4,11 +4,12 @@
 
 #include <algorithm>
 #include <chrono>
-#include <limits>
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <random>
 
@@ -36,9 +37,20 @@ void validate(const Scene& scene) {
 
 namespace {
 
+// One formatted line to the run's log stream (the console, or what the caller chose).
+void say(std::ostream& log, const char* format, ...) __attribute__((format(printf, 2, 3)));
+void say(std::ostream& log, const char* format, ...) {
+  char line[512];
+  va_list args;
+  va_start(args, format);
+  std::vsnprintf(line, sizeof line, format, args);
+  va_end(args);
+  log << line << std::flush;
+}
+
 class Progress {
  public:
-  Progress(bool quiet, double interval) : quiet_(quiet), interval_(interval) {}
+  Progress(std::ostream& log, bool quiet, double interval) : log_(log), quiet_(quiet), interval_(interval) {}
   void report(const char* phase, System& s, double t, double t_end, double extra_value,
               const char* extra_name) {
     const auto now = clock::now();
@@ -48,7 +60,7 @@ class Progress {
     const double eta = rate > 0 && t_end > t ? (t_end - t) / s.dt / rate : 0;  // t_end <= 0: unknown
     char eta_text[32] = "ETA unknown";  // settling ends on kinetic energy, not on a time
     if (t_end > 0) std::snprintf(eta_text, sizeof eta_text, "ETA %dm%02ds", int(eta) / 60, int(eta) % 60);
-    std::fprintf(stderr,
+    say(log_,
                  "[dem] %s t = %.4g%s%.4g s  step %lld  %.4g steps/s  %.3g particle-steps/s  %s %.3g  "
                  "max overlap %.2g %%  %s\n",
                  phase, t, t_end > 0 ? " / " : ", free fall ", t_end > 0 ? t_end : -t_end, s.step, rate,
@@ -61,6 +73,7 @@ class Progress {
 
  private:
   using clock = std::chrono::steady_clock;
+  std::ostream& log_;
   bool quiet_;
   double interval_;
   clock::time_point last_ = clock::now();
@@ -80,6 +93,7 @@ void check(const Fault& f, const std::string& checkpoint) {
 }  // namespace
 
 RunSummary run(const Scene& scene, const RunOptions& options) {
+  std::ostream& log = options.log ? *options.log : std::cerr;
   validate(scene);
   const std::string dir = options.output_directory;
   fs::create_directories(dir);
@@ -108,10 +122,10 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
   }
   auto& p = sys.particles;
   if (!options.quiet)
-    std::fprintf(stderr, "[dem] %zu mobile + %zu glued particles, dt = %.3g s, %s kernel, %d thread(s)\n",
+    say(log, "[dem] %zu mobile + %zu glued particles, dt = %.3g s, %s kernel, %d thread(s)\n",
                  p.n_mobile, p.n_glued(), sys.dt, p.rotations ? "frictional" : "frictionless", sys.threads);
 
-  Progress progress(options.quiet, scene.dem.progress_interval);
+  Progress progress(log, options.quiet, scene.dem.progress_interval);
   progress.reset(sys.step);
   const auto wall_start = std::chrono::steady_clock::now();
   const long long step_start = sys.step;
@@ -157,7 +171,7 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
     progress.reset(sys.step);
     write_checkpoint(checkpoint, sys, clock, rng, scene.text, averager.get(), windows.get());
     if (!options.quiet)
-      std::fprintf(stderr, "[dem] settled after %.3g s; shearing with Omega = %.4g rad/s\n", clock.settle_time,
+      say(log, "[dem] settled after %.3g s; shearing with Omega = %.4g rad/s\n", clock.settle_time,
                    sys.geometry.omega);
   }
 
@@ -212,7 +226,7 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
   summary.particle_steps_per_second =
       summary.wall_seconds > 0 ? double(steps_done) * p.n_mobile / summary.wall_seconds : 0;
   if (!options.quiet)
-    std::fprintf(stderr, "[dem] done: t = %.4g s, %lld steps in %.3g s, %.3g particle-steps/s\n",
+    say(log, "[dem] done: t = %.4g s, %lld steps in %.3g s, %.3g particle-steps/s\n",
                  summary.simulated_time, steps_done, summary.wall_seconds, summary.particle_steps_per_second);
   // The run's figures for the pipeline's summary (plain JSON, tmp + rename).
   {
@@ -256,7 +270,7 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
     if (windows) windows->add_windows(fields);
     write_fields(summary.fields_file, fields);
     if (!options.quiet)
-      std::fprintf(stderr, "[dem] averaged %zu samples in %zu blocks (%.3g s of wall time, %.2g %% of the run) -> %s\n",
+      say(log, "[dem] averaged %zu samples in %zu blocks (%.3g s of wall time, %.2g %% of the run) -> %s\n",
                    averager->samples(), averager->blocks(), averaging_seconds,
                    summary.wall_seconds > 0 ? 100 * averaging_seconds / summary.wall_seconds : 0.0,
                    summary.fields_file.c_str());

@@ -3,6 +3,7 @@
 // checkpoints, snapshots and VTU files into the output directory.
 #pragma once
 
+#include <ostream>
 #include <string>
 
 #include "common/scene.h"
@@ -13,6 +14,7 @@ struct RunOptions {
   std::string output_directory;  // required
   bool resume = false;           // continue from output_directory/checkpoint.h5
   bool quiet = false;            // no progress lines
+  std::ostream* log = nullptr;   // where the progress lines go; nullptr = std::cerr
 };
 
 struct RunSummary {

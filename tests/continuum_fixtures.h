@@ -2,6 +2,8 @@
 #pragma once
 
 #include <cmath>
+#include <fstream>
+#include <string>
 
 #include "continuum/continuum.h"
 
@@ -38,6 +40,23 @@ inline continuum::ProblemData couette_cell(int degree, int refinements, double H
   d.degree = degree;
   d.refinements = refinements;
   return d;
+}
+
+// A Gmsh 2.2 mesh of the Couette test rectangle: 4 x 1 quads, lines tagged (inner, outer,
+// bottom, top) = the given ids; r0 shifts the radii (r0 = -0.05 puts the inner wall at r = 0).
+inline void write_msh(const std::string& path, int inner, int outer, int bottom, int top, double r0 = 0.0) {
+  std::ofstream f(path);
+  f << "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n10\n";
+  for (int j = 0; j < 2; ++j)
+    for (int i = 0; i < 5; ++i) f << 1 + i + 5 * j << " " << r0 + 0.05 + 0.0125 * i << " " << 0.0125 * j << " 0\n";
+  f << "$EndNodes\n$Elements\n14\n";
+  int id = 1;
+  for (int i = 0; i < 4; ++i) f << id++ << " 3 2 7 1 " << 1 + i << " " << 2 + i << " " << 7 + i << " " << 6 + i << "\n";
+  for (int i = 0; i < 4; ++i) f << id++ << " 1 2 " << bottom << " 2 " << 1 + i << " " << 2 + i << "\n";
+  for (int i = 0; i < 4; ++i) f << id++ << " 1 2 " << top << " 3 " << 6 + i << " " << 7 + i << "\n";
+  f << id++ << " 1 2 " << inner << " 4 1 6\n";
+  f << id++ << " 1 2 " << outer << " 5 5 10\n";
+  f << "$EndElements\n";
 }
 
 }  // namespace shearband::test

@@ -414,32 +414,12 @@ TEST_CASE("continuum: Kelly adaptive refinement", "[continuum]") {
   }
 }
 
-namespace {
-
-// A Gmsh 2.2 mesh of the Couette test rectangle: 4 x 1 quads, lines tagged (inner, outer,
-// bottom, top) = the given ids; r0 shifts the radii (r0 = -0.05 puts the inner wall at r = 0).
-void write_msh(const std::string& path, int inner, int outer, int bottom, int top, double r0 = 0.0) {
-  std::ofstream f(path);
-  f << "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n10\n";
-  for (int j = 0; j < 2; ++j)
-    for (int i = 0; i < 5; ++i) f << 1 + i + 5 * j << " " << r0 + 0.05 + 0.0125 * i << " " << 0.0125 * j << " 0\n";
-  f << "$EndNodes\n$Elements\n14\n";
-  int id = 1;
-  for (int i = 0; i < 4; ++i) f << id++ << " 3 2 7 1 " << 1 + i << " " << 2 + i << " " << 7 + i << " " << 6 + i << "\n";
-  for (int i = 0; i < 4; ++i) f << id++ << " 1 2 " << bottom << " 2 " << 1 + i << " " << 2 + i << "\n";
-  for (int i = 0; i < 4; ++i) f << id++ << " 1 2 " << top << " 3 " << 6 + i << " " << 7 + i << "\n";
-  f << id++ << " 1 2 " << inner << " 4 1 6\n";
-  f << id++ << " 1 2 " << outer << " 5 5 10\n";
-  f << "$EndElements\n";
-}
-
-}  // namespace
 
 TEST_CASE("continuum: a Gmsh user mesh with boundary ids from physical tags", "[continuum]") {
   const std::string path = "test_continuum_mesh.msh";
   const double n = 0.5;
   SECTION("the Couette rectangle from a .msh gives the built-in mesh's solution") {
-    write_msh(path, 0, 1, 2, 2);
+    test::write_msh(path, 0, 1, 2, 2);
     ProblemData built_in = couette(2, 3), user = couette(2, 3);
     user.mesh_file = path;
     Solver a(built_in, law::PowerLaw{0.4, 1.0, n}), b(user, law::PowerLaw{0.4, 1.0, n});
@@ -455,9 +435,9 @@ TEST_CASE("continuum: a Gmsh user mesh with boundary ids from physical tags", "[
   SECTION("bad meshes are InputErrors naming continuum/mesh file") {
     ProblemData d = couette(1, 0);
     d.mesh_file = path;
-    write_msh(path, 0, 1, 5, 2);
+    test::write_msh(path, 0, 1, 5, 2);
     CHECK_THROWS_WITH(Solver(d, law::PowerLaw{0.4, 1.0, n}), Catch::Contains("boundary id 5 is not allowed"));
-    write_msh(path, 0, 1, 2, 2, -0.05);
+    test::write_msh(path, 0, 1, 2, 2, -0.05);
     CHECK_THROWS_WITH(Solver(d, law::PowerLaw{0.4, 1.0, n}), Catch::Contains("r > 0"));
     d.mesh_file = "no_such.msh";
     CHECK_THROWS_WITH(Solver(d, law::PowerLaw{0.4, 1.0, n}), Catch::Contains("entry 'continuum/mesh file'"));

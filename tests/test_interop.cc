@@ -450,8 +450,11 @@ TEST_CASE("interop: round trip with LIGGGHTS on a small split-bottom ring", "[in
   // omega/Omega agrees within its standard errors: two embedded realizations of this scene
   // (different packings) give chi^2 per bin 1.5, the block errors being slightly optimistic.
   CHECK(chi2 / bins < 3);
-  // The mean pressure of the bulk: two embedded realizations differ by 2 %.
-  CHECK(p_a == Approx(p_b).epsilon(0.05));
+  // The mean pressure of the bulk, set by how the walls' glued particles carry the weight in
+  // this 4 d deep cell: it varies between realizations (different settled packings, or 1 and
+  // 2 threads from the same one) by up to 7 % (47.7 to 51.3 Pa). A wrong force column or unit
+  // in the import is far outside 12 %.
+  CHECK(p_a == Approx(p_b).epsilon(0.12));
   // LIGGGHTS' walls turn: the bottom bin at the rotating outer wall moves with it, at the
   // inner wall it stays nearly at rest (the band sits near R_s).
   CHECK(a.at("omega_over_Omega", 0, a.n_r() - 1) > 0.9);

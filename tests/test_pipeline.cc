@@ -96,9 +96,14 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
     t << f.rdbuf();
     CHECK(std::regex_search(t.str(), std::regex("\\n[0-9]{2}:[0-9]{2}:[0-9]{2} \\[run\\] done: ")));
     CHECK(t.str().find("binary ") != std::string::npos);
+    // The DEM's own lines too (it writes to the run's stream, not straight to stderr).
+    CHECK(std::regex_search(t.str(), std::regex("\\n[0-9]{2}:[0-9]{2}:[0-9]{2} \\[dem\\] done: t = ")));
     const Scene as_run = read_scene((dir / "scene.prm").string());
     CHECK(scene_to_prm(as_run) == scene_to_prm(read_scene(scene, {size_study})));
   }
+  // The bundled scene writes a few particle frames for ParaView, with the walls.
+  CHECK(fs::exists(dir / "vtu" / "particles.pvd"));
+  CHECK(fs::exists(dir / "vtu" / "walls.vtu"));
   // Every stage's output exists and parses.
   const FieldsData fields = read_fields((dir / "fields.h5").string());
   CHECK(fields.fields.count("omega_over_Omega") == 1);
