@@ -1,4 +1,4 @@
-#include "interop/lammps_dump.h"
+#include "common/lammps_dump.h"
 
 #include <zlib.h>
 
@@ -12,7 +12,7 @@
 
 #include "common/errors.h"
 
-namespace shearband::interop {
+namespace shearband::lammps {
 
 namespace {
 
@@ -272,4 +272,4 @@ DumpParticles particles_of(const DumpSnapshot& s, const std::string& path, const
   return p;
 }
 
-}  // namespace shearband::interop
+}  // namespace shearband::lammps

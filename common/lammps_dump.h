@@ -2,8 +2,8 @@
 // gzip-compressed: every snapshot of a file with its TIMESTEP, TIME (when
 // `dump_modify time yes` wrote it), BOX BOUNDS and the named columns.
 //
-// Depends on common/ (InputError) and zlib only, so that dem/ (particles/initial
-// file) can use it without depending on the rest of interop/.
+// In common/ because both dem/ (particles/initial file) and interop/ (the import)
+// read dumps; it needs InputError and zlib only.
 //
 // Format (LAMMPS manual, `dump`): each snapshot is
 //   [ITEM: TIME / t]  ITEM: TIMESTEP / n  ITEM: NUMBER OF ATOMS|ENTRIES / N
@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-namespace shearband::interop {
+namespace shearband::lammps {
 
 struct DumpSnapshot {
   long long timestep = 0;
@@ -59,4 +59,4 @@ struct DumpParticles {
 };
 DumpParticles particles_of(const DumpSnapshot& s, const std::string& path, const std::string& entry = "");
 
-}  // namespace shearband::interop
+}  // namespace shearband::lammps

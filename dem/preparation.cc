@@ -12,7 +12,7 @@
 
 #include "common/contact_law.h"
 #include "common/errors.h"
-#include "interop/lammps_dump.h"
+#include "common/lammps_dump.h"
 
 namespace shearband::dem {
 
@@ -223,11 +223,11 @@ long long mobile_count_for_fill_height(const Scene& scene) {
 }
 
 std::vector<DumpParticle> read_lammps_dump(const std::string& path) {
-  // The general reader (interop/lammps_dump.h: any column order, radius or
+  // The general reader (common/lammps_dump.h: any column order, radius or
   // diameter, scaled coordinates, gzip); the last snapshot is the initial state.
   const std::string entry = "particles/initial file";
-  const auto snapshots = interop::read_dump_file(path, entry);
-  const auto p = interop::particles_of(snapshots.back(), path, entry);
+  const auto snapshots = lammps::read_dump_file(path, entry);
+  const auto p = lammps::particles_of(snapshots.back(), path, entry);
   if (p.size() == 0) throw InputError(path, entry, "the last snapshot has no atoms");
   std::vector<DumpParticle> out;
   out.reserve(p.size());

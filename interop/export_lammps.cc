@@ -13,11 +13,13 @@
 #include "dem/geometry.h"
 #include "dem/preparation.h"
 #include "dem/system.h"
-#include "interop/lammps_dump.h"
+#include "common/lammps_dump.h"
 
 namespace shearband::interop {
 
 namespace fs = std::filesystem;
+using lammps::particles_of;
+using lammps::read_dump_file;
 
 namespace {
 

@@ -11,11 +11,17 @@
 
 #include "common/contact_law.h"
 #include "common/errors.h"
-#include "interop/lammps_dump.h"
+#include "common/lammps_dump.h"
 
 namespace shearband::interop {
 
 namespace fs = std::filesystem;
+using lammps::DumpKind;
+using lammps::DumpParticles;
+using lammps::DumpSnapshot;
+using lammps::dump_kind;
+using lammps::particles_of;
+using lammps::read_dump_file;
 
 InputKind classify_input(const std::string& path) {
   std::error_code ec;

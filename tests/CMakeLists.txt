@@ -24,3 +24,6 @@ set_tests_properties(continuum_mpirun_two_ranks PROPERTIES
                      WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} TIMEOUT 300
                      ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_mpi_yield_when_idle=1")
 add_test(NAME python_shearband_io COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/test_shearband_io.py)  # the Python run-directory loader on synthetic files
+# The include direction between the source folders (scripts/check_includes.py), and its self-test.
+add_test(NAME include_direction COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/check_includes.py ${CMAKE_SOURCE_DIR})
+add_test(NAME include_direction_self_test COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/check_includes.py --self-test)

@@ -25,7 +25,7 @@
 #include "dem/preparation.h"
 #include "interop/export_lammps.h"
 #include "interop/import.h"
-#include "interop/lammps_dump.h"
+#include "common/lammps_dump.h"
 
 using namespace shearband;
 namespace fs = std::filesystem;
@@ -96,14 +96,14 @@ TEST_CASE("interop: LAMMPS dump reader and import", "[interop]") {
   const fs::path dir = scratch("reader");
 
   SECTION("every snapshot, any column order, diameter, box bounds") {
-    const auto snaps = interop::read_dump_file(write(dir / "a.dump", two_snapshots));
+    const auto snaps = lammps::read_dump_file(write(dir / "a.dump", two_snapshots));
     REQUIRE(snaps.size() == 2);
     CHECK(snaps[0].timestep == 100);
     CHECK(snaps[1].timestep == 200);
     CHECK(std::isnan(snaps[0].time));
     CHECK(snaps[0].boundary == "pp pp fm");
     CHECK(snaps[0].hi[2] == 0.02);
-    const auto p = interop::particles_of(snaps[0], "a.dump");
+    const auto p = lammps::particles_of(snaps[0], "a.dump");
     REQUIRE(p.size() == 2);
     CHECK(p.id[0] == 7);
     CHECK(p.type[1] == 2);
@@ -119,11 +119,11 @@ TEST_CASE("interop: LAMMPS dump reader and import", "[interop]") {
   }
 
   SECTION("scaled coordinates, ITEM: TIME, no velocities") {
-    const auto snaps = interop::read_dump_file(write(dir / "s.dump",
+    const auto snaps = lammps::read_dump_file(write(dir / "s.dump",
         "ITEM: TIME\n0.25\nITEM: TIMESTEP\n5\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp fm\n-0.01 0.01\n0 0.04\n0 0.02\n"
         "ITEM: ATOMS id xs ys zs radius\n1 0.75 0.5 0.25 0.001\n"));
     CHECK(snaps[0].time == 0.25);
-    const auto p = interop::particles_of(snaps[0], "s.dump");
+    const auto p = lammps::particles_of(snaps[0], "s.dump");
     CHECK(p.position[0] == Approx(0.005).epsilon(1e-14));
     CHECK(p.position[1] == Approx(0.02).epsilon(1e-14));
     CHECK(p.position[2] == Approx(0.005).epsilon(1e-14));
@@ -136,8 +136,8 @@ TEST_CASE("interop: LAMMPS dump reader and import", "[interop]") {
                              "ITEM: BOX BOUNDS pp pp fm\n-0.01 0.01\n0 0.04\n0 0.02\nITEM: ATOMS id x y z radius\n"
                              "1 0.005 0.02 0.005 0.001\n";
     const std::string file = write(dir / "u.dump", text + text);
-    CHECK(interop::dump_kind(file) == interop::DumpKind::atoms);
-    const auto snaps = interop::read_dump_file(file);
+    CHECK(lammps::dump_kind(file) == lammps::DumpKind::atoms);
+    const auto snaps = lammps::read_dump_file(file);
     REQUIRE(snaps.size() == 2);
     CHECK(snaps[1].time == 0.25);
     CHECK(snaps[1].timestep == 5);
@@ -149,9 +149,9 @@ TEST_CASE("interop: LAMMPS dump reader and import", "[interop]") {
     REQUIRE(f != nullptr);
     gzputs(f, two_snapshots);
     gzclose(f);
-    const auto snaps = interop::read_dump_file(gz);
+    const auto snaps = lammps::read_dump_file(gz);
     REQUIRE(snaps.size() == 2);
-    CHECK(interop::particles_of(snaps[1], gz).position[2] == 0.005);
+    CHECK(lammps::particles_of(snaps[1], gz).position[2] == 0.005);
     const auto last = dem::read_lammps_dump(gz);  // dem/preparation through the same reader
     REQUIRE(last.size() == 1);
     CHECK(last[0].id == 7);
