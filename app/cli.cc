@@ -33,6 +33,7 @@
 #include <optional>
 #include <cmath>
 #include "common/hdf5_file.h"
+#include "common/json_file.h"
 #include "dem/averaging.h"
 #include "dem/run.h"
 #include "interop/export_lammps.h"
@@ -375,14 +376,7 @@ int cmd_calibrate(const std::vector<std::string>& args) {
   expect_positional("calibrate", a, 1, 1, "the fields file (shearband calibrate DIR/fields.h5)");
   require_exists(a.positional[0], "the fields file", false);
   if (a.values.count("model")) {
-    static const std::set<std::string> models = {"stretched_exponential", "mu_of_I",
-                                                 "nonlocal_fluidity", "power_law",
-                                                 "rate_independent"};
-    if (!models.count(a.values.at("model")))
-      throw InputError("--model", "", "'" + a.values.at("model") +
-                                          "' is not a model; allowed: stretched_exponential, "
-                                          "mu_of_I, nonlocal_fluidity, power_law, "
-                                          "rate_independent");
+    law::check_family(a.values.at("model"), "--model", "");
   }
   const std::string fields_path = a.positional[0];
   const std::string law_path =
@@ -443,7 +437,7 @@ int cmd_calibrate(const std::vector<std::string>& args) {
   const calibration::CalibrationInput in = calibration::read_calibration_input(fields_path, options);
   const nlohmann::json document = flowfit::calibrate_flow(in.fields, in.transient, in.options, problem, flow,
                                                           options.model, fields_path, out());
-  calibration::write_json_atomic(law_path, document);
+  write_json_file(law_path, document);
   out() << "shearband calibrate: wrote " << law_path << "\n";
   return 0;
 }

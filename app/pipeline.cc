@@ -16,10 +16,12 @@
 #include "app/band_validation.h"
 #include "app/cli.h"
 #include "calibration/laws.h"
+#include "common/atomic_file.h"
 #include "common/code_version.h"
 #include "common/directory_lock.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
+#include "common/json_file.h"
 #include "common/parameters.h"
 #include "common/scene.h"
 #include "common/xdmf.h"
@@ -36,14 +38,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace shearband::pipeline {
-
-const std::vector<std::string>& law_families() {
-  // nonlocal_fluidity last: its fit needs curvature of g = gamma_dot/mu that a small
-  // scene may not resolve (then "not identifiable", like any family).
-  static const std::vector<std::string> families = {"stretched_exponential", "mu_of_I", "power_law",
-                                                    "rate_independent", "nonlocal_fluidity"};
-  return families;
-}
 
 namespace {
 
@@ -83,25 +77,8 @@ struct Hash {
   }
 };
 
-json read_json(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw InputError(path, "", "cannot be read");
-  try {
-    return json::parse(f);
-  } catch (const json::exception& e) {
-    throw InputError(path, "", std::string("not valid JSON: ") + e.what());
-  }
-}
-
-void write_json(const std::string& path, const json& j) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    f << j.dump(1) << "\n";
-    if (!f) throw RunError("cannot write " + tmp);
-  }
-  fs::rename(tmp, path);
-}
+json read_json(const std::string& path) { return read_json_file(path); }
+void write_json(const std::string& path, const json& j) { write_json_file(path, j); }
 
 std::string now_utc() {
   const std::time_t t = std::time(nullptr);
@@ -139,16 +116,6 @@ class TimedTee : public std::streambuf {
   std::streambuf *console_, *log_;
   bool line_start_ = true;
 };
-
-// Written to PATH.tmp and renamed: a crash leaves the old file or the new one.
-void write_text_atomic(const std::string& path, const std::string& text) {
-  {
-    std::ofstream f(path + ".tmp");
-    f << text;
-    if (!f) throw RunError("cannot write " + path + ".tmp");
-  }
-  fs::rename(path + ".tmp", path);
-}
 
 class StageBook {
  public:
@@ -272,7 +239,7 @@ int run(const RunRequest& req, std::ostream& console, std::ostream& console_err)
     explicit ProgressTo(std::ostream& s) : previous(cli::set_progress_stream(&s)) {}
     ~ProgressTo() { cli::set_progress_stream(previous); }
   } progress_to(err);
-  write_text_atomic((fs::path(dir) / "scene.prm").string(), scene_to_prm(scene));
+  write_file_atomic((fs::path(dir) / "scene.prm").string(), scene_to_prm(scene));
   StageBook book(dir);
   book.force(req.force);
   const std::string code = code_digest();
@@ -337,9 +304,9 @@ int run(const RunRequest& req, std::ostream& console, std::ostream& console_err)
   std::vector<std::string> calibrated;
   // The flow families are fitted on the flow (calibrate --flow: the continuum in the loop), so
   // their calibration also depends on the cell, the drive and the solver's entries.
-  const auto& flow = flowfit::flow_families();
+  const auto flow = law::flow_family_names();
   const std::string flow_values = scene_values(scene, {"continuum/", "geometry/", "drive/", "particles/", "dem/gravity"});
-  for (const auto& model : law_families()) {
+  for (const auto& model : law::family_names()) {
     const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
     const bool on_flow = std::find(flow.begin(), flow.end(), model) != flow.end();
     const std::string stage = "calibrate_" + model,
@@ -459,7 +426,7 @@ int run(const RunRequest& req, std::ostream& console, std::ostream& console_err)
   };
   // A family not calibrated in this run (no longer identifiable on new fields) keeps no
   // prediction from an earlier run: compare would report it against these fields.
-  for (const auto& model : law_families())
+  for (const auto& model : law::family_names())
     if (std::find(calibrated.begin(), calibrated.end(), model) == calibrated.end())
       fs::remove_all(fs::path(dir) / "predictions" / model);
   for (const auto& model : calibrated)
@@ -479,7 +446,7 @@ int run(const RunRequest& req, std::ostream& console, std::ostream& console_err)
     const std::string text = scene_to_prm(other);
     if (const int status = dem_stage("transfer_dem_" + other.name, transfer_file, dem_values(other), {}, tdir))
       return status;
-    for (const auto& model : law_families())
+    for (const auto& model : law::family_names())
       if (std::find(calibrated.begin(), calibrated.end(), model) == calibrated.end())
         fs::remove_all(fs::path(tdir) / "predictions" / model);
     for (const auto& model : calibrated)
@@ -570,7 +537,7 @@ int run(const RunRequest& req, std::ostream& console, std::ostream& console_err)
   if (fs::exists(convergence)) inputs.add_file(convergence);
   for (const auto& t : transfer_dirs) inputs.add_fields((fs::path(t) / "fields.h5").string()).add(t);
   if (fs::exists(best_law)) inputs.add_file(best_law);
-  for (const auto& model : law_families()) {  // what compare() reads: every prediction present
+  for (const auto& model : law::family_names()) {  // what compare() reads: every prediction present
     const auto prediction = fs::path(dir) / "predictions" / model / "prediction.h5";
     if (fs::exists(prediction)) inputs.add(model).add_fields(prediction.string());
   }
@@ -636,7 +603,7 @@ std::string compare(const std::string& dir, std::ostream& out) {
   std::vector<std::pair<std::string, std::string>> predictions;
   const fs::path pdir = fs::path(dir) / "predictions";
   if (fs::is_directory(pdir))
-    for (const auto& model : law_families())
+    for (const auto& model : law::family_names())
       if (fs::exists(pdir / model / "prediction.h5")) predictions.emplace_back(model, (pdir / model / "prediction.h5").string());
   if (fs::exists(fs::path(dir) / "prediction.h5"))
     predictions.emplace_back("prediction", (fs::path(dir) / "prediction.h5").string());
@@ -656,7 +623,7 @@ std::string compare(const std::string& dir, std::ostream& out) {
       "D. Fenistein, M. van Hecke, Wide shear zones in granular bulk flow, Nature 425, 256 (2003)",
       "D. Fenistein, J. W. van de Meent, M. van Hecke, Universal and wide shear zones in granular bulk flow, "
       "Phys. Rev. Lett. 92, 094301 (2004)"};
-  for (const auto& model : law_families()) s["references"]["models"][model] = law::model_references(model);
+  for (const auto& model : law::family_names()) s["references"]["models"][model] = law::model_references(model);
   s["dem"]["band"] = band_json(dem);
   s["dem"]["steadiness"] = steadiness_json(dem);
   const auto dem_summary = fs::path(dir) / "dem_summary.json";

@@ -19,9 +19,6 @@
 
 namespace shearband::pipeline {
 
-// The law families the pipeline calibrates and predicts with, in report order.
-const std::vector<std::string>& law_families();
-
 struct RunRequest {
   std::string scene_file;
   std::vector<std::string> sets;  // --set PATH=VALUE

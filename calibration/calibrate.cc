@@ -13,13 +13,14 @@
 #include "common/errors.h"
 #include "common/fields_file.h"
 #include "common/hdf5_file.h"
+#include "common/json_file.h"
 
 namespace shearband::calibration {
 namespace {
 
 using nlohmann::json;
 
-const std::vector<std::string> families = {"stretched_exponential", "mu_of_I", "power_law", "rate_independent"};
+const std::vector<std::string> families = law::stress_family_names();
 const std::vector<YieldForm> forms = {YieldForm::constant, YieldForm::linear, YieldForm::exponential};
 
 double median(std::vector<double> v) {
@@ -524,10 +525,7 @@ TransientInput read_transient(const std::string& path) {
 
 json calibrate(const FieldsData& fields, const TransientInput& transient, const CalibrationOptions& o,
                const std::string& file, std::ostream& log) {
-  if (!o.model.empty() && o.model != "nonlocal_fluidity" &&
-      std::find(families.begin(), families.end(), o.model) == families.end())
-    throw InputError(file, "--model", "'" + o.model + "' is not a model; allowed: stretched_exponential, mu_of_I, "
-                                       "nonlocal_fluidity, power_law, rate_independent");
+  if (!o.model.empty()) law::check_family(o.model, file, "--model");
 
   // 1. Selection and identifiability.
   const Selection sel = select_bins(fields, o.selection, file);
@@ -829,20 +827,6 @@ json calibrate(const FieldsData& fields, const TransientInput& transient, const 
             {"selection", selection}}}};
 }
 
-void write_json_atomic(const std::string& path, const json& document) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp);
-    if (!out) throw RunError("shearband calibrate: cannot write " + tmp);
-    out << document.dump(2) << "\n";
-    if (!out) throw RunError("shearband calibrate: writing " + tmp + " failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw RunError("shearband calibrate: cannot rename " + tmp + " to " + path);
-  }
-}
-
 CalibrationInput read_calibration_input(const std::string& fields_path, const CalibrationOptions& options) {
   CalibrationInput in{read_fields(fields_path), read_transient(fields_path), options};
   Hdf5File f(fields_path, Hdf5File::Mode::read);
@@ -854,7 +838,7 @@ json calibrate_file(const std::string& fields_path, const std::string& law_path,
                     std::ostream& log) {
   const CalibrationInput in = read_calibration_input(fields_path, options);
   const json document = calibrate(in.fields, in.transient, in.options, fields_path, log);
-  write_json_atomic(law_path, document);
+  write_json_file(law_path, document);
   log << "shearband calibrate: wrote " << law_path << "\n";
   return document;
 }

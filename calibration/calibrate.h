@@ -74,6 +74,4 @@ nlohmann::json calibrate(const FieldsData& fields, const TransientInput& transie
 nlohmann::json calibrate_file(const std::string& fields_path, const std::string& law_path,
                               const CalibrationOptions& options, std::ostream& log);
 
-void write_json_atomic(const std::string& path, const nlohmann::json& document);
-
 }  // namespace shearband::calibration

@@ -467,4 +467,37 @@ std::vector<std::string> model_references(const std::string& model) {
   return {};
 }
 
+const std::vector<Family>& families() {
+  static const std::vector<Family> all = {{"stretched_exponential", true, true},
+                                          {"mu_of_I", true, true},
+                                          {"power_law", true, true},
+                                          {"rate_independent", true, false},
+                                          {"nonlocal_fluidity", false, true}};
+  return all;
+}
+
+namespace {
+
+std::vector<std::string> names_where(bool Family::*flag) {
+  std::vector<std::string> names;
+  for (const auto& f : families())
+    if (!flag || f.*flag) names.push_back(f.name);
+  return names;
+}
+
+}  // namespace
+
+std::vector<std::string> family_names() { return names_where(nullptr); }
+std::vector<std::string> stress_family_names() { return names_where(&Family::from_stresses); }
+std::vector<std::string> flow_family_names() { return names_where(&Family::from_flow); }
+
+void check_family(const std::string& name, const std::string& file, const std::string& entry) {
+  std::string allowed;
+  for (const auto& f : families()) {
+    if (name == f.name) return;
+    allowed += (allowed.empty() ? "" : ", ") + std::string(f.name);
+  }
+  throw InputError(file, entry, "'" + name + "' is not a model; allowed: " + allowed);
+}
+
 }  // namespace shearband::law

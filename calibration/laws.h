@@ -99,6 +99,22 @@ double mu_parameter_derivative(const Law& law, Parameter k, double gamma_dot, do
 // "power_law", "stretched_exponential", "mu_of_I", "rate_independent", "nonlocal_fluidity".
 std::string model_name(const Law& law);
 
+// The law families, in the pipeline's order, and what fits each: the stress calibration
+// (`calibrate` from the bins' mu and strain rate) and the flow calibration (`calibrate
+// --flow`, through the continuum). nonlocal_fluidity comes last: its stress fit needs a
+// curvature of g = gamma_dot / mu that a small scene may not resolve.
+struct Family {
+  const char* name;
+  bool from_stresses;  // one of calibrate's candidates for law.json
+  bool from_flow;      // one of calibrate --flow's candidates
+};
+const std::vector<Family>& families();
+std::vector<std::string> family_names();         // every family, in the order above
+std::vector<std::string> stress_family_names();  // from_stresses
+std::vector<std::string> flow_family_names();    // from_flow
+// Throws InputError naming `file` and `entry` unless `name` is a family.
+void check_family(const std::string& name, const std::string& file, const std::string& entry);
+
 // The publications a law family comes from, for law.json and the report (empty: none).
 std::vector<std::string> model_references(const std::string& model);
 

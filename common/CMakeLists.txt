@@ -7,12 +7,12 @@ add_custom_target(shearband_code_version
           -DPROJECT_VERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/code_version.cmake
   BYPRODUCTS ${PROJECT_BINARY_DIR}/generated/shearband_code_version.h
   COMMENT "shearband: git describe")
-add_library(shearband_common STATIC hdf5_file.cc band_fit.cc fields_file.cc field_units.cc lammps_dump.cc xdmf.cc directory_lock.cc code_version.cc)
+add_library(shearband_common STATIC hdf5_file.cc band_fit.cc fields_file.cc field_units.cc lammps_dump.cc xdmf.cc atomic_file.cc json_file.cc directory_lock.cc code_version.cc)
 add_dependencies(shearband_common shearband_code_version)
 target_include_directories(shearband_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(shearband_common PRIVATE ${PROJECT_BINARY_DIR}/generated)
 target_compile_features(shearband_common PUBLIC cxx_std_17)
-target_link_libraries(shearband_common PUBLIC shearband_hdf5 PRIVATE ZLIB::ZLIB)
+target_link_libraries(shearband_common PUBLIC shearband_hdf5 nlohmann_json::nlohmann_json PRIVATE ZLIB::ZLIB)
 target_compile_options(shearband_common PRIVATE ${SHEARBAND_WARNINGS})
 
 # The parameter layer: scene files (.prm/.json) -> Scene. parameters.cc is the

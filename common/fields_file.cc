@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "common/atomic_file.h"
 #include "common/band_fit.h"
 #include "common/code_version.h"
 #include "common/errors.h"
@@ -63,7 +64,7 @@ void write_fields(const std::string& path, const FieldsData& d) {
   // A field without a declared unit is refused before a file is created.
   for (const auto& entry : d.fields) field_units(entry.first);
   for (const auto& entry : d.windows) field_units(entry.first);
-  const std::string tmp = path + ".tmp";
+  const std::string tmp = temporary_path(path);
   {
     Hdf5File f(tmp, Hdf5File::Mode::truncate);
     // Every dataset carries its SI unit (h5py: dataset.attrs["units"]).
@@ -107,7 +108,7 @@ void write_fields(const std::string& path, const FieldsData& d) {
     f.write_attribute("code", code_identity());  // the code that wrote this file
     for (const auto& [name, value] : d.numbers) f.write_attribute(name, value);
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw RunError("cannot rename " + tmp + " to " + path);
+  commit_temporary(path);
   // ParaView's view of the file: X.h5 -> X.xmf beside it.
   const std::filesystem::path h5(path);
   std::filesystem::path xmf = h5;

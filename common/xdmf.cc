@@ -4,7 +4,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "common/errors.h"
+#include "common/atomic_file.h"
 
 namespace shearband {
 
@@ -47,13 +47,7 @@ void write_xdmf(const std::string& path, const std::vector<XdmfGrid>& grids) {
     x << "    </Grid>\n";
   }
   x << "  </Domain>\n</Xdmf>\n";
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp);
-    out << x.str();
-    if (!out) throw RunError("cannot write " + tmp);
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw RunError("cannot rename " + tmp + " to " + path);
+  write_file_atomic(path, x.str());
 }
 
 }  // namespace shearband

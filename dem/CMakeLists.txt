@@ -1,5 +1,4 @@
-# The embedded DEM engine. Depends on common (and interop's dump reader for
-# particles/initial file) only (no deal.II headers here).
+# The embedded DEM engine. Depends on common only (no deal.II headers here).
 add_library(shearband_dem STATIC
   geometry.cc system.cc preparation.cc checkpoint.cc vtu_output.cc run.cc averaging.cc)
 target_include_directories(shearband_dem PUBLIC ${PROJECT_SOURCE_DIR})

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "common/atomic_file.h"
 #include "common/errors.h"
 #include "common/hdf5_file.h"
 
@@ -25,17 +26,12 @@ std::vector<std::uint8_t> motion_bytes(const Particles& p, std::size_t n) {
   return m;
 }
 
-void commit(const std::string& tmp, const std::string& path) {
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    throw RunError("cannot rename " + tmp + " to " + path);
-}
-
 }  // namespace
 
 void write_checkpoint(const std::string& path, const System& s, const RunClock& clock,
                       const std::mt19937_64& rng, const std::string& scene_text, const Averager* averaging,
                       const Averager* windows) {
-  const std::string tmp = path + ".tmp";
+  const std::string tmp = temporary_path(path);
   {
     Hdf5File f(tmp, Hdf5File::Mode::truncate);
     const Particles& p = s.particles;
@@ -83,7 +79,7 @@ void write_checkpoint(const std::string& path, const System& s, const RunClock& 
     if (averaging) averaging->save(f, "/averaging");
     if (windows) windows->save(f, "/averaging_windows");
   }
-  commit(tmp, path);
+  commit_temporary(path);
 }
 
 void read_checkpoint(const std::string& path, System& s, RunClock& clock, std::mt19937_64& rng,
@@ -174,7 +170,7 @@ Frame capture_frame(const System& s) {
 }
 
 void write_snapshot(const std::string& path, const System& s, const std::string& scene_text) {
-  const std::string tmp = path + ".tmp";
+  const std::string tmp = temporary_path(path);
   {
     Hdf5File f(tmp, Hdf5File::Mode::truncate);
     const Particles& p = s.particles;
@@ -200,7 +196,7 @@ void write_snapshot(const std::string& path, const System& s, const std::string&
     f.write("/contacts/force", fr.force, {m, 3});
     f.write("/contacts/branch", fr.branch, {m, 3});
   }
-  commit(tmp, path);
+  commit_temporary(path);
 }
 
 }  // namespace shearband::dem

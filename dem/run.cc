@@ -15,6 +15,7 @@
 
 #include "common/contact_law.h"
 #include "common/errors.h"
+#include "common/json_file.h"
 #include "common/fields_file.h"
 #include "dem/averaging.h"
 #include "dem/checkpoint.h"
@@ -228,39 +229,35 @@ RunSummary run(const Scene& scene, const RunOptions& options) {
   if (!options.quiet)
     say(log, "[dem] done: t = %.4g s, %lld steps in %.3g s, %.3g particle-steps/s\n",
                  summary.simulated_time, steps_done, summary.wall_seconds, summary.particle_steps_per_second);
-  // The run's figures for the pipeline's summary (plain JSON, tmp + rename).
+  // The run's figures for the pipeline's summary.
   {
-    const std::string tmp = (fs::path(dir) / "dem_summary.json.tmp").string();
-    if (FILE* f = std::fopen(tmp.c_str(), "w")) {
-      std::fprintf(f,
-                   "{\"simulated_time\": %.17g, \"steps_this_run\": %lld, \"mobile_particles\": %lld, "
-                   "\"glued_particles\": %lld, \"wall_seconds_this_run\": %.6g, \"particle_steps_per_second\": %.6g, "
-                   "\"time_step\": %.17g, \"threads\": %d, \"averaging_samples\": %zu, \"resumed\": %s, "
-                   "\"list_builds\": %lld, \"list_build_seconds\": %.6g, \"pair_force_seconds_per_thread\": [",
-                   summary.simulated_time, steps_done, summary.mobile_particles, summary.glued_particles,
-                   summary.wall_seconds, summary.particle_steps_per_second, sys.dt, sys.threads,
-                   averager ? averager->samples() : std::size_t(0), options.resume ? "true" : "false",
-                   sys.timing.list_builds, sys.timing.list_seconds);
-      for (std::size_t t = 0; t < sys.timing.threads.size(); ++t)
-        std::fprintf(f, "%s%.6g", t ? ", " : "", sys.timing.threads[t].pair_seconds);
-      // Where each thread's time went (the rest of the wall: the list rebuilds, the
-      // output and the averaging between calls of advance).
-      using Clock = StepTiming::PerThread;
-      for (auto [name, member] : {std::pair{"integrate", &Clock::integrate_seconds}, std::pair{"wait", &Clock::wait_seconds},
-                                  std::pair{"remote", &Clock::remote_seconds}}) {
-        std::fprintf(f, "], \"%s_seconds_per_thread\": [", name);
-        for (std::size_t t = 0; t < sys.timing.threads.size(); ++t)
-          std::fprintf(f, "%s%.6g", t ? ", " : "", sys.timing.threads[t].*member);
-      }
-      // The last row split's shares of the counted work (equal unless dem/load balance
-      // = adaptive found the threads' speeds unequal).
-      std::fprintf(f, "], \"load_balance\": \"%s\", \"work_shares\": [", sys.adaptive_balance ? "adaptive" : "fixed");
-      for (std::size_t t = 0; t < sys.work_shares().size(); ++t)
-        std::fprintf(f, "%s%.4f", t ? ", " : "", sys.work_shares()[t]);
-      std::fprintf(f, "], \"code\": \"%s\"}\n", code_identity().c_str());
-      std::fclose(f);
-      fs::rename(tmp, fs::path(dir) / "dem_summary.json");
+    nlohmann::json j = {{"simulated_time", summary.simulated_time},
+                        {"steps_this_run", steps_done},
+                        {"mobile_particles", summary.mobile_particles},
+                        {"glued_particles", summary.glued_particles},
+                        {"wall_seconds_this_run", summary.wall_seconds},
+                        {"particle_steps_per_second", summary.particle_steps_per_second},
+                        {"time_step", sys.dt},
+                        {"threads", sys.threads},
+                        {"averaging_samples", averager ? averager->samples() : std::size_t(0)},
+                        {"resumed", options.resume},
+                        {"list_builds", sys.timing.list_builds},
+                        {"list_build_seconds", sys.timing.list_seconds},
+                        {"load_balance", sys.adaptive_balance ? "adaptive" : "fixed"},
+                        {"code", code_identity()}};
+    // Where each thread's time went (the rest of the wall: the list rebuilds, the output and
+    // the averaging between calls of advance).
+    using Clock = StepTiming::PerThread;
+    for (auto [name, member] : {std::pair{"pair_force", &Clock::pair_seconds}, std::pair{"integrate", &Clock::integrate_seconds},
+                                std::pair{"wait", &Clock::wait_seconds}, std::pair{"remote", &Clock::remote_seconds}}) {
+      auto& per_thread = j[std::string(name) + "_seconds_per_thread"] = nlohmann::json::array();
+      for (const auto& t : sys.timing.threads) per_thread.push_back(t.*member);
     }
+    // The last row split's shares of the counted work (equal unless dem/load balance =
+    // adaptive found the threads' speeds unequal), to 4 decimals.
+    auto& shares = j["work_shares"] = nlohmann::json::array();
+    for (const double share : sys.work_shares()) shares.push_back(std::round(share * 1e4) / 1e4);
+    write_json_file((fs::path(dir) / "dem_summary.json").string(), j);
   }
   if (averager && averager->samples() > 0) {
     summary.averaging_samples = averager->samples();

@@ -10,6 +10,7 @@
 #include <tuple>
 #include <vector>
 
+#include "common/atomic_file.h"
 #include "common/errors.h"
 
 namespace shearband::dem {
@@ -47,8 +48,8 @@ class AppendedVtu {
       xml << "</" << tags[s] << ">\n";
     }
     xml << "</Piece></UnstructuredGrid>\n<AppendedData encoding=\"raw\">\n_";
-    std::ofstream out(path + ".tmp", std::ios::binary);
-    if (!out) throw RunError("cannot write " + path);
+    std::ofstream out(temporary_path(path), std::ios::binary);
+    if (!out) throw RunError("cannot write " + temporary_path(path));
     out << xml.str();
     for (const auto& a : arrays_) {
       const std::uint64_t n = a.bytes.size();
@@ -57,8 +58,8 @@ class AppendedVtu {
     }
     out << "\n</AppendedData>\n</VTKFile>\n";
     out.close();
-    if (!out) throw RunError("cannot write " + path);
-    std::filesystem::rename(path + ".tmp", path);
+    if (!out) throw RunError("cannot write " + temporary_path(path));
+    commit_temporary(path);
   }
 
  private:
@@ -160,7 +161,7 @@ void VtuSeries::write(const System& s, long long index, double interval) {
   vtu.save(directory_ + "/" + name, n, n);
 
   // The collection: the particles (part 0) and the walls (part 1) at every time.
-  std::ofstream pvd(directory_ + "/particles.pvd");
+  std::ostringstream pvd;
   pvd << "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n";
   for (long long k = 0; k <= index; ++k) {
     std::snprintf(name, sizeof name, "particles_%06lld.vtu", k);
@@ -169,6 +170,7 @@ void VtuSeries::write(const System& s, long long index, double interval) {
         << "<DataSet timestep=\"" << k * interval << "\" part=\"1\" file=\"walls.vtu\"/>\n";
   }
   pvd << "</Collection>\n</VTKFile>\n";
+  write_file_atomic(directory_ + "/particles.pvd", pvd.str());
 }
 
 }  // namespace shearband::dem

@@ -17,12 +17,6 @@ namespace shearband::flowfit {
 using calibration::FitResult;
 using nlohmann::json;
 
-const std::vector<std::string>& flow_families() {
-  static const std::vector<std::string> families = {"stretched_exponential", "mu_of_I", "power_law",
-                                                    "nonlocal_fluidity"};
-  return families;
-}
-
 namespace {
 
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
@@ -346,7 +340,7 @@ json calibrate_flow(const FieldsData& fields, const calibration::TransientInput&
                     const calibration::CalibrationOptions& stress_options, const continuum::ProblemData& problem,
                     const FlowFitOptions& options, const std::string& model, const std::string& file,
                     std::ostream& log) {
-  const auto& families = flow_families();
+  const auto families = law::flow_family_names();
   if (!model.empty() && std::find(families.begin(), families.end(), model) == families.end())
     throw InputError(file, "--model",
                      "'" + model + "' is not fitted on the flow; allowed with --flow: stretched_exponential, mu_of_I, "

@@ -39,9 +39,6 @@
 
 namespace shearband::flowfit {
 
-// The law families fitted on the flow, in report order.
-const std::vector<std::string>& flow_families();
-
 // The DEM's omega/Omega at the bins the calibration selects, with their standard errors.
 struct FlowData {
   std::vector<double> r, z, omega_over_Omega, sigma;

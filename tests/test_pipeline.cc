@@ -21,6 +21,7 @@
 
 #include "app/cli.h"
 #include "app/pipeline.h"
+#include "calibration/laws.h"
 #include "common/parameters.h"
 #include "common/fields_file.h"
 #include "flowfit/flow_calibration.h"
@@ -165,7 +166,7 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
       CHECK(law["fit"]["selected_by"].get<std::string>().find("lowest flow aic") != std::string::npos);
     }
     int flow_fitted = 0;
-    for (const auto& m : flowfit::flow_families())
+    for (const auto& m : law::flow_family_names())
       if (fs::exists(dir / "laws" / (m + ".json")))
         flow_fitted += load(dir / "laws" / (m + ".json"))["fit"].value("method", "").rfind("flow", 0) == 0;
     CHECK(flow_fitted >= 1);
@@ -206,8 +207,8 @@ TEST_CASE("pipeline: shearband run on the CI scene, rerun, interrupted run, repo
   // A prediction left from an earlier run for a family this run did not calibrate is
   // removed, not compared against these fields.
   std::string absent;
-  for (const char* m : {"stretched_exponential", "mu_of_I", "power_law", "rate_independent", "nonlocal_fluidity"})
-    if (stages["calibrate_" + std::string(m)]["status"] != "done") absent = m;
+  for (const auto& m : law::family_names())
+    if (stages["calibrate_" + m]["status"] != "done") absent = m;
   if (!absent.empty())
     for (const auto& entry : fs::directory_iterator(dir / "predictions")) {
       fs::copy(entry.path(), dir / "predictions" / absent, fs::copy_options::recursive);
