@@ -7,626 +7,922 @@
 // Bad input writes nothing: everything is checked before any directory is
 // created.
 #include "app/cli.h"
-#include "app/pipeline.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "app/pipeline.h"
 #include "calibration/calibrate.h"
+#include "calibration/laws.h"
 #include "common/code_version.h"
 #include "common/directory_lock.h"
 #include "common/errors.h"
-#include "common/parameters.h"
-#include "common/scene.h"
 #include "common/fields_file.h"
-#include "calibration/laws.h"
-#include "continuum/continuum.h"
-#include "flowfit/flow_calibration.h"
-#include <optional>
-#include <cmath>
 #include "common/hdf5_file.h"
 #include "common/json_file.h"
+#include "common/parameters.h"
+#include "common/scene.h"
+#include "continuum/continuum.h"
 #include "dem/averaging.h"
 #include "dem/run.h"
+#include "flowfit/flow_calibration.h"
 #include "interop/export_lammps.h"
 #include "interop/import.h"
 
 #ifndef SHEARBAND_VERSION
-#define SHEARBAND_VERSION "unknown"
+#  define SHEARBAND_VERSION "unknown"
 #endif
 #ifndef SHEARBAND_DEAL_II_VERSION
-#define SHEARBAND_DEAL_II_VERSION "unknown"
+#  define SHEARBAND_DEAL_II_VERSION "unknown"
 #endif
 
 namespace fs = std::filesystem;
 
-namespace shearband::cli {
-namespace {
-
-// The streams of the current run() (the program's std::cout/std::cerr, or a
-// test's string streams).
-std::ostream* out_stream = &std::cout;
-std::ostream* err_stream = &std::cerr;
-std::ostream* progress_stream = &std::cerr;
-std::ostream& out() { return *out_stream; }
-
-// A malformed command line (unknown subcommand or flag, missing argument).
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-const char* const usage_text =
-    "Usage: shearband COMMAND [ARGS]\n"
-    "\n"
-    "Commands (the stages of the pipeline scene.prm -> dem -> fields.h5 -> calibrate\n"
-    "-> law.json -> predict -> prediction.h5 -> compare):\n"
-    "  dem SCENE.prm [-o DIR] [--set PATH=VALUE]... [--threads N] [--resume] [--quiet]\n"
-    "      run the DEM: prepare (generate and settle, or read particles/initial file),\n"
-    "      shear until dem/end time; checkpoints, snapshots and VTU files go to DIR\n"
-    "  average INPUT... [--scene SCENE.prm] [-o DIR] [--set PATH=VALUE]...\n"
-    "      micro-macro averaging of a run directory, or of LAMMPS/LIGGGHTS dumps\n"
-    "      (dump custom + dump local, gzip too) or MercuryDPM .data/.fstat files\n"
-    "      with the geometry of --scene -> DIR/fields.h5\n"
-    "  export-lammps SCENE.prm DIR [--set PATH=VALUE]...\n"
-    "      an input deck for LAMMPS (box) or LIGGGHTS (ring cells, mesh walls)\n"
-    "      of the same scene, whose dumps 'shearband average' reads back\n"
-    "  calibrate FIELDS.h5 [-o LAW.json] [--model NAME] [--scene SCENE.prm] [--flow] [--set PATH=VALUE]...\n"
-    "      fit the constitutive laws to the fields -> law.json (the calibration/ entries\n"
-    "      of SCENE.prm, else of the scene stored in FIELDS.h5); --flow fits them so that\n"
-    "      the continuum solution of the scene reproduces the DEM's omega/Omega\n"
-    "  predict SCENE.prm --law LAW.json [-o DIR] [--set PATH=VALUE]...\n"
-    "      continuum (finite-element) prediction -> DIR/prediction.h5\n"
-    "  compare DIR\n"
-    "      fields.h5 vs prediction.h5 -> summary.json and the report\n"
-    "  run SCENE.prm [-o DIR] [--set PATH=VALUE]... [--threads N] [--transfer A.prm,B.prm] [--force[=STAGE]]\n"
-    "      all stages; a stage whose inputs and code are unchanged is not redone (a DEM run\n"
-    "      from other code is reused, and said so); --force redoes every stage, --force=STAGE\n"
-    "      that stage and those named STAGE_... (e.g. dem, calibrate, predict, transfer)\n"
-    "  params [SCENE.prm] [--set PATH=VALUE]... [--format prm|json]\n"
-    "      every parameter with its default, range and documentation (with the\n"
-    "      scene's values if given); the output is itself a scene file\n"
-    "\n"
-    "Options:\n"
-    "  -o, --output DIR     output directory (default: output/directory of the scene,\n"
-    "                       else runs/<scene name>/)\n"
-    "  --set PATH=VALUE     override a parameter, '/' between subsections,\n"
-    "                       e.g. --set \"dem/time step=1e-5\" (repeatable)\n"
-    "  --threads N          threads of the DEM (overrides dem/threads)\n"
-    "  --resume             continue from DIR/checkpoint.h5\n"
-    "  -q, --quiet          no progress lines\n"
-    "  -h, --help           this text;  --version  the version\n"
-    "\n"
-    "Exit status: 0 success, 1 a run stopped, 2 bad input or usage, 3 not implemented.\n";
-
-// The parsed command line of one subcommand.
-struct Args {
-  std::vector<std::string> positional;
-  std::map<std::string, std::string> values;  // canonical flag -> value (last wins)
-  std::set<std::string> switches;             // canonical flags without a value
-  std::vector<std::string> sets;              // --set PATH=VALUE, in order
-};
-
-// Parses ARGS (after the subcommand) against the flags COMMAND accepts.
-// VALUED/SWITCHES map every accepted spelling to its canonical name.
-Args parse(const std::string& command, const std::vector<std::string>& args,
-           const std::map<std::string, std::string>& valued,
-           const std::map<std::string, std::string>& switches, bool allow_set) {
-  Args a;
-  bool options_done = false;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& arg = args[i];
-    if (options_done || arg.empty() || arg[0] != '-' || arg == "-") {
-      a.positional.push_back(arg);
-      continue;
-    }
-    if (arg == "--") {
-      options_done = true;
-      continue;
-    }
-    std::string flag = arg, value;
-    bool has_value = false;
-    const auto eq = arg.find('=');
-    if (arg.rfind("--", 0) == 0 && eq != std::string::npos) {
-      flag = arg.substr(0, eq);
-      value = arg.substr(eq + 1);
-      has_value = true;
-    }
-    auto take_value = [&]() {
-      if (has_value) return value;
-      if (i + 1 >= args.size())
-        throw UsageError("shearband " + command + ": option " + flag + " needs a value");
-      return args[++i];
-    };
-    if (allow_set && flag == "--set") {
-      a.sets.push_back(take_value());
-    } else if (valued.count(flag)) {
-      a.values[valued.at(flag)] = take_value();
-    } else if (switches.count(flag) && !has_value) {
-      a.switches.insert(switches.at(flag));
-    } else {
-      throw UsageError("shearband " + command + ": unknown option '" + arg +
-                       "' (see shearband --help)");
-    }
-  }
-  return a;
-}
-
-void expect_positional(const std::string& command, const Args& a, std::size_t min,
-                       std::size_t max, const std::string& what) {
-  if (a.positional.size() < min)
-    throw UsageError("shearband " + command + ": missing " + what + " (see shearband --help)");
-  if (a.positional.size() > max)
-    throw UsageError("shearband " + command + ": unexpected argument '" +
-                     a.positional[max] + "' (see shearband --help)");
-}
-
-bool wants_help(const std::vector<std::string>& args) {
-  for (const auto& a : args) {
-    if (a == "--") return false;
-    if (a == "-h" || a == "--help") return true;
-  }
-  return false;
-}
-
-void require_exists(const std::string& path, const std::string& what, bool directory) {
-  std::error_code ec;
-  if (!fs::exists(path, ec)) throw InputError(path, "", what + " does not exist");
-  if (directory && !fs::is_directory(path, ec))
-    throw InputError(path, "", what + " must be a directory");
-  if (!directory && fs::is_directory(path, ec))
-    throw InputError(path, "", what + " is a directory, not a file");
-}
-
-std::string default_output(const Scene& scene) {
-  if (!scene.output_directory.empty()) return scene.output_directory;
-  return (fs::path("runs") / scene.name).string() + "/";
-}
-
-
-const std::map<std::string, std::string> output_flag = {{"-o", "output"}, {"--output", "output"}};
-
-// `shearband COMMAND --help`: that command's lines of the usage text, and the options.
-std::string command_usage(const std::string& command) {
-  std::istringstream in(usage_text);
-  std::string line, text = "Usage: shearband " + command + " ...\n\n", options;
-  bool in_command = false, in_options = false;
-  while (std::getline(in, line)) {
-    if (line.rfind("Options:", 0) == 0) in_options = true;
-    if (in_options) {
-      options += line + "\n";
-      continue;
-    }
-    if (line.rfind("  ", 0) == 0 && line.rfind("      ", 0) != 0)  // a command's first line
-      in_command = line.rfind("  " + command + " ", 0) == 0 || line == "  " + command;
-    if (in_command) text += line + "\n";
-  }
-  return text + "\n" + options;
-}
-
-// --resume continues the checkpoint's run: a scene whose physics differs from the one stored
-// in the checkpoint would continue another run under its name (and the stored scene would
-// misstate it). Only the run's length, its output intervals and its performance knobs may
-// change; anything else is refused, naming the entry.
-void check_resume_scene(const Scene& scene, const std::string& checkpoint) {
-  static const std::set<std::string> may_change = {
-      "dem/end time",    "dem/checkpoint interval", "dem/snapshot interval", "dem/vtu interval",
-      "dem/threads",     "dem/load balance",        "dem/progress interval", "dem/overlap limit",
-      "dem/sort interval", "dem/skin"};
-  std::string text;
+namespace shearband::cli
+{
+  namespace
   {
-    const Hdf5File f(checkpoint, Hdf5File::Mode::read);
-    if (!f.has_attribute("scene")) return;  // a checkpoint without its scene: nothing to compare
-    text = f.read_attribute_string("scene");
-  }
-  const Scene stored = read_scene_from_string(text, checkpoint + " (scene)");
-  for (const auto& path : parameter_paths()) {
-    if (may_change.count(path) || path.rfind("calibration/", 0) == 0 || path.rfind("continuum/", 0) == 0 ||
-        path.rfind("output/", 0) == 0)
-      continue;
-    const std::string now = parameter_value(scene, path), then = parameter_value(stored, path);
-    if (now != then)
-      throw InputError(scene.file, path,
-                       "--resume with " + now + " where the checkpoint's run has " + then +
-                           ": resuming would continue another run's physics; start a new run (without "
-                           "--resume), or resume with the checkpoint's value");
-  }
-}
 
-// --threads N of dem and run: checked before anything is written.
-std::string checked_threads(const std::string& t) {
-  char* end = nullptr;
-  const long n = std::strtol(t.c_str(), &end, 10);
-  if (t.empty() || *end != '\0' || n < 1 || n > 4096)
-    throw InputError("--threads", "dem/threads", "'" + t + "' is not allowed: expected an integer n with 1 <= n <= 4096");
-  return t;
-}
-
-int cmd_dem(const std::vector<std::string>& args) {
-  auto valued = output_flag;
-  valued["--threads"] = "threads";
-  const Args a = parse("dem", args, valued,
-                       {{"--resume", "resume"}, {"-q", "quiet"}, {"--quiet", "quiet"}}, true);
-  expect_positional("dem", a, 1, 1, "the scene file (shearband dem SCENE.prm)");
-
-  std::vector<std::string> overrides = a.sets;
-  if (a.values.count("threads")) overrides.push_back("dem/threads=" + checked_threads(a.values.at("threads")));
-
-  // Everything is checked before anything is written.
-  const Scene scene = read_scene(a.positional[0], overrides);
-  dem::validate(scene);
-
-  dem::RunOptions options;
-  options.output_directory = a.values.count("output") ? a.values.at("output") : default_output(scene);
-  options.resume = a.switches.count("resume") > 0;
-  options.quiet = a.switches.count("quiet") > 0;
-  options.log = progress_stream;
-
-  std::error_code ec;
-  const fs::path dir(options.output_directory);
-  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
-    throw InputError(options.output_directory, "", "the output directory is a file");
-  if (options.resume && !fs::exists(dir / "checkpoint.h5", ec))
-    throw InputError((dir / "checkpoint.h5").string(), "",
-                     "--resume needs the checkpoint of an earlier run in the output directory; "
-                     "there is none");
-  if (options.resume) check_resume_scene(scene, (dir / "checkpoint.h5").string());
-
-  // A run refused while it prepares (an initial file it cannot place, say) leaves no
-  // directory behind that it created itself.
-  const bool existed = fs::exists(dir, ec);
-  const DirectoryLock lock(options.output_directory);
-  dem::RunSummary s;
-  try {
-    s = dem::run(scene, options);
-  } catch (const InputError&) {
-    if (!existed) {
-      std::size_t entries = 0;
-      for (const auto& e : fs::directory_iterator(dir, ec)) entries += e.path().filename() != ".shearband.lock";
-      if (entries == 0) fs::remove_all(dir, ec);
+    // The streams of the current run() (the program's std::cout/std::cerr, or a
+    // test's string streams).
+    std::ostream *out_stream      = &std::cout;
+    std::ostream *err_stream      = &std::cerr;
+    std::ostream *progress_stream = &std::cerr;
+    std::ostream &
+    out()
+    {
+      return *out_stream;
     }
-    throw;
-  }
-  char line[400];
-  std::snprintf(
-      line, sizeof line,
-      "shearband dem: %.6g s simulated in %lld steps, %lld mobile + %lld glued particles, "
-      "%.3g s wall time, %.3g particle-steps/s; output in ",
-      s.simulated_time, s.steps, s.mobile_particles, s.glued_particles, s.wall_seconds,
-      s.particle_steps_per_second);
-  out() << line << options.output_directory << "\n";
 
-  // The fields were accumulated while the DEM ran (averaging/enabled).
-  if (!s.fields_file.empty()) {
-    std::snprintf(line, sizeof line, "shearband dem: averaged %zu samples into %s (%.2g %% of the wall time)\n",
-                  s.averaging_samples, s.fields_file.c_str(),
-                  s.wall_seconds > 0 ? 100 * s.averaging_seconds / s.wall_seconds : 0.0);
-    out() << line;
-  } else if (scene.averaging.enabled) {
-    out() << "shearband dem: no fields.h5: no sample at or after averaging/start time = "
-          << scene.averaging.start_time << " s\n";
-  }
-  return 0;
-}
+    // A malformed command line (unknown subcommand or flag, missing argument).
+    class UsageError : public std::runtime_error
+    {
+    public:
+      using std::runtime_error::runtime_error;
+    };
 
-int cmd_average(const std::vector<std::string>& args) {
-  auto valued = output_flag;
-  valued["--scene"] = "scene";
-  const Args a = parse("average", args, valued, {}, true);
-  expect_positional("average", a, 1, static_cast<std::size_t>(-1),
-                    "the input (a run directory, LAMMPS dumps or MercuryDPM files)");
-  // A run directory of shearband dem, or files of other engines (interop/: LAMMPS or
-  // LIGGGHTS dumps, MercuryDPM .data/.fstat), which need --scene for the geometry.
-  std::vector<interop::InputKind> kinds;
-  for (const auto& input : a.positional) kinds.push_back(interop::classify_input(input));
-  const bool directory = kinds.front() == interop::InputKind::run_directory;
-  if (directory && a.positional.size() != 1)
-    throw UsageError("shearband average: one run directory at a time");
-  if (!directory && !a.values.count("scene"))
-    throw UsageError("shearband average: LAMMPS/LIGGGHTS and MercuryDPM files need --scene SCENE.prm "
-                     "(the geometry and the averaging grid)");
-  const std::string dir = directory ? a.positional[0] : fs::path(a.positional[0]).parent_path().string();
-  // The scene: --scene, or the one the snapshots were written with.
-  const Scene scene = a.values.count("scene")
-                          ? read_scene(a.values.at("scene"), a.sets)
-                          : read_scene_from_string(dem::snapshot_scene_text(dir), dir + "/snapshots (scene)", a.sets);
-  const FieldsData fields =
-      directory ? dem::average_snapshots(scene, dir) : interop::average_files(scene, a.positional);
-  const std::string out_dir = a.values.count("output") ? a.values.at("output") : (dir.empty() ? "." : dir);
-  const DirectoryLock lock(out_dir);
-  const std::string path = (fs::path(out_dir) / "fields.h5").string();
-  write_fields(path, fields);
-  out() << "shearband average: " << fields.numbers.at("samples") << " snapshots, " << fields.n_r() << " x "
-        << fields.n_z() << " bins; " << path << "\n";
-  return 0;
-}
+    const char *const usage_text =
+      "Usage: shearband COMMAND [ARGS]\n"
+      "\n"
+      "Commands (the stages of the pipeline scene.prm -> dem -> fields.h5 -> calibrate\n"
+      "-> law.json -> predict -> prediction.h5 -> compare):\n"
+      "  dem SCENE.prm [-o DIR] [--set PATH=VALUE]... [--threads N] [--resume] [--quiet]\n"
+      "      run the DEM: prepare (generate and settle, or read particles/initial file),\n"
+      "      shear until dem/end time; checkpoints, snapshots and VTU files go to DIR\n"
+      "  average INPUT... [--scene SCENE.prm] [-o DIR] [--set PATH=VALUE]...\n"
+      "      micro-macro averaging of a run directory, or of LAMMPS/LIGGGHTS dumps\n"
+      "      (dump custom + dump local, gzip too) or MercuryDPM .data/.fstat files\n"
+      "      with the geometry of --scene -> DIR/fields.h5\n"
+      "  export-lammps SCENE.prm DIR [--set PATH=VALUE]...\n"
+      "      an input deck for LAMMPS (box) or LIGGGHTS (ring cells, mesh walls)\n"
+      "      of the same scene, whose dumps 'shearband average' reads back\n"
+      "  calibrate FIELDS.h5 [-o LAW.json] [--model NAME] [--scene SCENE.prm] [--flow] [--set PATH=VALUE]...\n"
+      "      fit the constitutive laws to the fields -> law.json (the calibration/ entries\n"
+      "      of SCENE.prm, else of the scene stored in FIELDS.h5); --flow fits them so that\n"
+      "      the continuum solution of the scene reproduces the DEM's omega/Omega\n"
+      "  predict SCENE.prm --law LAW.json [-o DIR] [--set PATH=VALUE]...\n"
+      "      continuum (finite-element) prediction -> DIR/prediction.h5\n"
+      "  compare DIR\n"
+      "      fields.h5 vs prediction.h5 -> summary.json and the report\n"
+      "  run SCENE.prm [-o DIR] [--set PATH=VALUE]... [--threads N] [--transfer A.prm,B.prm] [--force[=STAGE]]\n"
+      "      all stages; a stage whose inputs and code are unchanged is not redone (a DEM run\n"
+      "      from other code is reused, and said so); --force redoes every stage, --force=STAGE\n"
+      "      that stage and those named STAGE_... (e.g. dem, calibrate, predict, transfer)\n"
+      "  params [SCENE.prm] [--set PATH=VALUE]... [--format prm|json]\n"
+      "      every parameter with its default, range and documentation (with the\n"
+      "      scene's values if given); the output is itself a scene file\n"
+      "\n"
+      "Options:\n"
+      "  -o, --output DIR     output directory (default: output/directory of the scene,\n"
+      "                       else runs/<scene name>/)\n"
+      "  --set PATH=VALUE     override a parameter, '/' between subsections,\n"
+      "                       e.g. --set \"dem/time step=1e-5\" (repeatable)\n"
+      "  --threads N          threads of the DEM (overrides dem/threads)\n"
+      "  --resume             continue from DIR/checkpoint.h5\n"
+      "  -q, --quiet          no progress lines\n"
+      "  -h, --help           this text;  --version  the version\n"
+      "\n"
+      "Exit status: 0 success, 1 a run stopped, 2 bad input or usage, 3 not implemented.\n";
 
-int cmd_export_lammps(const std::vector<std::string>& args) {
-  const Args a = parse("export-lammps", args, {}, {}, true);
-  expect_positional("export-lammps", a, 2, 2, "the scene file and the output directory (shearband export-lammps SCENE.prm DIR)");
-  // Everything is checked before anything is written.
-  const Scene scene = read_scene(a.positional[0], a.sets);
-  dem::validate(scene);
-  std::error_code ec;
-  if (fs::exists(a.positional[1], ec) && !fs::is_directory(a.positional[1], ec))
-    throw InputError(a.positional[1], "", "the output directory is a file");
-  const interop::ExportResult r = interop::export_lammps(scene, a.positional[1]);
-  std::string files;
-  for (const auto& f : r.files) files += " " + f;
-  char line[300];
-  std::snprintf(line, sizeof line, "shearband export-lammps: %s deck for %lld particles, dt = %.4g s, %lld steps, dumps every %lld steps:",
-                r.engine.c_str(), r.particles, r.time_step, r.steps, r.dump_every);
-  out() << line << files << " in " << a.positional[1] << "\nshearband export-lammps: run with: " << r.run_command << "\n";
-  return 0;
-}
+    // The parsed command line of one subcommand.
+    struct Args
+    {
+      std::vector<std::string> positional;
+      std::map<std::string, std::string>
+                               values;   // canonical flag -> value (last wins)
+      std::set<std::string>    switches; // canonical flags without a value
+      std::vector<std::string> sets;     // --set PATH=VALUE, in order
+    };
 
-int cmd_calibrate(const std::vector<std::string>& args) {
-  auto valued = output_flag;
-  valued["--model"] = "model";
-  valued["--scene"] = "scene";
-  const Args a = parse("calibrate", args, valued, {{"--flow", "flow"}}, true);
-  expect_positional("calibrate", a, 1, 1, "the fields file (shearband calibrate DIR/fields.h5)");
-  require_exists(a.positional[0], "the fields file", false);
-  if (a.values.count("model")) {
-    law::check_family(a.values.at("model"), "--model", "");
-  }
-  const std::string fields_path = a.positional[0];
-  const std::string law_path =
-      a.values.count("output") ? a.values.at("output")
-                               : (fs::path(fields_path).parent_path() / "law.json").string();
-  calibration::CalibrationOptions options;
-  if (a.values.count("model")) options.model = a.values.at("model");
-  options.program = std::string("shearband ") + SHEARBAND_VERSION + " calibrate (" + code_identity() + ")";
-  // The calibration/ entries (bin selection, flowing fraction) and dem/end time (for
-  // the shear path; the file's averaging_end_time attribute wins inside calibrate_file):
-  // from --scene, else from the scene the fields were made with. --scene lets a user
-  // (and shearband run) change the calibration without redoing the DEM.
-  std::optional<Scene> calibration_scene;
-  auto apply = [&](const Scene& scene) {
-    calibration_scene = scene;
-    options.shearing_time = scene.dem.end_time;
-    options.selection.wall_distance = scene.calibration.wall_distance;
-    options.selection.surface_distance = scene.calibration.surface_distance;
-    options.selection.min_samples = scene.calibration.min_samples;
-    options.flowing_fraction = scene.calibration.flowing_fraction;
-  };
-  if (a.values.count("scene")) {
-    apply(read_scene(a.values.at("scene"), a.sets));
-  } else {
-    std::string text;
-    try {
-      Hdf5File f(fields_path, Hdf5File::Mode::read);
-      text = f.read_attribute_string("scene");
-    } catch (const std::exception&) {
-      // no scene in the file: the shear path is reported as unknown, the selection is the default
+    // Parses ARGS (after the subcommand) against the flags COMMAND accepts.
+    // VALUED/SWITCHES map every accepted spelling to its canonical name.
+    Args
+    parse(const std::string                        &command,
+          const std::vector<std::string>           &args,
+          const std::map<std::string, std::string> &valued,
+          const std::map<std::string, std::string> &switches,
+          bool                                      allow_set)
+    {
+      Args a;
+      bool options_done = false;
+      for (std::size_t i = 0; i < args.size(); ++i)
+        {
+          const std::string &arg = args[i];
+          if (options_done || arg.empty() || arg[0] != '-' || arg == "-")
+            {
+              a.positional.push_back(arg);
+              continue;
+            }
+          if (arg == "--")
+            {
+              options_done = true;
+              continue;
+            }
+          std::string flag      = arg, value;
+          bool        has_value = false;
+          const auto  eq        = arg.find('=');
+          if (arg.rfind("--", 0) == 0 && eq != std::string::npos)
+            {
+              flag      = arg.substr(0, eq);
+              value     = arg.substr(eq + 1);
+              has_value = true;
+            }
+          auto take_value = [&]() {
+            if (has_value)
+              return value;
+            if (i + 1 >= args.size())
+              throw UsageError("shearband " + command + ": option " + flag +
+                               " needs a value");
+            return args[++i];
+          };
+          if (allow_set && flag == "--set")
+            {
+              a.sets.push_back(take_value());
+            }
+          else if (valued.count(flag))
+            {
+              a.values[valued.at(flag)] = take_value();
+            }
+          else if (switches.count(flag) && !has_value)
+            {
+              a.switches.insert(switches.at(flag));
+            }
+          else
+            {
+              throw UsageError("shearband " + command + ": unknown option '" +
+                               arg + "' (see shearband --help)");
+            }
+        }
+      return a;
     }
-    if (!text.empty()) {
-      try {
-        apply(read_scene_from_string(text, fields_path + " (scene)", a.sets));
-      } catch (const InputError&) {
-        if (!a.sets.empty()) throw;  // the user's --set (or the scene they apply to) is wrong
-        // a stored scene this version cannot read: the selection is the default, the shear path unknown
+
+    void
+    expect_positional(const std::string &command,
+                      const Args        &a,
+                      std::size_t        min,
+                      std::size_t        max,
+                      const std::string &what)
+    {
+      if (a.positional.size() < min)
+        throw UsageError("shearband " + command + ": missing " + what +
+                         " (see shearband --help)");
+      if (a.positional.size() > max)
+        throw UsageError("shearband " + command + ": unexpected argument '" +
+                         a.positional[max] + "' (see shearband --help)");
+    }
+
+    bool
+    wants_help(const std::vector<std::string> &args)
+    {
+      for (const auto &a : args)
+        {
+          if (a == "--")
+            return false;
+          if (a == "-h" || a == "--help")
+            return true;
+        }
+      return false;
+    }
+
+    void
+    require_exists(const std::string &path,
+                   const std::string &what,
+                   bool               directory)
+    {
+      std::error_code ec;
+      if (!fs::exists(path, ec))
+        throw InputError(path, "", what + " does not exist");
+      if (directory && !fs::is_directory(path, ec))
+        throw InputError(path, "", what + " must be a directory");
+      if (!directory && fs::is_directory(path, ec))
+        throw InputError(path, "", what + " is a directory, not a file");
+    }
+
+    std::string
+    default_output(const Scene &scene)
+    {
+      if (!scene.output_directory.empty())
+        return scene.output_directory;
+      return (fs::path("runs") / scene.name).string() + "/";
+    }
+
+
+    const std::map<std::string, std::string> output_flag = {{"-o", "output"},
+                                                            {"--output",
+                                                             "output"}};
+
+    // `shearband COMMAND --help`: that command's lines of the usage text, and
+    // the options.
+    std::string
+    command_usage(const std::string &command)
+    {
+      std::istringstream in(usage_text);
+      std::string line, text = "Usage: shearband " + command + " ...\n\n",
+                        options;
+      bool in_command = false, in_options = false;
+      while (std::getline(in, line))
+        {
+          if (line.rfind("Options:", 0) == 0)
+            in_options = true;
+          if (in_options)
+            {
+              options += line + "\n";
+              continue;
+            }
+          if (line.rfind("  ", 0) == 0 &&
+              line.rfind("      ", 0) != 0) // a command's first line
+            in_command = line.rfind("  " + command + " ", 0) == 0 ||
+                         line == "  " + command;
+          if (in_command)
+            text += line + "\n";
+        }
+      return text + "\n" + options;
+    }
+
+    // --resume continues the checkpoint's run: a scene whose physics differs
+    // from the one stored in the checkpoint would continue another run under
+    // its name (and the stored scene would misstate it). Only the run's length,
+    // its output intervals and its performance knobs may change; anything else
+    // is refused, naming the entry.
+    void
+    check_resume_scene(const Scene &scene, const std::string &checkpoint)
+    {
+      static const std::set<std::string> may_change = {
+        "dem/end time",
+        "dem/checkpoint interval",
+        "dem/snapshot interval",
+        "dem/vtu interval",
+        "dem/threads",
+        "dem/load balance",
+        "dem/progress interval",
+        "dem/overlap limit",
+        "dem/sort interval",
+        "dem/skin"};
+      std::string text;
+      {
+        const Hdf5File f(checkpoint, Hdf5File::Mode::read);
+        if (!f.has_attribute("scene"))
+          return; // a checkpoint without its scene: nothing to compare
+        text = f.read_attribute_string("scene");
       }
-    } else if (!a.sets.empty())
-      throw UsageError("shearband calibrate: --set needs a scene: " + fields_path +
-                       " stores none, so give one with --scene SCENE.prm");
-  }
-  if (!a.switches.count("flow")) {
-    calibration::calibrate_file(fields_path, law_path, options, out());
-    return 0;
-  }
-  // On the flow: the continuum problem of the scene (its cell, mesh, pressure and solver), with
-  // the DEM fields of FIELDS.h5 for continuum/pressure = dem and the bulk density.
-  if (!calibration_scene)
-    throw UsageError("shearband calibrate --flow: " + fields_path +
-                     " stores no readable scene, so give the calibration scene with --scene SCENE.prm");
-  Scene scene = *calibration_scene;
-  if (scene.continuum.pressure_file.empty()) scene.continuum.pressure_file = fields_path;
-  const continuum::ProblemData problem = continuum::problem_data(scene, fs::path(fields_path).parent_path().string());
-  flowfit::FlowFitOptions flow;
-  flow.stderr_floor = scene.calibration.flow_stderr_floor;
-  flow.max_iterations = scene.calibration.flow_max_iterations;
-  const calibration::CalibrationInput in = calibration::read_calibration_input(fields_path, options);
-  const nlohmann::json document = flowfit::calibrate_flow(in.fields, in.transient, in.options, problem, flow,
-                                                          options.model, fields_path, out());
-  write_json_file(law_path, document);
-  out() << "shearband calibrate: wrote " << law_path << "\n";
-  return 0;
-}
+      const Scene stored =
+        read_scene_from_string(text, checkpoint + " (scene)");
+      for (const auto &path : parameter_paths())
+        {
+          if (may_change.count(path) || path.rfind("calibration/", 0) == 0 ||
+              path.rfind("continuum/", 0) == 0 || path.rfind("output/", 0) == 0)
+            continue;
+          const std::string now  = parameter_value(scene, path),
+                            then = parameter_value(stored, path);
+          if (now != then)
+            throw InputError(
+              scene.file,
+              path,
+              "--resume with " + now + " where the checkpoint's run has " +
+                then +
+                ": resuming would continue another run's physics; start a new run (without "
+                "--resume), or resume with the checkpoint's value");
+        }
+    }
 
-int cmd_predict(const std::vector<std::string>& args) {
-  auto valued = output_flag;
-  valued["--law"] = "law";
-  const Args a = parse("predict", args, valued, {}, true);
-  expect_positional("predict", a, 1, 1, "the scene file (shearband predict SCENE.prm --law LAW.json)");
-  if (!a.values.count("law"))
-    throw UsageError("shearband predict: --law LAW.json is required (see shearband --help)");
-  // Everything is checked before anything is written.
-  const Scene scene = read_scene(a.positional[0], a.sets);
-  require_exists(a.values.at("law"), "the law file", false);
-  const law::Law law = law::read_law_file(a.values.at("law"));
-  const std::string dir = a.values.count("output") ? a.values.at("output") : default_output(scene);
-  const continuum::ProblemData data = continuum::problem_data(scene, dir);
-  std::error_code ec;
-  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
-    throw InputError(dir, "", "the output directory is a file");
+    // --threads N of dem and run: checked before anything is written.
+    std::string
+    checked_threads(const std::string &t)
+    {
+      char      *end = nullptr;
+      const long n   = std::strtol(t.c_str(), &end, 10);
+      if (t.empty() || *end != '\0' || n < 1 || n > 4096)
+        throw InputError(
+          "--threads",
+          "dem/threads",
+          "'" + t +
+            "' is not allowed: expected an integer n with 1 <= n <= 4096");
+      return t;
+    }
 
-  // Under mpirun only rank 0 writes, so only it holds the directory.
-  const char* rank = std::getenv("OMPI_COMM_WORLD_RANK");
-  std::unique_ptr<DirectoryLock> lock;
-  if (!rank || std::string(rank) == "0") lock = std::make_unique<DirectoryLock>(dir);
-  continuum::SolveReport rep;
-  const FieldsData f = continuum::predict(scene, law, dir, &rep);
-  if (continuum::mpi_rank() != 0) return 0;  // under mpirun: rank 0 reports
-  char line[2000];
-  std::snprintf(line, sizeof line,
-                "shearband predict: %s, %s; %u cells, %u dofs (FE_Q(%d)), regularisation %.3g 1/s; %s: %d Newton, "
-                "%d Picard, %d KINSOL iterations, %d continuation steps, %d sequencing levels, final |R| %.3g, "
-                "last update %.3g Omega; %d MPI ranks; %.3g s\n",
-                law::model_name(law).c_str(), data.pressure_description.c_str(), rep.n_cells, rep.n_dofs,
-                data.degree, rep.regularisation, rep.path.c_str(), rep.newton_iterations, rep.picard_iterations,
-                rep.kinsol_iterations, rep.continuation_steps, rep.sequencing_levels, rep.final_residual, rep.final_update, continuum::mpi_size(), rep.wall_seconds);
-  out() << line;
-  // The band at the highest height with a fit (the surface band).
-  for (std::size_t k = f.band_z.size(); k-- > 0;)
-    if (std::isfinite(f.band_R_c[k])) {
-      std::snprintf(line, sizeof line, "shearband predict: band at z = %.4g m: R_c = %.4g m, W = %.4g m\n",
-                    f.band_z[k], f.band_R_c[k], f.band_W[k]);
+    int
+    cmd_dem(const std::vector<std::string> &args)
+    {
+      auto valued         = output_flag;
+      valued["--threads"] = "threads";
+      const Args a =
+        parse("dem",
+              args,
+              valued,
+              {{"--resume", "resume"}, {"-q", "quiet"}, {"--quiet", "quiet"}},
+              true);
+      expect_positional(
+        "dem", a, 1, 1, "the scene file (shearband dem SCENE.prm)");
+
+      std::vector<std::string> overrides = a.sets;
+      if (a.values.count("threads"))
+        overrides.push_back("dem/threads=" +
+                            checked_threads(a.values.at("threads")));
+
+      // Everything is checked before anything is written.
+      const Scene scene = read_scene(a.positional[0], overrides);
+      dem::validate(scene);
+
+      dem::RunOptions options;
+      options.output_directory = a.values.count("output") ?
+                                   a.values.at("output") :
+                                   default_output(scene);
+      options.resume           = a.switches.count("resume") > 0;
+      options.quiet            = a.switches.count("quiet") > 0;
+      options.log              = progress_stream;
+
+      std::error_code ec;
+      const fs::path  dir(options.output_directory);
+      if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+        throw InputError(options.output_directory,
+                         "",
+                         "the output directory is a file");
+      if (options.resume && !fs::exists(dir / "checkpoint.h5", ec))
+        throw InputError(
+          (dir / "checkpoint.h5").string(),
+          "",
+          "--resume needs the checkpoint of an earlier run in the output directory; "
+          "there is none");
+      if (options.resume)
+        check_resume_scene(scene, (dir / "checkpoint.h5").string());
+
+      // A run refused while it prepares (an initial file it cannot place, say)
+      // leaves no directory behind that it created itself.
+      const bool          existed = fs::exists(dir, ec);
+      const DirectoryLock lock(options.output_directory);
+      dem::RunSummary     s;
+      try
+        {
+          s = dem::run(scene, options);
+        }
+      catch (const InputError &)
+        {
+          if (!existed)
+            {
+              std::size_t entries = 0;
+              for (const auto &e : fs::directory_iterator(dir, ec))
+                entries += e.path().filename() != ".shearband.lock";
+              if (entries == 0)
+                fs::remove_all(dir, ec);
+            }
+          throw;
+        }
+      char line[400];
+      std::snprintf(
+        line,
+        sizeof line,
+        "shearband dem: %.6g s simulated in %lld steps, %lld mobile + %lld glued particles, "
+        "%.3g s wall time, %.3g particle-steps/s; output in ",
+        s.simulated_time,
+        s.steps,
+        s.mobile_particles,
+        s.glued_particles,
+        s.wall_seconds,
+        s.particle_steps_per_second);
+      out() << line << options.output_directory << "\n";
+
+      // The fields were accumulated while the DEM ran (averaging/enabled).
+      if (!s.fields_file.empty())
+        {
+          std::snprintf(
+            line,
+            sizeof line,
+            "shearband dem: averaged %zu samples into %s (%.2g %% of the wall time)\n",
+            s.averaging_samples,
+            s.fields_file.c_str(),
+            s.wall_seconds > 0 ? 100 * s.averaging_seconds / s.wall_seconds :
+                                 0.0);
+          out() << line;
+        }
+      else if (scene.averaging.enabled)
+        {
+          out()
+            << "shearband dem: no fields.h5: no sample at or after averaging/start time = "
+            << scene.averaging.start_time << " s\n";
+        }
+      return 0;
+    }
+
+    int
+    cmd_average(const std::vector<std::string> &args)
+    {
+      auto valued       = output_flag;
+      valued["--scene"] = "scene";
+      const Args a      = parse("average", args, valued, {}, true);
+      expect_positional(
+        "average",
+        a,
+        1,
+        static_cast<std::size_t>(-1),
+        "the input (a run directory, LAMMPS dumps or MercuryDPM files)");
+      // A run directory of shearband dem, or files of other engines (interop/:
+      // LAMMPS or LIGGGHTS dumps, MercuryDPM .data/.fstat), which need --scene
+      // for the geometry.
+      std::vector<interop::InputKind> kinds;
+      for (const auto &input : a.positional)
+        kinds.push_back(interop::classify_input(input));
+      const bool directory = kinds.front() == interop::InputKind::run_directory;
+      if (directory && a.positional.size() != 1)
+        throw UsageError("shearband average: one run directory at a time");
+      if (!directory && !a.values.count("scene"))
+        throw UsageError(
+          "shearband average: LAMMPS/LIGGGHTS and MercuryDPM files need --scene SCENE.prm "
+          "(the geometry and the averaging grid)");
+      const std::string dir =
+        directory ? a.positional[0] :
+                    fs::path(a.positional[0]).parent_path().string();
+      // The scene: --scene, or the one the snapshots were written with.
+      const Scene scene =
+        a.values.count("scene") ?
+          read_scene(a.values.at("scene"), a.sets) :
+          read_scene_from_string(dem::snapshot_scene_text(dir),
+                                 dir + "/snapshots (scene)",
+                                 a.sets);
+      const FieldsData    fields  = directory ?
+                                      dem::average_snapshots(scene, dir) :
+                                      interop::average_files(scene, a.positional);
+      const std::string   out_dir = a.values.count("output") ?
+                                      a.values.at("output") :
+                                      (dir.empty() ? "." : dir);
+      const DirectoryLock lock(out_dir);
+      const std::string   path = (fs::path(out_dir) / "fields.h5").string();
+      write_fields(path, fields);
+      out() << "shearband average: " << fields.numbers.at("samples")
+            << " snapshots, " << fields.n_r() << " x " << fields.n_z()
+            << " bins; " << path << "\n";
+      return 0;
+    }
+
+    int
+    cmd_export_lammps(const std::vector<std::string> &args)
+    {
+      const Args a = parse("export-lammps", args, {}, {}, true);
+      expect_positional(
+        "export-lammps",
+        a,
+        2,
+        2,
+        "the scene file and the output directory (shearband export-lammps SCENE.prm DIR)");
+      // Everything is checked before anything is written.
+      const Scene scene = read_scene(a.positional[0], a.sets);
+      dem::validate(scene);
+      std::error_code ec;
+      if (fs::exists(a.positional[1], ec) &&
+          !fs::is_directory(a.positional[1], ec))
+        throw InputError(a.positional[1], "", "the output directory is a file");
+      const interop::ExportResult r =
+        interop::export_lammps(scene, a.positional[1]);
+      std::string files;
+      for (const auto &f : r.files)
+        files += " " + f;
+      char line[300];
+      std::snprintf(
+        line,
+        sizeof line,
+        "shearband export-lammps: %s deck for %lld particles, dt = %.4g s, %lld steps, dumps every %lld steps:",
+        r.engine.c_str(),
+        r.particles,
+        r.time_step,
+        r.steps,
+        r.dump_every);
+      out() << line << files << " in " << a.positional[1]
+            << "\nshearband export-lammps: run with: " << r.run_command << "\n";
+      return 0;
+    }
+
+    int
+    cmd_calibrate(const std::vector<std::string> &args)
+    {
+      auto valued       = output_flag;
+      valued["--model"] = "model";
+      valued["--scene"] = "scene";
+      const Args a =
+        parse("calibrate", args, valued, {{"--flow", "flow"}}, true);
+      expect_positional("calibrate",
+                        a,
+                        1,
+                        1,
+                        "the fields file (shearband calibrate DIR/fields.h5)");
+      require_exists(a.positional[0], "the fields file", false);
+      if (a.values.count("model"))
+        {
+          law::check_family(a.values.at("model"), "--model", "");
+        }
+      const std::string fields_path = a.positional[0];
+      const std::string law_path =
+        a.values.count("output") ?
+          a.values.at("output") :
+          (fs::path(fields_path).parent_path() / "law.json").string();
+      calibration::CalibrationOptions options;
+      if (a.values.count("model"))
+        options.model = a.values.at("model");
+      options.program = std::string("shearband ") + SHEARBAND_VERSION +
+                        " calibrate (" + code_identity() + ")";
+      // The calibration/ entries (bin selection, flowing fraction) and dem/end
+      // time (for the shear path; the file's averaging_end_time attribute wins
+      // inside calibrate_file): from --scene, else from the scene the fields
+      // were made with. --scene lets a user (and shearband run) change the
+      // calibration without redoing the DEM.
+      std::optional<Scene> calibration_scene;
+      auto                 apply = [&](const Scene &scene) {
+        calibration_scene               = scene;
+        options.shearing_time           = scene.dem.end_time;
+        options.selection.wall_distance = scene.calibration.wall_distance;
+        options.selection.surface_distance = scene.calibration.surface_distance;
+        options.selection.min_samples = scene.calibration.min_samples;
+        options.flowing_fraction = scene.calibration.flowing_fraction;
+      };
+      if (a.values.count("scene"))
+        {
+          apply(read_scene(a.values.at("scene"), a.sets));
+        }
+      else
+        {
+          std::string text;
+          try
+            {
+              Hdf5File f(fields_path, Hdf5File::Mode::read);
+              text = f.read_attribute_string("scene");
+            }
+          catch (const std::exception &)
+            {
+              // no scene in the file: the shear path is reported as unknown,
+              // the selection is the default
+            }
+          if (!text.empty())
+            {
+              try
+                {
+                  apply(read_scene_from_string(text,
+                                               fields_path + " (scene)",
+                                               a.sets));
+                }
+              catch (const InputError &)
+                {
+                  if (!a.sets.empty())
+                    throw; // the user's --set (or the scene they apply to) is
+                           // wrong
+                  // a stored scene this version cannot read: the selection is
+                  // the default, the shear path unknown
+                }
+            }
+          else if (!a.sets.empty())
+            throw UsageError(
+              "shearband calibrate: --set needs a scene: " + fields_path +
+              " stores none, so give one with --scene SCENE.prm");
+        }
+      if (!a.switches.count("flow"))
+        {
+          calibration::calibrate_file(fields_path, law_path, options, out());
+          return 0;
+        }
+      // On the flow: the continuum problem of the scene (its cell, mesh,
+      // pressure and solver), with the DEM fields of FIELDS.h5 for
+      // continuum/pressure = dem and the bulk density.
+      if (!calibration_scene)
+        throw UsageError(
+          "shearband calibrate --flow: " + fields_path +
+          " stores no readable scene, so give the calibration scene with --scene SCENE.prm");
+      Scene scene = *calibration_scene;
+      if (scene.continuum.pressure_file.empty())
+        scene.continuum.pressure_file = fields_path;
+      const continuum::ProblemData problem =
+        continuum::problem_data(scene,
+                                fs::path(fields_path).parent_path().string());
+      flowfit::FlowFitOptions flow;
+      flow.stderr_floor   = scene.calibration.flow_stderr_floor;
+      flow.max_iterations = scene.calibration.flow_max_iterations;
+      const calibration::CalibrationInput in =
+        calibration::read_calibration_input(fields_path, options);
+      const nlohmann::json document = flowfit::calibrate_flow(in.fields,
+                                                              in.transient,
+                                                              in.options,
+                                                              problem,
+                                                              flow,
+                                                              options.model,
+                                                              fields_path,
+                                                              out());
+      write_json_file(law_path, document);
+      out() << "shearband calibrate: wrote " << law_path << "\n";
+      return 0;
+    }
+
+    int
+    cmd_predict(const std::vector<std::string> &args)
+    {
+      auto valued     = output_flag;
+      valued["--law"] = "law";
+      const Args a    = parse("predict", args, valued, {}, true);
+      expect_positional(
+        "predict",
+        a,
+        1,
+        1,
+        "the scene file (shearband predict SCENE.prm --law LAW.json)");
+      if (!a.values.count("law"))
+        throw UsageError(
+          "shearband predict: --law LAW.json is required (see shearband --help)");
+      // Everything is checked before anything is written.
+      const Scene scene = read_scene(a.positional[0], a.sets);
+      require_exists(a.values.at("law"), "the law file", false);
+      const law::Law    law = law::read_law_file(a.values.at("law"));
+      const std::string dir = a.values.count("output") ? a.values.at("output") :
+                                                         default_output(scene);
+      const continuum::ProblemData data = continuum::problem_data(scene, dir);
+      std::error_code              ec;
+      if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+        throw InputError(dir, "", "the output directory is a file");
+
+      // Under mpirun only rank 0 writes, so only it holds the directory.
+      const char                    *rank = std::getenv("OMPI_COMM_WORLD_RANK");
+      std::unique_ptr<DirectoryLock> lock;
+      if (!rank || std::string(rank) == "0")
+        lock = std::make_unique<DirectoryLock>(dir);
+      continuum::SolveReport rep;
+      const FieldsData       f = continuum::predict(scene, law, dir, &rep);
+      if (continuum::mpi_rank() != 0)
+        return 0; // under mpirun: rank 0 reports
+      char line[2000];
+      std::snprintf(
+        line,
+        sizeof line,
+        "shearband predict: %s, %s; %u cells, %u dofs (FE_Q(%d)), regularisation %.3g 1/s; %s: %d Newton, "
+        "%d Picard, %d KINSOL iterations, %d continuation steps, %d sequencing levels, final |R| %.3g, "
+        "last update %.3g Omega; %d MPI ranks; %.3g s\n",
+        law::model_name(law).c_str(),
+        data.pressure_description.c_str(),
+        rep.n_cells,
+        rep.n_dofs,
+        data.degree,
+        rep.regularisation,
+        rep.path.c_str(),
+        rep.newton_iterations,
+        rep.picard_iterations,
+        rep.kinsol_iterations,
+        rep.continuation_steps,
+        rep.sequencing_levels,
+        rep.final_residual,
+        rep.final_update,
+        continuum::mpi_size(),
+        rep.wall_seconds);
       out() << line;
-      break;
+      // The band at the highest height with a fit (the surface band).
+      for (std::size_t k = f.band_z.size(); k-- > 0;)
+        if (std::isfinite(f.band_R_c[k]))
+          {
+            std::snprintf(
+              line,
+              sizeof line,
+              "shearband predict: band at z = %.4g m: R_c = %.4g m, W = %.4g m\n",
+              f.band_z[k],
+              f.band_R_c[k],
+              f.band_W[k]);
+            out() << line;
+            break;
+          }
+      out() << "shearband predict: "
+            << (fs::path(dir) / "prediction.h5").string()
+            << ", prediction.pvd\n";
+      return 0;
     }
-  out() << "shearband predict: " << (fs::path(dir) / "prediction.h5").string() << ", prediction.pvd\n";
-  return 0;
-}
 
-int cmd_compare(const std::vector<std::string>& args) {
-  const Args a = parse("compare", args, {}, {}, false);
-  expect_positional("compare", a, 1, 1, "the run directory (shearband compare DIR)");
-  require_exists(a.positional[0], "the run directory", true);
-  const DirectoryLock lock(a.positional[0]);
-  pipeline::compare(a.positional[0], out());
-  pipeline::report(a.positional[0], out());
-  return 0;
-}
+    int
+    cmd_compare(const std::vector<std::string> &args)
+    {
+      const Args a = parse("compare", args, {}, {}, false);
+      expect_positional(
+        "compare", a, 1, 1, "the run directory (shearband compare DIR)");
+      require_exists(a.positional[0], "the run directory", true);
+      const DirectoryLock lock(a.positional[0]);
+      pipeline::compare(a.positional[0], out());
+      pipeline::report(a.positional[0], out());
+      return 0;
+    }
 
-int cmd_run(const std::vector<std::string>& raw) {
-  auto valued = output_flag;
-  valued["--threads"] = "threads";
-  valued["--transfer"] = "transfer";
-  std::vector<std::string> args, force;
-  for (const auto& arg : raw) {
-    if (arg == "--force") force.push_back("all");
-    else if (arg.rfind("--force=", 0) == 0 && arg.size() > 8) force.push_back(arg.substr(8));
-    else args.push_back(arg);
+    int
+    cmd_run(const std::vector<std::string> &raw)
+    {
+      auto valued          = output_flag;
+      valued["--threads"]  = "threads";
+      valued["--transfer"] = "transfer";
+      std::vector<std::string> args, force;
+      for (const auto &arg : raw)
+        {
+          if (arg == "--force")
+            force.push_back("all");
+          else if (arg.rfind("--force=", 0) == 0 && arg.size() > 8)
+            force.push_back(arg.substr(8));
+          else
+            args.push_back(arg);
+        }
+      const Args a = parse("run", args, valued, {}, true);
+      expect_positional(
+        "run", a, 1, 1, "the scene file (shearband run SCENE.prm)");
+      pipeline::RunRequest request;
+      request.scene_file = a.positional[0];
+      request.sets       = a.sets;
+      if (a.values.count("output"))
+        request.output_directory = a.values.at("output");
+      if (a.values.count("threads"))
+        request.threads = checked_threads(a.values.at("threads"));
+      request.force = force;
+      if (a.values.count("transfer"))
+        { // comma-separated scene files
+          std::stringstream list(a.values.at("transfer"));
+          for (std::string item; std::getline(list, item, ',');)
+            if (!item.empty())
+              {
+                require_exists(item, "the transfer scene", false);
+                request.transfer_scenes.push_back(item);
+              }
+        }
+      return pipeline::run(request, out(), *err_stream);
+    }
+
+    int
+    cmd_params(const std::vector<std::string> &args)
+    {
+      const Args a = parse("params", args, {{"--format", "format"}}, {}, true);
+      expect_positional("params", a, 0, 1, "");
+      const std::string format =
+        a.values.count("format") ? a.values.at("format") : "prm";
+      if (format != "prm" && format != "json")
+        throw UsageError("shearband params: --format " + format +
+                         " is not allowed; allowed: prm, json");
+      if (a.positional.empty() && !a.sets.empty())
+        throw UsageError("shearband params: --set needs a scene file");
+      std::optional<Scene> scene;
+      if (!a.positional.empty())
+        scene = read_scene(a.positional[0], a.sets);
+      if (format == "prm")
+        {
+          print_parameters(out(), scene ? &*scene : nullptr);
+          return 0;
+        }
+      // JSON: every parameter with its documentation, the values allowed, the
+      // default and the value (the scene's, if given), for scripts and GUIs.
+      nlohmann::ordered_json doc =
+        nlohmann::ordered_json::object(); // in declaration order
+      for (const auto &p : parameter_info())
+        doc[p.path] = {
+          {"doc", p.doc},
+          {"allowed", p.allowed},
+          {"default", p.default_value},
+          {"value", scene ? parameter_value(*scene, p.path) : p.default_value}};
+      out() << doc.dump(2) << "\n";
+      return 0;
+    }
+
+    int
+    dispatch(const std::vector<std::string> &args)
+    {
+      if (args.empty() || args[0] == "-h" || args[0] == "--help" ||
+          args[0] == "help")
+        {
+          out() << usage_text;
+          return 0;
+        }
+      if (args[0] == "--version" || args[0] == "version")
+        {
+          out() << "shearband " << SHEARBAND_VERSION << " (deal.II "
+                << SHEARBAND_DEAL_II_VERSION << "; git " << code_git()
+                << ", binary " << code_digest() << ")\n";
+          return 0;
+        }
+      static const std::map<std::string,
+                            int (*)(const std::vector<std::string> &)>
+        commands = {
+          {"dem", cmd_dem},
+          {"average", cmd_average},
+          {"calibrate", cmd_calibrate},
+          {"predict", cmd_predict},
+          {"compare", cmd_compare},
+          {"run", cmd_run},
+          {"params", cmd_params},
+          {"export-lammps", cmd_export_lammps},
+        };
+      const auto it = commands.find(args[0]);
+      if (it == commands.end())
+        throw UsageError("shearband: unknown command '" + args[0] +
+                         "' (see shearband --help)");
+      const std::vector<std::string> rest(args.begin() + 1, args.end());
+      if (wants_help(rest))
+        {
+          out() << command_usage(args[0]);
+          return 0;
+        }
+      return it->second(rest);
+    }
+
+    // Messages are printed as one line.
+    std::string
+    one_line(std::string s)
+    {
+      while (!s.empty() && (s.back() == '\n' || s.back() == '\r'))
+        s.pop_back();
+      for (char &c : s)
+        if (c == '\n' || c == '\r')
+          c = ' ';
+      return s;
+    }
+
+    // "shearband: " unless the message already names the program.
+    std::string
+    prefixed(const std::string &what)
+    {
+      return what.rfind("shearband", 0) == 0 ? one_line(what) :
+                                               "shearband: " + one_line(what);
+    }
+
+  } // namespace
+
+  std::ostream *
+  set_progress_stream(std::ostream *stream)
+  {
+    std::ostream *previous = progress_stream;
+    progress_stream        = stream ? stream : &std::cerr;
+    return previous;
   }
-  const Args a = parse("run", args, valued, {}, true);
-  expect_positional("run", a, 1, 1, "the scene file (shearband run SCENE.prm)");
-  pipeline::RunRequest request;
-  request.scene_file = a.positional[0];
-  request.sets = a.sets;
-  if (a.values.count("output")) request.output_directory = a.values.at("output");
-  if (a.values.count("threads")) request.threads = checked_threads(a.values.at("threads"));
-  request.force = force;
-  if (a.values.count("transfer")) {  // comma-separated scene files
-    std::stringstream list(a.values.at("transfer"));
-    for (std::string item; std::getline(list, item, ',');)
-      if (!item.empty()) {
-        require_exists(item, "the transfer scene", false);
-        request.transfer_scenes.push_back(item);
+
+  int
+  run(const std::vector<std::string> &args,
+      std::ostream                   &out,
+      std::ostream                   &err)
+  {
+    // run() is re-entrant (shearband run calls the stages through it): restore
+    // the caller's streams on the way out.
+    struct Streams
+    {
+      std::ostream *out, *err;
+      ~Streams()
+      {
+        out_stream = out;
+        err_stream = err;
+      }
+    } saved{out_stream, err_stream};
+    out_stream = &out;
+    err_stream = &err;
+    try
+      {
+        const int status = dispatch(args);
+        out.flush();
+        return status;
+      }
+    catch (const InputError &e)
+      {
+        err << "shearband: " << one_line(e.what()) << std::endl;
+        return 2;
+      }
+    catch (const UsageError &e)
+      {
+        err << prefixed(e.what()) << std::endl;
+        return 2;
+      }
+    catch (const NotImplemented &e)
+      {
+        err << prefixed(e.what()) << std::endl;
+        return 3;
+      }
+    catch (const RunError &e)
+      {
+        err << prefixed(e.what()) << std::endl;
+        return 1;
+      }
+    catch (const std::exception &e)
+      {
+        err << "shearband: error: " << one_line(e.what()) << std::endl;
+        return 1;
       }
   }
-  return pipeline::run(request, out(), *err_stream);
-}
 
-int cmd_params(const std::vector<std::string>& args) {
-  const Args a = parse("params", args, {{"--format", "format"}}, {}, true);
-  expect_positional("params", a, 0, 1, "");
-  const std::string format = a.values.count("format") ? a.values.at("format") : "prm";
-  if (format != "prm" && format != "json")
-    throw UsageError("shearband params: --format " + format + " is not allowed; allowed: prm, json");
-  if (a.positional.empty() && !a.sets.empty()) throw UsageError("shearband params: --set needs a scene file");
-  std::optional<Scene> scene;
-  if (!a.positional.empty()) scene = read_scene(a.positional[0], a.sets);
-  if (format == "prm") {
-    print_parameters(out(), scene ? &*scene : nullptr);
-    return 0;
-  }
-  // JSON: every parameter with its documentation, the values allowed, the default and the
-  // value (the scene's, if given), for scripts and GUIs.
-  nlohmann::ordered_json doc = nlohmann::ordered_json::object();  // in declaration order
-  for (const auto& p : parameter_info())
-    doc[p.path] = {{"doc", p.doc},
-                   {"allowed", p.allowed},
-                   {"default", p.default_value},
-                   {"value", scene ? parameter_value(*scene, p.path) : p.default_value}};
-  out() << doc.dump(2) << "\n";
-  return 0;
-}
-
-int dispatch(const std::vector<std::string>& args) {
-  if (args.empty() || args[0] == "-h" || args[0] == "--help" || args[0] == "help") {
-    out() << usage_text;
-    return 0;
-  }
-  if (args[0] == "--version" || args[0] == "version") {
-    out() << "shearband " << SHEARBAND_VERSION << " (deal.II " << SHEARBAND_DEAL_II_VERSION
-              << "; git " << code_git() << ", binary " << code_digest() << ")\n";
-    return 0;
-  }
-  static const std::map<std::string, int (*)(const std::vector<std::string>&)> commands = {
-      {"dem", cmd_dem},         {"average", cmd_average}, {"calibrate", cmd_calibrate},
-      {"predict", cmd_predict}, {"compare", cmd_compare}, {"run", cmd_run},
-      {"params", cmd_params},   {"export-lammps", cmd_export_lammps},
-  };
-  const auto it = commands.find(args[0]);
-  if (it == commands.end())
-    throw UsageError("shearband: unknown command '" + args[0] + "' (see shearband --help)");
-  const std::vector<std::string> rest(args.begin() + 1, args.end());
-  if (wants_help(rest)) {
-    out() << command_usage(args[0]);
-    return 0;
-  }
-  return it->second(rest);
-}
-
-// Messages are printed as one line.
-std::string one_line(std::string s) {
-  while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
-  for (char& c : s)
-    if (c == '\n' || c == '\r') c = ' ';
-  return s;
-}
-
-// "shearband: " unless the message already names the program.
-std::string prefixed(const std::string& what) {
-  return what.rfind("shearband", 0) == 0 ? one_line(what) : "shearband: " + one_line(what);
-}
-
-}  // namespace
-
-std::ostream* set_progress_stream(std::ostream* stream) {
-  std::ostream* previous = progress_stream;
-  progress_stream = stream ? stream : &std::cerr;
-  return previous;
-}
-
-int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  // run() is re-entrant (shearband run calls the stages through it): restore the
-  // caller's streams on the way out.
-  struct Streams {
-    std::ostream *out, *err;
-    ~Streams() { out_stream = out; err_stream = err; }
-  } saved{out_stream, err_stream};
-  out_stream = &out;
-  err_stream = &err;
-  try {
-    const int status = dispatch(args);
-    out.flush();
-    return status;
-  } catch (const InputError& e) {
-    err << "shearband: " << one_line(e.what()) << std::endl;
-    return 2;
-  } catch (const UsageError& e) {
-    err << prefixed(e.what()) << std::endl;
-    return 2;
-  } catch (const NotImplemented& e) {
-    err << prefixed(e.what()) << std::endl;
-    return 3;
-  } catch (const RunError& e) {
-    err << prefixed(e.what()) << std::endl;
-    return 1;
-  } catch (const std::exception& e) {
-    err << "shearband: error: " << one_line(e.what()) << std::endl;
-    return 1;
-  }
-}
-
-}  // namespace shearband::cli
+} // namespace shearband::cli

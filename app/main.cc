@@ -8,9 +8,13 @@
 #include "app/cli.h"
 #include "continuum/continuum.h"
 
-int main(int argc, char** argv) {
-  const int status = shearband::cli::run(std::vector<std::string>(argv + 1, argv + argc),
-                                         std::cout, std::cerr);
-  shearband::continuum::finalize_mpi();  // if predict started MPI
+int
+main(int argc, char **argv)
+{
+  const int status =
+    shearband::cli::run(std::vector<std::string>(argv + 1, argv + argc),
+                        std::cout,
+                        std::cerr);
+  shearband::continuum::finalize_mpi(); // if predict started MPI
   return status;
 }

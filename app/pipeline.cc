@@ -1,5 +1,7 @@
 #include "app/pipeline.h"
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,8 +12,6 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-
-#include <nlohmann/json.hpp>
 
 #include "app/band_validation.h"
 #include "app/cli.h"
@@ -28,826 +28,1347 @@
 #include "flowfit/flow_calibration.h"
 
 #ifndef SHEARBAND_VERSION
-#define SHEARBAND_VERSION "unknown"
+#  define SHEARBAND_VERSION "unknown"
 #endif
 #ifndef SHEARBAND_SOURCE_DIR
-#define SHEARBAND_SOURCE_DIR "."
+#  define SHEARBAND_SOURCE_DIR "."
 #endif
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-namespace shearband::pipeline {
+namespace shearband::pipeline
+{
 
-namespace {
-
-// FNV-1a, 64 bit: enough to tell whether an input changed (not a security hash).
-struct Hash {
-  std::uint64_t h = 1469598103934665603ULL;
-  Hash& add(const std::string& bytes) {
-    for (unsigned char c : bytes) { h ^= c; h *= 1099511628211ULL; }
-    h ^= 0xff;  // a separator, so ("ab", "c") differs from ("a", "bc")
-    h *= 1099511628211ULL;
-    return *this;
-  }
-  Hash& add_file(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    if (!f) throw RunError("cannot read " + path);
-    std::ostringstream s;
-    s << f.rdbuf();
-    return add(s.str());
-  }
-  // The numbers of a fields/prediction file (not its bytes: HDF5 files carry
-  // metadata, such as object times, that differ between identical contents).
-  Hash& add_fields(const std::string& path) {
-    const FieldsData d = read_fields(path);
-    auto numbers = [&](const std::vector<double>& v) {
-      return add(std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double)));
-    };
-    numbers(d.r); numbers(d.z);
-    for (const auto& [name, v] : d.fields) add(name), numbers(v);
-    for (const auto& [name, v] : d.windows) add(name), numbers(v);
-    numbers(d.band_R_c); numbers(d.band_W);
-    return *this;
-  }
-  std::string hex() const {
-    char b[17];
-    std::snprintf(b, sizeof b, "%016llx", (unsigned long long)h);
-    return b;
-  }
-};
-
-json read_json(const std::string& path) { return read_json_file(path); }
-void write_json(const std::string& path, const json& j) { write_json_file(path, j); }
-
-std::string now_utc() {
-  const std::time_t t = std::time(nullptr);
-  char b[32];
-  std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return b;
-}
-
-// The record of what was done: stage name -> {hash, status, wall_seconds, message}.
-// A stream buffer that writes to the console as it is and to the log with the time at the
-// start of each line.
-class TimedTee : public std::streambuf {
- public:
-  TimedTee(std::streambuf* console, std::streambuf* log) : console_(console), log_(log) {}
-
- protected:
-  int overflow(int c) override {
-    if (c == traits_type::eof()) return traits_type::not_eof(c);
-    if (line_start_) {
-      const std::time_t t = std::time(nullptr);
-      char stamp[16];
-      std::strftime(stamp, sizeof stamp, "%H:%M:%S ", std::gmtime(&t));
-      log_->sputn(stamp, std::streamsize(std::strlen(stamp)));
-    }
-    line_start_ = c == '\n';
-    log_->sputc(char(c));
-    return console_->sputc(char(c));
-  }
-  int sync() override {
-    log_->pubsync();
-    return console_->pubsync();
-  }
-
- private:
-  std::streambuf *console_, *log_;
-  bool line_start_ = true;
-};
-
-class StageBook {
- public:
-  explicit StageBook(const std::string& dir) : path_((fs::path(dir) / "stages.json").string()) {
-    if (fs::exists(path_)) book_ = read_json(path_);
-    if (!book_.is_object()) book_ = json::object();
-  }
-  // --force[=STAGE]: "all", or a stage name, which also forces the stages named NAME_... .
-  void force(const std::vector<std::string>& stages) { force_ = stages; }
-  bool forced(const std::string& stage) const {
-    for (const auto& f : force_)
-      if (f == "all" || stage == f || stage.rfind(f + "_", 0) == 0) return true;
-    return false;
-  }
-  bool up_to_date(const std::string& stage, const std::string& hash, const std::vector<std::string>& outputs) const {
-    if (forced(stage)) return false;
-    if (!book_.contains(stage) || book_[stage].value("hash", "") != hash) return false;
-    for (const auto& o : outputs)
-      if (!fs::exists(o)) return false;
-    return true;
-  }
-  bool started_with(const std::string& stage, const std::string& hash) const {
-    return !forced(stage) && book_.contains(stage) && book_[stage].value("started_hash", "") == hash;
-  }
-  const json& entry(const std::string& stage) const { return book_.at(stage); }
-  bool has(const std::string& stage) const { return book_.contains(stage); }
-  void start(const std::string& stage, const std::string& hash) {
-    book_[stage]["started_hash"] = hash;
-    book_[stage]["hash"] = "";
-    save();
-  }
-  void finish(const std::string& stage, const std::string& hash, const std::string& status, double seconds,
-              const std::string& message) {
-    book_[stage]["hash"] = hash;
-    book_[stage]["status"] = status;
-    book_[stage]["wall_seconds"] = seconds;
-    book_[stage]["message"] = message;
-    book_[stage]["finished"] = now_utc();
-    book_[stage]["code"] = code_identity();
-    save();
-  }
-  json all() const { return book_; }
-
- private:
-  std::vector<std::string> force_;
-  void save() const { write_json(path_, book_); }
-  std::string path_;
-  json book_;
-};
-
-struct StageResult {
-  int status;
-  std::string out, err;
-  double seconds;
-};
-
-// A stage is the same command a user would type, run in-process.
-StageResult run_command(const std::vector<std::string>& args, std::ostream& out) {
-  std::ostringstream o, e;
-  const auto t0 = std::chrono::steady_clock::now();
-  const int status = cli::run(args, o, e);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  out << o.str();
-  return {status, o.str(), e.str(), seconds};
-}
-
-// "path = value" lines of the scene's entries under PREFIXES (or, with EXCLUDE, of
-// all the others): what one stage depends on, for its hash.
-std::string scene_values(const Scene& scene, const std::vector<std::string>& prefixes, bool exclude = false) {
-  std::string text;
-  for (const auto& path : parameter_paths()) {
-    bool match = false;
-    for (const auto& prefix : prefixes) match = match || path.rfind(prefix, 0) == 0;
-    if (match != exclude) text += path + " = " + parameter_value(scene, path) + "\n";
-  }
-  return text;
-}
-
-// The DEM (and its online averaging) does not read the calibration, continuum or output
-// entries: changing those must not redo a DEM run.
-std::string dem_values(const Scene& scene) {
-  return scene_values(scene, {"calibration/", "continuum/", "output/"}, true);
-}
-
-std::string last_line(const std::string& s) {
-  std::string t = s;
-  while (!t.empty() && t.back() == '\n') t.pop_back();
-  const auto k = t.rfind('\n');
-  return k == std::string::npos ? t : t.substr(k + 1);
-}
-
-json band_json(const FieldsData& f);
-
-}  // namespace
-
-int run(const RunRequest& req, std::ostream& console, std::ostream& console_err) {
-  const Scene scene = read_scene(req.scene_file, req.sets);
-  const std::string dir = req.output_directory.empty() ? (fs::path("runs") / scene.name).string() : req.output_directory;
-  if (scene.geometry.type == GeometryType::box)
-    throw InputError(req.scene_file, "geometry/type", "shearband run needs a ring cell (split_bottom or couette); "
-                                                      "the box has no continuum prediction");
-  if (!scene.averaging.enabled)
-    throw InputError(req.scene_file, "averaging/enabled", "shearband run needs the averaged fields: set it to true");
-  for (const double angle : size_study_angles(scene)) {  // each angle must make a valid scene, before anything runs
-    std::vector<std::string> sets = req.sets;
-    char set[80];
-    std::snprintf(set, sizeof set, "geometry/sector angle=%.17g", angle);
-    sets.push_back(set);
-    read_scene(req.scene_file, sets);
-  }
-  const DirectoryLock lock(dir);  // the stages, called in-process, share it
-  // What the console shows also goes to DIR/run.log, each line with its time; the scene as
-  // run (with the --set values) to DIR/scene.prm.
-  std::ofstream log_file(fs::path(dir) / "run.log", std::ios::app);
-  log_file << "\n[" << now_utc() << "] " << code_identity() << ": shearband run " << req.scene_file << "\n";
-  TimedTee out_buffer(console.rdbuf(), log_file.rdbuf()), err_buffer(console_err.rdbuf(), log_file.rdbuf());
-  std::ostream out(&out_buffer), err(&err_buffer);
-  // The DEM stages' progress lines, live on the console and in run.log.
-  struct ProgressTo {
-    std::ostream* previous;
-    explicit ProgressTo(std::ostream& s) : previous(cli::set_progress_stream(&s)) {}
-    ~ProgressTo() { cli::set_progress_stream(previous); }
-  } progress_to(err);
-  write_file_atomic((fs::path(dir) / "scene.prm").string(), scene_to_prm(scene));
-  StageBook book(dir);
-  book.force(req.force);
-  const std::string code = code_digest();
-  const std::string canonical = scene_to_prm(scene);
-  std::vector<std::string> sets_args;
-  for (const auto& s : req.sets) { sets_args.push_back("--set"); sets_args.push_back(s); }
-  auto note = [&](const std::string& stage, const std::string& what) { out << "[run] " << stage << ": " << what << "\n"; };
-
-  // --- DEM, with the fields accumulated online (a stage, in DEM_DIR; 0 on success).
-  auto dem_stage = [&](const std::string& stage, const std::string& scene_file, const std::string& text,
-                       const std::vector<std::string>& sets, const std::string& dem_dir) -> int {
-    const std::string f = (fs::path(dem_dir) / "fields.h5").string();
-    const std::string hash = Hash().add(SHEARBAND_VERSION).add(text).hex();
-    if (book.up_to_date(stage, hash, {f, (fs::path(dem_dir) / "dem_summary.json").string()})) {
-      // The policy: a DEM run (minutes to hours) is reused across code versions, loudly; every
-      // other stage is redone when the code changes (its hash holds the code's digest).
-      const std::string made_by = book.entry(stage).value("code", std::string("an unrecorded code version"));
-      if (made_by != code_identity())
-        note(stage, "REUSING a DEM run made by " + made_by + " (this is " + code_identity() +
-                        "); --force=" + stage + " redoes it");
-      else
-        note(stage, "up to date");
-      return 0;
-    }
-    const bool resume = book.started_with(stage, hash) && fs::exists(fs::path(dem_dir) / "checkpoint.h5");
-    if (!resume) book.start(stage, hash);
-    std::vector<std::string> args = {"dem", scene_file, "-o", dem_dir};
-    args.insert(args.end(), sets.begin(), sets.end());
-    if (!req.threads.empty()) { args.push_back("--threads"); args.push_back(req.threads); }
-    if (resume) args.push_back("--resume");
-    note(stage, resume ? "resuming from the checkpoint" : "running");
-    const StageResult r = run_command(args, out);
-    if (r.status != 0) {
-      err << r.err;
-      book.finish(stage, "", "failed", r.seconds, last_line(r.err));
-      return r.status;
-    }
-    if (!fs::exists(f)) {
-      err << "shearband run: the DEM run of " << scene_file
-          << " wrote no fields.h5 (is averaging/start time before dem/end time?)\n";
-      book.finish(stage, "", "failed", r.seconds, "no fields.h5");
-      return 1;
-    }
-    book.finish(stage, hash, "done", r.seconds, last_line(r.out));
-    return 0;
-  };
-  const std::string fields = (fs::path(dir) / "fields.h5").string();
-  if (const int status = dem_stage("dem", req.scene_file, dem_values(scene), sets_args, dir)) return status;
-  // The calibration reads its entries from this scene (not from the one stored in
-  // fields.h5), so that a change of calibration/ redoes the calibration and not the DEM.
-  const std::string calibration_values = scene_values(scene, {"calibration/"});
-  auto with_scene = [&](std::vector<std::string> args) {
-    args.push_back("--scene");
-    args.push_back(req.scene_file);
-    args.insert(args.end(), sets_args.begin(), sets_args.end());
-    return args;
-  };
-  const std::string fields_hash = Hash().add_fields(fields).hex();
-
-  // --- Calibration: every family, and the best (law.json).
-  fs::create_directories(fs::path(dir) / "laws");
-  std::vector<std::string> calibrated;
-  // The flow families are fitted on the flow (calibrate --flow: the continuum in the loop), so
-  // their calibration also depends on the cell, the drive and the solver's entries.
-  const auto flow = law::flow_family_names();
-  const std::string flow_values = scene_values(scene, {"continuum/", "geometry/", "drive/", "particles/", "dem/gravity"});
-  for (const auto& model : law::family_names()) {
-    const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
-    const bool on_flow = std::find(flow.begin(), flow.end(), model) != flow.end();
-    const std::string stage = "calibrate_" + model,
-                      hash = Hash().add(code).add(fields_hash).add(model).add(calibration_values)
-                                 .add(on_flow ? "flow\n" + flow_values : "stress").hex();
-    if (book.up_to_date(stage, hash, {}) && (book.entry(stage).value("status", "") != "done" || fs::exists(law))) {
-      note(stage, "up to date (" + book.entry(stage).value("status", "") + ")");
-    } else {
-      book.start(stage, hash);
-      fs::remove(law);
-      std::vector<std::string> args = {"calibrate", fields, "-o", law, "--model", model};
-      if (on_flow) args.push_back("--flow");
-      const StageResult r = run_command(with_scene(args), out);
-      // A family the data cannot identify is a result, not a failure of the run.
-      if (r.status == 2) {
-        note(stage, "not identifiable: " + last_line(r.err));
-        book.finish(stage, hash, "not identifiable", r.seconds, last_line(r.err));
-      } else if (r.status != 0) {
-        err << r.err;
-        book.finish(stage, "", "failed", r.seconds, last_line(r.err));
-        return r.status;
-      } else {
-        book.finish(stage, hash, "done", r.seconds, last_line(r.out));
-      }
-    }
-    if (fs::exists(law)) calibrated.push_back(model);
-  }
-  // law.json: the flow family with the lowest flow AIC (all fitted to the same bins with the
-  // same weights), chosen on this scene alone: the transfer scenes are only predicted. With
-  // no flow family fitted, the stress calibration's best by held-out error.
-  const std::string best_law = (fs::path(dir) / "law.json").string();
+  namespace
   {
-    Hash h;
-    h.add(code).add(fields_hash).add(calibration_values).add("best");
-    for (const auto& model : flow) {
-      const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
-      if (fs::exists(law)) h.add_file(law);
-    }
-    const std::string hash = h.hex();
-    if (book.up_to_date("calibrate", hash, {}) && (book.entry("calibrate").value("status", "") != "done" || fs::exists(best_law))) {
-      note("calibrate", "up to date (" + book.entry("calibrate").value("status", "") + ")");
-    } else {
-      book.start("calibrate", hash);
-      fs::remove(best_law);
-      const auto t0 = std::chrono::steady_clock::now();
-      std::string best;
-      double best_aic = INFINITY;
-      json choice = json::array();
-      for (const auto& model : flow) {
-        const std::string law = (fs::path(dir) / "laws" / (model + ".json")).string();
-        if (!fs::exists(law)) continue;
-        const json j = read_json(law);
-        const double aic = j["fit"].value("aic", double(INFINITY));
-        choice.push_back({{"model", model}, {"flow_aic", aic}, {"flow_rmse", j["fit"].value("rmse", double(NAN))}});
-        if (aic < best_aic) best_aic = aic, best = model;
-      }
-      if (!best.empty()) {
-        json doc = read_json((fs::path(dir) / "laws" / (best + ".json")).string());
-        doc["fit"]["selected_by"] = "lowest flow aic among the flow families (shearband run, calibration scene only)";
-        doc["fit"]["flow_choice"] = choice;
-        write_json(best_law, doc);
-        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        note("calibrate", best + " (lowest flow aic)");
-        book.finish("calibrate", hash, "done", seconds, best + " by the lowest flow aic");
-      } else {
-        const StageResult r = run_command(with_scene({"calibrate", fields, "-o", best_law}), out);
-        book.finish("calibrate", hash, r.status == 0 ? "done" : "not identifiable", r.seconds,
-                    last_line(r.status == 0 ? r.out : r.err));
-      }
-    }
-  }
-  if (calibrated.empty()) {
-    err << "shearband run: no law family could be calibrated on " << fields << " (see " << dir
-        << "/stages.json); nothing to predict\n";
-    return 2;
-  }
 
-  // --- Predictions (a stage: scene, law -> PDIR/prediction.h5; a failure is recorded).
-  auto predict_stage = [&](const std::string& stage, const std::string& scene_file, const Scene& sc,
-                           const std::string& text, const std::vector<std::string>& sets, const std::string& law,
-                           const std::string& pdir, const std::string& fields_file) {
-    const std::string prediction = (fs::path(pdir) / "prediction.h5").string();
-    const std::string hash = Hash().add(code).add(text).add_file(law).hex();
-    if (book.up_to_date(stage, hash, {}) && (book.entry(stage).value("status", "") != "done" || fs::exists(prediction))) {
-      note(stage, "up to date (" + book.entry(stage).value("status", "") + ")");
-      return;
-    }
-    book.start(stage, hash);
-    std::vector<std::string> args = {"predict", scene_file, "--law", law, "-o", pdir};
-    args.insert(args.end(), sets.begin(), sets.end());
-    // continuum/pressure = dem (and the bulk density) read this run's fields unless the scene names a file.
-    if (sc.continuum.pressure_file.empty()) args.push_back("--set"), args.push_back("continuum/pressure file=" + fields_file);
-    const StageResult r = run_command(args, out);
-    if (r.status != 0) {
-      // A law the solver cannot solve is reported, and the others go on.
-      note(stage, "failed: " + last_line(r.err));
-      book.finish(stage, hash, "failed", r.seconds, last_line(r.err));
-      fs::remove(prediction);
-    } else {
-      book.finish(stage, hash, "done", r.seconds, last_line(r.out));
-    }
-  };
-  // A width set by the mesh is no prediction: each prediction is repeated on the mesh
-  // refined once less (PDIR/coarser/), and compare marks a band that moves between the two.
-  auto predict_and_check = [&](const std::string& stage, const std::string& scene_file, const Scene& sc,
-                               const std::string& text, std::vector<std::string> sets, const std::string& law,
-                               const std::string& pdir, const std::string& fields_file) {
-    predict_stage(stage, scene_file, sc, text, sets, law, pdir, fields_file);
-    const std::string coarser = (fs::path(pdir) / "coarser").string();
-    if (sc.continuum.refinements < 1 || !fs::exists(fs::path(pdir) / "prediction.h5")) {
-      fs::remove_all(coarser);
-      return;
-    }
-    sets.push_back("--set");
-    sets.push_back("continuum/refinements=" + std::to_string(sc.continuum.refinements - 1));
-    predict_stage("mesh_check_" + stage, scene_file, sc, text, sets, law, coarser, fields_file);
-  };
-  // A family not calibrated in this run (no longer identifiable on new fields) keeps no
-  // prediction from an earlier run: compare would report it against these fields.
-  for (const auto& model : law::family_names())
-    if (std::find(calibrated.begin(), calibrated.end(), model) == calibrated.end())
-      fs::remove_all(fs::path(dir) / "predictions" / model);
-  for (const auto& model : calibrated)
-    predict_and_check("predict_" + model, req.scene_file, scene, canonical, sets_args,
-                  (fs::path(dir) / "laws" / (model + ".json")).string(),
-                  (fs::path(dir) / "predictions" / model).string(), fields);
-
-  // --- Calibrate here, predict there: each transfer scene's DEM and the predictions
-  // with this scene's laws, compared in DIR/transfer/NAME/summary.json.
-  std::vector<std::string> transfer_dirs;
-  for (const auto& transfer_file : req.transfer_scenes) {
-    const Scene other = read_scene(transfer_file, {});
-    if (other.geometry.type == GeometryType::box || !other.averaging.enabled)
-      throw InputError(transfer_file, "geometry/type", "a transfer scene must be a ring cell with averaging/enabled");
-    const std::string tdir = (fs::path(dir) / "transfer" / other.name).string();
-    fs::create_directories(tdir);
-    const std::string text = scene_to_prm(other);
-    if (const int status = dem_stage("transfer_dem_" + other.name, transfer_file, dem_values(other), {}, tdir))
-      return status;
-    for (const auto& model : law::family_names())
-      if (std::find(calibrated.begin(), calibrated.end(), model) == calibrated.end())
-        fs::remove_all(fs::path(tdir) / "predictions" / model);
-    for (const auto& model : calibrated)
-      predict_and_check("transfer_predict_" + other.name + "_" + model, transfer_file, other, text, {},
-                    (fs::path(dir) / "laws" / (model + ".json")).string(),
-                    (fs::path(tdir) / "predictions" / model).string(), (fs::path(tdir) / "fields.h5").string());
-    std::ostringstream quiet;
-    compare(tdir, quiet);  // cheap: always redone
-    transfer_dirs.push_back(tdir);
-  }
-
-  // --- Continuum cost against discretisation error: the best model (or the first
-  // that was predicted) on meshes of 1..continuum/convergence refinements, Q1 and Q2.
-  std::string convergence_model;
-  if (fs::exists(best_law)) {
-    const json l = read_json(best_law);
-    const std::string m = l.value("model", "");
-    if (fs::exists(fs::path(dir) / "predictions" / m / "prediction.h5")) convergence_model = m;
-  }
-  for (const auto& m : calibrated)
-    if (convergence_model.empty() && fs::exists(fs::path(dir) / "predictions" / m / "prediction.h5")) convergence_model = m;
-  const std::string convergence = (fs::path(dir) / "convergence.json").string();
-  if (!convergence_model.empty() && scene.continuum.convergence_refinements > 0) {
-    const std::string law = (fs::path(dir) / "laws" / (convergence_model + ".json")).string();
-    const std::string hash = Hash().add(code).add(canonical).add_file(law).hex();
-    if (book.up_to_date("convergence", hash, {convergence})) {
-      note("convergence", "up to date");
-    } else {
-      book.start("convergence", hash);
-      const auto t0 = std::chrono::steady_clock::now();
-      json rows = json::array();
-      for (int degree = 1; degree <= 2; ++degree)
-        for (int refinements = 1; refinements <= scene.continuum.convergence_refinements; ++refinements) {
-          const std::string cdir = (fs::path(dir) / "convergence" / ("q" + std::to_string(degree) + "_r" + std::to_string(refinements))).string();
-          std::vector<std::string> args = {"predict", req.scene_file, "--law", law, "-o", cdir};
-          args.insert(args.end(), sets_args.begin(), sets_args.end());
-          if (scene.continuum.pressure_file.empty()) args.push_back("--set"), args.push_back("continuum/pressure file=" + fields);
-          args.push_back("--set"), args.push_back("continuum/degree=" + std::to_string(degree));
-          args.push_back("--set"), args.push_back("continuum/refinements=" + std::to_string(refinements));
-          std::ostringstream quiet;
-          const StageResult r = run_command(args, quiet);
-          json row = {{"degree", degree}, {"refinements", refinements}, {"status", r.status}};
-          if (r.status == 0) {
-            const FieldsData p = read_fields((fs::path(cdir) / "prediction.h5").string());
-            row["n_dofs"] = p.numbers.count("n_dofs") ? p.numbers.at("n_dofs") : 0.0;
-            row["solve_seconds"] = p.numbers.count("solve_seconds") ? p.numbers.at("solve_seconds") : 0.0;
-            row["wall_seconds"] = r.seconds;
-            row["band"] = band_json(p);
-            row["file"] = (fs::path(cdir) / "prediction.h5").string();
-          } else {
-            row["message"] = last_line(r.err);
+    // FNV-1a, 64 bit: enough to tell whether an input changed (not a security
+    // hash).
+    struct Hash
+    {
+      std::uint64_t h = 1469598103934665603ULL;
+      Hash &
+      add(const std::string &bytes)
+      {
+        for (unsigned char c : bytes)
+          {
+            h ^= c;
+            h *= 1099511628211ULL;
           }
-          rows.push_back(row);
-          if (r.seconds > 5) break;  // the next mesh would cost 4-8 times more than this one
+        h ^= 0xff; // a separator, so ("ab", "c") differs from ("a", "bc")
+        h *= 1099511628211ULL;
+        return *this;
+      }
+      Hash &
+      add_file(const std::string &path)
+      {
+        std::ifstream f(path, std::ios::binary);
+        if (!f)
+          throw RunError("cannot read " + path);
+        std::ostringstream s;
+        s << f.rdbuf();
+        return add(s.str());
+      }
+      // The numbers of a fields/prediction file (not its bytes: HDF5 files
+      // carry metadata, such as object times, that differ between identical
+      // contents).
+      Hash &
+      add_fields(const std::string &path)
+      {
+        const FieldsData d       = read_fields(path);
+        auto             numbers = [&](const std::vector<double> &v) {
+          return add(std::string(reinterpret_cast<const char *>(v.data()),
+                                 v.size() * sizeof(double)));
+        };
+        numbers(d.r);
+        numbers(d.z);
+        for (const auto &[name, v] : d.fields)
+          add(name), numbers(v);
+        for (const auto &[name, v] : d.windows)
+          add(name), numbers(v);
+        numbers(d.band_R_c);
+        numbers(d.band_W);
+        return *this;
+      }
+      std::string
+      hex() const
+      {
+        char b[17];
+        std::snprintf(b, sizeof b, "%016llx", (unsigned long long)h);
+        return b;
+      }
+    };
+
+    json
+    read_json(const std::string &path)
+    {
+      return read_json_file(path);
+    }
+    void
+    write_json(const std::string &path, const json &j)
+    {
+      write_json_file(path, j);
+    }
+
+    std::string
+    now_utc()
+    {
+      const std::time_t t = std::time(nullptr);
+      char              b[32];
+      std::strftime(b, sizeof b, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+      return b;
+    }
+
+    // The record of what was done: stage name -> {hash, status, wall_seconds,
+    // message}. A stream buffer that writes to the console as it is and to the
+    // log with the time at the start of each line.
+    class TimedTee : public std::streambuf
+    {
+    public:
+      TimedTee(std::streambuf *console, std::streambuf *log)
+        : console_(console)
+        , log_(log)
+      {}
+
+    protected:
+      int
+      overflow(int c) override
+      {
+        if (c == traits_type::eof())
+          return traits_type::not_eof(c);
+        if (line_start_)
+          {
+            const std::time_t t = std::time(nullptr);
+            char              stamp[16];
+            std::strftime(stamp, sizeof stamp, "%H:%M:%S ", std::gmtime(&t));
+            log_->sputn(stamp, std::streamsize(std::strlen(stamp)));
+          }
+        line_start_ = c == '\n';
+        log_->sputc(char(c));
+        return console_->sputc(char(c));
+      }
+      int
+      sync() override
+      {
+        log_->pubsync();
+        return console_->pubsync();
+      }
+
+    private:
+      std::streambuf *console_, *log_;
+      bool            line_start_ = true;
+    };
+
+    class StageBook
+    {
+    public:
+      explicit StageBook(const std::string &dir)
+        : path_((fs::path(dir) / "stages.json").string())
+      {
+        if (fs::exists(path_))
+          book_ = read_json(path_);
+        if (!book_.is_object())
+          book_ = json::object();
+      }
+      // --force[=STAGE]: "all", or a stage name, which also forces the stages
+      // named NAME_... .
+      void
+      force(const std::vector<std::string> &stages)
+      {
+        force_ = stages;
+      }
+      bool
+      forced(const std::string &stage) const
+      {
+        for (const auto &f : force_)
+          if (f == "all" || stage == f || stage.rfind(f + "_", 0) == 0)
+            return true;
+        return false;
+      }
+      bool
+      up_to_date(const std::string              &stage,
+                 const std::string              &hash,
+                 const std::vector<std::string> &outputs) const
+      {
+        if (forced(stage))
+          return false;
+        if (!book_.contains(stage) || book_[stage].value("hash", "") != hash)
+          return false;
+        for (const auto &o : outputs)
+          if (!fs::exists(o))
+            return false;
+        return true;
+      }
+      bool
+      started_with(const std::string &stage, const std::string &hash) const
+      {
+        return !forced(stage) && book_.contains(stage) &&
+               book_[stage].value("started_hash", "") == hash;
+      }
+      const json &
+      entry(const std::string &stage) const
+      {
+        return book_.at(stage);
+      }
+      bool
+      has(const std::string &stage) const
+      {
+        return book_.contains(stage);
+      }
+      void
+      start(const std::string &stage, const std::string &hash)
+      {
+        book_[stage]["started_hash"] = hash;
+        book_[stage]["hash"]         = "";
+        save();
+      }
+      void
+      finish(const std::string &stage,
+             const std::string &hash,
+             const std::string &status,
+             double             seconds,
+             const std::string &message)
+      {
+        book_[stage]["hash"]         = hash;
+        book_[stage]["status"]       = status;
+        book_[stage]["wall_seconds"] = seconds;
+        book_[stage]["message"]      = message;
+        book_[stage]["finished"]     = now_utc();
+        book_[stage]["code"]         = code_identity();
+        save();
+      }
+      json
+      all() const
+      {
+        return book_;
+      }
+
+    private:
+      std::vector<std::string> force_;
+      void
+      save() const
+      {
+        write_json(path_, book_);
+      }
+      std::string path_;
+      json        book_;
+    };
+
+    struct StageResult
+    {
+      int         status;
+      std::string out, err;
+      double      seconds;
+    };
+
+    // A stage is the same command a user would type, run in-process.
+    StageResult
+    run_command(const std::vector<std::string> &args, std::ostream &out)
+    {
+      std::ostringstream o, e;
+      const auto         t0     = std::chrono::steady_clock::now();
+      const int          status = cli::run(args, o, e);
+      const double       seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+          .count();
+      out << o.str();
+      return {status, o.str(), e.str(), seconds};
+    }
+
+    // "path = value" lines of the scene's entries under PREFIXES (or, with
+    // EXCLUDE, of all the others): what one stage depends on, for its hash.
+    std::string
+    scene_values(const Scene                    &scene,
+                 const std::vector<std::string> &prefixes,
+                 bool                            exclude = false)
+    {
+      std::string text;
+      for (const auto &path : parameter_paths())
+        {
+          bool match = false;
+          for (const auto &prefix : prefixes)
+            match = match || path.rfind(prefix, 0) == 0;
+          if (match != exclude)
+            text += path + " = " + parameter_value(scene, path) + "\n";
         }
-      write_json(convergence, {{"model", convergence_model}, {"rows", rows}});
-      book.finish("convergence", hash, "done", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-                  convergence_model);
+      return text;
     }
-  }
 
-  // --- DEM size study: the same physics at other sector angles (more or fewer
-  // particles), for the report's DEM cost against the statistical error of the band.
-  std::vector<std::string> size_dirs;
-  for (const double angle : size_study_angles(scene)) {
-    Scene other = scene;
-    other.geometry.sector_angle = angle;
-    char name[64];
-    std::snprintf(name, sizeof name, "sector_%g", angle);
-    const std::string sdir = (fs::path(dir) / "size" / name).string();
-    fs::create_directories(sdir);
-    std::vector<std::string> sets = sets_args;
-    sets.push_back("--set");
-    sets.push_back("geometry/sector angle=" + parameter_value(other, "geometry/sector angle"));
-    // A size-study run that fails (e.g. its overlap guard) costs the report one curve,
-    // not the run: it is recorded in stages.json and the run goes on.
-    if (const int status = dem_stage("size_dem_" + std::string(name), req.scene_file, dem_values(other), sets, sdir)) {
-      note("size_dem_" + std::string(name), "failed (exit " + std::to_string(status) + "): left out of the report");
-      continue;
+    // The DEM (and its online averaging) does not read the calibration,
+    // continuum or output entries: changing those must not redo a DEM run.
+    std::string
+    dem_values(const Scene &scene)
+    {
+      return scene_values(scene,
+                          {"calibration/", "continuum/", "output/"},
+                          true);
     }
-    size_dirs.push_back(sdir);
-  }
 
-  // --- Compare and report.
-  Hash inputs;
-  inputs.add(code).add(fields_hash);
-  for (const auto& d : size_dirs) inputs.add_fields((fs::path(d) / "fields.h5").string()).add(d);
-  if (fs::exists(convergence)) inputs.add_file(convergence);
-  for (const auto& t : transfer_dirs) inputs.add_fields((fs::path(t) / "fields.h5").string()).add(t);
-  if (fs::exists(best_law)) inputs.add_file(best_law);
-  for (const auto& model : law::family_names()) {  // what compare() reads: every prediction present
-    const auto prediction = fs::path(dir) / "predictions" / model / "prediction.h5";
-    if (fs::exists(prediction)) inputs.add(model).add_fields(prediction.string());
-  }
-  const std::string summary = (fs::path(dir) / "summary.json").string();
+    std::string
+    last_line(const std::string &s)
+    {
+      std::string t = s;
+      while (!t.empty() && t.back() == '\n')
+        t.pop_back();
+      const auto k = t.rfind('\n');
+      return k == std::string::npos ? t : t.substr(k + 1);
+    }
+
+    json
+    band_json(const FieldsData &f);
+
+  } // namespace
+
+  int
+  run(const RunRequest &req, std::ostream &console, std::ostream &console_err)
   {
-    const std::string hash = inputs.hex();
-    if (book.up_to_date("compare", hash, {summary})) {
-      note("compare", "up to date");
-    } else {
-      const auto t0 = std::chrono::steady_clock::now();
-      book.start("compare", hash);
-      compare(dir, out);
-      book.finish("compare", hash, "done",
-                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), "");
+    const Scene       scene = read_scene(req.scene_file, req.sets);
+    const std::string dir   = req.output_directory.empty() ?
+                                (fs::path("runs") / scene.name).string() :
+                                req.output_directory;
+    if (scene.geometry.type == GeometryType::box)
+      throw InputError(
+        req.scene_file,
+        "geometry/type",
+        "shearband run needs a ring cell (split_bottom or couette); "
+        "the box has no continuum prediction");
+    if (!scene.averaging.enabled)
+      throw InputError(
+        req.scene_file,
+        "averaging/enabled",
+        "shearband run needs the averaged fields: set it to true");
+    for (const double angle : size_study_angles(scene))
+      { // each angle must make a valid scene, before anything runs
+        std::vector<std::string> sets = req.sets;
+        char                     set[80];
+        std::snprintf(set, sizeof set, "geometry/sector angle=%.17g", angle);
+        sets.push_back(set);
+        read_scene(req.scene_file, sets);
+      }
+    const DirectoryLock lock(dir); // the stages, called in-process, share it
+    // What the console shows also goes to DIR/run.log, each line with its time;
+    // the scene as run (with the --set values) to DIR/scene.prm.
+    std::ofstream log_file(fs::path(dir) / "run.log", std::ios::app);
+    log_file << "\n[" << now_utc() << "] " << code_identity()
+             << ": shearband run " << req.scene_file << "\n";
+    TimedTee out_buffer(console.rdbuf(), log_file.rdbuf()),
+      err_buffer(console_err.rdbuf(), log_file.rdbuf());
+    std::ostream out(&out_buffer), err(&err_buffer);
+    // The DEM stages' progress lines, live on the console and in run.log.
+    struct ProgressTo
+    {
+      std::ostream *previous;
+      explicit ProgressTo(std::ostream &s)
+        : previous(cli::set_progress_stream(&s))
+      {}
+      ~ProgressTo()
+      {
+        cli::set_progress_stream(previous);
+      }
+    } progress_to(err);
+    write_file_atomic((fs::path(dir) / "scene.prm").string(),
+                      scene_to_prm(scene));
+    StageBook book(dir);
+    book.force(req.force);
+    const std::string        code      = code_digest();
+    const std::string        canonical = scene_to_prm(scene);
+    std::vector<std::string> sets_args;
+    for (const auto &s : req.sets)
+      {
+        sets_args.push_back("--set");
+        sets_args.push_back(s);
+      }
+    auto note = [&](const std::string &stage, const std::string &what) {
+      out << "[run] " << stage << ": " << what << "\n";
+    };
+
+    // --- DEM, with the fields accumulated online (a stage, in DEM_DIR; 0 on
+    // success).
+    auto dem_stage = [&](const std::string              &stage,
+                         const std::string              &scene_file,
+                         const std::string              &text,
+                         const std::vector<std::string> &sets,
+                         const std::string              &dem_dir) -> int {
+      const std::string f    = (fs::path(dem_dir) / "fields.h5").string();
+      const std::string hash = Hash().add(SHEARBAND_VERSION).add(text).hex();
+      if (book.up_to_date(stage,
+                          hash,
+                          {f,
+                           (fs::path(dem_dir) / "dem_summary.json").string()}))
+        {
+          // The policy: a DEM run (minutes to hours) is reused across code
+          // versions, loudly; every other stage is redone when the code changes
+          // (its hash holds the code's digest).
+          const std::string made_by =
+            book.entry(stage).value("code",
+                                    std::string("an unrecorded code version"));
+          if (made_by != code_identity())
+            note(stage,
+                 "REUSING a DEM run made by " + made_by + " (this is " +
+                   code_identity() + "); --force=" + stage + " redoes it");
+          else
+            note(stage, "up to date");
+          return 0;
+        }
+      const bool resume = book.started_with(stage, hash) &&
+                          fs::exists(fs::path(dem_dir) / "checkpoint.h5");
+      if (!resume)
+        book.start(stage, hash);
+      std::vector<std::string> args = {"dem", scene_file, "-o", dem_dir};
+      args.insert(args.end(), sets.begin(), sets.end());
+      if (!req.threads.empty())
+        {
+          args.push_back("--threads");
+          args.push_back(req.threads);
+        }
+      if (resume)
+        args.push_back("--resume");
+      note(stage, resume ? "resuming from the checkpoint" : "running");
+      const StageResult r = run_command(args, out);
+      if (r.status != 0)
+        {
+          err << r.err;
+          book.finish(stage, "", "failed", r.seconds, last_line(r.err));
+          return r.status;
+        }
+      if (!fs::exists(f))
+        {
+          err
+            << "shearband run: the DEM run of " << scene_file
+            << " wrote no fields.h5 (is averaging/start time before dem/end time?)\n";
+          book.finish(stage, "", "failed", r.seconds, "no fields.h5");
+          return 1;
+        }
+      book.finish(stage, hash, "done", r.seconds, last_line(r.out));
+      return 0;
+    };
+    const std::string fields = (fs::path(dir) / "fields.h5").string();
+    if (const int status =
+          dem_stage("dem", req.scene_file, dem_values(scene), sets_args, dir))
+      return status;
+    // The calibration reads its entries from this scene (not from the one
+    // stored in fields.h5), so that a change of calibration/ redoes the
+    // calibration and not the DEM.
+    const std::string calibration_values =
+      scene_values(scene, {"calibration/"});
+    auto with_scene = [&](std::vector<std::string> args) {
+      args.push_back("--scene");
+      args.push_back(req.scene_file);
+      args.insert(args.end(), sets_args.begin(), sets_args.end());
+      return args;
+    };
+    const std::string fields_hash = Hash().add_fields(fields).hex();
+
+    // --- Calibration: every family, and the best (law.json).
+    fs::create_directories(fs::path(dir) / "laws");
+    std::vector<std::string> calibrated;
+    // The flow families are fitted on the flow (calibrate --flow: the continuum
+    // in the loop), so their calibration also depends on the cell, the drive
+    // and the solver's entries.
+    const auto        flow        = law::flow_family_names();
+    const std::string flow_values = scene_values(
+      scene,
+      {"continuum/", "geometry/", "drive/", "particles/", "dem/gravity"});
+    for (const auto &model : law::family_names())
+      {
+        const std::string law =
+          (fs::path(dir) / "laws" / (model + ".json")).string();
+        const bool on_flow =
+          std::find(flow.begin(), flow.end(), model) != flow.end();
+        const std::string stage = "calibrate_" + model,
+                          hash =
+                            Hash()
+                              .add(code)
+                              .add(fields_hash)
+                              .add(model)
+                              .add(calibration_values)
+                              .add(on_flow ? "flow\n" + flow_values : "stress")
+                              .hex();
+        if (book.up_to_date(stage, hash, {}) &&
+            (book.entry(stage).value("status", "") != "done" ||
+             fs::exists(law)))
+          {
+            note(stage,
+                 "up to date (" + book.entry(stage).value("status", "") + ")");
+          }
+        else
+          {
+            book.start(stage, hash);
+            fs::remove(law);
+            std::vector<std::string> args = {
+              "calibrate", fields, "-o", law, "--model", model};
+            if (on_flow)
+              args.push_back("--flow");
+            const StageResult r = run_command(with_scene(args), out);
+            // A family the data cannot identify is a result, not a failure of
+            // the run.
+            if (r.status == 2)
+              {
+                note(stage, "not identifiable: " + last_line(r.err));
+                book.finish(
+                  stage, hash, "not identifiable", r.seconds, last_line(r.err));
+              }
+            else if (r.status != 0)
+              {
+                err << r.err;
+                book.finish(stage, "", "failed", r.seconds, last_line(r.err));
+                return r.status;
+              }
+            else
+              {
+                book.finish(stage, hash, "done", r.seconds, last_line(r.out));
+              }
+          }
+        if (fs::exists(law))
+          calibrated.push_back(model);
+      }
+    // law.json: the flow family with the lowest flow AIC (all fitted to the
+    // same bins with the same weights), chosen on this scene alone: the
+    // transfer scenes are only predicted. With no flow family fitted, the
+    // stress calibration's best by held-out error.
+    const std::string best_law = (fs::path(dir) / "law.json").string();
+    {
+      Hash h;
+      h.add(code).add(fields_hash).add(calibration_values).add("best");
+      for (const auto &model : flow)
+        {
+          const std::string law =
+            (fs::path(dir) / "laws" / (model + ".json")).string();
+          if (fs::exists(law))
+            h.add_file(law);
+        }
+      const std::string hash = h.hex();
+      if (book.up_to_date("calibrate", hash, {}) &&
+          (book.entry("calibrate").value("status", "") != "done" ||
+           fs::exists(best_law)))
+        {
+          note("calibrate",
+               "up to date (" + book.entry("calibrate").value("status", "") +
+                 ")");
+        }
+      else
+        {
+          book.start("calibrate", hash);
+          fs::remove(best_law);
+          const auto  t0 = std::chrono::steady_clock::now();
+          std::string best;
+          double      best_aic = INFINITY;
+          json        choice   = json::array();
+          for (const auto &model : flow)
+            {
+              const std::string law =
+                (fs::path(dir) / "laws" / (model + ".json")).string();
+              if (!fs::exists(law))
+                continue;
+              const json   j   = read_json(law);
+              const double aic = j["fit"].value("aic", double(INFINITY));
+              choice.push_back(
+                {{"model", model},
+                 {"flow_aic", aic},
+                 {"flow_rmse", j["fit"].value("rmse", double(NAN))}});
+              if (aic < best_aic)
+                best_aic = aic, best = model;
+            }
+          if (!best.empty())
+            {
+              json doc =
+                read_json((fs::path(dir) / "laws" / (best + ".json")).string());
+              doc["fit"]["selected_by"] =
+                "lowest flow aic among the flow families (shearband run, calibration scene only)";
+              doc["fit"]["flow_choice"] = choice;
+              write_json(best_law, doc);
+              const double seconds = std::chrono::duration<double>(
+                                       std::chrono::steady_clock::now() - t0)
+                                       .count();
+              note("calibrate", best + " (lowest flow aic)");
+              book.finish("calibrate",
+                          hash,
+                          "done",
+                          seconds,
+                          best + " by the lowest flow aic");
+            }
+          else
+            {
+              const StageResult r =
+                run_command(with_scene({"calibrate", fields, "-o", best_law}),
+                            out);
+              book.finish("calibrate",
+                          hash,
+                          r.status == 0 ? "done" : "not identifiable",
+                          r.seconds,
+                          last_line(r.status == 0 ? r.out : r.err));
+            }
+        }
     }
+    if (calibrated.empty())
+      {
+        err << "shearband run: no law family could be calibrated on " << fields
+            << " (see " << dir << "/stages.json); nothing to predict\n";
+        return 2;
+      }
+
+    // --- Predictions (a stage: scene, law -> PDIR/prediction.h5; a failure is
+    // recorded).
+    auto predict_stage = [&](const std::string              &stage,
+                             const std::string              &scene_file,
+                             const Scene                    &sc,
+                             const std::string              &text,
+                             const std::vector<std::string> &sets,
+                             const std::string              &law,
+                             const std::string              &pdir,
+                             const std::string              &fields_file) {
+      const std::string prediction =
+        (fs::path(pdir) / "prediction.h5").string();
+      const std::string hash = Hash().add(code).add(text).add_file(law).hex();
+      if (book.up_to_date(stage, hash, {}) &&
+          (book.entry(stage).value("status", "") != "done" ||
+           fs::exists(prediction)))
+        {
+          note(stage,
+               "up to date (" + book.entry(stage).value("status", "") + ")");
+          return;
+        }
+      book.start(stage, hash);
+      std::vector<std::string> args = {
+        "predict", scene_file, "--law", law, "-o", pdir};
+      args.insert(args.end(), sets.begin(), sets.end());
+      // continuum/pressure = dem (and the bulk density) read this run's fields
+      // unless the scene names a file.
+      if (sc.continuum.pressure_file.empty())
+        args.push_back("--set"),
+          args.push_back("continuum/pressure file=" + fields_file);
+      const StageResult r = run_command(args, out);
+      if (r.status != 0)
+        {
+          // A law the solver cannot solve is reported, and the others go on.
+          note(stage, "failed: " + last_line(r.err));
+          book.finish(stage, hash, "failed", r.seconds, last_line(r.err));
+          fs::remove(prediction);
+        }
+      else
+        {
+          book.finish(stage, hash, "done", r.seconds, last_line(r.out));
+        }
+    };
+    // A width set by the mesh is no prediction: each prediction is repeated on
+    // the mesh refined once less (PDIR/coarser/), and compare marks a band that
+    // moves between the two.
+    auto predict_and_check = [&](const std::string       &stage,
+                                 const std::string       &scene_file,
+                                 const Scene             &sc,
+                                 const std::string       &text,
+                                 std::vector<std::string> sets,
+                                 const std::string       &law,
+                                 const std::string       &pdir,
+                                 const std::string       &fields_file) {
+      predict_stage(stage, scene_file, sc, text, sets, law, pdir, fields_file);
+      const std::string coarser = (fs::path(pdir) / "coarser").string();
+      if (sc.continuum.refinements < 1 ||
+          !fs::exists(fs::path(pdir) / "prediction.h5"))
+        {
+          fs::remove_all(coarser);
+          return;
+        }
+      sets.push_back("--set");
+      sets.push_back("continuum/refinements=" +
+                     std::to_string(sc.continuum.refinements - 1));
+      predict_stage("mesh_check_" + stage,
+                    scene_file,
+                    sc,
+                    text,
+                    sets,
+                    law,
+                    coarser,
+                    fields_file);
+    };
+    // A family not calibrated in this run (no longer identifiable on new
+    // fields) keeps no prediction from an earlier run: compare would report it
+    // against these fields.
+    for (const auto &model : law::family_names())
+      if (std::find(calibrated.begin(), calibrated.end(), model) ==
+          calibrated.end())
+        fs::remove_all(fs::path(dir) / "predictions" / model);
+    for (const auto &model : calibrated)
+      predict_and_check("predict_" + model,
+                        req.scene_file,
+                        scene,
+                        canonical,
+                        sets_args,
+                        (fs::path(dir) / "laws" / (model + ".json")).string(),
+                        (fs::path(dir) / "predictions" / model).string(),
+                        fields);
+
+    // --- Calibrate here, predict there: each transfer scene's DEM and the
+    // predictions with this scene's laws, compared in
+    // DIR/transfer/NAME/summary.json.
+    std::vector<std::string> transfer_dirs;
+    for (const auto &transfer_file : req.transfer_scenes)
+      {
+        const Scene other = read_scene(transfer_file, {});
+        if (other.geometry.type == GeometryType::box ||
+            !other.averaging.enabled)
+          throw InputError(
+            transfer_file,
+            "geometry/type",
+            "a transfer scene must be a ring cell with averaging/enabled");
+        const std::string tdir =
+          (fs::path(dir) / "transfer" / other.name).string();
+        fs::create_directories(tdir);
+        const std::string text = scene_to_prm(other);
+        if (const int status = dem_stage("transfer_dem_" + other.name,
+                                         transfer_file,
+                                         dem_values(other),
+                                         {},
+                                         tdir))
+          return status;
+        for (const auto &model : law::family_names())
+          if (std::find(calibrated.begin(), calibrated.end(), model) ==
+              calibrated.end())
+            fs::remove_all(fs::path(tdir) / "predictions" / model);
+        for (const auto &model : calibrated)
+          predict_and_check(
+            "transfer_predict_" + other.name + "_" + model,
+            transfer_file,
+            other,
+            text,
+            {},
+            (fs::path(dir) / "laws" / (model + ".json")).string(),
+            (fs::path(tdir) / "predictions" / model).string(),
+            (fs::path(tdir) / "fields.h5").string());
+        std::ostringstream quiet;
+        compare(tdir, quiet); // cheap: always redone
+        transfer_dirs.push_back(tdir);
+      }
+
+    // --- Continuum cost against discretisation error: the best model (or the
+    // first that was predicted) on meshes of 1..continuum/convergence
+    // refinements, Q1 and Q2.
+    std::string convergence_model;
+    if (fs::exists(best_law))
+      {
+        const json        l = read_json(best_law);
+        const std::string m = l.value("model", "");
+        if (fs::exists(fs::path(dir) / "predictions" / m / "prediction.h5"))
+          convergence_model = m;
+      }
+    for (const auto &m : calibrated)
+      if (convergence_model.empty() &&
+          fs::exists(fs::path(dir) / "predictions" / m / "prediction.h5"))
+        convergence_model = m;
+    const std::string convergence =
+      (fs::path(dir) / "convergence.json").string();
+    if (!convergence_model.empty() &&
+        scene.continuum.convergence_refinements > 0)
+      {
+        const std::string law =
+          (fs::path(dir) / "laws" / (convergence_model + ".json")).string();
+        const std::string hash =
+          Hash().add(code).add(canonical).add_file(law).hex();
+        if (book.up_to_date("convergence", hash, {convergence}))
+          {
+            note("convergence", "up to date");
+          }
+        else
+          {
+            book.start("convergence", hash);
+            const auto t0   = std::chrono::steady_clock::now();
+            json       rows = json::array();
+            for (int degree = 1; degree <= 2; ++degree)
+              for (int refinements = 1;
+                   refinements <= scene.continuum.convergence_refinements;
+                   ++refinements)
+                {
+                  const std::string cdir =
+                    (fs::path(dir) / "convergence" /
+                     ("q" + std::to_string(degree) + "_r" +
+                      std::to_string(refinements)))
+                      .string();
+                  std::vector<std::string> args = {
+                    "predict", req.scene_file, "--law", law, "-o", cdir};
+                  args.insert(args.end(), sets_args.begin(), sets_args.end());
+                  if (scene.continuum.pressure_file.empty())
+                    args.push_back("--set"),
+                      args.push_back("continuum/pressure file=" + fields);
+                  args.push_back("--set"),
+                    args.push_back("continuum/degree=" +
+                                   std::to_string(degree));
+                  args.push_back("--set"),
+                    args.push_back("continuum/refinements=" +
+                                   std::to_string(refinements));
+                  std::ostringstream quiet;
+                  const StageResult  r   = run_command(args, quiet);
+                  json               row = {{"degree", degree},
+                                            {"refinements", refinements},
+                                            {"status", r.status}};
+                  if (r.status == 0)
+                    {
+                      const FieldsData p = read_fields(
+                        (fs::path(cdir) / "prediction.h5").string());
+                      row["n_dofs"]        = p.numbers.count("n_dofs") ?
+                                               p.numbers.at("n_dofs") :
+                                               0.0;
+                      row["solve_seconds"] = p.numbers.count("solve_seconds") ?
+                                               p.numbers.at("solve_seconds") :
+                                               0.0;
+                      row["wall_seconds"]  = r.seconds;
+                      row["band"]          = band_json(p);
+                      row["file"] = (fs::path(cdir) / "prediction.h5").string();
+                    }
+                  else
+                    {
+                      row["message"] = last_line(r.err);
+                    }
+                  rows.push_back(row);
+                  if (r.seconds > 5)
+                    break; // the next mesh would cost 4-8 times more than this
+                           // one
+                }
+            write_json(convergence,
+                       {{"model", convergence_model}, {"rows", rows}});
+            book.finish("convergence",
+                        hash,
+                        "done",
+                        std::chrono::duration<double>(
+                          std::chrono::steady_clock::now() - t0)
+                          .count(),
+                        convergence_model);
+          }
+      }
+
+    // --- DEM size study: the same physics at other sector angles (more or
+    // fewer particles), for the report's DEM cost against the statistical error
+    // of the band.
+    std::vector<std::string> size_dirs;
+    for (const double angle : size_study_angles(scene))
+      {
+        Scene other                 = scene;
+        other.geometry.sector_angle = angle;
+        char name[64];
+        std::snprintf(name, sizeof name, "sector_%g", angle);
+        const std::string sdir = (fs::path(dir) / "size" / name).string();
+        fs::create_directories(sdir);
+        std::vector<std::string> sets = sets_args;
+        sets.push_back("--set");
+        sets.push_back("geometry/sector angle=" +
+                       parameter_value(other, "geometry/sector angle"));
+        // A size-study run that fails (e.g. its overlap guard) costs the report
+        // one curve, not the run: it is recorded in stages.json and the run
+        // goes on.
+        if (const int status = dem_stage("size_dem_" + std::string(name),
+                                         req.scene_file,
+                                         dem_values(other),
+                                         sets,
+                                         sdir))
+          {
+            note("size_dem_" + std::string(name),
+                 "failed (exit " + std::to_string(status) +
+                   "): left out of the report");
+            continue;
+          }
+        size_dirs.push_back(sdir);
+      }
+
+    // --- Compare and report.
+    Hash inputs;
+    inputs.add(code).add(fields_hash);
+    for (const auto &d : size_dirs)
+      inputs.add_fields((fs::path(d) / "fields.h5").string()).add(d);
+    if (fs::exists(convergence))
+      inputs.add_file(convergence);
+    for (const auto &t : transfer_dirs)
+      inputs.add_fields((fs::path(t) / "fields.h5").string()).add(t);
+    if (fs::exists(best_law))
+      inputs.add_file(best_law);
+    for (const auto &model : law::family_names())
+      { // what compare() reads: every prediction present
+        const auto prediction =
+          fs::path(dir) / "predictions" / model / "prediction.h5";
+        if (fs::exists(prediction))
+          inputs.add(model).add_fields(prediction.string());
+      }
+    const std::string summary = (fs::path(dir) / "summary.json").string();
+    {
+      const std::string hash = inputs.hex();
+      if (book.up_to_date("compare", hash, {summary}))
+        {
+          note("compare", "up to date");
+        }
+      else
+        {
+          const auto t0 = std::chrono::steady_clock::now();
+          book.start("compare", hash);
+          compare(dir, out);
+          book.finish("compare",
+                      hash,
+                      "done",
+                      std::chrono::duration<double>(
+                        std::chrono::steady_clock::now() - t0)
+                        .count(),
+                      "");
+        }
+    }
+    {
+      const std::string index =
+        (fs::path(dir) / "report" / "index.html").string();
+      const std::string hash =
+        Hash()
+          .add_file(summary)
+          .add_file(std::string(SHEARBAND_SOURCE_DIR) + "/scripts/report.py")
+          .hex();
+      if (book.up_to_date("report", hash, {index}))
+        {
+          note("report", "up to date");
+        }
+      else
+        {
+          const auto t0 = std::chrono::steady_clock::now();
+          book.start("report", hash);
+          report(dir, out);
+          book.finish("report",
+                      hash,
+                      "done",
+                      std::chrono::duration<double>(
+                        std::chrono::steady_clock::now() - t0)
+                        .count(),
+                      "");
+        }
+    }
+    out << "[run] done: " << summary << ", "
+        << (fs::path(dir) / "report" / "index.html").string() << "\n";
+    return 0;
   }
+
+  // ------------------------------------------------------------------ compare
+
+  namespace
   {
-    const std::string index = (fs::path(dir) / "report" / "index.html").string();
-    const std::string hash = Hash().add_file(summary).add_file(std::string(SHEARBAND_SOURCE_DIR) + "/scripts/report.py").hex();
-    if (book.up_to_date("report", hash, {index})) {
-      note("report", "up to date");
-    } else {
-      const auto t0 = std::chrono::steady_clock::now();
-      book.start("report", hash);
-      report(dir, out);
-      book.finish("report", hash, "done", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), "");
+
+    // The band fit of a fields file as JSON arrays (null where no band was
+    // fitted).
+    json
+    band_json(const FieldsData &f)
+    {
+      auto arr = [](const std::vector<double> &v) {
+        json a = json::array();
+        for (double x : v)
+          a.push_back(std::isfinite(x) ? json(x) : json(nullptr));
+        return a;
+      };
+      return {{"z", arr(f.band_z)},
+              {"R_c", arr(f.band_R_c)},
+              {"W", arr(f.band_W)},
+              {"R_c_stderr", arr(f.band_R_c_stderr)},
+              {"W_stderr", arr(f.band_W_stderr)},
+              {"residual", arr(f.band_residual)}};
     }
-  }
-  out << "[run] done: " << summary << ", " << (fs::path(dir) / "report" / "index.html").string() << "\n";
-  return 0;
-}
 
-// ------------------------------------------------------------------ compare
+    // The highest height at which both have a band.
+    int
+    surface_index(const FieldsData &a, const FieldsData &b)
+    {
+      for (std::size_t k = std::min(a.band_z.size(), b.band_z.size()); k-- > 0;)
+        if (std::isfinite(a.band_R_c[k]) && std::isfinite(b.band_R_c[k]))
+          return int(k);
+      return -1;
+    }
 
-namespace {
+  } // namespace
 
-// The band fit of a fields file as JSON arrays (null where no band was fitted).
-json band_json(const FieldsData& f) {
-  auto arr = [](const std::vector<double>& v) {
-    json a = json::array();
-    for (double x : v) a.push_back(std::isfinite(x) ? json(x) : json(nullptr));
-    return a;
-  };
-  return {{"z", arr(f.band_z)}, {"R_c", arr(f.band_R_c)}, {"W", arr(f.band_W)},
-          {"R_c_stderr", arr(f.band_R_c_stderr)}, {"W_stderr", arr(f.band_W_stderr)},
-          {"residual", arr(f.band_residual)}};
-}
+  std::string
+  compare(const std::string &dir, std::ostream &out)
+  {
+    const std::string fields_path = (fs::path(dir) / "fields.h5").string();
+    if (!fs::exists(fields_path))
+      throw InputError(dir,
+                       "",
+                       "no fields.h5 (run shearband dem or average first)");
+    const FieldsData dem = read_fields(fields_path);
+    // Predictions: DIR/predictions/MODEL/prediction.h5, or a single
+    // DIR/prediction.h5.
+    std::vector<std::pair<std::string, std::string>> predictions;
+    const fs::path pdir = fs::path(dir) / "predictions";
+    if (fs::is_directory(pdir))
+      for (const auto &model : law::family_names())
+        if (fs::exists(pdir / model / "prediction.h5"))
+          predictions.emplace_back(model,
+                                   (pdir / model / "prediction.h5").string());
+    if (fs::exists(fs::path(dir) / "prediction.h5"))
+      predictions.emplace_back("prediction",
+                               (fs::path(dir) / "prediction.h5").string());
+    // Without a prediction the summary holds the DEM's band and its steadiness
+    // only.
+    if (predictions.empty())
+      out << "shearband compare: no prediction in " << dir
+          << " (predictions/MODEL/prediction.h5 or prediction.h5): "
+          << "the DEM band and its steadiness only\n";
 
-// The highest height at which both have a band.
-int surface_index(const FieldsData& a, const FieldsData& b) {
-  for (std::size_t k = std::min(a.band_z.size(), b.band_z.size()); k-- > 0;)
-    if (std::isfinite(a.band_R_c[k]) && std::isfinite(b.band_R_c[k])) return int(k);
-  return -1;
-}
-
-}  // namespace
-
-std::string compare(const std::string& dir, std::ostream& out) {
-  const std::string fields_path = (fs::path(dir) / "fields.h5").string();
-  if (!fs::exists(fields_path)) throw InputError(dir, "", "no fields.h5 (run shearband dem or average first)");
-  const FieldsData dem = read_fields(fields_path);
-  // Predictions: DIR/predictions/MODEL/prediction.h5, or a single DIR/prediction.h5.
-  std::vector<std::pair<std::string, std::string>> predictions;
-  const fs::path pdir = fs::path(dir) / "predictions";
-  if (fs::is_directory(pdir))
-    for (const auto& model : law::family_names())
-      if (fs::exists(pdir / model / "prediction.h5")) predictions.emplace_back(model, (pdir / model / "prediction.h5").string());
-  if (fs::exists(fs::path(dir) / "prediction.h5"))
-    predictions.emplace_back("prediction", (fs::path(dir) / "prediction.h5").string());
-  // Without a prediction the summary holds the DEM's band and its steadiness only.
-  if (predictions.empty())
-    out << "shearband compare: no prediction in " << dir << " (predictions/MODEL/prediction.h5 or prediction.h5): "
-        << "the DEM band and its steadiness only\n";
-
-  json s;
-  s["scene"] = {{"name", fs::path(dir).filename().string()}, {"geometry", dem.geometry}, {"R_i", dem.R_i},
-                {"R_s", dem.R_s}, {"R_o", dem.R_o}, {"H", dem.H}, {"Omega", dem.Omega}, {"d_mean", dem.d_mean}};
-  s["source"] = {{"program", std::string("shearband ") + SHEARBAND_VERSION}, {"code", code_identity()}, {"date", now_utc()}};
-  const double d = dem.d_mean;
-  // Fenistein & van Hecke: (R_s - R_c)/R_s = (H/R_s)^(5/2) at the surface.
-  s["fenistein_van_hecke_R_c_surface"] = dem.R_s * (1 - std::pow(dem.H / dem.R_s, 2.5));
-  s["references"]["band"] = {
+    json s;
+    s["scene"]  = {{"name", fs::path(dir).filename().string()},
+                   {"geometry", dem.geometry},
+                   {"R_i", dem.R_i},
+                   {"R_s", dem.R_s},
+                   {"R_o", dem.R_o},
+                   {"H", dem.H},
+                   {"Omega", dem.Omega},
+                   {"d_mean", dem.d_mean}};
+    s["source"] = {{"program", std::string("shearband ") + SHEARBAND_VERSION},
+                   {"code", code_identity()},
+                   {"date", now_utc()}};
+    const double d = dem.d_mean;
+    // Fenistein & van Hecke: (R_s - R_c)/R_s = (H/R_s)^(5/2) at the surface.
+    s["fenistein_van_hecke_R_c_surface"] =
+      dem.R_s * (1 - std::pow(dem.H / dem.R_s, 2.5));
+    s["references"]["band"] = {
       "D. Fenistein, M. van Hecke, Wide shear zones in granular bulk flow, Nature 425, 256 (2003)",
       "D. Fenistein, J. W. van de Meent, M. van Hecke, Universal and wide shear zones in granular bulk flow, "
       "Phys. Rev. Lett. 92, 094301 (2004)"};
-  for (const auto& model : law::family_names()) s["references"]["models"][model] = law::model_references(model);
-  s["dem"]["band"] = band_json(dem);
-  s["dem"]["steadiness"] = steadiness_json(dem);
-  const auto dem_summary = fs::path(dir) / "dem_summary.json";
-  if (fs::exists(dem_summary)) s["dem"]["run"] = read_json(dem_summary.string());
-  s["dem"]["cost_curves"] = json::array({cost_curve_json(dem, s["scene"]["name"], s["dem"].value("run", json()))});
-  for (const auto& key : {"samples", "blocks"})
-    if (dem.numbers.count(key)) s["dem"][key] = dem.numbers.at(key);
-  if (fs::exists(fs::path(dir) / "stages.json")) {
-    const json stages = read_json((fs::path(dir) / "stages.json").string());
-    for (auto it = stages.begin(); it != stages.end(); ++it)
-      s["stages"][it.key()] = {{"status", it.value().value("status", "")},
-                               {"wall_seconds", it.value().value("wall_seconds", 0.0)},
-                               {"message", it.value().value("message", "")}};
-  }
-  // ParaView: DIR/compare.xmf opens the DEM fields and every prediction side by side.
-  std::vector<FieldsData> predicted;
-  predicted.reserve(predictions.size());
-  std::vector<XdmfGrid> grids = {{"DEM", "fields.h5", &dem}};
-  for (const auto& [model, path] : predictions) {
-    predicted.push_back(read_fields(path));
-    const FieldsData& p = predicted.back();
-    if (p.r != dem.r || p.z != dem.z)  // both sides use averaging_grid: equal, not close
-      throw InputError(path, "", "the prediction is not on the grid of fields.h5 (another scene or averaging grid?)");
-    grids.push_back({model, fs::relative(path, dir).string(), &p});
-    json m;
-    m["file"] = path;
-    m["band"] = band_json(p);
-    for (const auto& key : {"newton_iterations", "picard_iterations", "continuation_steps", "final_residual",
-                            "n_dofs", "solve_seconds", "regularisation"})
-      if (p.numbers.count(key)) m["solver"][key] = p.numbers.at(key);
-    const auto law = fs::path(dir) / "laws" / (model + ".json");
-    if (fs::exists(law)) {
-      const json l = read_json(law.string());
-      m["parameters"] = l.value("parameters", json::object());
-      m["uncertainty"] = l.value("uncertainty", json::object());
-      m["fit"] = l.value("fit", json::object());
-    }
-    // Band differences per height (model - DEM), in particle diameters and percent.
-    json dRc = json::array(), dW = json::array();
-    double sum_rc = 0, sum_w = 0;
-    int heights = 0;
-    for (std::size_t k = 0; k < dem.band_z.size() && k < p.band_z.size(); ++k) {
-      const bool both = std::isfinite(dem.band_R_c[k]) && std::isfinite(p.band_R_c[k]);
-      dRc.push_back(both ? json((p.band_R_c[k] - dem.band_R_c[k]) / d) : json(nullptr));
-      dW.push_back(both ? json((p.band_W[k] - dem.band_W[k]) / d) : json(nullptr));
-      if (both) {
-        sum_rc += std::pow(p.band_R_c[k] - dem.band_R_c[k], 2);
-        sum_w += std::pow(p.band_W[k] - dem.band_W[k], 2);
-        ++heights;
+    for (const auto &model : law::family_names())
+      s["references"]["models"][model] = law::model_references(model);
+    s["dem"]["band"]       = band_json(dem);
+    s["dem"]["steadiness"] = steadiness_json(dem);
+    const auto dem_summary = fs::path(dir) / "dem_summary.json";
+    if (fs::exists(dem_summary))
+      s["dem"]["run"] = read_json(dem_summary.string());
+    s["dem"]["cost_curves"] = json::array({cost_curve_json(
+      dem, s["scene"]["name"], s["dem"].value("run", json()))});
+    for (const auto &key : {"samples", "blocks"})
+      if (dem.numbers.count(key))
+        s["dem"][key] = dem.numbers.at(key);
+    if (fs::exists(fs::path(dir) / "stages.json"))
+      {
+        const json stages = read_json((fs::path(dir) / "stages.json").string());
+        for (auto it = stages.begin(); it != stages.end(); ++it)
+          s["stages"][it.key()] = {
+            {"status", it.value().value("status", "")},
+            {"wall_seconds", it.value().value("wall_seconds", 0.0)},
+            {"message", it.value().value("message", "")}};
       }
-    }
-    m["R_c_minus_dem_diameters"] = dRc;
-    m["W_minus_dem_diameters"] = dW;
-    m["validation"] = validation_json(dem, p);
-    const auto coarser = fs::path(path).parent_path() / "coarser" / "prediction.h5";
-    if (fs::exists(coarser)) m["validation"].update(mesh_check_json(dem, p, read_fields(coarser.string())));
-    targets_verdict(m["validation"]);
-    if (heights > 0) {
-      m["R_c_rms_error_diameters"] = std::sqrt(sum_rc / heights) / d;
-      m["W_rms_error_diameters"] = std::sqrt(sum_w / heights) / d;
-    }
-    const int k = surface_index(dem, p);
-    if (k >= 0) {
-      m["surface"] = {{"z", dem.band_z[k]},
-                      {"R_c_dem", dem.band_R_c[k]}, {"R_c_model", p.band_R_c[k]},
-                      {"R_c_error_diameters", (p.band_R_c[k] - dem.band_R_c[k]) / d},
-                      {"R_c_error_percent", 100 * (p.band_R_c[k] - dem.band_R_c[k]) / dem.band_R_c[k]},
-                      {"W_dem", dem.band_W[k]}, {"W_model", p.band_W[k]},
-                      {"W_error_diameters", (p.band_W[k] - dem.band_W[k]) / d},
-                      {"W_error_percent", 100 * (p.band_W[k] - dem.band_W[k]) / dem.band_W[k]}};
-    }
-    // Bin-wise omega/Omega error where the DEM has data below the fill height.
-    const auto& wd = dem.fields.at("omega_over_Omega");
-    const auto& wp = p.fields.at("omega_over_Omega");
-    // Also over the interior bins, at least 2 d from the walls, the bottom and the surface
-    // (the calibration's selection rule): the figure the validation targets are stated in.
-    double sum2 = 0, worst = 0, interior2 = 0;
-    int bins = 0, interior = 0;
-    for (std::size_t iz = 0; iz < dem.n_z(); ++iz) {
-      if (dem.z[iz] > dem.H) continue;
-      for (std::size_t ir = 0; ir < dem.n_r(); ++ir) {
-        const std::size_t b = iz * dem.n_r() + ir;
-        if (!std::isfinite(wd[b]) || !std::isfinite(wp[b])) continue;
-        const double e2 = (wp[b] - wd[b]) * (wp[b] - wd[b]);
-        sum2 += e2;
-        worst = std::max(worst, std::abs(wp[b] - wd[b]));
-        ++bins;
-        if (dem.r[ir] > dem.R_i + 2 * d && dem.r[ir] < dem.R_o - 2 * d && dem.z[iz] > 2 * d && dem.z[iz] < dem.H - 2 * d)
-          interior2 += e2, ++interior;
+    // ParaView: DIR/compare.xmf opens the DEM fields and every prediction side
+    // by side.
+    std::vector<FieldsData> predicted;
+    predicted.reserve(predictions.size());
+    std::vector<XdmfGrid> grids = {{"DEM", "fields.h5", &dem}};
+    for (const auto &[model, path] : predictions)
+      {
+        predicted.push_back(read_fields(path));
+        const FieldsData &p = predicted.back();
+        if (p.r != dem.r ||
+            p.z != dem.z) // both sides use averaging_grid: equal, not close
+          throw InputError(
+            path,
+            "",
+            "the prediction is not on the grid of fields.h5 (another scene or averaging grid?)");
+        grids.push_back({model, fs::relative(path, dir).string(), &p});
+        json m;
+        m["file"] = path;
+        m["band"] = band_json(p);
+        for (const auto &key : {"newton_iterations",
+                                "picard_iterations",
+                                "continuation_steps",
+                                "final_residual",
+                                "n_dofs",
+                                "solve_seconds",
+                                "regularisation"})
+          if (p.numbers.count(key))
+            m["solver"][key] = p.numbers.at(key);
+        const auto law = fs::path(dir) / "laws" / (model + ".json");
+        if (fs::exists(law))
+          {
+            const json l     = read_json(law.string());
+            m["parameters"]  = l.value("parameters", json::object());
+            m["uncertainty"] = l.value("uncertainty", json::object());
+            m["fit"]         = l.value("fit", json::object());
+          }
+        // Band differences per height (model - DEM), in particle diameters and
+        // percent.
+        json   dRc = json::array(), dW = json::array();
+        double sum_rc = 0, sum_w = 0;
+        int    heights = 0;
+        for (std::size_t k = 0; k < dem.band_z.size() && k < p.band_z.size();
+             ++k)
+          {
+            const bool both =
+              std::isfinite(dem.band_R_c[k]) && std::isfinite(p.band_R_c[k]);
+            dRc.push_back(both ? json((p.band_R_c[k] - dem.band_R_c[k]) / d) :
+                                 json(nullptr));
+            dW.push_back(both ? json((p.band_W[k] - dem.band_W[k]) / d) :
+                                json(nullptr));
+            if (both)
+              {
+                sum_rc += std::pow(p.band_R_c[k] - dem.band_R_c[k], 2);
+                sum_w += std::pow(p.band_W[k] - dem.band_W[k], 2);
+                ++heights;
+              }
+          }
+        m["R_c_minus_dem_diameters"] = dRc;
+        m["W_minus_dem_diameters"]   = dW;
+        m["validation"]              = validation_json(dem, p);
+        const auto coarser =
+          fs::path(path).parent_path() / "coarser" / "prediction.h5";
+        if (fs::exists(coarser))
+          m["validation"].update(
+            mesh_check_json(dem, p, read_fields(coarser.string())));
+        targets_verdict(m["validation"]);
+        if (heights > 0)
+          {
+            m["R_c_rms_error_diameters"] = std::sqrt(sum_rc / heights) / d;
+            m["W_rms_error_diameters"]   = std::sqrt(sum_w / heights) / d;
+          }
+        const int k = surface_index(dem, p);
+        if (k >= 0)
+          {
+            m["surface"] = {
+              {"z", dem.band_z[k]},
+              {"R_c_dem", dem.band_R_c[k]},
+              {"R_c_model", p.band_R_c[k]},
+              {"R_c_error_diameters", (p.band_R_c[k] - dem.band_R_c[k]) / d},
+              {"R_c_error_percent",
+               100 * (p.band_R_c[k] - dem.band_R_c[k]) / dem.band_R_c[k]},
+              {"W_dem", dem.band_W[k]},
+              {"W_model", p.band_W[k]},
+              {"W_error_diameters", (p.band_W[k] - dem.band_W[k]) / d},
+              {"W_error_percent",
+               100 * (p.band_W[k] - dem.band_W[k]) / dem.band_W[k]}};
+          }
+        // Bin-wise omega/Omega error where the DEM has data below the fill
+        // height.
+        const auto &wd = dem.fields.at("omega_over_Omega");
+        const auto &wp = p.fields.at("omega_over_Omega");
+        // Also over the interior bins, at least 2 d from the walls, the bottom
+        // and the surface (the calibration's selection rule): the figure the
+        // validation targets are stated in.
+        double sum2 = 0, worst = 0, interior2 = 0;
+        int    bins = 0, interior = 0;
+        for (std::size_t iz = 0; iz < dem.n_z(); ++iz)
+          {
+            if (dem.z[iz] > dem.H)
+              continue;
+            for (std::size_t ir = 0; ir < dem.n_r(); ++ir)
+              {
+                const std::size_t b = iz * dem.n_r() + ir;
+                if (!std::isfinite(wd[b]) || !std::isfinite(wp[b]))
+                  continue;
+                const double e2 = (wp[b] - wd[b]) * (wp[b] - wd[b]);
+                sum2 += e2;
+                worst = std::max(worst, std::abs(wp[b] - wd[b]));
+                ++bins;
+                if (dem.r[ir] > dem.R_i + 2 * d &&
+                    dem.r[ir] < dem.R_o - 2 * d && dem.z[iz] > 2 * d &&
+                    dem.z[iz] < dem.H - 2 * d)
+                  interior2 += e2, ++interior;
+              }
+          }
+        m["omega_over_Omega_error"] = {
+          {"rms", bins ? std::sqrt(sum2 / bins) : NAN},
+          {"max", worst},
+          {"bins", bins},
+          {"rms_interior", interior ? std::sqrt(interior2 / interior) : NAN},
+          {"bins_interior", interior}};
+        s["models"][model] = m;
+        char line[300];
+        if (k >= 0)
+          std::snprintf(
+            line,
+            sizeof line,
+            "shearband compare: %-22s surface R_c %+.2f d (%+.1f %%), W %+.2f d (%+.1f %%); omega/Omega rms %.3f over %d bins\n",
+            model.c_str(),
+            m["surface"]["R_c_error_diameters"].get<double>(),
+            m["surface"]["R_c_error_percent"].get<double>(),
+            m["surface"]["W_error_diameters"].get<double>(),
+            m["surface"]["W_error_percent"].get<double>(),
+            bins ? std::sqrt(sum2 / bins) : NAN,
+            bins);
+        else
+          std::snprintf(line,
+                        sizeof line,
+                        "shearband compare: %-22s no common band height\n",
+                        model.c_str());
+        out << line;
       }
-    }
-    m["omega_over_Omega_error"] = {{"rms", bins ? std::sqrt(sum2 / bins) : NAN}, {"max", worst}, {"bins", bins},
-                                   {"rms_interior", interior ? std::sqrt(interior2 / interior) : NAN},
-                                   {"bins_interior", interior}};
-    s["models"][model] = m;
-    char line[300];
-    if (k >= 0)
-      std::snprintf(line, sizeof line,
-                    "shearband compare: %-22s surface R_c %+.2f d (%+.1f %%), W %+.2f d (%+.1f %%); omega/Omega rms %.3f over %d bins\n",
-                    model.c_str(), m["surface"]["R_c_error_diameters"].get<double>(),
-                    m["surface"]["R_c_error_percent"].get<double>(), m["surface"]["W_error_diameters"].get<double>(),
-                    m["surface"]["W_error_percent"].get<double>(), bins ? std::sqrt(sum2 / bins) : NAN, bins);
-    else
-      std::snprintf(line, sizeof line, "shearband compare: %-22s no common band height\n", model.c_str());
-    out << line;
-  }
-  // Continuum cost against discretisation error: each mesh against the finest.
-  const auto convergence = fs::path(dir) / "convergence.json";
-  if (fs::exists(convergence)) {
-    json c = read_json(convergence.string());
-    const json* finest = nullptr;
-    double most = -1;
-    for (const auto& row : c["rows"])
-      if (row.value("status", 1) == 0 && row.value("n_dofs", 0.0) > most) { most = row.value("n_dofs", 0.0); finest = &row; }
-    if (finest) {
-      const FieldsData ref = read_fields((*finest)["file"].get<std::string>());
-      for (auto& row : c["rows"]) {
-        if (row.value("status", 1) != 0) continue;
-        const FieldsData p = read_fields(row["file"].get<std::string>());
-        const int k = surface_index(ref, p);
-        if (k >= 0) {
-          row["R_c_error_percent"] = 100 * std::abs(p.band_R_c[k] - ref.band_R_c[k]) / ref.band_R_c[k];
-          row["W_error_percent"] = 100 * std::abs(p.band_W[k] - ref.band_W[k]) / ref.band_W[k];
-          row["surface_z"] = ref.band_z[k];
+    // Continuum cost against discretisation error: each mesh against the
+    // finest.
+    const auto convergence = fs::path(dir) / "convergence.json";
+    if (fs::exists(convergence))
+      {
+        json        c      = read_json(convergence.string());
+        const json *finest = nullptr;
+        double      most   = -1;
+        for (const auto &row : c["rows"])
+          if (row.value("status", 1) == 0 && row.value("n_dofs", 0.0) > most)
+            {
+              most   = row.value("n_dofs", 0.0);
+              finest = &row;
+            }
+        if (finest)
+          {
+            const FieldsData ref =
+              read_fields((*finest)["file"].get<std::string>());
+            for (auto &row : c["rows"])
+              {
+                if (row.value("status", 1) != 0)
+                  continue;
+                const FieldsData p =
+                  read_fields(row["file"].get<std::string>());
+                const int k = surface_index(ref, p);
+                if (k >= 0)
+                  {
+                    row["R_c_error_percent"] =
+                      100 * std::abs(p.band_R_c[k] - ref.band_R_c[k]) /
+                      ref.band_R_c[k];
+                    row["W_error_percent"] =
+                      100 * std::abs(p.band_W[k] - ref.band_W[k]) /
+                      ref.band_W[k];
+                    row["surface_z"] = ref.band_z[k];
+                  }
+                double      sum2 = 0;
+                int         n    = 0;
+                const auto &a    = p.fields.at("omega_over_Omega");
+                const auto &b    = ref.fields.at("omega_over_Omega");
+                for (std::size_t q = 0; q < a.size(); ++q)
+                  if (std::isfinite(a[q]) && std::isfinite(b[q]))
+                    {
+                      sum2 += (a[q] - b[q]) * (a[q] - b[q]);
+                      ++n;
+                    }
+                row["omega_over_Omega_rms_error"] =
+                  n ? std::sqrt(sum2 / n) : NAN;
+                row.erase("band");
+              }
+            c["reference"] = {{"degree", (*finest)["degree"]},
+                              {"refinements", (*finest)["refinements"]}};
+          }
+        s["continuum_convergence"] = c;
+      }
+    // Transfer scenes (calibrated here, predicted there): their model errors,
+    // and for the same grid (another rotation rate) how far their DEM
+    // omega/Omega is from ours.
+    const fs::path tdir = fs::path(dir) / "transfer";
+    if (fs::is_directory(tdir))
+      for (const auto &entry : fs::directory_iterator(tdir))
+        {
+          const auto ts = entry.path() / "summary.json";
+          if (!fs::exists(ts))
+            continue;
+          const json t = read_json(ts.string());
+          json       e;
+          e["H"]              = t["scene"]["H"];
+          e["Omega"]          = t["scene"]["Omega"];
+          e["dem_band"]       = t["dem"]["band"];
+          e["dem_steadiness"] = t["dem"].value("steadiness", json::object());
+          for (auto it = t["models"].begin(); it != t["models"].end(); ++it)
+            e["models"][it.key()] = {
+              {"surface", it.value().value("surface", json::object())},
+              {"omega_over_Omega_error", it.value()["omega_over_Omega_error"]},
+              {"validation", it.value().value("validation", json::object())},
+              {"R_c_rms_error_diameters",
+               it.value().value("R_c_rms_error_diameters", json(nullptr))},
+              {"W_rms_error_diameters",
+               it.value().value("W_rms_error_diameters", json(nullptr))}};
+          const FieldsData other =
+            read_fields((entry.path() / "fields.h5").string());
+          if (other.r.size() == dem.r.size() &&
+              other.z.size() == dem.z.size() &&
+              std::abs(other.H - dem.H) < 1e-12)
+            {
+              const auto &a    = dem.fields.at("omega_over_Omega");
+              const auto &b    = other.fields.at("omega_over_Omega");
+              double      sum2 = 0;
+              int         n    = 0;
+              for (std::size_t q = 0; q < a.size(); ++q)
+                if (std::isfinite(a[q]) && std::isfinite(b[q]))
+                  {
+                    sum2 += (a[q] - b[q]) * (a[q] - b[q]);
+                    ++n;
+                  }
+              e["dem_omega_over_Omega_rms_vs_this_scene"] =
+                n ? std::sqrt(sum2 / n) : NAN;
+            }
+          s["transfer"][entry.path().filename().string()] = e;
         }
-        double sum2 = 0;
-        int n = 0;
-        const auto& a = p.fields.at("omega_over_Omega");
-        const auto& b = ref.fields.at("omega_over_Omega");
-        for (std::size_t q = 0; q < a.size(); ++q)
-          if (std::isfinite(a[q]) && std::isfinite(b[q])) { sum2 += (a[q] - b[q]) * (a[q] - b[q]); ++n; }
-        row["omega_over_Omega_rms_error"] = n ? std::sqrt(sum2 / n) : NAN;
-        row.erase("band");
+    // The DEM size study (the same scene at other sector angles): cost and
+    // band, for the report's DEM cost against the statistical error. A run here
+    // counts only if its scene is this run's but for the sector angle: a
+    // directory left from a run with other settings (another seed, fill, time)
+    // is stale.
+    const fs::path sdir = fs::path(dir) / "size";
+    if (fs::is_directory(sdir))
+      {
+        const Scene this_scene =
+          read_scene_from_string(dem.scene, fields_path + " (scene)");
+        std::vector<fs::directory_entry> entries(fs::directory_iterator(sdir),
+                                                 fs::directory_iterator{});
+        std::sort(entries.begin(),
+                  entries.end()); // the cost curves in a stable order
+        for (const auto &entry : entries)
+          {
+            const auto summary = entry.path() / "dem_summary.json",
+                       fields  = entry.path() / "fields.h5";
+            if (!fs::exists(summary) || !fs::exists(fields))
+              continue;
+            const FieldsData f = read_fields(fields.string());
+            const Scene      size_scene =
+              read_scene_from_string(f.scene, fields.string() + " (scene)");
+            Scene expected                 = this_scene;
+            expected.geometry.sector_angle = size_scene.geometry.sector_angle;
+            if (dem_values(expected) != dem_values(size_scene))
+              {
+                out
+                  << "shearband compare: " << entry.path().string()
+                  << " left out of the size study: its scene differs from this run's in more than the sector angle\n";
+                continue;
+              }
+            const json run = read_json(summary.string());
+            s["dem_size_study"][entry.path().filename().string()] = {
+              {"run", run},
+              {"sector_angle_degrees", size_scene.geometry.sector_angle},
+              {"band", band_json(f)}};
+            s["dem"]["cost_curves"].push_back(
+              cost_curve_json(f, entry.path().filename().string(), run));
+          }
       }
-      c["reference"] = {{"degree", (*finest)["degree"]}, {"refinements", (*finest)["refinements"]}};
-    }
-    s["continuum_convergence"] = c;
-  }
-  // Transfer scenes (calibrated here, predicted there): their model errors, and for
-  // the same grid (another rotation rate) how far their DEM omega/Omega is from ours.
-  const fs::path tdir = fs::path(dir) / "transfer";
-  if (fs::is_directory(tdir))
-    for (const auto& entry : fs::directory_iterator(tdir)) {
-      const auto ts = entry.path() / "summary.json";
-      if (!fs::exists(ts)) continue;
-      const json t = read_json(ts.string());
-      json e;
-      e["H"] = t["scene"]["H"];
-      e["Omega"] = t["scene"]["Omega"];
-      e["dem_band"] = t["dem"]["band"];
-      e["dem_steadiness"] = t["dem"].value("steadiness", json::object());
-      for (auto it = t["models"].begin(); it != t["models"].end(); ++it)
-        e["models"][it.key()] = {{"surface", it.value().value("surface", json::object())},
-                                 {"omega_over_Omega_error", it.value()["omega_over_Omega_error"]},
-                                 {"validation", it.value().value("validation", json::object())},
-                                 {"R_c_rms_error_diameters", it.value().value("R_c_rms_error_diameters", json(nullptr))},
-                                 {"W_rms_error_diameters", it.value().value("W_rms_error_diameters", json(nullptr))}};
-      const FieldsData other = read_fields((entry.path() / "fields.h5").string());
-      if (other.r.size() == dem.r.size() && other.z.size() == dem.z.size() && std::abs(other.H - dem.H) < 1e-12) {
-        const auto& a = dem.fields.at("omega_over_Omega");
-        const auto& b = other.fields.at("omega_over_Omega");
-        double sum2 = 0;
-        int n = 0;
-        for (std::size_t q = 0; q < a.size(); ++q)
-          if (std::isfinite(a[q]) && std::isfinite(b[q])) { sum2 += (a[q] - b[q]) * (a[q] - b[q]); ++n; }
-        e["dem_omega_over_Omega_rms_vs_this_scene"] = n ? std::sqrt(sum2 / n) : NAN;
+    // The best model by the rms omega error.
+    std::string best;
+    double      best_error = INFINITY;
+    for (auto it = s["models"].begin(); it != s["models"].end(); ++it)
+      {
+        const auto &e = it.value()["omega_over_Omega_error"]["rms"];
+        if (e.is_number() && e.get<double>() < best_error)
+          {
+            best_error = e.get<double>();
+            best       = it.key();
+          }
       }
-      s["transfer"][entry.path().filename().string()] = e;
-    }
-  // The DEM size study (the same scene at other sector angles): cost and band, for the
-  // report's DEM cost against the statistical error.
-  // A run here counts only if its scene is this run's but for the sector angle: a
-  // directory left from a run with other settings (another seed, fill, time) is stale.
-  const fs::path sdir = fs::path(dir) / "size";
-  if (fs::is_directory(sdir)) {
-    const Scene this_scene = read_scene_from_string(dem.scene, fields_path + " (scene)");
-    std::vector<fs::directory_entry> entries(fs::directory_iterator(sdir), fs::directory_iterator{});
-    std::sort(entries.begin(), entries.end());  // the cost curves in a stable order
-    for (const auto& entry : entries) {
-      const auto summary = entry.path() / "dem_summary.json", fields = entry.path() / "fields.h5";
-      if (!fs::exists(summary) || !fs::exists(fields)) continue;
-      const FieldsData f = read_fields(fields.string());
-      const Scene size_scene = read_scene_from_string(f.scene, fields.string() + " (scene)");
-      Scene expected = this_scene;
-      expected.geometry.sector_angle = size_scene.geometry.sector_angle;
-      if (dem_values(expected) != dem_values(size_scene)) {
-        out << "shearband compare: " << entry.path().string()
-            << " left out of the size study: its scene differs from this run's in more than the sector angle\n";
-        continue;
-      }
-      const json run = read_json(summary.string());
-      s["dem_size_study"][entry.path().filename().string()] = {
-          {"run", run}, {"sector_angle_degrees", size_scene.geometry.sector_angle}, {"band", band_json(f)}};
-      s["dem"]["cost_curves"].push_back(cost_curve_json(f, entry.path().filename().string(), run));
-    }
+    s["best_model_by_omega_error"] = best;
+    write_xdmf((fs::path(dir) / "compare.xmf").string(), grids);
+    const std::string path = (fs::path(dir) / "summary.json").string();
+    write_json(path, s);
+    out << "shearband compare: " << path << "\n";
+    return path;
   }
-  // The best model by the rms omega error.
-  std::string best;
-  double best_error = INFINITY;
-  for (auto it = s["models"].begin(); it != s["models"].end(); ++it) {
-    const auto& e = it.value()["omega_over_Omega_error"]["rms"];
-    if (e.is_number() && e.get<double>() < best_error) { best_error = e.get<double>(); best = it.key(); }
-  }
-  s["best_model_by_omega_error"] = best;
-  write_xdmf((fs::path(dir) / "compare.xmf").string(), grids);
-  const std::string path = (fs::path(dir) / "summary.json").string();
-  write_json(path, s);
-  out << "shearband compare: " << path << "\n";
-  return path;
-}
 
-std::string report(const std::string& dir, std::ostream& out) {
-  const std::string script = std::string(SHEARBAND_SOURCE_DIR) + "/scripts/report.py";
-  const char* python = std::getenv("SHEARBAND_PYTHON");
-  const std::string interpreter = python && *python ? python : "/usr/bin/python3";
-  if (!fs::exists(script)) throw RunError("the report script " + script + " is missing");
-  const std::string command = "'" + interpreter + "' '" + script + "' '" + dir + "'";
-  const int status = std::system(command.c_str());
-  if (status != 0)
-    throw RunError("the report failed (" + command + " exited with " + std::to_string(status) +
-                   "; it needs Debian's python3-matplotlib and python3-h5py for /usr/bin/python3)");
-  const std::string index = (fs::path(dir) / "report" / "index.html").string();
-  out << "shearband report: " << index << "\n";
-  return index;
-}
+  std::string
+  report(const std::string &dir, std::ostream &out)
+  {
+    const std::string script =
+      std::string(SHEARBAND_SOURCE_DIR) + "/scripts/report.py";
+    const char       *python = std::getenv("SHEARBAND_PYTHON");
+    const std::string interpreter =
+      python && *python ? python : "/usr/bin/python3";
+    if (!fs::exists(script))
+      throw RunError("the report script " + script + " is missing");
+    const std::string command =
+      "'" + interpreter + "' '" + script + "' '" + dir + "'";
+    const int status = std::system(command.c_str());
+    if (status != 0)
+      throw RunError(
+        "the report failed (" + command + " exited with " +
+        std::to_string(status) +
+        "; it needs Debian's python3-matplotlib and python3-h5py for /usr/bin/python3)");
+    const std::string index =
+      (fs::path(dir) / "report" / "index.html").string();
+    out << "shearband report: " << index << "\n";
+    return index;
+  }
 
-}  // namespace shearband::pipeline
+} // namespace shearband::pipeline

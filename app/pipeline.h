@@ -1,46 +1,54 @@
-// The whole pipeline (issue #6): scene -> dem (+ online fields) -> calibrate (every
-// law family) -> predict (every calibrated law) -> compare (summary.json) ->
-// report (report/index.html). Each stage records a hash of its inputs in
-// DIR/stages.json; a stage whose inputs are unchanged and whose outputs exist is
-// not redone, and an interrupted DEM stage resumes from its checkpoint.
+// The whole pipeline (issue #6): scene -> dem (+ online fields) -> calibrate
+// (every law family) -> predict (every calibrated law) -> compare
+// (summary.json) -> report (report/index.html). Each stage records a hash of
+// its inputs in DIR/stages.json; a stage whose inputs are unchanged and whose
+// outputs exist is not redone, and an interrupted DEM stage resumes from its
+// checkpoint.
 //
 // Layout of DIR (the DEM's own output directory):
-//   checkpoint.h5, fields.h5, snapshots/, vtu/, dem_summary.json    the DEM stage
-//   laws/MODEL.json, law.json (the best by held-out error)          calibration
+//   checkpoint.h5, fields.h5, snapshots/, vtu/, dem_summary.json    the DEM
+//   stage laws/MODEL.json, law.json (the best by held-out error) calibration
 //   predictions/MODEL/prediction.h5 (+ VTU)                         continuum
-//   transfer/NAME/{fields.h5,predictions/MODEL,summary.json}       --transfer scenes
-//   summary.json, report/index.html                                 compare, report
-//   stages.json                                                     what was done, with what
+//   transfer/NAME/{fields.h5,predictions/MODEL,summary.json}       --transfer
+//   scenes summary.json, report/index.html compare, report stages.json what was
+//   done, with what
 #pragma once
 
 #include <ostream>
 #include <string>
 #include <vector>
 
-namespace shearband::pipeline {
+namespace shearband::pipeline
+{
 
-struct RunRequest {
-  std::string scene_file;
-  std::vector<std::string> sets;  // --set PATH=VALUE
-  std::string output_directory;   // empty: runs/<scene name>
-  std::string threads;            // empty: the scene's
-  // Calibrate here, predict there: scenes (other fill heights, rotation rates) whose
-  // DEM runs in DIR/transfer/NAME/ and is predicted with this scene's laws.
-  std::vector<std::string> transfer_scenes;
-  // --force (all stages) or --force=STAGE (that stage and those named STAGE_...): redone even
-  // when up to date.
-  std::vector<std::string> force;
-};
+  struct RunRequest
+  {
+    std::string              scene_file;
+    std::vector<std::string> sets;             // --set PATH=VALUE
+    std::string              output_directory; // empty: runs/<scene name>
+    std::string              threads;          // empty: the scene's
+    // Calibrate here, predict there: scenes (other fill heights, rotation
+    // rates) whose DEM runs in DIR/transfer/NAME/ and is predicted with this
+    // scene's laws.
+    std::vector<std::string> transfer_scenes;
+    // --force (all stages) or --force=STAGE (that stage and those named
+    // STAGE_...): redone even when up to date.
+    std::vector<std::string> force;
+  };
 
-// Runs every stage that is not up to date; returns the exit status.
-int run(const RunRequest& request, std::ostream& out, std::ostream& err);
+  // Runs every stage that is not up to date; returns the exit status.
+  int
+  run(const RunRequest &request, std::ostream &out, std::ostream &err);
 
-// fields.h5 against every prediction in DIR -> DIR/summary.json (returns its path).
-// Throws InputError when DIR has no fields.h5; without a prediction, the DEM band only.
-std::string compare(const std::string& directory, std::ostream& out);
+  // fields.h5 against every prediction in DIR -> DIR/summary.json (returns its
+  // path). Throws InputError when DIR has no fields.h5; without a prediction,
+  // the DEM band only.
+  std::string
+  compare(const std::string &directory, std::ostream &out);
 
-// DIR/summary.json and the files it names -> DIR/report/index.html with PNG
-// figures, by scripts/report.py under /usr/bin/python3. Returns its path.
-std::string report(const std::string& directory, std::ostream& out);
+  // DIR/summary.json and the files it names -> DIR/report/index.html with PNG
+  // figures, by scripts/report.py under /usr/bin/python3. Returns its path.
+  std::string
+  report(const std::string &directory, std::ostream &out);
 
-}  // namespace shearband::pipeline
+} // namespace shearband::pipeline

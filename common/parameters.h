@@ -25,55 +25,69 @@
 
 #include "common/scene.h"
 
-namespace shearband {
+namespace shearband
+{
 
-// Reads FILE (.prm, or .json by extension), then applies OVERRIDES in order.
-// Each override is "PATH=VALUE" with '/' between subsections, e.g.
-// "dem/time step=1e-5" (the form of the command line's --set). Then checks the
-// scene as a whole (check_scene). On success:
-//   Scene::file = FILE as given, Scene::name = its stem ("inputs/a.prm" -> "a"),
-//   Scene::text = every parameter in .prm form as finally in force (re-readable
-//   by read_scene_from_string / read_scene).
-// Values keep their "0 = automatic" meaning (dem/time step 0 = t_c/50,
-// contact/tangential stiffness 0 = 2/7 k_n, ...): nothing is resolved here.
-Scene read_scene(const std::string& file, const std::vector<std::string>& overrides = {});
+  // Reads FILE (.prm, or .json by extension), then applies OVERRIDES in order.
+  // Each override is "PATH=VALUE" with '/' between subsections, e.g.
+  // "dem/time step=1e-5" (the form of the command line's --set). Then checks
+  // the scene as a whole (check_scene). On success:
+  //   Scene::file = FILE as given, Scene::name = its stem ("inputs/a.prm" ->
+  //   "a"), Scene::text = every parameter in .prm form as finally in force
+  //   (re-readable by read_scene_from_string / read_scene).
+  // Values keep their "0 = automatic" meaning (dem/time step 0 = t_c/50,
+  // contact/tangential stiffness 0 = 2/7 k_n, ...): nothing is resolved here.
+  Scene
+  read_scene(const std::string              &file,
+             const std::vector<std::string> &overrides = {});
 
-// The angles of output/size study sectors ("30, 45" -> {30, 45}); a malformed list gives
-// NaN entries (check_scene refuses them).
-std::vector<double> size_study_angles(const Scene& scene);
+  // The angles of output/size study sectors ("30, 45" -> {30, 45}); a malformed
+  // list gives NaN entries (check_scene refuses them).
+  std::vector<double>
+  size_study_angles(const Scene &scene);
 
-// The same from text in memory (e.g. the `scene` attribute of a fields.h5).
-// FILE is used for messages and for Scene::file / Scene::name only; "include"
-// lines are resolved relative to the working directory.
-Scene read_scene_from_string(const std::string& text, const std::string& file,
-                             const std::vector<std::string>& overrides = {});
+  // The same from text in memory (e.g. the `scene` attribute of a fields.h5).
+  // FILE is used for messages and for Scene::file / Scene::name only; "include"
+  // lines are resolved relative to the working directory.
+  Scene
+  read_scene_from_string(const std::string              &text,
+                         const std::string              &file,
+                         const std::vector<std::string> &overrides = {});
 
-// The checks that involve several entries (R_i < R_s < R_o, radius ordering,
-// fill height, the time step against the contact duration, a readable initial
-// file, ...), for a Scene built in code. FILE names the source in messages
-// (default: scene.file). read_scene calls this itself.
-void check_scene(const Scene& scene, const std::string& file = "");
+  // The checks that involve several entries (R_i < R_s < R_o, radius ordering,
+  // fill height, the time step against the contact duration, a readable initial
+  // file, ...), for a Scene built in code. FILE names the source in messages
+  // (default: scene.file). read_scene calls this itself.
+  void
+  check_scene(const Scene &scene, const std::string &file = "");
 
-// Every parameter, grouped by subsection, in .prm form: documentation with its
-// unit, the allowed values (pattern/range), the default; with CURRENT given,
-// the values are CURRENT's and a value that differs from the default says so.
-// The output is itself a valid scene file.
-void print_parameters(std::ostream& out, const Scene* current = nullptr);
+  // Every parameter, grouped by subsection, in .prm form: documentation with
+  // its unit, the allowed values (pattern/range), the default; with CURRENT
+  // given, the values are CURRENT's and a value that differs from the default
+  // says so. The output is itself a valid scene file.
+  void
+  print_parameters(std::ostream &out, const Scene *current = nullptr);
 
-// All parameters of SCENE as a compact .prm text (what Scene::text holds).
-std::string scene_to_prm(const Scene& scene);
+  // All parameters of SCENE as a compact .prm text (what Scene::text holds).
+  std::string
+  scene_to_prm(const Scene &scene);
 
-// The declared parameter paths, in declaration order ("geometry/type", ...).
-std::vector<std::string> parameter_paths();
+  // The declared parameter paths, in declaration order ("geometry/type", ...).
+  std::vector<std::string>
+  parameter_paths();
 
-// Each parameter as declared: its path, documentation, the values allowed and the default.
-struct ParameterInfo {
-  std::string path, doc, allowed, default_value;
-};
-std::vector<ParameterInfo> parameter_info();
+  // Each parameter as declared: its path, documentation, the values allowed and
+  // the default.
+  struct ParameterInfo
+  {
+    std::string path, doc, allowed, default_value;
+  };
+  std::vector<ParameterInfo>
+  parameter_info();
 
-// The value of one parameter of SCENE as it would be written in a .prm file;
-// throws InputError for an unknown path.
-std::string parameter_value(const Scene& scene, const std::string& path);
+  // The value of one parameter of SCENE as it would be written in a .prm file;
+  // throws InputError for an unknown path.
+  std::string
+  parameter_value(const Scene &scene, const std::string &path);
 
-}  // namespace shearband
+} // namespace shearband

@@ -1,42 +1,43 @@
-// The axisymmetric omega(r, z) problem of DESIGN.md §5 in the style of deal.II's
-// step-15 (and step-40 for the MPI side: p4est triangulation, Trilinos vectors and matrix,
-// owned cells only): a class with make_mesh, setup_system, assemble, solve and the Newton
-// loop (or KINSOL), plus the strategies (continuation, mesh sequencing, Picard) that run
-// when the first solve stalls.
+// The axisymmetric omega(r, z) problem of DESIGN.md §5 in the style of
+// deal.II's step-15 (and step-40 for the MPI side: p4est triangulation,
+// Trilinos vectors and matrix, owned cells only): a class with make_mesh,
+// setup_system, assemble, solve and the Newton loop (or KINSOL), plus the
+// strategies (continuation, mesh sequencing, Picard) that run when the first
+// solve stalls.
 //
 // Equations (r, z the meridional coordinates, g = grad omega):
 //   gamma_dot   = 1/2 r |g|, regularised  q = sqrt(r^2 |g|^2 / 4 + eps^2)
-//   dissipation D[omega] = int 2 r p Psi(q) dr dz,  Psi(q) = int_0^q mu(s, p) ds
-//   residual    R_i = dD/domega_i = int c(q) g . grad phi_i,  c = 2 r p (r^2/4) mu(q) / q
-//               (for eps = 0: int r^2 mu p g . grad phi_i / |g|, the weak form of §5)
-//   Jacobian    J_ij = int c grad phi_j . grad phi_i + c'(q) (r^2/4) / q (g . grad phi_j)(g . grad phi_i)
-// D is convex when mu(q) q is non-decreasing in q, so Newton's direction is a descent
-// direction of D and the line search is done on D itself (Armijo).
-#include "continuum/gmsh_check.h"
-#include "continuum/problem.h"
-
+//   dissipation D[omega] = int 2 r p Psi(q) dr dz,  Psi(q) = int_0^q mu(s, p)
+//   ds residual    R_i = dD/domega_i = int c(q) g . grad phi_i,  c = 2 r p
+//   (r^2/4) mu(q) / q
+//               (for eps = 0: int r^2 mu p g . grad phi_i / |g|, the weak form
+//               of §5)
+//   Jacobian    J_ij = int c grad phi_j . grad phi_i + c'(q) (r^2/4) / q (g .
+//   grad phi_j)(g . grad phi_i)
+// D is convex when mu(q) q is non-decreasing in q, so Newton's direction is a
+// descent direction of D and the line search is done on D itself (Armijo).
 #include <deal.II/base/function.h>
 #include <deal.II/base/mpi.h>
+#include <deal.II/base/quadrature_lib.h>
 #include <deal.II/distributed/grid_refinement.h>
 #include <deal.II/distributed/solution_transfer.h>
-#include <deal.II/lac/sparsity_tools.h>
-#include <deal.II/lac/trilinos_solver.h>
-#include <deal.II/base/quadrature_lib.h>
 #include <deal.II/dofs/dof_tools.h>
 #include <deal.II/fe/fe_values.h>
 #include <deal.II/grid/grid_generator.h>
 #include <deal.II/grid/grid_in.h>
 #include <deal.II/grid/grid_refinement.h>
 #include <deal.II/lac/dynamic_sparsity_pattern.h>
-#include <deal.II/numerics/error_estimator.h>
 #include <deal.II/lac/sparse_direct.h>
+#include <deal.II/lac/sparsity_tools.h>
+#include <deal.II/lac/trilinos_solver.h>
+#include <deal.II/numerics/error_estimator.h>
 #include <deal.II/numerics/vector_tools.h>
 #include <deal.II/sundials/kinsol.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
-#include <cmath>
 #include <iomanip>
 #include <iostream>
 #include <limits>
@@ -44,861 +45,1205 @@
 #include <sstream>
 
 #include "common/errors.h"
+#include "continuum/gmsh_check.h"
+#include "continuum/problem.h"
 
-namespace shearband::continuum {
+namespace shearband::continuum
+{
 
-namespace {
+  namespace
+  {
 
-// Gauss-Legendre nodes on [0, 1] for Psi(q) = q int_0^1 mu(q u^4) 4 u^3 du: the
-// substitution s = q u^4 smooths the s^n behaviour of mu near s = 0.
-const QGauss<1> psi_quadrature(12);
+    // Gauss-Legendre nodes on [0, 1] for Psi(q) = q int_0^1 mu(q u^4) 4 u^3 du:
+    // the substitution s = q u^4 smooths the s^n behaviour of mu near s = 0.
+    const QGauss<1> psi_quadrature(12);
 
-std::string fmt(double x) {
-  std::ostringstream s;
-  s << std::setprecision(3) << x;
-  return s.str();
-}
+    std::string
+    fmt(double x)
+    {
+      std::ostringstream s;
+      s << std::setprecision(3) << x;
+      return s.str();
+    }
 
-}  // namespace
+  } // namespace
 
-// ------------------------------------------------------------------ rheology
+  // ------------------------------------------------------------------ rheology
 
-// For nonlocal_fluidity the law evaluated here is its local limit mu = mu_s + b I (the
-// start of the coupled solve, and the whole model when A = 0); continuum/nonlocal.cc adds g.
-Rheology::Rheology(const law::Law& target, double eps) : law(target), regularisation(eps) {}
+  // For nonlocal_fluidity the law evaluated here is its local limit mu = mu_s +
+  // b I (the start of the coupled solve, and the whole model when A = 0);
+  // continuum/nonlocal.cc adds g.
+  Rheology::Rheology(const law::Law &target, double eps)
+    : law(target)
+    , regularisation(eps)
+  {}
 
-double Rheology::exponent() const {
-  if (const auto* p = std::get_if<law::PowerLaw>(&law)) return p->n;
-  if (const auto* s = std::get_if<law::StretchedExponential>(&law)) return s->alpha;
-  return 1.0;
-}
+  double
+  Rheology::exponent() const
+  {
+    if (const auto *p = std::get_if<law::PowerLaw>(&law))
+      return p->n;
+    if (const auto *s = std::get_if<law::StretchedExponential>(&law))
+      return s->alpha;
+    return 1.0;
+  }
 
-void Rheology::set_exponent(double e) {
-  if (auto* p = std::get_if<law::PowerLaw>(&law)) p->n = e;
-  if (auto* s = std::get_if<law::StretchedExponential>(&law)) s->alpha = e;
-}
+  void
+  Rheology::set_exponent(double e)
+  {
+    if (auto *p = std::get_if<law::PowerLaw>(&law))
+      p->n = e;
+    if (auto *s = std::get_if<law::StretchedExponential>(&law))
+      s->alpha = e;
+  }
 
-PointState Rheology::state(const Tensor<1, 2>& g, double r, double p) const {
-  PointState s;
-  s.a = 0.25 * r * r;
-  s.q = std::sqrt(s.a * (g * g) + regularisation * regularisation);
-  if (linear) {  // the weighted Laplacian int r^3 g . grad psi: the start of every solve
-    s.c = r * r * r;
-    s.mu = 0;
+  PointState
+  Rheology::state(const Tensor<1, 2> &g, double r, double p) const
+  {
+    PointState s;
+    s.a = 0.25 * r * r;
+    s.q = std::sqrt(s.a * (g * g) + regularisation * regularisation);
+    if (linear)
+      { // the weighted Laplacian int r^3 g . grad psi: the start of every solve
+        s.c  = r * r * r;
+        s.mu = 0;
+        return s;
+      }
+    // The local limit mu_s + b I of the nonlocal model is unbounded at p = 0,
+    // but its stress p mu ~ sqrt(p) vanishes there: no flux (mu reported as
+    // NaN).
+    if (!(p > 0) && std::holds_alternative<law::NonlocalFluidity>(law))
+      {
+        s.mu = std::numeric_limits<double>::quiet_NaN();
+        return s;
+      }
+    const law::MuValue m = law::evaluate(law, s.q, p);
+    s.mu                 = m.mu;
+    const double w       = 2.0 * r * p * s.a;
+    s.c                  = w * m.mu / s.q;
+    s.dc                 = w * (m.dmu_dgamma_dot * s.q - m.mu) / (s.q * s.q);
     return s;
   }
-  // The local limit mu_s + b I of the nonlocal model is unbounded at p = 0, but its stress
-  // p mu ~ sqrt(p) vanishes there: no flux (mu reported as NaN).
-  if (!(p > 0) && std::holds_alternative<law::NonlocalFluidity>(law)) {
-    s.mu = std::numeric_limits<double>::quiet_NaN();
-    return s;
+
+  double
+  Rheology::dissipation_density(const Tensor<1, 2> &g, double r, double p) const
+  {
+    const double a = 0.25 * r * r;
+    const double q = std::sqrt(a * (g * g) + regularisation * regularisation);
+    if (linear)
+      return 0.5 * r * r * r * (g * g);
+    if (!(p > 0))
+      return 0.0; // 2 r p Psi = 0 at p = 0 (also for the nonlocal model's local
+                  // limit)
+    double psi = 0.0;
+    for (unsigned k = 0; k < psi_quadrature.size(); ++k)
+      {
+        const double u = psi_quadrature.point(k)[0];
+        psi += psi_quadrature.weight(k) *
+               law::evaluate(law, q * u * u * u * u, p).mu * 4.0 * u * u * u;
+      }
+    return 2.0 * r * p * q * psi;
   }
-  const law::MuValue m = law::evaluate(law, s.q, p);
-  s.mu = m.mu;
-  const double w = 2.0 * r * p * s.a;
-  s.c = w * m.mu / s.q;
-  s.dc = w * (m.dmu_dgamma_dot * s.q - m.mu) / (s.q * s.q);
-  return s;
-}
 
-double Rheology::dissipation_density(const Tensor<1, 2>& g, double r, double p) const {
-  const double a = 0.25 * r * r;
-  const double q = std::sqrt(a * (g * g) + regularisation * regularisation);
-  if (linear) return 0.5 * r * r * r * (g * g);
-  if (!(p > 0)) return 0.0;  // 2 r p Psi = 0 at p = 0 (also for the nonlocal model's local limit)
-  double psi = 0.0;
-  for (unsigned k = 0; k < psi_quadrature.size(); ++k) {
-    const double u = psi_quadrature.point(k)[0];
-    psi += psi_quadrature.weight(k) * law::evaluate(law, q * u * u * u * u, p).mu * 4.0 * u * u * u;
-  }
-  return 2.0 * r * p * q * psi;
-}
+  // ------------------------------------------------------------------ set-up
 
-// ------------------------------------------------------------------ set-up
-
-Solver::Impl::Impl(const ProblemData& d, const law::Law& law)
-    : data(d),
-      rheology(law, 0.0),
-      mpi_communicator((ensure_mpi(), MPI_COMM_WORLD)),
-      triangulation(mpi_communicator),
-      fe(d.degree),
-      dof_handler(triangulation),
-      quadrature(d.degree + 2) {
-  if (!(data.Omega > 0)) throw InputError("", "drive/rotation rate", "must be > 0 for the continuum solver");
-  if (!data.pressure) throw InputError("", "continuum/pressure", "no pressure function given");
-  target_regularisation = data.regularisation > 0 ? data.regularisation : 1e-3 * data.Omega;
-  rheology.regularisation = target_regularisation;
-  if (const auto* l = std::get_if<law::NonlocalFluidity>(&law))
-    if (l->A > 0) {
-      nonlocal = *l;  // A = 0: the local limit, the omega problem alone
-      if (Utilities::MPI::n_mpi_processes(mpi_communicator) > 1)
-        throw InputError("", "model", "nonlocal_fluidity runs on one MPI rank only (its coupled [omega; g] "
-                                      "system is serial); run shearband predict without mpirun");
-    }
-  make_mesh();
-  setup_system();
-}
-
-// The rectangle [R_i, R_o] x [0, H] with a vertex at the split (R_s, 0); cells about
-// square, of coarse size h0, then refined globally. Boundary ids 0/1/2 as in continuum.h.
-void Solver::Impl::make_mesh() {
-  if (!data.mesh_file.empty()) {
-    read_mesh();
-    triangulation.refine_global(data.refinements);
-    return;
-  }
-  const bool split = data.geometry == GeometryType::split_bottom;
-  double h0 = data.coarse_cell_size;
-  if (!(h0 > 0))
-    h0 = split ? std::min({data.H, data.R_s - data.R_i, data.R_o - data.R_s}) : std::min(data.H, data.R_o - data.R_i);
-  auto steps = [h0](double length) {
-    const int n = std::max(1, int(std::lround(length / h0)));
-    return std::vector<double>(n, length / n);
-  };
-  std::vector<double> dr = split ? steps(data.R_s - data.R_i) : steps(data.R_o - data.R_i);
-  if (split) {
-    const auto outer = steps(data.R_o - data.R_s);
-    dr.insert(dr.end(), outer.begin(), outer.end());
-  }
-  GridGenerator::subdivided_hyper_rectangle(triangulation, {dr, steps(data.H)}, Point<2>(data.R_i, 0.0),
-                                            Point<2>(data.R_o, data.H), false);
-  for (const auto& cell : triangulation.active_cell_iterators())
-    for (const auto& face : cell->face_iterators()) {
-      if (!face->at_boundary()) continue;
-      const Point<2> c = face->center();
-      const double tol = 1e-9 * (data.R_o - data.R_i);
-      types::boundary_id id = 2;
-      if (std::abs(c[0] - data.R_i) < tol) id = 0;              // inner wall: at rest
-      else if (std::abs(c[0] - data.R_o) < tol) id = 1;         // outer wall: rotating
-      else if (std::abs(c[1] - data.H) < tol) id = 2;           // free surface
-      else if (split) id = c[0] < data.R_s ? 0 : 1;             // the split bottom
-      else id = data.bottom == BottomType::free ? 2 : 0;        // Couette: free or rough
-      face->set_boundary_id(id);
-    }
-  triangulation.refine_global(data.refinements);
-}
-
-// A user mesh: Gmsh .msh (deal.II's GridIn), coordinates (r, z) with r > 0, boundary ids
-// 0/1/2 from the physical tags of the boundary lines.
-void Solver::Impl::read_mesh() {
-  const std::string entry = "continuum/mesh file";
-  check_gmsh_file(data.mesh_file, entry);  // before GridIn allocates by the file's counts
-  std::ifstream in(data.mesh_file);
-  if (!in) throw InputError(data.mesh_file, entry, "cannot open the mesh file");
-  GridIn<2> grid_in;
-  grid_in.attach_triangulation(triangulation);
-  try {
-    grid_in.read_msh(in);
-  } catch (const std::exception& e) {
-    std::string what = e.what();
-    throw InputError(data.mesh_file, entry, "not a readable Gmsh .msh mesh of quadrilaterals: " +
-                                                what.substr(0, std::min<std::size_t>(what.size(), 200)));
-  }
-  for (const auto& v : triangulation.get_vertices())
-    if (!(v[0] > 0))
-      throw InputError(data.mesh_file, entry, "a vertex has r = " + fmt(v[0]) + " m: the mesh is in (r, z) with r > 0");
-  for (const auto& cell : triangulation.active_cell_iterators())
-    for (const auto& face : cell->face_iterators())
-      if (face->at_boundary() && face->boundary_id() > 2)
-        throw InputError(data.mesh_file, entry,
-                         "boundary id " + std::to_string(face->boundary_id()) +
-                             " is not allowed; physical tags: 0 = at rest, 1 = rotating, 2 = traction free");
-}
-
-void Solver::Impl::setup_system() {
-  ++mesh_generation;
-  dof_handler.distribute_dofs(fe);
-  locally_owned_dofs = dof_handler.locally_owned_dofs();
-  DoFTools::extract_locally_relevant_dofs(dof_handler, locally_relevant_dofs);
-  solution.reinit(locally_owned_dofs, locally_relevant_dofs, mpi_communicator);
-  make_constraints();
-  DynamicSparsityPattern dsp(locally_relevant_dofs);
-  DoFTools::make_sparsity_pattern(dof_handler, dsp, zero_constraints, false);
-  SparsityTools::distribute_sparsity_pattern(dsp, locally_owned_dofs, mpi_communicator, locally_relevant_dofs);
-  jacobian.reinit(locally_owned_dofs, locally_owned_dofs, dsp, mpi_communicator);
-  report.n_cells = triangulation.n_global_active_cells();
-  report.n_dofs = dof_handler.n_dofs();
-}
-
-// Dirichlet data: omega = 0 on id 0, Omega on id 1. A dof on both (the slit vertex)
-// gets Omega/2, the mean of the jump. The Newton updates use the same dofs with 0.
-void Solver::Impl::make_constraints() {
-  std::map<types::global_dof_index, double> rest, turning;
-  VectorTools::interpolate_boundary_values(dof_handler, 0, Functions::ZeroFunction<2>(), rest);
-  VectorTools::interpolate_boundary_values(dof_handler, 1, Functions::ConstantFunction<2>(data.Omega), turning);
-  std::map<types::global_dof_index, double> values = rest;
-  for (const auto& [dof, v] : turning) values[dof] = rest.count(dof) ? 0.5 * data.Omega : v;
-  if (data.boundary_omega) {  // manufactured data
-    const ScalarFunctionFromFunctionObject<2> f(
-        [this](const Point<2>& x) { return data.boundary_omega(x[0], x[1]); });
-    values.clear();
-    VectorTools::interpolate_boundary_values(dof_handler, 0, f, values);
-    VectorTools::interpolate_boundary_values(dof_handler, 1, f, values);
-  }
-  boundary_values = values;
-  // Hanging nodes (adaptive meshes) first, then the Dirichlet dofs not already constrained
-  // (on each rank its locally relevant dofs: the maps above hold those of its non-artificial cells).
-  zero_constraints.clear();
-  zero_constraints.reinit(locally_relevant_dofs);
-  DoFTools::make_hanging_node_constraints(dof_handler, zero_constraints);
-  boundary_constraints.clear();
-  boundary_constraints.reinit(locally_relevant_dofs);
-  DoFTools::make_hanging_node_constraints(dof_handler, boundary_constraints);
-  for (const auto& [dof, v] : values)
-    if (!zero_constraints.is_constrained(dof)) {
-      zero_constraints.add_line(dof);
-      boundary_constraints.add_line(dof);
-      boundary_constraints.set_inhomogeneity(dof, v);
-    }
-  zero_constraints.close();
-  boundary_constraints.close();
-}
-
-void Solver::Impl::apply_boundary_values(VectorType& w) const {
-  VectorType owned = owned_vector();
-  owned = w;
-  boundary_constraints.distribute(owned);
-  w = owned;
-}
-
-VectorType Solver::Impl::owned_vector() const { return VectorType(locally_owned_dofs, mpi_communicator); }
-
-// Kelly's indicator (jumps of grad omega across faces) marks the top refine fraction of
-// cells - around the slit and in the band; omega moves to the new mesh by interpolation.
-void Solver::Impl::refine_adaptively() {
-  Vector<float> indicator(triangulation.n_active_cells());
-  KellyErrorEstimator<2>::estimate(dof_handler, QGauss<1>(fe.degree + 1), {}, solution, indicator);
-  parallel::distributed::GridRefinement::refine_and_coarsen_fixed_number(triangulation, indicator,
-                                                                        data.refine_fraction, 0.0);
-  refine_and_transfer();
-}
-
-void Solver::Impl::refine_and_transfer() {
-  parallel::distributed::SolutionTransfer<2, VectorType> transfer(dof_handler);
-  triangulation.prepare_coarsening_and_refinement();
-  transfer.prepare_for_coarsening_and_refinement(solution);
-  triangulation.execute_coarsening_and_refinement();
-  setup_system();
-  VectorType owned = owned_vector();
-  transfer.interpolate(owned);
-  boundary_constraints.distribute(owned);
-  solution = owned;
-}
-
-// ------------------------------------------------------------------ assembly
-
-// Residual R = dD/domega (zero on Dirichlet dofs) and, if wanted, the Jacobian:
-// the full Newton matrix, or Picard's frozen-coefficient one (the c term only, SPD).
-void Solver::Impl::assemble(const VectorType& w, VectorType& residual, MatrixType* matrix, bool picard) const {
-  FEValues<2> fe_values(fe, quadrature,
-                        update_values | update_gradients | update_quadrature_points | update_JxW_values);
-  const unsigned n = fe.n_dofs_per_cell();
-  FullMatrix<double> cell_matrix(n, n);
-  Vector<double> cell_residual(n);
-  std::vector<types::global_dof_index> dofs(n);
-  std::vector<Tensor<1, 2>> gradients(quadrature.size());
-  residual.reinit(locally_owned_dofs, mpi_communicator);
-  if (matrix) *matrix = 0;
-
-  for (const auto& cell : dof_handler.active_cell_iterators()) {
-    if (!cell->is_locally_owned()) continue;
-    fe_values.reinit(cell);
-    fe_values.get_function_gradients(w, gradients);
-    cell_matrix = 0;
-    cell_residual = 0;
-    for (unsigned k = 0; k < quadrature.size(); ++k) {
-      const Point<2>& x = fe_values.quadrature_point(k);
-      const Tensor<1, 2>& g = gradients[k];
-      const PointState s = rheology.state(g, x[0], data.pressure(x[0], x[1]));
-      const double JxW = fe_values.JxW(k);
-      const double cross = picard ? 0.0 : s.dc * s.a / s.q;
-      const double f = data.source && !rheology.linear ? data.source(x[0], x[1]) : 0.0;  // the start: no source
-      for (unsigned i = 0; i < n; ++i) {
-        const Tensor<1, 2>& gi = fe_values.shape_grad(i, k);
-        cell_residual(i) += (s.c * (g * gi) - f * fe_values.shape_value(i, k)) * JxW;
-        if (!matrix) continue;
-        const double g_gi = g * gi;
-        for (unsigned j = 0; j < n; ++j) {
-          const Tensor<1, 2>& gj = fe_values.shape_grad(j, k);
-          cell_matrix(i, j) += (s.c * (gj * gi) + cross * (g * gj) * g_gi) * JxW;
+  Solver::Impl::Impl(const ProblemData &d, const law::Law &law)
+    : data(d)
+    , rheology(law, 0.0)
+    , mpi_communicator((ensure_mpi(), MPI_COMM_WORLD))
+    , triangulation(mpi_communicator)
+    , fe(d.degree)
+    , dof_handler(triangulation)
+    , quadrature(d.degree + 2)
+  {
+    if (!(data.Omega > 0))
+      throw InputError("",
+                       "drive/rotation rate",
+                       "must be > 0 for the continuum solver");
+    if (!data.pressure)
+      throw InputError("", "continuum/pressure", "no pressure function given");
+    target_regularisation =
+      data.regularisation > 0 ? data.regularisation : 1e-3 * data.Omega;
+    rheology.regularisation = target_regularisation;
+    if (const auto *l = std::get_if<law::NonlocalFluidity>(&law))
+      if (l->A > 0)
+        {
+          nonlocal = *l; // A = 0: the local limit, the omega problem alone
+          if (Utilities::MPI::n_mpi_processes(mpi_communicator) > 1)
+            throw InputError(
+              "",
+              "model",
+              "nonlocal_fluidity runs on one MPI rank only (its coupled [omega; g] "
+              "system is serial); run shearband predict without mpirun");
         }
-      }
-    }
-    cell->get_dof_indices(dofs);
-    if (matrix)
-      zero_constraints.distribute_local_to_global(cell_matrix, cell_residual, dofs, *matrix, residual);
-    else
-      zero_constraints.distribute_local_to_global(cell_residual, dofs, residual);
-  }
-  residual.compress(VectorOperation::add);
-  if (matrix) matrix->compress(VectorOperation::add);
-}
-
-double Solver::Impl::dissipation(const VectorType& w) const {
-  FEValues<2> fe_values(fe, quadrature,
-                        update_values | update_gradients | update_quadrature_points | update_JxW_values);
-  std::vector<Tensor<1, 2>> gradients(quadrature.size());
-  std::vector<double> values(quadrature.size());
-  double D = 0.0;
-  for (const auto& cell : dof_handler.active_cell_iterators()) {
-    if (!cell->is_locally_owned()) continue;
-    fe_values.reinit(cell);
-    fe_values.get_function_gradients(w, gradients);
-    if (data.source) fe_values.get_function_values(w, values);
-    for (unsigned k = 0; k < quadrature.size(); ++k) {
-      const Point<2>& x = fe_values.quadrature_point(k);
-      const double work = data.source ? data.source(x[0], x[1]) * values[k] : 0.0;  // the source's power
-      D += (rheology.dissipation_density(gradients[k], x[0], data.pressure(x[0], x[1])) - work) * fe_values.JxW(k);
-    }
-  }
-  return Utilities::MPI::sum(D, mpi_communicator);
-}
-
-// J du = -R by a direct solve: Trilinos Amesos (KLU), distributed over the ranks (2D, a few
-// 10^4 dofs at most here; exact to rounding, so one and several ranks agree to rounding).
-bool Solver::Impl::solve_linear(const VectorType& residual, VectorType& du) const {
-  SolverControl control(1, 0);
-  TrilinosWrappers::SolverDirect direct(control, TrilinosWrappers::SolverDirect::AdditionalData(false, "Amesos_Klu"));
-  VectorType rhs = residual;
-  rhs *= -1.0;
-  du.reinit(locally_owned_dofs, mpi_communicator);
-  try {
-    direct.solve(jacobian, du, rhs);
-  } catch (const std::exception&) {
-    return false;  // singular matrix
-  }
-  zero_constraints.distribute(du);
-  return std::isfinite(du.l2_norm());
-}
-
-// ------------------------------------------------------------------ iterations
-
-// The weighted Laplace problem int r^3 grad omega . grad psi = 0 (the power law with
-// n = 1): linear, one solve; the non-zero start of every non-linear solve.
-void Solver::Impl::set_initial_guess() {
-  VectorType owned = owned_vector();
-  boundary_constraints.distribute(owned);
-  solution = owned;
-  rheology.linear = true;
-  VectorType residual, du;
-  assemble(solution, residual, &jacobian, false);
-  if (!solve_linear(residual, du)) throw RunError("continuum: the linear start problem is singular");
-  owned += du;
-  solution = owned;
-  rheology.linear = false;
-}
-
-// The step length t along du from the iterate `solution`; trial = solution + t du
-// (ghosted). Armijo on D itself first: D(w + t du) <= D(w) + 1e-4 t slope, backtracking
-// by quadratic interpolation (at most to t/10 per trial). D's Psi is a 12-point
-// quadrature, and for a law with a sharp rise (a stretched exponential with alpha > 1,
-// from a DEM calibration) its error exceeds the decrease near the solution: Armijo then
-// accepts only tiny steps (seen: t ~ 1e-6 at |R| = 7e-7, and a stall). When Armijo gives
-// no step or one below 0.01, the step comes from the exact directional derivative
-// phi'(t) = R(w + t du) . du instead (D is convex along the line, so phi' increases):
-// t = 1 if phi'(1) <= 0.25 |phi'(0)|, else regula falsi (Illinois) on [0, 1] down to
-// |phi'(t)| <= 0.25 |phi'(0)| (the strong Wolfe curvature condition). Every decision
-// is on global sums, so all ranks take the same steps.
-double Solver::Impl::line_search(const VectorType& du, double slope, bool picard, VectorType& trial) const {
-  VectorType owned = owned_vector();
-  auto set_trial = [&](double s, VectorType& target) {
-    owned = solution;
-    owned.add(s, du);
-    target = owned;
-  };
-  const double D0 = dissipation(solution);
-  double t = 1.0;
-  bool accepted = false;
-  for (int k = 0; k < 40; ++k) {
-    set_trial(t, trial);
-    const double D = dissipation(trial);
-    if (std::isfinite(D) && D <= D0 + 1e-4 * t * slope) {
-      accepted = true;
-      break;
-    }
-    // Below the resolution of D (rounding of the sum): the Newton step stands.
-    if (std::isfinite(D) && std::abs(slope) * t < 1e-12 * std::abs(D0) && !picard && t == 1.0) {
-      accepted = true;
-      break;
-    }
-    const double t_quadratic = std::isfinite(D) ? -slope * t * t / (2.0 * (D - D0 - slope * t)) : 0.1 * t;
-    t = std::max(0.1 * t, std::min(0.5 * t, t_quadratic));
-    if (t < 1e-10) break;
-  }
-  if (accepted && t >= 0.01) return t;
-
-  VectorType residual, candidate(solution);
-  auto derivative = [&](double s) {
-    set_trial(s, candidate);
-    assemble(candidate, residual, nullptr, false);
-    const double d = residual * du;
-    return std::isfinite(d) ? d : INFINITY;
-  };
-  const double wolfe = 0.25 * std::abs(slope);
-  double a = 0.0, fa = slope, b = 1.0, fb = derivative(1.0);
-  double found = 0.0;
-  if (fb <= wolfe) {
-    found = 1.0;
-  } else if (std::isfinite(fb)) {
-    int side = 0;
-    for (int k = 0; k < 30; ++k) {
-      const double s = a - fa * (b - a) / (fb - fa);
-      const double fs = derivative(s);
-      if (std::abs(fs) <= wolfe) {
-        found = s;
-        break;
-      }
-      if (fs < 0) {
-        a = s, fa = fs;
-        if (side == -1) fb *= 0.5;
-        side = -1;
-      } else {
-        b = s, fb = fs;
-        if (side == 1) fa *= 0.5;
-        side = 1;
-      }
-    }
-  }
-  if (found > 0 && (!accepted || found > t)) {
-    set_trial(found, trial);
-    return found;
-  }
-  return accepted ? t : 0.0;  // Armijo's short step (trial still holds it), or none
-}
-
-// Newton (or Picard) with an Armijo line search on the dissipation. Returns true when
-// a full step changed omega by less than tolerance * Omega.
-bool Solver::Impl::iterate(const std::string& stage, bool picard, int max_iterations, int stall_window) {
-  VectorType residual, du, trial(solution);
-  int damped = 0;  // consecutive steps the line search shortened
-  // A Newton iteration that converges (full steps, the residual at least halved) when
-  // it reaches the limit gets up to 10 more: a continuation step cut off one step before
-  // convergence (rate independent, mu_max(p) -> 0.04 at the surface: |R| 2.5e-7 -> 1.3e-8
-  // at iteration 30) cost a Picard fallback of 300 iterations and a halved step.
-  int extra = 0;
-  double previous_r_norm = INFINITY;
-  for (int it = 0; it < max_iterations + extra; ++it) {
-    assemble(solution, residual, &jacobian, picard);
-    const double r_norm = residual.l2_norm();
-    if (!std::isfinite(r_norm)) return false;
-    if (report.history.empty()) report.initial_residual = r_norm;
-    report.final_residual = r_norm;
-    if (!solve_linear(residual, du)) return false;
-    double slope = residual * du;  // dD/dt at t = 0 along du
-    if (!(slope < 0)) {            // not a descent direction (should not happen for a convex D)
-      if (picard) return false;
-      assemble(solution, residual, &jacobian, true);
-      if (!solve_linear(residual, du)) return false;
-      slope = residual * du;
-      if (!(slope < 0)) return false;
-    }
-    const double t = line_search(du, slope, picard, trial);
-    if (!(t > 0)) return false;
-    solution = trial;
-    const double update = t * du.linfty_norm() / data.Omega;
-    report.final_update = update;
-    report.history.push_back({stage, it, r_norm, t, update});
-    (picard ? report.picard_iterations : report.newton_iterations) += 1;
-    if (data.verbose)
-      std::cout << "  " << stage << " " << it << ": |R| = " << std::setprecision(3) << r_norm << ", t = " << t
-                << ", |du|/Omega = " << update << "\n";
-    if (!picard && it == max_iterations + extra - 1 && extra < 10 && t == 1.0 && r_norm < 0.5 * previous_r_norm) ++extra;
-    previous_r_norm = r_norm;
-    damped = t < 1.0 ? damped + 1 : 0;
-    if (stall_window > 0 && damped >= stall_window) return false;  // stalled: let continuation take over
-    if (t == 1.0 && update < data.tolerance) {
-      assemble(solution, residual, nullptr, false);
-      report.final_residual = residual.l2_norm();
-      return true;
-    }
-  }
-  return false;
-}
-
-// SUNDIALS KINSOL through deal.II's wrapper, on our residual and our Newton matrix
-// (factorised by Amesos KLU in setup_jacobian, a fresh one every iteration: maximum_setup_calls
-// = 1, i.e. full Newton), with KINSOL's own line search (KIN_LINESEARCH: backtracking with
-// the alpha/beta conditions on |F|^2 / 2, not on the dissipation). Scaling: omega by 1/Omega,
-// F by 1/|F(start)|_inf, so its stopping tests are relative; scaled step tolerance
-// 0.1 x continuum/tolerance. KINSOL's failure codes are not reported in a Release build of
-// deal.II 9.4 (DESIGN §8), so the result is checked here: one Newton correction at KINSOL's
-// final iterate must be below continuum/tolerance x Omega (the criterion of our Newton);
-// it is applied. Returns false (the fallbacks run) otherwise.
-bool Solver::Impl::kinsol_iterate(const std::string& stage) {
-  using KINSOL = SUNDIALS::KINSOL<VectorType>;
-  KINSOL::AdditionalData options(KINSOL::AdditionalData::linesearch, data.max_newton_iterations,
-                                 /*function_tolerance=*/1e-13, /*step_tolerance=*/0.1 * data.tolerance,
-                                 /*no_init_setup=*/false, /*maximum_setup_calls=*/1);
-  KINSOL kinsol(options, mpi_communicator);
-  VectorType residual, u_scale = owned_vector(), f_scale = owned_vector(), u = owned_vector();
-  VectorType ghosted(solution);  // KINSOL's iterates (owned) for the assembly, which reads cells
-  u = solution;
-  assemble(solution, residual, nullptr, false);
-  const double f0 = residual.linfty_norm();
-  if (!std::isfinite(f0)) return false;
-  u_scale = 1.0 / data.Omega;
-  f_scale = f0 > 0 ? 1.0 / f0 : 1.0;
-  if (report.history.empty()) report.initial_residual = residual.l2_norm();
-  // The factorisation (Amesos KLU) is done in setup_jacobian, once per Newton iteration.
-  SolverControl control(1, 0);
-  TrilinosWrappers::SolverDirect direct(control, TrilinosWrappers::SolverDirect::AdditionalData(false, "Amesos_Klu"));
-  int setups = 0;
-  kinsol.reinit_vector = [this](VectorType& v) { v.reinit(locally_owned_dofs, mpi_communicator); };
-  kinsol.get_solution_scaling = [&]() -> VectorType& { return u_scale; };
-  kinsol.get_function_scaling = [&]() -> VectorType& { return f_scale; };
-  // Return codes (9.4): 0 ok, > 0 recoverable (KINSOL shortens the step), < 0 fatal.
-  kinsol.residual = [&](const VectorType& w, VectorType& F) -> int {
-    ghosted = w;
-    assemble(ghosted, F, nullptr, false);
-    return std::isfinite(F.l2_norm()) ? 0 : 1;
-  };
-  kinsol.setup_jacobian = [&](const VectorType& w, const VectorType& F) -> int {
-    VectorType r;
-    ghosted = w;
-    assemble(ghosted, r, &jacobian, false);
-    report.history.push_back({stage, setups++, F.l2_norm(), 0.0, 0.0});
-    if (data.verbose) std::cout << "  " << stage << " " << setups - 1 << ": |R| = " << F.l2_norm() << "\n";
-    try {
-      direct.initialize(jacobian);
-    } catch (const std::exception&) {
-      return -1;  // singular: nothing KINSOL can do about it
-    }
-    return 0;
-  };
-  kinsol.solve_with_jacobian = [&](const VectorType& rhs, VectorType& dst, double) -> int {
-    try {
-      direct.solve(dst, rhs);
-    } catch (const std::exception&) {
-      return 1;
-    }
-    zero_constraints.distribute(dst);
-    return std::isfinite(dst.l2_norm()) ? 0 : 1;
-  };
-  unsigned iterations = 0;
-  try {
-    iterations = kinsol.solve(u);
-  } catch (const std::exception&) {
-    return false;
-  }
-  report.kinsol_iterations += iterations;
-  if (!std::isfinite(u.l2_norm())) return false;
-  // Our check: the residual and one Newton correction at KINSOL's answer.
-  solution = u;
-  assemble(solution, residual, &jacobian, false);
-  report.final_residual = residual.l2_norm();
-  VectorType du;
-  if (!solve_linear(residual, du)) return false;
-  report.final_update = du.linfty_norm() / data.Omega;
-  if (!(report.final_update < data.tolerance)) return false;
-  u += du;
-  solution = u;
-  assemble(solution, residual, nullptr, false);
-  report.final_residual = residual.l2_norm();
-  return true;
-}
-
-// The first solve on the current mesh from the current iterate: KINSOL or our Newton (10
-// damped steps in a row count as a stall: far from the quadratic range the fallbacks are
-// cheaper than creeping on). A KINSOL failure falls back to our Newton from the same start.
-bool Solver::Impl::first_solve(const std::string& stage, std::string& path) {
-  if (data.nonlinear_solver == NonlinearSolver::kinsol) {
-    const VectorType start = solution;
-    const int before = report.kinsol_iterations;
-    const bool ok = kinsol_iterate(stage.empty() ? "kinsol" : stage + " kinsol");
-    path += "kinsol (" + std::to_string(report.kinsol_iterations - before) + " iterations)";
-    if (ok) return true;
-    path += " failed (correction " + fmt(report.final_update) + " Omega, |R| " + fmt(report.final_residual) +
-            ") -> ";
-    solution = start;
-  }
-  const int before = report.newton_iterations;
-  const bool ok = iterate(stage.empty() ? "newton" : stage + " newton", false, data.max_newton_iterations, 10);
-  path += "newton (" + std::to_string(report.newton_iterations - before) + (ok ? ")" : ", stalled)");
-  return ok;
-}
-
-// Continuation along theta in [0, 1] from an easy problem (rate exponent 1, regularisation
-// 10 Omega) to the target, geometrically in both, with an adaptive step, each step by
-// Newton with Picard as its fallback.
-bool Solver::Impl::continuation(std::string& path) {
-  const Rheology target = rheology;
-  path += "continuation";
-  const int steps_before = report.continuation_steps;
-  const double e_target = target.exponent(), eps_target = target.regularisation;
-  const double eps_easy = std::max(eps_target, 10.0 * data.Omega);
-  auto set_theta = [&](double theta) {
-    rheology = target;
-    rheology.set_exponent(std::exp((1.0 - theta) * std::log(std::max(1.0, e_target)) + theta * std::log(e_target)));
-    rheology.regularisation = std::exp((1.0 - theta) * std::log(eps_easy) + theta * std::log(eps_target));
-  };
-  set_initial_guess();
-  set_theta(0.0);
-  bool ok = iterate("continuation theta=0", false, data.max_newton_iterations) ||
-            iterate("continuation theta=0 picard", true, data.max_picard_iterations);
-  double theta = 0.0, dtheta = 0.25;
-  VectorType last = solution;
-  while (ok && theta < 1.0) {
-    const double next = std::min(1.0, theta + dtheta);
-    set_theta(next);
-    const std::string stage = "continuation theta=" + fmt(next);
-    bool step_ok = iterate(stage, false, data.max_newton_iterations);
-    if (!step_ok) {
-      solution = last;
-      step_ok = iterate(stage + " picard", true, data.max_picard_iterations);
-    }
-    if (step_ok) {
-      theta = next;
-      last = solution;
-      dtheta *= 1.5;
-      ++report.continuation_steps;
-    } else {
-      solution = last;
-      dtheta *= 0.5;
-      if (dtheta < 1e-3) ok = false;
-    }
-  }
-  rheology = target;
-  path += " (" + std::to_string(report.continuation_steps - steps_before) + " steps)";
-  if (!ok) path += " failed";
-  return ok;
-}
-
-bool Solver::Impl::picard_then_newton(std::string& path) {
-  path += "picard";
-  set_initial_guess();
-  const bool ok = iterate("picard", true, data.max_picard_iterations) &&
-                  iterate("newton after picard", false, data.max_newton_iterations);
-  if (!ok) path += " failed";
-  return ok;
-}
-
-// Mesh sequencing: coarsen back to the coarse mesh (level 0), solve there (the first solve,
-// then continuation and Picard as its fallbacks: cheap on few cells), then refine all cells
-// once, interpolate omega and run Newton from it, level by level up to continuum/refinements.
-// On the finer levels the interpolated solution is already close (in the quadratic range in
-// the tests), so Newton there has no fallback. On failure the mesh is rebuilt at the target
-// level for the strategies after this one.
-bool Solver::Impl::mesh_sequencing(std::string& path) {
-  path += "mesh sequencing";
-  const int levels = triangulation.n_global_levels() - 1;
-  if (levels <= 0) {
-    path += " (no coarser mesh) failed";
-    return false;
-  }
-  auto to_level = [&](int level) {  // uniform meshes only (sequencing runs before the adaptive cycles)
-    while (int(triangulation.n_global_levels()) - 1 > level) {
-      for (const auto& cell : triangulation.active_cell_iterators())
-        if (cell->is_locally_owned()) cell->set_coarsen_flag();
-      triangulation.execute_coarsening_and_refinement();
-    }
-    while (int(triangulation.n_global_levels()) - 1 < level) triangulation.refine_global(1);
+    make_mesh();
     setup_system();
-  };
-  to_level(0);
-  set_initial_guess();
-  path += " [level 0: ";
-  bool ok = first_solve("sequencing level 0", path);
-  if (!ok) {
-    path += " -> ";
-    ok = continuation(path);
   }
-  if (!ok) {
-    path += " -> ";
-    ok = picard_then_newton(path);
+
+  // The rectangle [R_i, R_o] x [0, H] with a vertex at the split (R_s, 0);
+  // cells about square, of coarse size h0, then refined globally. Boundary ids
+  // 0/1/2 as in continuum.h.
+  void
+  Solver::Impl::make_mesh()
+  {
+    if (!data.mesh_file.empty())
+      {
+        read_mesh();
+        triangulation.refine_global(data.refinements);
+        return;
+      }
+    const bool split = data.geometry == GeometryType::split_bottom;
+    double     h0    = data.coarse_cell_size;
+    if (!(h0 > 0))
+      h0 = split ?
+             std::min({data.H, data.R_s - data.R_i, data.R_o - data.R_s}) :
+             std::min(data.H, data.R_o - data.R_i);
+    auto steps = [h0](double length) {
+      const int n = std::max(1, int(std::lround(length / h0)));
+      return std::vector<double>(n, length / n);
+    };
+    std::vector<double> dr =
+      split ? steps(data.R_s - data.R_i) : steps(data.R_o - data.R_i);
+    if (split)
+      {
+        const auto outer = steps(data.R_o - data.R_s);
+        dr.insert(dr.end(), outer.begin(), outer.end());
+      }
+    GridGenerator::subdivided_hyper_rectangle(triangulation,
+                                              {dr, steps(data.H)},
+                                              Point<2>(data.R_i, 0.0),
+                                              Point<2>(data.R_o, data.H),
+                                              false);
+    for (const auto &cell : triangulation.active_cell_iterators())
+      for (const auto &face : cell->face_iterators())
+        {
+          if (!face->at_boundary())
+            continue;
+          const Point<2>     c   = face->center();
+          const double       tol = 1e-9 * (data.R_o - data.R_i);
+          types::boundary_id id  = 2;
+          if (std::abs(c[0] - data.R_i) < tol)
+            id = 0; // inner wall: at rest
+          else if (std::abs(c[0] - data.R_o) < tol)
+            id = 1; // outer wall: rotating
+          else if (std::abs(c[1] - data.H) < tol)
+            id = 2; // free surface
+          else if (split)
+            id = c[0] < data.R_s ? 0 : 1; // the split bottom
+          else
+            id =
+              data.bottom == BottomType::free ? 2 : 0; // Couette: free or rough
+          face->set_boundary_id(id);
+        }
+    triangulation.refine_global(data.refinements);
   }
-  path += "]";
-  int level = 0;
-  while (ok && level < levels) {
-    ++level;
-    for (const auto& cell : triangulation.active_cell_iterators())
-      if (cell->is_locally_owned()) cell->set_refine_flag();
+
+  // A user mesh: Gmsh .msh (deal.II's GridIn), coordinates (r, z) with r > 0,
+  // boundary ids 0/1/2 from the physical tags of the boundary lines.
+  void
+  Solver::Impl::read_mesh()
+  {
+    const std::string entry = "continuum/mesh file";
+    check_gmsh_file(data.mesh_file,
+                    entry); // before GridIn allocates by the file's counts
+    std::ifstream in(data.mesh_file);
+    if (!in)
+      throw InputError(data.mesh_file, entry, "cannot open the mesh file");
+    GridIn<2> grid_in;
+    grid_in.attach_triangulation(triangulation);
+    try
+      {
+        grid_in.read_msh(in);
+      }
+    catch (const std::exception &e)
+      {
+        std::string what = e.what();
+        throw InputError(
+          data.mesh_file,
+          entry,
+          "not a readable Gmsh .msh mesh of quadrilaterals: " +
+            what.substr(0, std::min<std::size_t>(what.size(), 200)));
+      }
+    for (const auto &v : triangulation.get_vertices())
+      if (!(v[0] > 0))
+        throw InputError(data.mesh_file,
+                         entry,
+                         "a vertex has r = " + fmt(v[0]) +
+                           " m: the mesh is in (r, z) with r > 0");
+    for (const auto &cell : triangulation.active_cell_iterators())
+      for (const auto &face : cell->face_iterators())
+        if (face->at_boundary() && face->boundary_id() > 2)
+          throw InputError(
+            data.mesh_file,
+            entry,
+            "boundary id " + std::to_string(face->boundary_id()) +
+              " is not allowed; physical tags: 0 = at rest, 1 = rotating, 2 = traction free");
+  }
+
+  void
+  Solver::Impl::setup_system()
+  {
+    ++mesh_generation;
+    dof_handler.distribute_dofs(fe);
+    locally_owned_dofs = dof_handler.locally_owned_dofs();
+    DoFTools::extract_locally_relevant_dofs(dof_handler, locally_relevant_dofs);
+    solution.reinit(locally_owned_dofs,
+                    locally_relevant_dofs,
+                    mpi_communicator);
+    make_constraints();
+    DynamicSparsityPattern dsp(locally_relevant_dofs);
+    DoFTools::make_sparsity_pattern(dof_handler, dsp, zero_constraints, false);
+    SparsityTools::distribute_sparsity_pattern(dsp,
+                                               locally_owned_dofs,
+                                               mpi_communicator,
+                                               locally_relevant_dofs);
+    jacobian.reinit(locally_owned_dofs,
+                    locally_owned_dofs,
+                    dsp,
+                    mpi_communicator);
+    report.n_cells = triangulation.n_global_active_cells();
+    report.n_dofs  = dof_handler.n_dofs();
+  }
+
+  // Dirichlet data: omega = 0 on id 0, Omega on id 1. A dof on both (the slit
+  // vertex) gets Omega/2, the mean of the jump. The Newton updates use the same
+  // dofs with 0.
+  void
+  Solver::Impl::make_constraints()
+  {
+    std::map<types::global_dof_index, double> rest, turning;
+    VectorTools::interpolate_boundary_values(dof_handler,
+                                             0,
+                                             Functions::ZeroFunction<2>(),
+                                             rest);
+    VectorTools::interpolate_boundary_values(
+      dof_handler, 1, Functions::ConstantFunction<2>(data.Omega), turning);
+    std::map<types::global_dof_index, double> values = rest;
+    for (const auto &[dof, v] : turning)
+      values[dof] = rest.count(dof) ? 0.5 * data.Omega : v;
+    if (data.boundary_omega)
+      { // manufactured data
+        const ScalarFunctionFromFunctionObject<2> f([this](const Point<2> &x) {
+          return data.boundary_omega(x[0], x[1]);
+        });
+        values.clear();
+        VectorTools::interpolate_boundary_values(dof_handler, 0, f, values);
+        VectorTools::interpolate_boundary_values(dof_handler, 1, f, values);
+      }
+    boundary_values = values;
+    // Hanging nodes (adaptive meshes) first, then the Dirichlet dofs not
+    // already constrained (on each rank its locally relevant dofs: the maps
+    // above hold those of its non-artificial cells).
+    zero_constraints.clear();
+    zero_constraints.reinit(locally_relevant_dofs);
+    DoFTools::make_hanging_node_constraints(dof_handler, zero_constraints);
+    boundary_constraints.clear();
+    boundary_constraints.reinit(locally_relevant_dofs);
+    DoFTools::make_hanging_node_constraints(dof_handler, boundary_constraints);
+    for (const auto &[dof, v] : values)
+      if (!zero_constraints.is_constrained(dof))
+        {
+          zero_constraints.add_line(dof);
+          boundary_constraints.add_line(dof);
+          boundary_constraints.set_inhomogeneity(dof, v);
+        }
+    zero_constraints.close();
+    boundary_constraints.close();
+  }
+
+  void
+  Solver::Impl::apply_boundary_values(VectorType &w) const
+  {
+    VectorType owned = owned_vector();
+    owned            = w;
+    boundary_constraints.distribute(owned);
+    w = owned;
+  }
+
+  VectorType
+  Solver::Impl::owned_vector() const
+  {
+    return VectorType(locally_owned_dofs, mpi_communicator);
+  }
+
+  // Kelly's indicator (jumps of grad omega across faces) marks the top refine
+  // fraction of cells - around the slit and in the band; omega moves to the new
+  // mesh by interpolation.
+  void
+  Solver::Impl::refine_adaptively()
+  {
+    Vector<float> indicator(triangulation.n_active_cells());
+    KellyErrorEstimator<2>::estimate(
+      dof_handler, QGauss<1>(fe.degree + 1), {}, solution, indicator);
+    parallel::distributed::GridRefinement::refine_and_coarsen_fixed_number(
+      triangulation, indicator, data.refine_fraction, 0.0);
     refine_and_transfer();
-    const std::string stage = "sequencing level " + std::to_string(level);
-    const int before = report.newton_iterations;
-    ok = iterate(stage, false, data.max_newton_iterations);
-    path += " -> level " + std::to_string(level) + " (" + std::to_string(report.newton_iterations - before) +
-            " newton" + (ok ? ")" : ", stalled)");
   }
-  report.sequencing_levels = level + 1;
-  if (!ok) {
-    path += " failed";
-    to_level(levels);
+
+  void
+  Solver::Impl::refine_and_transfer()
+  {
+    parallel::distributed::SolutionTransfer<2, VectorType> transfer(
+      dof_handler);
+    triangulation.prepare_coarsening_and_refinement();
+    transfer.prepare_for_coarsening_and_refinement(solution);
+    triangulation.execute_coarsening_and_refinement();
+    setup_system();
+    VectorType owned = owned_vector();
+    transfer.interpolate(owned);
+    boundary_constraints.distribute(owned);
+    solution = owned;
+  }
+
+  // ------------------------------------------------------------------ assembly
+
+  // Residual R = dD/domega (zero on Dirichlet dofs) and, if wanted, the
+  // Jacobian: the full Newton matrix, or Picard's frozen-coefficient one (the c
+  // term only, SPD).
+  void
+  Solver::Impl::assemble(const VectorType &w,
+                         VectorType       &residual,
+                         MatrixType       *matrix,
+                         bool              picard) const
+  {
+    FEValues<2>                          fe_values(fe,
+                          quadrature,
+                          update_values | update_gradients |
+                            update_quadrature_points | update_JxW_values);
+    const unsigned                       n = fe.n_dofs_per_cell();
+    FullMatrix<double>                   cell_matrix(n, n);
+    Vector<double>                       cell_residual(n);
+    std::vector<types::global_dof_index> dofs(n);
+    std::vector<Tensor<1, 2>>            gradients(quadrature.size());
+    residual.reinit(locally_owned_dofs, mpi_communicator);
+    if (matrix)
+      *matrix = 0;
+
+    for (const auto &cell : dof_handler.active_cell_iterators())
+      {
+        if (!cell->is_locally_owned())
+          continue;
+        fe_values.reinit(cell);
+        fe_values.get_function_gradients(w, gradients);
+        cell_matrix   = 0;
+        cell_residual = 0;
+        for (unsigned k = 0; k < quadrature.size(); ++k)
+          {
+            const Point<2>     &x = fe_values.quadrature_point(k);
+            const Tensor<1, 2> &g = gradients[k];
+            const PointState    s =
+              rheology.state(g, x[0], data.pressure(x[0], x[1]));
+            const double JxW   = fe_values.JxW(k);
+            const double cross = picard ? 0.0 : s.dc * s.a / s.q;
+            const double f     = data.source && !rheology.linear ?
+                                   data.source(x[0], x[1]) :
+                                   0.0; // the start: no source
+            for (unsigned i = 0; i < n; ++i)
+              {
+                const Tensor<1, 2> &gi = fe_values.shape_grad(i, k);
+                cell_residual(i) +=
+                  (s.c * (g * gi) - f * fe_values.shape_value(i, k)) * JxW;
+                if (!matrix)
+                  continue;
+                const double g_gi = g * gi;
+                for (unsigned j = 0; j < n; ++j)
+                  {
+                    const Tensor<1, 2> &gj = fe_values.shape_grad(j, k);
+                    cell_matrix(i, j) +=
+                      (s.c * (gj * gi) + cross * (g * gj) * g_gi) * JxW;
+                  }
+              }
+          }
+        cell->get_dof_indices(dofs);
+        if (matrix)
+          zero_constraints.distribute_local_to_global(
+            cell_matrix, cell_residual, dofs, *matrix, residual);
+        else
+          zero_constraints.distribute_local_to_global(cell_residual,
+                                                      dofs,
+                                                      residual);
+      }
+    residual.compress(VectorOperation::add);
+    if (matrix)
+      matrix->compress(VectorOperation::add);
+  }
+
+  double
+  Solver::Impl::dissipation(const VectorType &w) const
+  {
+    FEValues<2>               fe_values(fe,
+                          quadrature,
+                          update_values | update_gradients |
+                            update_quadrature_points | update_JxW_values);
+    std::vector<Tensor<1, 2>> gradients(quadrature.size());
+    std::vector<double>       values(quadrature.size());
+    double                    D = 0.0;
+    for (const auto &cell : dof_handler.active_cell_iterators())
+      {
+        if (!cell->is_locally_owned())
+          continue;
+        fe_values.reinit(cell);
+        fe_values.get_function_gradients(w, gradients);
+        if (data.source)
+          fe_values.get_function_values(w, values);
+        for (unsigned k = 0; k < quadrature.size(); ++k)
+          {
+            const Point<2> &x    = fe_values.quadrature_point(k);
+            const double    work = data.source ?
+                                     data.source(x[0], x[1]) * values[k] :
+                                     0.0; // the source's power
+            D += (rheology.dissipation_density(gradients[k],
+                                               x[0],
+                                               data.pressure(x[0], x[1])) -
+                  work) *
+                 fe_values.JxW(k);
+          }
+      }
+    return Utilities::MPI::sum(D, mpi_communicator);
+  }
+
+  // J du = -R by a direct solve: Trilinos Amesos (KLU), distributed over the
+  // ranks (2D, a few 10^4 dofs at most here; exact to rounding, so one and
+  // several ranks agree to rounding).
+  bool
+  Solver::Impl::solve_linear(const VectorType &residual, VectorType &du) const
+  {
+    SolverControl                  control(1, 0);
+    TrilinosWrappers::SolverDirect direct(
+      control,
+      TrilinosWrappers::SolverDirect::AdditionalData(false, "Amesos_Klu"));
+    VectorType rhs = residual;
+    rhs *= -1.0;
+    du.reinit(locally_owned_dofs, mpi_communicator);
+    try
+      {
+        direct.solve(jacobian, du, rhs);
+      }
+    catch (const std::exception &)
+      {
+        return false; // singular matrix
+      }
+    zero_constraints.distribute(du);
+    return std::isfinite(du.l2_norm());
+  }
+
+  // ------------------------------------------------------------------
+  // iterations
+
+  // The weighted Laplace problem int r^3 grad omega . grad psi = 0 (the power
+  // law with n = 1): linear, one solve; the non-zero start of every non-linear
+  // solve.
+  void
+  Solver::Impl::set_initial_guess()
+  {
+    VectorType owned = owned_vector();
+    boundary_constraints.distribute(owned);
+    solution        = owned;
+    rheology.linear = true;
+    VectorType residual, du;
+    assemble(solution, residual, &jacobian, false);
+    if (!solve_linear(residual, du))
+      throw RunError("continuum: the linear start problem is singular");
+    owned += du;
+    solution        = owned;
+    rheology.linear = false;
+  }
+
+  // The step length t along du from the iterate `solution`; trial = solution +
+  // t du (ghosted). Armijo on D itself first: D(w + t du) <= D(w) + 1e-4 t
+  // slope, backtracking by quadratic interpolation (at most to t/10 per trial).
+  // D's Psi is a 12-point quadrature, and for a law with a sharp rise (a
+  // stretched exponential with alpha > 1, from a DEM calibration) its error
+  // exceeds the decrease near the solution: Armijo then accepts only tiny steps
+  // (seen: t ~ 1e-6 at |R| = 7e-7, and a stall). When Armijo gives no step or
+  // one below 0.01, the step comes from the exact directional derivative
+  // phi'(t) = R(w + t du) . du instead (D is convex along the line, so phi'
+  // increases): t = 1 if phi'(1) <= 0.25 |phi'(0)|, else regula falsi
+  // (Illinois) on [0, 1] down to |phi'(t)| <= 0.25 |phi'(0)| (the strong Wolfe
+  // curvature condition). Every decision is on global sums, so all ranks take
+  // the same steps.
+  double
+  Solver::Impl::line_search(const VectorType &du,
+                            double            slope,
+                            bool              picard,
+                            VectorType       &trial) const
+  {
+    VectorType owned     = owned_vector();
+    auto       set_trial = [&](double s, VectorType &target) {
+      owned = solution;
+      owned.add(s, du);
+      target = owned;
+    };
+    const double D0       = dissipation(solution);
+    double       t        = 1.0;
+    bool         accepted = false;
+    for (int k = 0; k < 40; ++k)
+      {
+        set_trial(t, trial);
+        const double D = dissipation(trial);
+        if (std::isfinite(D) && D <= D0 + 1e-4 * t * slope)
+          {
+            accepted = true;
+            break;
+          }
+        // Below the resolution of D (rounding of the sum): the Newton step
+        // stands.
+        if (std::isfinite(D) && std::abs(slope) * t < 1e-12 * std::abs(D0) &&
+            !picard && t == 1.0)
+          {
+            accepted = true;
+            break;
+          }
+        const double t_quadratic =
+          std::isfinite(D) ? -slope * t * t / (2.0 * (D - D0 - slope * t)) :
+                             0.1 * t;
+        t = std::max(0.1 * t, std::min(0.5 * t, t_quadratic));
+        if (t < 1e-10)
+          break;
+      }
+    if (accepted && t >= 0.01)
+      return t;
+
+    VectorType residual, candidate(solution);
+    auto       derivative = [&](double s) {
+      set_trial(s, candidate);
+      assemble(candidate, residual, nullptr, false);
+      const double d = residual * du;
+      return std::isfinite(d) ? d : INFINITY;
+    };
+    const double wolfe = 0.25 * std::abs(slope);
+    double       a = 0.0, fa = slope, b = 1.0, fb = derivative(1.0);
+    double       found = 0.0;
+    if (fb <= wolfe)
+      {
+        found = 1.0;
+      }
+    else if (std::isfinite(fb))
+      {
+        int side = 0;
+        for (int k = 0; k < 30; ++k)
+          {
+            const double s  = a - fa * (b - a) / (fb - fa);
+            const double fs = derivative(s);
+            if (std::abs(fs) <= wolfe)
+              {
+                found = s;
+                break;
+              }
+            if (fs < 0)
+              {
+                a = s, fa = fs;
+                if (side == -1)
+                  fb *= 0.5;
+                side = -1;
+              }
+            else
+              {
+                b = s, fb = fs;
+                if (side == 1)
+                  fa *= 0.5;
+                side = 1;
+              }
+          }
+      }
+    if (found > 0 && (!accepted || found > t))
+      {
+        set_trial(found, trial);
+        return found;
+      }
+    return accepted ?
+             t :
+             0.0; // Armijo's short step (trial still holds it), or none
+  }
+
+  // Newton (or Picard) with an Armijo line search on the dissipation. Returns
+  // true when a full step changed omega by less than tolerance * Omega.
+  bool
+  Solver::Impl::iterate(const std::string &stage,
+                        bool               picard,
+                        int                max_iterations,
+                        int                stall_window)
+  {
+    VectorType residual, du, trial(solution);
+    int        damped = 0; // consecutive steps the line search shortened
+    // A Newton iteration that converges (full steps, the residual at least
+    // halved) when it reaches the limit gets up to 10 more: a continuation step
+    // cut off one step before convergence (rate independent, mu_max(p) -> 0.04
+    // at the surface: |R| 2.5e-7 -> 1.3e-8 at iteration 30) cost a Picard
+    // fallback of 300 iterations and a halved step.
+    int    extra           = 0;
+    double previous_r_norm = INFINITY;
+    for (int it = 0; it < max_iterations + extra; ++it)
+      {
+        assemble(solution, residual, &jacobian, picard);
+        const double r_norm = residual.l2_norm();
+        if (!std::isfinite(r_norm))
+          return false;
+        if (report.history.empty())
+          report.initial_residual = r_norm;
+        report.final_residual = r_norm;
+        if (!solve_linear(residual, du))
+          return false;
+        double slope = residual * du; // dD/dt at t = 0 along du
+        if (!(slope < 0))
+          { // not a descent direction (should not happen for a convex D)
+            if (picard)
+              return false;
+            assemble(solution, residual, &jacobian, true);
+            if (!solve_linear(residual, du))
+              return false;
+            slope = residual * du;
+            if (!(slope < 0))
+              return false;
+          }
+        const double t = line_search(du, slope, picard, trial);
+        if (!(t > 0))
+          return false;
+        solution            = trial;
+        const double update = t * du.linfty_norm() / data.Omega;
+        report.final_update = update;
+        report.history.push_back({stage, it, r_norm, t, update});
+        (picard ? report.picard_iterations : report.newton_iterations) += 1;
+        if (data.verbose)
+          std::cout << "  " << stage << " " << it
+                    << ": |R| = " << std::setprecision(3) << r_norm
+                    << ", t = " << t << ", |du|/Omega = " << update << "\n";
+        if (!picard && it == max_iterations + extra - 1 && extra < 10 &&
+            t == 1.0 && r_norm < 0.5 * previous_r_norm)
+          ++extra;
+        previous_r_norm = r_norm;
+        damped          = t < 1.0 ? damped + 1 : 0;
+        if (stall_window > 0 && damped >= stall_window)
+          return false; // stalled: let continuation take over
+        if (t == 1.0 && update < data.tolerance)
+          {
+            assemble(solution, residual, nullptr, false);
+            report.final_residual = residual.l2_norm();
+            return true;
+          }
+      }
+    return false;
+  }
+
+  // SUNDIALS KINSOL through deal.II's wrapper, on our residual and our Newton
+  // matrix (factorised by Amesos KLU in setup_jacobian, a fresh one every
+  // iteration: maximum_setup_calls = 1, i.e. full Newton), with KINSOL's own
+  // line search (KIN_LINESEARCH: backtracking with the alpha/beta conditions on
+  // |F|^2 / 2, not on the dissipation). Scaling: omega by 1/Omega, F by
+  // 1/|F(start)|_inf, so its stopping tests are relative; scaled step tolerance
+  // 0.1 x continuum/tolerance. KINSOL's failure codes are not reported in a
+  // Release build of deal.II 9.4 (DESIGN §8), so the result is checked here:
+  // one Newton correction at KINSOL's final iterate must be below
+  // continuum/tolerance x Omega (the criterion of our Newton); it is applied.
+  // Returns false (the fallbacks run) otherwise.
+  bool
+  Solver::Impl::kinsol_iterate(const std::string &stage)
+  {
+    using KINSOL = SUNDIALS::KINSOL<VectorType>;
+    KINSOL::AdditionalData options(KINSOL::AdditionalData::linesearch,
+                                   data.max_newton_iterations,
+                                   /*function_tolerance=*/1e-13,
+                                   /*step_tolerance=*/0.1 * data.tolerance,
+                                   /*no_init_setup=*/false,
+                                   /*maximum_setup_calls=*/1);
+    KINSOL                 kinsol(options, mpi_communicator);
+    VectorType residual, u_scale = owned_vector(), f_scale = owned_vector(),
+                         u = owned_vector();
+    VectorType ghosted(solution); // KINSOL's iterates (owned) for the assembly,
+                                  // which reads cells
+    u = solution;
+    assemble(solution, residual, nullptr, false);
+    const double f0 = residual.linfty_norm();
+    if (!std::isfinite(f0))
+      return false;
+    u_scale = 1.0 / data.Omega;
+    f_scale = f0 > 0 ? 1.0 / f0 : 1.0;
+    if (report.history.empty())
+      report.initial_residual = residual.l2_norm();
+    // The factorisation (Amesos KLU) is done in setup_jacobian, once per Newton
+    // iteration.
+    SolverControl                  control(1, 0);
+    TrilinosWrappers::SolverDirect direct(
+      control,
+      TrilinosWrappers::SolverDirect::AdditionalData(false, "Amesos_Klu"));
+    int setups           = 0;
+    kinsol.reinit_vector = [this](VectorType &v) {
+      v.reinit(locally_owned_dofs, mpi_communicator);
+    };
+    kinsol.get_solution_scaling = [&]() -> VectorType & { return u_scale; };
+    kinsol.get_function_scaling = [&]() -> VectorType & { return f_scale; };
+    // Return codes (9.4): 0 ok, > 0 recoverable (KINSOL shortens the step), < 0
+    // fatal.
+    kinsol.residual = [&](const VectorType &w, VectorType &F) -> int {
+      ghosted = w;
+      assemble(ghosted, F, nullptr, false);
+      return std::isfinite(F.l2_norm()) ? 0 : 1;
+    };
+    kinsol.setup_jacobian = [&](const VectorType &w,
+                                const VectorType &F) -> int {
+      VectorType r;
+      ghosted = w;
+      assemble(ghosted, r, &jacobian, false);
+      report.history.push_back({stage, setups++, F.l2_norm(), 0.0, 0.0});
+      if (data.verbose)
+        std::cout << "  " << stage << " " << setups - 1
+                  << ": |R| = " << F.l2_norm() << "\n";
+      try
+        {
+          direct.initialize(jacobian);
+        }
+      catch (const std::exception &)
+        {
+          return -1; // singular: nothing KINSOL can do about it
+        }
+      return 0;
+    };
+    kinsol.solve_with_jacobian =
+      [&](const VectorType &rhs, VectorType &dst, double) -> int {
+      try
+        {
+          direct.solve(dst, rhs);
+        }
+      catch (const std::exception &)
+        {
+          return 1;
+        }
+      zero_constraints.distribute(dst);
+      return std::isfinite(dst.l2_norm()) ? 0 : 1;
+    };
+    unsigned iterations = 0;
+    try
+      {
+        iterations = kinsol.solve(u);
+      }
+    catch (const std::exception &)
+      {
+        return false;
+      }
+    report.kinsol_iterations += iterations;
+    if (!std::isfinite(u.l2_norm()))
+      return false;
+    // Our check: the residual and one Newton correction at KINSOL's answer.
+    solution = u;
+    assemble(solution, residual, &jacobian, false);
+    report.final_residual = residual.l2_norm();
+    VectorType du;
+    if (!solve_linear(residual, du))
+      return false;
+    report.final_update = du.linfty_norm() / data.Omega;
+    if (!(report.final_update < data.tolerance))
+      return false;
+    u += du;
+    solution = u;
+    assemble(solution, residual, nullptr, false);
+    report.final_residual = residual.l2_norm();
+    return true;
+  }
+
+  // The first solve on the current mesh from the current iterate: KINSOL or our
+  // Newton (10 damped steps in a row count as a stall: far from the quadratic
+  // range the fallbacks are cheaper than creeping on). A KINSOL failure falls
+  // back to our Newton from the same start.
+  bool
+  Solver::Impl::first_solve(const std::string &stage, std::string &path)
+  {
+    if (data.nonlinear_solver == NonlinearSolver::kinsol)
+      {
+        const VectorType start  = solution;
+        const int        before = report.kinsol_iterations;
+        const bool       ok =
+          kinsol_iterate(stage.empty() ? "kinsol" : stage + " kinsol");
+        path += "kinsol (" + std::to_string(report.kinsol_iterations - before) +
+                " iterations)";
+        if (ok)
+          return true;
+        path += " failed (correction " + fmt(report.final_update) +
+                " Omega, |R| " + fmt(report.final_residual) + ") -> ";
+        solution = start;
+      }
+    const int  before = report.newton_iterations;
+    const bool ok     = iterate(stage.empty() ? "newton" : stage + " newton",
+                            false,
+                            data.max_newton_iterations,
+                            10);
+    path += "newton (" + std::to_string(report.newton_iterations - before) +
+            (ok ? ")" : ", stalled)");
+    return ok;
+  }
+
+  // Continuation along theta in [0, 1] from an easy problem (rate exponent 1,
+  // regularisation 10 Omega) to the target, geometrically in both, with an
+  // adaptive step, each step by Newton with Picard as its fallback.
+  bool
+  Solver::Impl::continuation(std::string &path)
+  {
+    const Rheology target = rheology;
+    path += "continuation";
+    const int    steps_before = report.continuation_steps;
+    const double e_target     = target.exponent(),
+                 eps_target   = target.regularisation;
+    const double eps_easy     = std::max(eps_target, 10.0 * data.Omega);
+    auto         set_theta    = [&](double theta) {
+      rheology = target;
+      rheology.set_exponent(
+        std::exp((1.0 - theta) * std::log(std::max(1.0, e_target)) +
+                 theta * std::log(e_target)));
+      rheology.regularisation = std::exp((1.0 - theta) * std::log(eps_easy) +
+                                         theta * std::log(eps_target));
+    };
     set_initial_guess();
-  }
-  return ok;
-}
-
-// The first solve on the target law; when it stalls, the strategies of continuum/fallback
-// order in turn (default: continuation, mesh sequencing, Picard).
-SolveReport Solver::Impl::run() {
-  const auto start = std::chrono::steady_clock::now();
-  const Rheology target = rheology;
-  report.history.clear();
-  report.newton_iterations = report.picard_iterations = report.continuation_steps = 0;
-  report.kinsol_iterations = report.sequencing_levels = 0;
-  report.nonlocal_iterations = 0;
-  report.regularisation = target.regularisation;
-  set_initial_guess();
-  std::string path;
-  bool ok = first_solve("", path);
-  for (const std::string& strategy : data.fallback_order) {
-    if (ok) break;
-    path += " -> ";
+    set_theta(0.0);
+    bool ok =
+      iterate("continuation theta=0", false, data.max_newton_iterations) ||
+      iterate("continuation theta=0 picard", true, data.max_picard_iterations);
+    double     theta = 0.0, dtheta = 0.25;
+    VectorType last = solution;
+    while (ok && theta < 1.0)
+      {
+        const double next = std::min(1.0, theta + dtheta);
+        set_theta(next);
+        const std::string stage = "continuation theta=" + fmt(next);
+        bool step_ok = iterate(stage, false, data.max_newton_iterations);
+        if (!step_ok)
+          {
+            solution = last;
+            step_ok =
+              iterate(stage + " picard", true, data.max_picard_iterations);
+          }
+        if (step_ok)
+          {
+            theta = next;
+            last  = solution;
+            dtheta *= 1.5;
+            ++report.continuation_steps;
+          }
+        else
+          {
+            solution = last;
+            dtheta *= 0.5;
+            if (dtheta < 1e-3)
+              ok = false;
+          }
+      }
     rheology = target;
-    if (strategy == "continuation")
-      ok = continuation(path);
-    else if (strategy == "sequencing")
-      ok = mesh_sequencing(path);
-    else if (strategy == "picard")
-      ok = picard_then_newton(path);
-    else
-      throw std::logic_error("continuum: unknown fallback strategy '" + strategy + "'");
+    path += " (" + std::to_string(report.continuation_steps - steps_before) +
+            " steps)";
+    if (!ok)
+      path += " failed";
+    return ok;
   }
-  rheology = target;
-  // Adaptive cycles: refine by Kelly and continue Newton from the interpolated solution.
-  for (int cycle = 0; ok && cycle < data.adaptive_cycles; ++cycle) {
-    refine_adaptively();
-    const std::string stage = "adaptive cycle " + std::to_string(cycle + 1);
-    ok = iterate(stage, false, data.max_newton_iterations) ||
-         (iterate(stage + " picard", true, data.max_picard_iterations) &&
-          iterate(stage + " newton", false, data.max_newton_iterations));
-    path += " -> " + stage + " (" + std::to_string(triangulation.n_global_active_cells()) + " cells)";
+
+  bool
+  Solver::Impl::picard_then_newton(std::string &path)
+  {
+    path += "picard";
+    set_initial_guess();
+    const bool ok =
+      iterate("picard", true, data.max_picard_iterations) &&
+      iterate("newton after picard", false, data.max_newton_iterations);
+    if (!ok)
+      path += " failed";
+    return ok;
   }
-  rheology = target;
-  // The nonlocal model: the coupled [omega; g] Newton on the final mesh, from the local limit.
-  if (ok && nonlocal) {
-    report.path = path;
-    ok = nonlocal_solve();
-    path = report.path;
+
+  // Mesh sequencing: coarsen back to the coarse mesh (level 0), solve there
+  // (the first solve, then continuation and Picard as its fallbacks: cheap on
+  // few cells), then refine all cells once, interpolate omega and run Newton
+  // from it, level by level up to continuum/refinements. On the finer levels
+  // the interpolated solution is already close (in the quadratic range in the
+  // tests), so Newton there has no fallback. On failure the mesh is rebuilt at
+  // the target level for the strategies after this one.
+  bool
+  Solver::Impl::mesh_sequencing(std::string &path)
+  {
+    path += "mesh sequencing";
+    const int levels = triangulation.n_global_levels() - 1;
+    if (levels <= 0)
+      {
+        path += " (no coarser mesh) failed";
+        return false;
+      }
+    auto to_level = [&](int level) { // uniform meshes only (sequencing runs
+                                     // before the adaptive cycles)
+      while (int(triangulation.n_global_levels()) - 1 > level)
+        {
+          for (const auto &cell : triangulation.active_cell_iterators())
+            if (cell->is_locally_owned())
+              cell->set_coarsen_flag();
+          triangulation.execute_coarsening_and_refinement();
+        }
+      while (int(triangulation.n_global_levels()) - 1 < level)
+        triangulation.refine_global(1);
+      setup_system();
+    };
+    to_level(0);
+    set_initial_guess();
+    path += " [level 0: ";
+    bool ok = first_solve("sequencing level 0", path);
+    if (!ok)
+      {
+        path += " -> ";
+        ok = continuation(path);
+      }
+    if (!ok)
+      {
+        path += " -> ";
+        ok = picard_then_newton(path);
+      }
+    path += "]";
+    int level = 0;
+    while (ok && level < levels)
+      {
+        ++level;
+        for (const auto &cell : triangulation.active_cell_iterators())
+          if (cell->is_locally_owned())
+            cell->set_refine_flag();
+        refine_and_transfer();
+        const std::string stage  = "sequencing level " + std::to_string(level);
+        const int         before = report.newton_iterations;
+        ok = iterate(stage, false, data.max_newton_iterations);
+        path += " -> level " + std::to_string(level) + " (" +
+                std::to_string(report.newton_iterations - before) + " newton" +
+                (ok ? ")" : ", stalled)");
+      }
+    report.sequencing_levels = level + 1;
+    if (!ok)
+      {
+        path += " failed";
+        to_level(levels);
+        set_initial_guess();
+      }
+    return ok;
   }
-  report.n_cells = triangulation.n_global_active_cells();
-  report.n_dofs = dof_handler.n_dofs();
-  report.path = path;
-  report.converged = ok;
-  report.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (!ok) {
-    std::ostringstream s;
-    s << "continuum: no convergence (path: " << path << "; last residual " << report.final_residual
-      << ", last update " << report.final_update << " Omega, tolerance " << data.tolerance
-      << "); try more continuum/refinements or a larger continuum/strain rate regularisation";
-    throw RunError(s.str());
+
+  // The first solve on the target law; when it stalls, the strategies of
+  // continuum/fallback order in turn (default: continuation, mesh sequencing,
+  // Picard).
+  SolveReport
+  Solver::Impl::run()
+  {
+    const auto     start  = std::chrono::steady_clock::now();
+    const Rheology target = rheology;
+    report.history.clear();
+    report.newton_iterations    = report.picard_iterations =
+      report.continuation_steps = 0;
+    report.kinsol_iterations = report.sequencing_levels = 0;
+    report.nonlocal_iterations                          = 0;
+    report.regularisation                               = target.regularisation;
+    set_initial_guess();
+    std::string path;
+    bool        ok = first_solve("", path);
+    for (const std::string &strategy : data.fallback_order)
+      {
+        if (ok)
+          break;
+        path += " -> ";
+        rheology = target;
+        if (strategy == "continuation")
+          ok = continuation(path);
+        else if (strategy == "sequencing")
+          ok = mesh_sequencing(path);
+        else if (strategy == "picard")
+          ok = picard_then_newton(path);
+        else
+          throw std::logic_error("continuum: unknown fallback strategy '" +
+                                 strategy + "'");
+      }
+    rheology = target;
+    // Adaptive cycles: refine by Kelly and continue Newton from the
+    // interpolated solution.
+    for (int cycle = 0; ok && cycle < data.adaptive_cycles; ++cycle)
+      {
+        refine_adaptively();
+        const std::string stage = "adaptive cycle " + std::to_string(cycle + 1);
+        ok = iterate(stage, false, data.max_newton_iterations) ||
+             (iterate(stage + " picard", true, data.max_picard_iterations) &&
+              iterate(stage + " newton", false, data.max_newton_iterations));
+        path += " -> " + stage + " (" +
+                std::to_string(triangulation.n_global_active_cells()) +
+                " cells)";
+      }
+    rheology = target;
+    // The nonlocal model: the coupled [omega; g] Newton on the final mesh, from
+    // the local limit.
+    if (ok && nonlocal)
+      {
+        report.path = path;
+        ok          = nonlocal_solve();
+        path        = report.path;
+      }
+    report.n_cells   = triangulation.n_global_active_cells();
+    report.n_dofs    = dof_handler.n_dofs();
+    report.path      = path;
+    report.converged = ok;
+    report.wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+        .count();
+    if (!ok)
+      {
+        std::ostringstream s;
+        s << "continuum: no convergence (path: " << path << "; last residual "
+          << report.final_residual << ", last update " << report.final_update
+          << " Omega, tolerance " << data.tolerance
+          << "); try more continuum/refinements or a larger continuum/strain rate regularisation";
+        throw RunError(s.str());
+      }
+    return report;
   }
-  return report;
-}
 
-// ------------------------------------------------------------------ Solver
+  // ------------------------------------------------------------------ Solver
 
-Solver::Solver(const ProblemData& data, const law::Law& law) : impl_(std::make_unique<Impl>(data, law)) {}
-Solver::~Solver() = default;
+  Solver::Solver(const ProblemData &data, const law::Law &law)
+    : impl_(std::make_unique<Impl>(data, law))
+  {}
+  Solver::~Solver() = default;
 
-const SolveReport& Solver::run() {
-  impl_->run();
-  return impl_->report;
-}
-const SolveReport& Solver::report() const { return impl_->report; }
-void Solver::set_initial_guess() {
-  impl_->set_initial_guess();
-  if (impl_->nonlocal) impl_->nonlocal_initial_guess();
-}
-
-double Solver::nonlocal_jacobian_fd_error(unsigned seed, double relative_step) const {
-  Impl& m = *impl_;
-  if (!m.nonlocal) throw std::logic_error("nonlocal_jacobian_fd_error: the law is not nonlocal_fluidity with A > 0");
-  const unsigned N = m.dof_handler.n_dofs();
-  Vector<double> r0, rp, rm, v(2 * N), jv(2 * N);
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (unsigned i = 0; i < N; ++i) v[i] = u(rng) * m.data.Omega, v[N + i] = u(rng);  // omega in Omega, u = ln g in 1
-  m.nonlocal_constraints.distribute(v);  // 0 on omega's Dirichlet dofs, hanging nodes consistent
-  const double A = m.nonlocal->A;
-  m.nonlocal_assemble(m.nl_omega, m.log_fluidity, A, r0, &m.nonlocal_jacobian);
-  m.nonlocal_jacobian.vmult(jv, v);
-  m.nonlocal_constraints.set_zero(jv);
-  auto shifted = [&](double h, Vector<double>& R) {
-    Vector<double> w = m.nl_omega, lg = m.log_fluidity;
-    for (unsigned i = 0; i < N; ++i) w[i] += h * v[i], lg[i] += h * v[N + i];
-    m.nonlocal_assemble(w, lg, A, R, nullptr);
-  };
-  shifted(relative_step, rp);
-  shifted(-relative_step, rm);
-  double max_diff = 0.0;
-  for (unsigned i = 0; i < 2 * N; ++i)
-    max_diff = std::max(max_diff, std::abs(jv[i] - (rp[i] - rm[i]) / (2.0 * relative_step)));
-  return max_diff / jv.linfty_norm();
-}
-
-double Solver::jacobian_fd_error(unsigned seed, double relative_step) const {
-  Impl& m = *impl_;
-  VectorType r0, rp, rm, v = m.owned_vector(), jv = m.owned_vector(), w = m.owned_vector();
-  VectorType ghosted(m.solution);
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (types::global_dof_index i = 0; i < m.dof_handler.n_dofs(); ++i) {  // the same v on every rank
-    const double x = u(rng) * m.data.Omega;
-    if (m.locally_owned_dofs.is_element(i)) v[i] = x;
+  const SolveReport &
+  Solver::run()
+  {
+    impl_->run();
+    return impl_->report;
   }
-  v.compress(VectorOperation::insert);
-  m.zero_constraints.distribute(v);
-  m.assemble(m.solution, r0, &m.jacobian, false);
-  m.jacobian.vmult(jv, v);
-  m.zero_constraints.set_zero(jv);
-  w = m.solution;
-  w.add(relative_step, v);
-  ghosted = w;
-  m.assemble(ghosted, rp, nullptr, false);
-  w.add(-2.0 * relative_step, v);
-  ghosted = w;
-  m.assemble(ghosted, rm, nullptr, false);
-  VectorType fd = rp;
-  fd.add(-1.0, rm);
-  fd *= 1.0 / (2.0 * relative_step);
-  fd.add(-1.0, jv);
-  return fd.linfty_norm() / jv.linfty_norm();
-}
+  const SolveReport &
+  Solver::report() const
+  {
+    return impl_->report;
+  }
+  void
+  Solver::set_initial_guess()
+  {
+    impl_->set_initial_guess();
+    if (impl_->nonlocal)
+      impl_->nonlocal_initial_guess();
+  }
 
-// ------------------------------------------------------------------ MPI
+  double
+  Solver::nonlocal_jacobian_fd_error(unsigned seed, double relative_step) const
+  {
+    Impl &m = *impl_;
+    if (!m.nonlocal)
+      throw std::logic_error(
+        "nonlocal_jacobian_fd_error: the law is not nonlocal_fluidity with A > 0");
+    const unsigned                         N = m.dof_handler.n_dofs();
+    Vector<double>                         r0, rp, rm, v(2 * N), jv(2 * N);
+    std::mt19937                           rng(seed);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (unsigned i = 0; i < N; ++i)
+      v[i]     = u(rng) * m.data.Omega,
+      v[N + i] = u(rng); // omega in Omega, u = ln g in 1
+    m.nonlocal_constraints.distribute(
+      v); // 0 on omega's Dirichlet dofs, hanging nodes consistent
+    const double A = m.nonlocal->A;
+    m.nonlocal_assemble(
+      m.nl_omega, m.log_fluidity, A, r0, &m.nonlocal_jacobian);
+    m.nonlocal_jacobian.vmult(jv, v);
+    m.nonlocal_constraints.set_zero(jv);
+    auto shifted = [&](double h, Vector<double> &R) {
+      Vector<double> w = m.nl_omega, lg = m.log_fluidity;
+      for (unsigned i = 0; i < N; ++i)
+        w[i] += h * v[i], lg[i] += h * v[N + i];
+      m.nonlocal_assemble(w, lg, A, R, nullptr);
+    };
+    shifted(relative_step, rp);
+    shifted(-relative_step, rm);
+    double max_diff = 0.0;
+    for (unsigned i = 0; i < 2 * N; ++i)
+      max_diff =
+        std::max(max_diff,
+                 std::abs(jv[i] - (rp[i] - rm[i]) / (2.0 * relative_step)));
+    return max_diff / jv.linfty_norm();
+  }
 
-namespace {
-// Deleted by finalize_mpi() (main), not by a static destructor: MPI_InitFinalize's destructor
-// releases deal.II's static vector pools, which may be gone at static destruction (a crash
-// at exit, measured).
-Utilities::MPI::MPI_InitFinalize* mpi_session = nullptr;
-}  // namespace
+  double
+  Solver::jacobian_fd_error(unsigned seed, double relative_step) const
+  {
+    Impl      &m = *impl_;
+    VectorType r0, rp, rm, v = m.owned_vector(), jv = m.owned_vector(),
+                           w = m.owned_vector();
+    VectorType                             ghosted(m.solution);
+    std::mt19937                           rng(seed);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (types::global_dof_index i = 0; i < m.dof_handler.n_dofs(); ++i)
+      { // the same v on every rank
+        const double x = u(rng) * m.data.Omega;
+        if (m.locally_owned_dofs.is_element(i))
+          v[i] = x;
+      }
+    v.compress(VectorOperation::insert);
+    m.zero_constraints.distribute(v);
+    m.assemble(m.solution, r0, &m.jacobian, false);
+    m.jacobian.vmult(jv, v);
+    m.zero_constraints.set_zero(jv);
+    w = m.solution;
+    w.add(relative_step, v);
+    ghosted = w;
+    m.assemble(ghosted, rp, nullptr, false);
+    w.add(-2.0 * relative_step, v);
+    ghosted = w;
+    m.assemble(ghosted, rm, nullptr, false);
+    VectorType fd = rp;
+    fd.add(-1.0, rm);
+    fd *= 1.0 / (2.0 * relative_step);
+    fd.add(-1.0, jv);
+    return fd.linfty_norm() / jv.linfty_norm();
+  }
 
-// MPI (with p4est and Trilinos) is initialised when the first solver is made: the other
-// commands do not pay for it (an OpenMPI singleton takes 0.3-1 s to start here). Under
-// mpirun every rank gets here in the same order.
-void ensure_mpi() {
-  int initialised = 0;
-  MPI_Initialized(&initialised);
-  if (initialised) return;
-  // A singleton (no mpirun) that never spawns: its start-up is about half as long.
-  setenv("OMPI_MCA_ess_singleton_isolated", "1", 0);
-  static int argc = 1;
-  static char name[] = "shearband";
-  static char* argv_storage[] = {name, nullptr};
-  static char** argv = argv_storage;
-  mpi_session = new Utilities::MPI::MPI_InitFinalize(argc, argv, 1);
-}
+  // ------------------------------------------------------------------ MPI
 
-void finalize_mpi() {
-  delete mpi_session;
-  mpi_session = nullptr;
-}
+  namespace
+  {
+    // Deleted by finalize_mpi() (main), not by a static destructor:
+    // MPI_InitFinalize's destructor releases deal.II's static vector pools,
+    // which may be gone at static destruction (a crash at exit, measured).
+    Utilities::MPI::MPI_InitFinalize *mpi_session = nullptr;
+  } // namespace
 
-int mpi_rank() {
-  ensure_mpi();
-  return int(Utilities::MPI::this_mpi_process(MPI_COMM_WORLD));
-}
+  // MPI (with p4est and Trilinos) is initialised when the first solver is made:
+  // the other commands do not pay for it (an OpenMPI singleton takes 0.3-1 s to
+  // start here). Under mpirun every rank gets here in the same order.
+  void
+  ensure_mpi()
+  {
+    int initialised = 0;
+    MPI_Initialized(&initialised);
+    if (initialised)
+      return;
+    // A singleton (no mpirun) that never spawns: its start-up is about half as
+    // long.
+    setenv("OMPI_MCA_ess_singleton_isolated", "1", 0);
+    static int    argc           = 1;
+    static char   name[]         = "shearband";
+    static char  *argv_storage[] = {name, nullptr};
+    static char **argv           = argv_storage;
+    mpi_session = new Utilities::MPI::MPI_InitFinalize(argc, argv, 1);
+  }
 
-int mpi_size() {
-  ensure_mpi();
-  return int(Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD));
-}
+  void
+  finalize_mpi()
+  {
+    delete mpi_session;
+    mpi_session = nullptr;
+  }
 
-void mpi_barrier() {
-  ensure_mpi();
-  MPI_Barrier(MPI_COMM_WORLD);
-}
+  int
+  mpi_rank()
+  {
+    ensure_mpi();
+    return int(Utilities::MPI::this_mpi_process(MPI_COMM_WORLD));
+  }
 
-}  // namespace shearband::continuum
+  int
+  mpi_size()
+  {
+    ensure_mpi();
+    return int(Utilities::MPI::n_mpi_processes(MPI_COMM_WORLD));
+  }
+
+  void
+  mpi_barrier()
+  {
+    ensure_mpi();
+    MPI_Barrier(MPI_COMM_WORLD);
+  }
+
+} // namespace shearband::continuum

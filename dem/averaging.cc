@@ -1,609 +1,946 @@
 #include "dem/averaging.h"
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Dense>
 
 #include "common/contact_law.h"
 #include "common/errors.h"
 #include "common/hdf5_file.h"
 
-namespace shearband::dem {
+namespace shearband::dem
+{
 
-namespace {
-// Accumulated per grid point, each already multiplied by the kernel weight (so a
-// sum over particles is a density): mass, particle volume, momentum (r, phi, z),
-// m omega, particle count (weight x cell volume), kinetic m u u (6), contact
-// -f (x) l (6), contacts (weight x cell volume), fabric V_p n (x) n (6).
-enum Q { mass = 0, volume, mom_r, mom_phi, mom_z, mom_omega, count, kin = 7, con = 13, bonds = 19, fab = 20,
-         quantities = 26 };
-// Tensor components in this order: rr, rphi, rz, phiphi, phiz, zz.
-constexpr int tensor_a[6] = {0, 0, 0, 1, 1, 2}, tensor_b[6] = {0, 1, 2, 1, 2, 2};
-constexpr int segment_points = 16;  // sub-points of the line integral along a branch
-constexpr double kernel_cutoff = 3;  // the Gaussian window is +-3 w in each direction
+  namespace
+  {
+    // Accumulated per grid point, each already multiplied by the kernel weight
+    // (so a sum over particles is a density): mass, particle volume, momentum
+    // (r, phi, z), m omega, particle count (weight x cell volume), kinetic m u
+    // u (6), contact -f (x) l (6), contacts (weight x cell volume), fabric V_p
+    // n (x) n (6).
+    enum Q
+    {
+      mass = 0,
+      volume,
+      mom_r,
+      mom_phi,
+      mom_z,
+      mom_omega,
+      count,
+      kin        = 7,
+      con        = 13,
+      bonds      = 19,
+      fab        = 20,
+      quantities = 26
+    };
+    // Tensor components in this order: rr, rphi, rz, phiphi, phiz, zz.
+    constexpr int tensor_a[6] = {0, 0, 0, 1, 1, 2},
+                  tensor_b[6] = {0, 1, 2, 1, 2, 2};
+    constexpr int segment_points =
+      16; // sub-points of the line integral along a branch
+    constexpr double kernel_cutoff =
+      3; // the Gaussian window is +-3 w in each direction
 
-// Integral of the unit 1-d Gaussian of width w centred at c over [a, b].
-double gauss_integral(double c, double w, double a, double b) {
-  if (b <= a) return 0;
-  return 0.5 * (std::erf((b - c) / (std::sqrt(2.0) * w)) - std::erf((a - c) / (std::sqrt(2.0) * w)));
-}
-}  // namespace
-
-Averager::Averager(const Scene& scene) : scene_(scene) {
-  const auto& g = scene.geometry;
-  box_ = g.type == GeometryType::box;
-  gaussian_ = scene.averaging.kernel == AveragingKernel::gaussian;
-  // First coordinate: r in [R_i, R_o] for the ring cells, x in [0, L_x) for the box.
-  averaging_grid(scene, r_, z_);
-  c0_ = box_ ? 0.0 : g.inner_radius;
-  dc_ = (box_ ? g.box_lx : g.outer_radius - g.inner_radius) / r_.size();
-  dz_ = scene.averaging.dz;
-  sector_ = g.sector_angle >= 360 ? 2 * pi : g.sector_angle * pi / 180;
-  extent_ = box_ ? g.box_ly : sector_;  // the averaged-over direction: length (box) or angle
-  omega_drive_ = box_ ? 0.0 : 2 * pi * scene.drive.rotation_rate;
-  width_ = scene.averaging.width;
-  wall_lo_ = box_ ? -INFINITY : g.inner_radius;
-  wall_hi_ = box_ ? INFINITY : g.outer_radius;
-  period_ = box_ ? g.box_lx : 0;
-}
-
-double Averager::cell_volume(std::size_t ir) const {
-  if (box_) return dc_ * dz_ * extent_;
-  const double a = c0_ + ir * dc_, b = a + dc_;
-  return 0.5 * sector_ * (b * b - a * a) * dz_;
-}
-
-std::size_t Averager::samples() const { return samples(0, blocks_.size()); }
-
-std::size_t Averager::samples(std::size_t first, std::size_t last) const {
-  std::size_t n = 0;
-  for (std::size_t k = first; k < last; ++k) n += blocks_[k].samples;
-  return n;
-}
-
-// Calls visit(grid index, kernel weight [1/m^3]) for every grid point the point
-// (c1, z) contributes to.
-template <class Visit>
-void Averager::deposit(double c1, double c2, Visit&& visit) const {
-  const long nc = long(r_.size()), nz = long(z_.size());
-  if (!gaussian_) {
-    const long ic = long(std::floor((c1 - c0_) / dc_)), iz = long(std::floor(c2 / dz_));
-    if (ic < 0 || ic >= nc || iz < 0 || iz >= nz) return;
-    visit(std::size_t(iz * nc + ic), 1.0 / cell_volume(std::size_t(ic)));
-    return;
-  }
-  const double w = width_, reach = kernel_cutoff * w;
-  // Normalisation: the part of the window inside the walls (x is periodic: all of it).
-  const double norm_c = period_ > 0 ? gauss_integral(0, w, -reach, reach)
-                                    : gauss_integral(c1, w, std::max(wall_lo_, c1 - reach), std::min(wall_hi_, c1 + reach));
-  const double norm_z = gauss_integral(c2, w, std::max(0.0, c2 - reach), c2 + reach);
-  if (!(norm_c > 0 && norm_z > 0)) return;
-  const double inv_two_w2 = 1 / (2 * w * w), g0 = 1 / (2 * pi * w * w * norm_c * norm_z);
-  const long z_lo = std::max(0L, long(std::ceil((c2 - reach) / dz_ - 0.5)));
-  const long z_hi = std::min(nz - 1, long(std::floor((c2 + reach) / dz_ - 0.5)));
-  long c_lo = long(std::ceil((c1 - reach - c0_) / dc_ - 0.5)), c_hi = long(std::floor((c1 + reach - c0_) / dc_ - 0.5));
-  if (period_ == 0) { c_lo = std::max(0L, c_lo); c_hi = std::min(nc - 1, c_hi); }
-  for (long iz = z_lo; iz <= z_hi; ++iz) {
-    const double dz = z_[iz] - c2, gz = std::exp(-dz * dz * inv_two_w2);
-    for (long k = c_lo; k <= c_hi; ++k) {
-      const long ic = period_ > 0 ? ((k % nc) + nc) % nc : k;
-      const double dc = c0_ + (k + 0.5) * dc_ - c1;  // unwrapped: the periodic image's distance
-      const double jacobian = box_ ? extent_ : extent_ * r_[ic];  // Phi r (ring) or L_y (box)
-      visit(std::size_t(iz * nc + ic), g0 * gz * std::exp(-dc * dc * inv_two_w2) / jacobian);
+    // Integral of the unit 1-d Gaussian of width w centred at c over [a, b].
+    double
+    gauss_integral(double c, double w, double a, double b)
+    {
+      if (b <= a)
+        return 0;
+      return 0.5 * (std::erf((b - c) / (std::sqrt(2.0) * w)) -
+                    std::erf((a - c) / (std::sqrt(2.0) * w)));
     }
-  }
-}
+  } // namespace
 
-void Averager::add(const ParticleSample& s, const std::vector<ContactSegment>& contacts, double time) {
-  stress_ = stress_ || !contacts.empty();
-  coordination_ = coordination_ || s.contacts != nullptr;
-  fabric_ = fabric_ || s.fabric != nullptr;
-  const std::size_t nc = r_.size(), nz = z_.size();
-  std::vector<double> acc(quantities * nc * nz, 0.0);
-  const double rho = scene_.particles.density;
-  for (std::size_t i = 0; i < s.count; ++i) {
-    // Local frame: (e_r, e_phi, e_z) for the ring cells, (e_x, e_y, e_z) for the box.
-    const double r = box_ ? 0.0 : std::hypot(s.x[i], s.y[i]);
-    if (!box_ && r == 0) continue;
-    const double ex = box_ ? 1.0 : s.x[i] / r, ey = box_ ? 0.0 : s.y[i] / r;
-    double c1 = box_ ? s.x[i] : r;
-    if (box_) c1 -= period_ * std::floor(c1 / period_);
-    const double vol = 4.0 / 3.0 * pi * s.radius[i] * s.radius[i] * s.radius[i], m = rho * vol;
-    const double u[3] = {s.vx[i] * ex + s.vy[i] * ey, s.vy[i] * ex - s.vx[i] * ey, s.vz[i]};
-    double fabric_local[6] = {};
-    if (s.fabric) {
-      const double* F = s.fabric + 6 * i;  // xx xy xz yy yz zz
-      const double Fm[3][3] = {{F[0], F[1], F[2]}, {F[1], F[3], F[4]}, {F[2], F[4], F[5]}};
-      const double e[3][3] = {{ex, ey, 0}, {-ey, ex, 0}, {0, 0, 1}};
-      for (int c = 0; c < 6; ++c) {
-        double v = 0;
-        for (int a = 0; a < 3; ++a)
-          for (int b = 0; b < 3; ++b) v += e[tensor_a[c]][a] * Fm[a][b] * e[tensor_b[c]][b];
-        fabric_local[c] = v;
+  Averager::Averager(const Scene &scene)
+    : scene_(scene)
+  {
+    const auto &g = scene.geometry;
+    box_          = g.type == GeometryType::box;
+    gaussian_     = scene.averaging.kernel == AveragingKernel::gaussian;
+    // First coordinate: r in [R_i, R_o] for the ring cells, x in [0, L_x) for
+    // the box.
+    averaging_grid(scene, r_, z_);
+    c0_     = box_ ? 0.0 : g.inner_radius;
+    dc_     = (box_ ? g.box_lx : g.outer_radius - g.inner_radius) / r_.size();
+    dz_     = scene.averaging.dz;
+    sector_ = g.sector_angle >= 360 ? 2 * pi : g.sector_angle * pi / 180;
+    extent_ = box_ ?
+                g.box_ly :
+                sector_; // the averaged-over direction: length (box) or angle
+    omega_drive_ = box_ ? 0.0 : 2 * pi * scene.drive.rotation_rate;
+    width_       = scene.averaging.width;
+    wall_lo_     = box_ ? -INFINITY : g.inner_radius;
+    wall_hi_     = box_ ? INFINITY : g.outer_radius;
+    period_      = box_ ? g.box_lx : 0;
+  }
+
+  double
+  Averager::cell_volume(std::size_t ir) const
+  {
+    if (box_)
+      return dc_ * dz_ * extent_;
+    const double a = c0_ + ir * dc_, b = a + dc_;
+    return 0.5 * sector_ * (b * b - a * a) * dz_;
+  }
+
+  std::size_t
+  Averager::samples() const
+  {
+    return samples(0, blocks_.size());
+  }
+
+  std::size_t
+  Averager::samples(std::size_t first, std::size_t last) const
+  {
+    std::size_t n = 0;
+    for (std::size_t k = first; k < last; ++k)
+      n += blocks_[k].samples;
+    return n;
+  }
+
+  // Calls visit(grid index, kernel weight [1/m^3]) for every grid point the
+  // point (c1, z) contributes to.
+  template <class Visit>
+  void
+  Averager::deposit(double c1, double c2, Visit &&visit) const
+  {
+    const long nc = long(r_.size()), nz = long(z_.size());
+    if (!gaussian_)
+      {
+        const long ic = long(std::floor((c1 - c0_) / dc_)),
+                   iz = long(std::floor(c2 / dz_));
+        if (ic < 0 || ic >= nc || iz < 0 || iz >= nz)
+          return;
+        visit(std::size_t(iz * nc + ic), 1.0 / cell_volume(std::size_t(ic)));
+        return;
       }
-    }
-    deposit(c1, s.z[i], [&](std::size_t b, double w) {
-      double* a = &acc[quantities * b];
-      const double cells = w * cell_volume(b % nc);
-      a[mass] += w * m;
-      a[volume] += w * vol;
-      a[mom_r] += w * m * u[0];
-      a[mom_phi] += w * m * u[1];
-      a[mom_z] += w * m * u[2];
-      if (!box_) a[mom_omega] += w * m * u[1] / r;
-      a[count] += cells;
-      if (s.contacts) a[bonds] += cells * s.contacts[i];
-      for (int c = 0; c < 6; ++c) a[kin + c] += w * m * u[tensor_a[c]] * u[tensor_b[c]];
-      if (s.fabric)
-        for (int c = 0; c < 6; ++c) a[fab + c] += w * vol * fabric_local[c];
-    });
-  }
-  // Kinetic stress of this sample: sum m u u W - rho U U, the fluctuation about the
-  // local mean velocity at the grid point.
-  for (std::size_t b = 0; b < nc * nz; ++b) {
-    double* a = &acc[quantities * b];
-    if (!(a[mass] > 0)) continue;
-    const double U[3] = {a[mom_r] / a[mass], a[mom_phi] / a[mass], a[mom_z] / a[mass]};
-    for (int c = 0; c < 6; ++c) a[kin + c] -= a[mass] * U[tensor_a[c]] * U[tensor_b[c]];
-  }
-  // Contact stress: -f (x) l spread along the branch by a midpoint rule, each piece
-  // in the local frame at its own position (for bins the integral over the bins is exact).
-  for (const auto& c : contacts) {
-    for (int k = 0; k < segment_points; ++k) {
-      const double t = (k + 0.5) / segment_points;
-      const double px = c.start[0] + t * c.branch[0], py = c.start[1] + t * c.branch[1], pz = c.start[2] + t * c.branch[2];
-      const double r = box_ ? 1.0 : std::hypot(px, py);
-      if (r == 0) continue;
-      const double ex = box_ ? 1.0 : px / r, ey = box_ ? 0.0 : py / r;
-      const double e[3][3] = {{ex, ey, 0}, {-ey, ex, 0}, {0, 0, 1}};
-      double f[3], l[3];
-      for (int q = 0; q < 3; ++q) {
-        f[q] = e[q][0] * c.force[0] + e[q][1] * c.force[1] + e[q][2] * c.force[2];
-        l[q] = e[q][0] * c.branch[0] + e[q][1] * c.branch[1] + e[q][2] * c.branch[2];
+    const double w = width_, reach = kernel_cutoff * w;
+    // Normalisation: the part of the window inside the walls (x is periodic:
+    // all of it).
+    const double norm_c = period_ > 0 ?
+                            gauss_integral(0, w, -reach, reach) :
+                            gauss_integral(c1,
+                                           w,
+                                           std::max(wall_lo_, c1 - reach),
+                                           std::min(wall_hi_, c1 + reach));
+    const double norm_z =
+      gauss_integral(c2, w, std::max(0.0, c2 - reach), c2 + reach);
+    if (!(norm_c > 0 && norm_z > 0))
+      return;
+    const double inv_two_w2 = 1 / (2 * w * w),
+                 g0         = 1 / (2 * pi * w * w * norm_c * norm_z);
+    const long z_lo = std::max(0L, long(std::ceil((c2 - reach) / dz_ - 0.5)));
+    const long z_hi =
+      std::min(nz - 1, long(std::floor((c2 + reach) / dz_ - 0.5)));
+    long c_lo = long(std::ceil((c1 - reach - c0_) / dc_ - 0.5)),
+         c_hi = long(std::floor((c1 + reach - c0_) / dc_ - 0.5));
+    if (period_ == 0)
+      {
+        c_lo = std::max(0L, c_lo);
+        c_hi = std::min(nc - 1, c_hi);
       }
-      double piece[6];  // symmetrised: f (x) l is symmetric only on average (torques balance)
-      for (int q = 0; q < 6; ++q)
-        piece[q] = -0.5 * (f[tensor_a[q]] * l[tensor_b[q]] + f[tensor_b[q]] * l[tensor_a[q]]) / segment_points;
-      double c1 = box_ ? px : r;
-      if (box_) c1 -= period_ * std::floor(c1 / period_);
-      deposit(c1, pz, [&](std::size_t b, double w) {
-        double* a = &acc[quantities * b];
-        for (int q = 0; q < 6; ++q) a[con + q] += w * piece[q];
-      });
-    }
-  }
-  // Blocks are fixed intervals of averaging/block interval from averaging/start
-  // time; a sample within 1 % of an interval's end belongs to the next one (sample
-  // times fall on whole time steps, not exactly on multiples of the interval).
-  const double block = scene_.averaging.block_interval;
-  const long index = block > 0 ? long(std::floor((time - scene_.averaging.start_time) / block + 0.01))
-                               : (blocks_.empty() ? 0 : blocks_.back().index + 1);
-  if (blocks_.empty() || index > blocks_.back().index) blocks_.push_back({index, 0.0, time, 0, std::vector<double>(acc.size(), 0.0)});
-  auto& current = blocks_.back();
-  for (std::size_t k = 0; k < acc.size(); ++k) current.sums[k] += acc[k];
-  current.time_sum += time;
-  current.last_time = current.samples == 0 ? time : std::max(current.last_time, time);
-  ++current.samples;
-}
-
-namespace {
-// Standard error of the mean of block values (NaN with fewer than two blocks).
-double standard_error(const std::vector<double>& values) {
-  const std::size_t k = values.size();
-  if (k < 2) return NAN;
-  double s = 0, s2 = 0;
-  for (double v : values) { s += v; s2 += v * v; }
-  const double mean = s / k, var = std::max(0.0, (s2 - k * mean * mean) / (k - 1));
-  return std::sqrt(var / k);
-}
-}  // namespace
-
-FieldsData Averager::finish() const { return finish_blocks(0, blocks_.size(), true); }
-
-void Averager::add_windows(FieldsData& d) const {
-  static const char* names[] = {"density", "omega_over_Omega", "strain_rate", "pressure", "shear_stress",
-                                "deviator", "anisotropy", "mu", "samples"};
-  d.window_time.clear();
-  d.windows.clear();
-  for (std::size_t k = 0; k < blocks_.size(); ++k) {
-    const FieldsData w = finish_blocks(k, k + 1, false);
-    d.window_time.push_back(blocks_[k].time_sum / blocks_[k].samples);  // the mean time of its samples
-    for (const char* name : names) {
-      const auto it = w.fields.find(name);
-      if (it == w.fields.end()) continue;
-      auto& v = d.windows[name];
-      v.insert(v.end(), it->second.begin(), it->second.end());
-    }
-  }
-  d.numbers["window_interval"] = scene_.averaging.block_interval;
-}
-
-FieldsData Averager::finish_blocks(std::size_t first, std::size_t last, bool fit) const {
-  const std::size_t n = samples(first, last);
-  const std::vector<Block> used(blocks_.begin() + first, blocks_.begin() + last);  // copies: fine for the sizes here
-  if (n == 0) throw InputError("", "averaging/start time", "no sample at or after the start time");
-  const std::size_t nr = r_.size(), nz = z_.size();
-  FieldsData d;
-  d.r = r_;
-  d.z = z_;
-  const auto& g = scene_.geometry;
-  d.R_i = box_ ? 0.0 : g.inner_radius;
-  d.R_s = box_ ? 0.0 : g.split_radius;
-  d.R_o = box_ ? g.box_lx : g.outer_radius;
-  d.H = g.fill_height;
-  d.Omega = omega_drive_;
-  d.d_mean = 2 * scene_.particles.mean_radius;
-  d.rho_p = scene_.particles.density;
-  d.geometry = box_ ? "box" : g.type == GeometryType::couette ? "couette" : "split_bottom";
-  d.coordinates = box_ ? "xz" : "rz";
-  d.source = std::string("shearband dem averaging (") + (gaussian_ ? "gaussian" : "bins") + ")";
-  d.scene = scene_.text;
-  d.numbers["samples"] = double(n);
-  d.numbers["blocks"] = double(used.size());
-  d.numbers["averaging_start_time"] = scene_.averaging.start_time;
-  if (!used.empty()) d.numbers["averaging_end_time"] = used.back().last_time;  // the last sample's time
-  if (gaussian_) d.numbers["kernel_width"] = width_;
-
-  // The velocity names follow the coordinates: (v_r, v_phi, v_z) or (v_x, v_y, v_z).
-  const std::string v1 = box_ ? "v_x" : "v_r", v2 = box_ ? "v_y" : "v_phi";
-  for (const std::string& name : {std::string("volume_fraction"), std::string("density"), v1, v2, std::string("v_z"),
-                                  std::string("samples"), std::string("density_stderr"), v2 + "_stderr",
-                                  std::string("strain_rate"), std::string("d1"), std::string("d2"), std::string("theta")})
-    d.add(name);
-  if (!box_)
-    for (const char* name : {"omega", "omega_over_Omega", "omega_stderr", "omega_over_Omega_stderr"}) d.add(name);
-  std::vector<double> block_rho, block_v, block_w;
-  for (std::size_t iz = 0; iz < nz; ++iz)
-    for (std::size_t ir = 0; ir < nr; ++ir) {
-      const std::size_t b = iz * nr + ir;
-      double tot[quantities] = {};
-      for (const auto& blk : used)
-        for (int q = 0; q < quantities; ++q) tot[q] += blk.sums[quantities * b + q];
-      d.fields["samples"][b] = tot[count];
-      d.fields["volume_fraction"][b] = tot[volume] / n;
-      d.fields["density"][b] = tot[mass] / n;
-      if (!(tot[mass] > 0)) continue;  // no particle ever: velocities stay NaN
-      d.fields[v1][b] = tot[mom_r] / tot[mass];
-      d.fields[v2][b] = tot[mom_phi] / tot[mass];
-      d.fields["v_z"][b] = tot[mom_z] / tot[mass];
-      if (!box_) {
-        const double omega = tot[mom_omega] / tot[mass];
-        d.fields["omega"][b] = omega;
-        d.fields["omega_over_Omega"][b] = omega_drive_ != 0 ? omega / omega_drive_ : NAN;
+    for (long iz = z_lo; iz <= z_hi; ++iz)
+      {
+        const double dz = z_[iz] - c2, gz = std::exp(-dz * dz * inv_two_w2);
+        for (long k = c_lo; k <= c_hi; ++k)
+          {
+            const long   ic = period_ > 0 ? ((k % nc) + nc) % nc : k;
+            const double dc = c0_ + (k + 0.5) * dc_ -
+                              c1; // unwrapped: the periodic image's distance
+            const double jacobian =
+              box_ ? extent_ : extent_ * r_[ic]; // Phi r (ring) or L_y (box)
+            visit(std::size_t(iz * nc + ic),
+                  g0 * gz * std::exp(-dc * dc * inv_two_w2) / jacobian);
+          }
       }
-      // Standard errors from the block means.
-      block_rho.clear(); block_v.clear(); block_w.clear();
-      for (const auto& blk : used) {
-        const double* a = &blk.sums[quantities * b];
-        block_rho.push_back(a[mass] / blk.samples);
-        if (!(a[mass] > 0)) continue;
-        block_v.push_back(a[mom_phi] / a[mass]);
-        block_w.push_back(a[mom_omega] / a[mass]);
-      }
-      d.fields["density_stderr"][b] = standard_error(block_rho);
-      d.fields[v2 + "_stderr"][b] = standard_error(block_v);
-      if (!box_) {
-        d.fields["omega_stderr"][b] = standard_error(block_w);
-        d.fields["omega_over_Omega_stderr"][b] =
-            omega_drive_ != 0 ? d.fields["omega_stderr"][b] / std::abs(omega_drive_) : NAN;
-      }
-    }
-  // Eq. (1) with omega = v_phi / r: d1 = r/2 d(omega)/dr, d2 = r/2 d(omega)/dz (the
-  // same as 1/2 (d v_phi/dr - v_phi/r) and 1/2 d v_phi/dz). For the box the flow
-  // v_y(x, z): d1 = 1/2 dv_y/dx, d2 = 1/2 dv_y/dz. Centred differences (one-sided at
-  // the edges, periodic in x for the box, NaN next to a point without data).
-  const auto& w = box_ ? d.fields[v2] : d.fields["omega"];
-  auto derivative = [&](std::size_t iz, std::size_t ir, bool along_r) {
-    const std::size_t n_along = along_r ? nr : nz, k = along_r ? ir : iz;
-    auto value = [&](std::size_t j) { return along_r ? w[iz * nr + j] : w[j * nr + ir]; };
-    const double h = along_r ? dc_ : dz_;
-    if (n_along < 2) return double(NAN);
-    if (along_r && period_ > 0) return (value((k + 1) % n_along) - value((k + n_along - 1) % n_along)) / (2 * h);
-    const std::size_t lo = k == 0 ? 0 : k - 1, hi = k + 1 == n_along ? k : k + 1;
-    return (value(hi) - value(lo)) / ((hi - lo) * h);  // NaN propagates
-  };
-  for (std::size_t iz = 0; iz < nz; ++iz)
-    for (std::size_t ir = 0; ir < nr; ++ir) {
-      const std::size_t b = iz * nr + ir;
-      const double scale = box_ ? 0.5 : 0.5 * r_[ir];
-      const double d1 = scale * derivative(iz, ir, true), d2 = scale * derivative(iz, ir, false);
-      const double rate = std::sqrt(d1 * d1 + d2 * d2);
-      d.fields["d1"][b] = d1;
-      d.fields["d2"][b] = d2;
-      d.fields["strain_rate"][b] = rate;
-      d.fields["theta"][b] = rate > 0 ? std::acos(std::clamp(d1 / rate, -1.0, 1.0)) : NAN;
-    }
-  if (stress_) add_stress_fields(d, used);
-  if (coordination_) {
-    auto& z_field = d.add("coordination");
-    for (std::size_t b = 0; b < nr * nz; ++b) {
-      double contacts_sum = 0, particles = 0;
-      for (const auto& blk : used) {
-        contacts_sum += blk.sums[quantities * b + bonds];
-        particles += blk.sums[quantities * b + count];
-      }
-      if (particles > 0) z_field[b] = contacts_sum / particles;
-    }
   }
-  if (fabric_) add_fabric_fields(d, used);
-  if (!box_ && fit) d.fit_bands();
-  return d;
-}
 
-void Averager::add_fabric_fields(FieldsData& d, const std::vector<Block>& used) const {
-  const std::size_t nb = r_.size() * z_.size();
-  std::size_t n = 0;
-  for (const auto& blk : used) n += blk.samples;
-  const std::string names[6] = {box_ ? "fabric_xx" : "fabric_rr", box_ ? "fabric_xy" : "fabric_rphi",
-                                box_ ? "fabric_xz" : "fabric_rz", box_ ? "fabric_yy" : "fabric_phiphi",
-                                box_ ? "fabric_yz" : "fabric_phiz", "fabric_zz"};
-  for (const auto& name : names) d.add(name);
-  auto& anisotropy = d.add("fabric_anisotropy");
-  for (std::size_t b = 0; b < nb; ++b) {
-    if (!(d.fields["samples"][b] > 0)) continue;
-    double F[6] = {};
-    for (const auto& blk : used)
-      for (int c = 0; c < 6; ++c) F[c] += blk.sums[quantities * b + fab + c] / n;
-    for (int c = 0; c < 6; ++c) d.fields[names[c]][b] = F[c];
-    // Deviatoric fabric relative to its trace: sqrt(3/2 F':F') / tr F.
-    const double tr = F[0] + F[3] + F[5];
-    if (tr > 0) {
-      const double m = tr / 3, f0 = F[0] - m, f3 = F[3] - m, f5 = F[5] - m;
-      const double dd = f0 * f0 + f3 * f3 + f5 * f5 + 2 * (F[1] * F[1] + F[2] * F[2] + F[4] * F[4]);
-      anisotropy[b] = std::sqrt(1.5 * dd) / tr;
-    }
+  void
+  Averager::add(const ParticleSample              &s,
+                const std::vector<ContactSegment> &contacts,
+                double                             time)
+  {
+    stress_                = stress_ || !contacts.empty();
+    coordination_          = coordination_ || s.contacts != nullptr;
+    fabric_                = fabric_ || s.fabric != nullptr;
+    const std::size_t   nc = r_.size(), nz = z_.size();
+    std::vector<double> acc(quantities * nc * nz, 0.0);
+    const double        rho = scene_.particles.density;
+    for (std::size_t i = 0; i < s.count; ++i)
+      {
+        // Local frame: (e_r, e_phi, e_z) for the ring cells, (e_x, e_y, e_z)
+        // for the box.
+        const double r = box_ ? 0.0 : std::hypot(s.x[i], s.y[i]);
+        if (!box_ && r == 0)
+          continue;
+        const double ex = box_ ? 1.0 : s.x[i] / r, ey = box_ ? 0.0 : s.y[i] / r;
+        double       c1 = box_ ? s.x[i] : r;
+        if (box_)
+          c1 -= period_ * std::floor(c1 / period_);
+        const double vol =
+                       4.0 / 3.0 * pi * s.radius[i] * s.radius[i] * s.radius[i],
+                     m               = rho * vol;
+        const double u[3]            = {s.vx[i] * ex + s.vy[i] * ey,
+                                        s.vy[i] * ex - s.vx[i] * ey,
+                                        s.vz[i]};
+        double       fabric_local[6] = {};
+        if (s.fabric)
+          {
+            const double *F        = s.fabric + 6 * i; // xx xy xz yy yz zz
+            const double  Fm[3][3] = {{F[0], F[1], F[2]},
+                                      {F[1], F[3], F[4]},
+                                      {F[2], F[4], F[5]}};
+            const double  e[3][3]  = {{ex, ey, 0}, {-ey, ex, 0}, {0, 0, 1}};
+            for (int c = 0; c < 6; ++c)
+              {
+                double v = 0;
+                for (int a = 0; a < 3; ++a)
+                  for (int b = 0; b < 3; ++b)
+                    v += e[tensor_a[c]][a] * Fm[a][b] * e[tensor_b[c]][b];
+                fabric_local[c] = v;
+              }
+          }
+        deposit(c1, s.z[i], [&](std::size_t b, double w) {
+          double      *a     = &acc[quantities * b];
+          const double cells = w * cell_volume(b % nc);
+          a[mass] += w * m;
+          a[volume] += w * vol;
+          a[mom_r] += w * m * u[0];
+          a[mom_phi] += w * m * u[1];
+          a[mom_z] += w * m * u[2];
+          if (!box_)
+            a[mom_omega] += w * m * u[1] / r;
+          a[count] += cells;
+          if (s.contacts)
+            a[bonds] += cells * s.contacts[i];
+          for (int c = 0; c < 6; ++c)
+            a[kin + c] += w * m * u[tensor_a[c]] * u[tensor_b[c]];
+          if (s.fabric)
+            for (int c = 0; c < 6; ++c)
+              a[fab + c] += w * vol * fabric_local[c];
+        });
+      }
+    // Kinetic stress of this sample: sum m u u W - rho U U, the fluctuation
+    // about the local mean velocity at the grid point.
+    for (std::size_t b = 0; b < nc * nz; ++b)
+      {
+        double *a = &acc[quantities * b];
+        if (!(a[mass] > 0))
+          continue;
+        const double U[3] = {a[mom_r] / a[mass],
+                             a[mom_phi] / a[mass],
+                             a[mom_z] / a[mass]};
+        for (int c = 0; c < 6; ++c)
+          a[kin + c] -= a[mass] * U[tensor_a[c]] * U[tensor_b[c]];
+      }
+    // Contact stress: -f (x) l spread along the branch by a midpoint rule, each
+    // piece in the local frame at its own position (for bins the integral over
+    // the bins is exact).
+    for (const auto &c : contacts)
+      {
+        for (int k = 0; k < segment_points; ++k)
+          {
+            const double t  = (k + 0.5) / segment_points;
+            const double px = c.start[0] + t * c.branch[0],
+                         py = c.start[1] + t * c.branch[1],
+                         pz = c.start[2] + t * c.branch[2];
+            const double r  = box_ ? 1.0 : std::hypot(px, py);
+            if (r == 0)
+              continue;
+            const double ex = box_ ? 1.0 : px / r, ey = box_ ? 0.0 : py / r;
+            const double e[3][3] = {{ex, ey, 0}, {-ey, ex, 0}, {0, 0, 1}};
+            double       f[3], l[3];
+            for (int q = 0; q < 3; ++q)
+              {
+                f[q] = e[q][0] * c.force[0] + e[q][1] * c.force[1] +
+                       e[q][2] * c.force[2];
+                l[q] = e[q][0] * c.branch[0] + e[q][1] * c.branch[1] +
+                       e[q][2] * c.branch[2];
+              }
+            double piece[6]; // symmetrised: f (x) l is symmetric only on
+                             // average (torques balance)
+            for (int q = 0; q < 6; ++q)
+              piece[q] = -0.5 *
+                         (f[tensor_a[q]] * l[tensor_b[q]] +
+                          f[tensor_b[q]] * l[tensor_a[q]]) /
+                         segment_points;
+            double c1 = box_ ? px : r;
+            if (box_)
+              c1 -= period_ * std::floor(c1 / period_);
+            deposit(c1, pz, [&](std::size_t b, double w) {
+              double *a = &acc[quantities * b];
+              for (int q = 0; q < 6; ++q)
+                a[con + q] += w * piece[q];
+            });
+          }
+      }
+    // Blocks are fixed intervals of averaging/block interval from
+    // averaging/start time; a sample within 1 % of an interval's end belongs to
+    // the next one (sample times fall on whole time steps, not exactly on
+    // multiples of the interval).
+    const double block = scene_.averaging.block_interval;
+    const long   index =
+      block > 0 ?
+          long(std::floor((time - scene_.averaging.start_time) / block + 0.01)) :
+          (blocks_.empty() ? 0 : blocks_.back().index + 1);
+    if (blocks_.empty() || index > blocks_.back().index)
+      blocks_.push_back(
+        {index, 0.0, time, 0, std::vector<double>(acc.size(), 0.0)});
+    auto &current = blocks_.back();
+    for (std::size_t k = 0; k < acc.size(); ++k)
+      current.sums[k] += acc[k];
+    current.time_sum += time;
+    current.last_time =
+      current.samples == 0 ? time : std::max(current.last_time, time);
+    ++current.samples;
   }
-}
 
-namespace {
-struct StressMeasures {
-  double p, tau, deviator;
-};
-// p, |tau| (Eq. 3: the shear stress on the planes of the flow, sqrt(s_rphi^2 + s_phiz^2)),
-// sigma_D = sqrt(J2), of a tensor in the order rr, rphi, rz, phiphi, phiz, zz.
-StressMeasures measures(const double* s) {
-  const double p = (s[0] + s[3] + s[5]) / 3;
-  const double a = s[0] - p, b = s[3] - p, c = s[5] - p;
-  const double j2 = 0.5 * (a * a + b * b + c * c) + s[1] * s[1] + s[2] * s[2] + s[4] * s[4];
-  return {p, std::hypot(s[1], s[4]), std::sqrt(j2)};
-}
-}  // namespace
-
-void Averager::add_stress_fields(FieldsData& d, const std::vector<Block>& used) const {
-  const std::size_t nr = r_.size(), nz = z_.size();
-  std::size_t n = 0;
-  for (const auto& blk : used) n += blk.samples;
-  const std::string axis[3] = {box_ ? "x" : "r", box_ ? "y" : "phi", "z"};
-  std::string names[6];
-  for (int c = 0; c < 6; ++c) names[c] = "sigma_" + axis[tensor_a[c]] + axis[tensor_b[c]];
-  for (const auto& name : names) d.add(name);
-  for (const char* name : {"pressure", "sigma_max", "sigma_mid", "sigma_min", "shear_stress", "deviator", "anisotropy",
-                           "mu", "inertial_number", "pressure_stderr", "anisotropy_stderr", "mu_stderr"})
-    d.add(name);
-  const char* which[3] = {"max", "mid", "min"};
-  for (const char* w : which)
-    for (const auto& a : axis) d.add(std::string("e_") + w + "_" + a);
-  if (!box_)
-    for (const char* name : {"coaxiality", "principal_misalignment", "neutral_misalignment"}) d.add(name);
-  d.numbers["stress_sign_compression_positive"] = 1;
-  std::vector<double> block_p, block_a, block_mu;
-  for (std::size_t iz = 0; iz < nz; ++iz)
-    for (std::size_t ir = 0; ir < nr; ++ir) {
-      const std::size_t b = iz * nr + ir;
-      if (!(d.fields["samples"][b] > 0)) continue;
-      double sigma[6] = {};
-      block_p.clear(); block_a.clear(); block_mu.clear();
-      for (const auto& blk : used) {
-        const double* a = &blk.sums[quantities * b];
-        double s_block[6];
-        for (int c = 0; c < 6; ++c) {
-          s_block[c] = (a[con + c] + a[kin + c]) / blk.samples;
-          sigma[c] += (a[con + c] + a[kin + c]) / n;
+  namespace
+  {
+    // Standard error of the mean of block values (NaN with fewer than two
+    // blocks).
+    double
+    standard_error(const std::vector<double> &values)
+    {
+      const std::size_t k = values.size();
+      if (k < 2)
+        return NAN;
+      double s = 0, s2 = 0;
+      for (double v : values)
+        {
+          s += v;
+          s2 += v * v;
         }
-        const auto m = measures(s_block);
-        block_p.push_back(m.p);
-        if (m.p > 0) { block_a.push_back(m.deviator / m.p); block_mu.push_back(m.tau / m.p); }
-      }
-      for (int c = 0; c < 6; ++c) d.fields[names[c]][b] = sigma[c];
-      const auto m = measures(sigma);
-      const double p = m.p;
-      d.fields["pressure"][b] = p;
-      d.fields["pressure_stderr"][b] = standard_error(block_p);
-      d.fields["anisotropy_stderr"][b] = standard_error(block_a);
-      d.fields["mu_stderr"][b] = standard_error(block_mu);
-      Eigen::Matrix3d t;
-      t << sigma[0], sigma[1], sigma[2], sigma[1], sigma[3], sigma[4], sigma[2], sigma[4], sigma[5];
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(t);
-      // Eigen sorts ascending: min, mid, max. Sign of each eigenvector: its largest
-      // component positive (an eigenvector is a direction, not an orientation).
-      Eigen::Vector3d e[3];
-      for (int k = 0; k < 3; ++k) {
-        e[k] = eig.eigenvectors().col(2 - k);
-        Eigen::Index big;
-        e[k].cwiseAbs().maxCoeff(&big);
-        if (e[k][big] < 0) e[k] = -e[k];
-        for (int q = 0; q < 3; ++q) d.fields[std::string("e_") + which[k] + "_" + axis[q]][b] = e[k][q];
-      }
-      d.fields["sigma_max"][b] = eig.eigenvalues()[2];
-      d.fields["sigma_mid"][b] = eig.eigenvalues()[1];
-      d.fields["sigma_min"][b] = eig.eigenvalues()[0];
-      d.fields["shear_stress"][b] = m.tau;
-      d.fields["deviator"][b] = m.deviator;
-      if (p > 0) {
-        d.fields["anisotropy"][b] = m.deviator / p;
-        d.fields["mu"][b] = m.tau / p;
-        const double rate = d.fields["strain_rate"][b];
-        d.fields["inertial_number"][b] = rate * d.d_mean / std::sqrt(p / d.rho_p);
-      }
-      // Co-axiality with the strain rate D = sym grad v of v_phi(r, z): D_rphi = d1,
-      // D_phiz = d2, eigenvalues -rate, 0, +rate. Co-axial stress (compression positive)
-      // has its major principal direction along D's compressive one, (d1/rate, -1, d2/rate)/sqrt 2,
-      // and its middle one along the neutral direction (d2, 0, -d1)/rate.
-      const double d1 = d.fields["d1"][b], d2 = d.fields["d2"][b], rate = d.fields["strain_rate"][b];
-      if (box_ || !(rate > 0)) continue;
-      Eigen::Matrix3d D;
-      D << 0, d1, 0, d1, 0, d2, 0, d2, 0;
-      const Eigen::Matrix3d dev = t - p * Eigen::Matrix3d::Identity();
-      if (dev.norm() > 0) d.fields["coaxiality"][b] = -(dev.array() * D.array()).sum() / (dev.norm() * D.norm());
-      const Eigen::Vector3d compressive = Eigen::Vector3d(d1 / rate, -1, d2 / rate) / std::sqrt(2.0);
-      const Eigen::Vector3d neutral(d2 / rate, 0, -d1 / rate);
-      auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& c) {
-        return std::acos(std::clamp(std::abs(a.dot(c)), 0.0, 1.0)) * 180 / pi;
-      };
-      d.fields["principal_misalignment"][b] = angle(e[0], compressive);
-      d.fields["neutral_misalignment"][b] = angle(e[1], neutral);
+      const double mean = s / k,
+                   var  = std::max(0.0, (s2 - k * mean * mean) / (k - 1));
+      return std::sqrt(var / k);
     }
-}
+  } // namespace
 
-void Averager::save(Hdf5File& f, const std::string& group) const {
-  std::vector<double> meta = {double(r_.size()), double(z_.size()), double(quantities), double(blocks_.size()),
-                              double(coordination_), double(stress_), double(fabric_)};
-  std::vector<double> starts, times, lasts, counts, sums;
-  for (const auto& b : blocks_) {
-    starts.push_back(double(b.index));
-    times.push_back(b.time_sum);
-    lasts.push_back(b.last_time);
-    counts.push_back(double(b.samples));
-    sums.insert(sums.end(), b.sums.begin(), b.sums.end());
+  FieldsData
+  Averager::finish() const
+  {
+    return finish_blocks(0, blocks_.size(), true);
   }
-  f.write(group + "/meta", meta);
-  f.write(group + "/block_index", starts);
-  f.write(group + "/block_time_sum", times);
-  f.write(group + "/block_last_time", lasts);
-  f.write(group + "/block_samples", counts);
-  f.write(group + "/sums", sums);
-}
 
-void Averager::load(const Hdf5File& f, const std::string& group) {
-  const auto meta = f.read_double(group + "/meta");
-  if (meta.size() != 7 || std::size_t(meta[0]) != r_.size() || std::size_t(meta[1]) != z_.size() ||
-      int(meta[2]) != quantities)
-    throw InputError(f.path(), "averaging", "the stored averaging state was made with another grid; "
-                                            "start a new run (without --resume)");
-  const auto starts = f.read_double(group + "/block_index"), counts = f.read_double(group + "/block_samples");
-  const auto times = f.read_double(group + "/block_time_sum"), lasts = f.read_double(group + "/block_last_time");
-  const auto sums = f.read_double(group + "/sums");
-  const std::size_t per = quantities * r_.size() * z_.size();
-  if (starts.size() != std::size_t(meta[3]) || counts.size() != starts.size() || times.size() != starts.size() || lasts.size() != starts.size() ||
-      sums.size() != per * starts.size())
-    throw InputError(f.path(), "averaging", "the stored averaging state is inconsistent (truncated file?)");
-  blocks_.clear();
-  for (std::size_t k = 0; k < starts.size(); ++k)
-    blocks_.push_back({long(starts[k]), times[k], lasts[k], std::size_t(counts[k]),
-                       std::vector<double>(sums.begin() + k * per, sums.begin() + (k + 1) * per)});
-  coordination_ = meta[4] != 0;
-  stress_ = meta[5] != 0;
-  fabric_ = meta[6] != 0;
-}
+  void
+  Averager::add_windows(FieldsData &d) const
+  {
+    static const char *names[] = {"density",
+                                  "omega_over_Omega",
+                                  "strain_rate",
+                                  "pressure",
+                                  "shear_stress",
+                                  "deviator",
+                                  "anisotropy",
+                                  "mu",
+                                  "samples"};
+    d.window_time.clear();
+    d.windows.clear();
+    for (std::size_t k = 0; k < blocks_.size(); ++k)
+      {
+        const FieldsData w = finish_blocks(k, k + 1, false);
+        d.window_time.push_back(
+          blocks_[k].time_sum /
+          blocks_[k].samples); // the mean time of its samples
+        for (const char *name : names)
+          {
+            const auto it = w.fields.find(name);
+            if (it == w.fields.end())
+              continue;
+            auto &v = d.windows[name];
+            v.insert(v.end(), it->second.begin(), it->second.end());
+          }
+      }
+    d.numbers["window_interval"] = scene_.averaging.block_interval;
+  }
 
-}  // namespace shearband::dem
+  FieldsData
+  Averager::finish_blocks(std::size_t first, std::size_t last, bool fit) const
+  {
+    const std::size_t        n = samples(first, last);
+    const std::vector<Block> used(blocks_.begin() + first,
+                                  blocks_.begin() +
+                                    last); // copies: fine for the sizes here
+    if (n == 0)
+      throw InputError("",
+                       "averaging/start time",
+                       "no sample at or after the start time");
+    const std::size_t nr = r_.size(), nz = z_.size();
+    FieldsData        d;
+    d.r           = r_;
+    d.z           = z_;
+    const auto &g = scene_.geometry;
+    d.R_i         = box_ ? 0.0 : g.inner_radius;
+    d.R_s         = box_ ? 0.0 : g.split_radius;
+    d.R_o         = box_ ? g.box_lx : g.outer_radius;
+    d.H           = g.fill_height;
+    d.Omega       = omega_drive_;
+    d.d_mean      = 2 * scene_.particles.mean_radius;
+    d.rho_p       = scene_.particles.density;
+    d.geometry    = box_                            ? "box" :
+                    g.type == GeometryType::couette ? "couette" :
+                                                      "split_bottom";
+    d.coordinates = box_ ? "xz" : "rz";
+    d.source      = std::string("shearband dem averaging (") +
+               (gaussian_ ? "gaussian" : "bins") + ")";
+    d.scene                           = scene_.text;
+    d.numbers["samples"]              = double(n);
+    d.numbers["blocks"]               = double(used.size());
+    d.numbers["averaging_start_time"] = scene_.averaging.start_time;
+    if (!used.empty())
+      d.numbers["averaging_end_time"] =
+        used.back().last_time; // the last sample's time
+    if (gaussian_)
+      d.numbers["kernel_width"] = width_;
+
+    // The velocity names follow the coordinates: (v_r, v_phi, v_z) or (v_x,
+    // v_y, v_z).
+    const std::string v1 = box_ ? "v_x" : "v_r", v2 = box_ ? "v_y" : "v_phi";
+    for (const std::string &name : {std::string("volume_fraction"),
+                                    std::string("density"),
+                                    v1,
+                                    v2,
+                                    std::string("v_z"),
+                                    std::string("samples"),
+                                    std::string("density_stderr"),
+                                    v2 + "_stderr",
+                                    std::string("strain_rate"),
+                                    std::string("d1"),
+                                    std::string("d2"),
+                                    std::string("theta")})
+      d.add(name);
+    if (!box_)
+      for (const char *name : {"omega",
+                               "omega_over_Omega",
+                               "omega_stderr",
+                               "omega_over_Omega_stderr"})
+        d.add(name);
+    std::vector<double> block_rho, block_v, block_w;
+    for (std::size_t iz = 0; iz < nz; ++iz)
+      for (std::size_t ir = 0; ir < nr; ++ir)
+        {
+          const std::size_t b               = iz * nr + ir;
+          double            tot[quantities] = {};
+          for (const auto &blk : used)
+            for (int q = 0; q < quantities; ++q)
+              tot[q] += blk.sums[quantities * b + q];
+          d.fields["samples"][b]         = tot[count];
+          d.fields["volume_fraction"][b] = tot[volume] / n;
+          d.fields["density"][b]         = tot[mass] / n;
+          if (!(tot[mass] > 0))
+            continue; // no particle ever: velocities stay NaN
+          d.fields[v1][b]    = tot[mom_r] / tot[mass];
+          d.fields[v2][b]    = tot[mom_phi] / tot[mass];
+          d.fields["v_z"][b] = tot[mom_z] / tot[mass];
+          if (!box_)
+            {
+              const double omega   = tot[mom_omega] / tot[mass];
+              d.fields["omega"][b] = omega;
+              d.fields["omega_over_Omega"][b] =
+                omega_drive_ != 0 ? omega / omega_drive_ : NAN;
+            }
+          // Standard errors from the block means.
+          block_rho.clear();
+          block_v.clear();
+          block_w.clear();
+          for (const auto &blk : used)
+            {
+              const double *a = &blk.sums[quantities * b];
+              block_rho.push_back(a[mass] / blk.samples);
+              if (!(a[mass] > 0))
+                continue;
+              block_v.push_back(a[mom_phi] / a[mass]);
+              block_w.push_back(a[mom_omega] / a[mass]);
+            }
+          d.fields["density_stderr"][b] = standard_error(block_rho);
+          d.fields[v2 + "_stderr"][b]   = standard_error(block_v);
+          if (!box_)
+            {
+              d.fields["omega_stderr"][b] = standard_error(block_w);
+              d.fields["omega_over_Omega_stderr"][b] =
+                omega_drive_ != 0 ?
+                  d.fields["omega_stderr"][b] / std::abs(omega_drive_) :
+                  NAN;
+            }
+        }
+    // Eq. (1) with omega = v_phi / r: d1 = r/2 d(omega)/dr, d2 = r/2
+    // d(omega)/dz (the same as 1/2 (d v_phi/dr - v_phi/r) and 1/2 d v_phi/dz).
+    // For the box the flow v_y(x, z): d1 = 1/2 dv_y/dx, d2 = 1/2 dv_y/dz.
+    // Centred differences (one-sided at the edges, periodic in x for the box,
+    // NaN next to a point without data).
+    const auto &w          = box_ ? d.fields[v2] : d.fields["omega"];
+    auto        derivative = [&](std::size_t iz, std::size_t ir, bool along_r) {
+      const std::size_t n_along = along_r ? nr : nz, k = along_r ? ir : iz;
+      auto              value = [&](std::size_t j) {
+        return along_r ? w[iz * nr + j] : w[j * nr + ir];
+      };
+      const double h = along_r ? dc_ : dz_;
+      if (n_along < 2)
+        return double(NAN);
+      if (along_r && period_ > 0)
+        return (value((k + 1) % n_along) - value((k + n_along - 1) % n_along)) /
+               (2 * h);
+      const std::size_t lo = k == 0 ? 0 : k - 1,
+                        hi = k + 1 == n_along ? k : k + 1;
+      return (value(hi) - value(lo)) / ((hi - lo) * h); // NaN propagates
+    };
+    for (std::size_t iz = 0; iz < nz; ++iz)
+      for (std::size_t ir = 0; ir < nr; ++ir)
+        {
+          const std::size_t b        = iz * nr + ir;
+          const double      scale    = box_ ? 0.5 : 0.5 * r_[ir];
+          const double      d1       = scale * derivative(iz, ir, true),
+                       d2            = scale * derivative(iz, ir, false);
+          const double rate          = std::sqrt(d1 * d1 + d2 * d2);
+          d.fields["d1"][b]          = d1;
+          d.fields["d2"][b]          = d2;
+          d.fields["strain_rate"][b] = rate;
+          d.fields["theta"][b] =
+            rate > 0 ? std::acos(std::clamp(d1 / rate, -1.0, 1.0)) : NAN;
+        }
+    if (stress_)
+      add_stress_fields(d, used);
+    if (coordination_)
+      {
+        auto &z_field = d.add("coordination");
+        for (std::size_t b = 0; b < nr * nz; ++b)
+          {
+            double contacts_sum = 0, particles = 0;
+            for (const auto &blk : used)
+              {
+                contacts_sum += blk.sums[quantities * b + bonds];
+                particles += blk.sums[quantities * b + count];
+              }
+            if (particles > 0)
+              z_field[b] = contacts_sum / particles;
+          }
+      }
+    if (fabric_)
+      add_fabric_fields(d, used);
+    if (!box_ && fit)
+      d.fit_bands();
+    return d;
+  }
+
+  void
+  Averager::add_fabric_fields(FieldsData               &d,
+                              const std::vector<Block> &used) const
+  {
+    const std::size_t nb = r_.size() * z_.size();
+    std::size_t       n  = 0;
+    for (const auto &blk : used)
+      n += blk.samples;
+    const std::string names[6] = {box_ ? "fabric_xx" : "fabric_rr",
+                                  box_ ? "fabric_xy" : "fabric_rphi",
+                                  box_ ? "fabric_xz" : "fabric_rz",
+                                  box_ ? "fabric_yy" : "fabric_phiphi",
+                                  box_ ? "fabric_yz" : "fabric_phiz",
+                                  "fabric_zz"};
+    for (const auto &name : names)
+      d.add(name);
+    auto &anisotropy = d.add("fabric_anisotropy");
+    for (std::size_t b = 0; b < nb; ++b)
+      {
+        if (!(d.fields["samples"][b] > 0))
+          continue;
+        double F[6] = {};
+        for (const auto &blk : used)
+          for (int c = 0; c < 6; ++c)
+            F[c] += blk.sums[quantities * b + fab + c] / n;
+        for (int c = 0; c < 6; ++c)
+          d.fields[names[c]][b] = F[c];
+        // Deviatoric fabric relative to its trace: sqrt(3/2 F':F') / tr F.
+        const double tr = F[0] + F[3] + F[5];
+        if (tr > 0)
+          {
+            const double m = tr / 3, f0 = F[0] - m, f3 = F[3] - m,
+                         f5 = F[5] - m;
+            const double dd = f0 * f0 + f3 * f3 + f5 * f5 +
+                              2 * (F[1] * F[1] + F[2] * F[2] + F[4] * F[4]);
+            anisotropy[b] = std::sqrt(1.5 * dd) / tr;
+          }
+      }
+  }
+
+  namespace
+  {
+    struct StressMeasures
+    {
+      double p, tau, deviator;
+    };
+    // p, |tau| (Eq. 3: the shear stress on the planes of the flow,
+    // sqrt(s_rphi^2 + s_phiz^2)), sigma_D = sqrt(J2), of a tensor in the order
+    // rr, rphi, rz, phiphi, phiz, zz.
+    StressMeasures
+    measures(const double *s)
+    {
+      const double p = (s[0] + s[3] + s[5]) / 3;
+      const double a = s[0] - p, b = s[3] - p, c = s[5] - p;
+      const double j2 =
+        0.5 * (a * a + b * b + c * c) + s[1] * s[1] + s[2] * s[2] + s[4] * s[4];
+      return {p, std::hypot(s[1], s[4]), std::sqrt(j2)};
+    }
+  } // namespace
+
+  void
+  Averager::add_stress_fields(FieldsData               &d,
+                              const std::vector<Block> &used) const
+  {
+    const std::size_t nr = r_.size(), nz = z_.size();
+    std::size_t       n = 0;
+    for (const auto &blk : used)
+      n += blk.samples;
+    const std::string axis[3] = {box_ ? "x" : "r", box_ ? "y" : "phi", "z"};
+    std::string       names[6];
+    for (int c = 0; c < 6; ++c)
+      names[c] = "sigma_" + axis[tensor_a[c]] + axis[tensor_b[c]];
+    for (const auto &name : names)
+      d.add(name);
+    for (const char *name : {"pressure",
+                             "sigma_max",
+                             "sigma_mid",
+                             "sigma_min",
+                             "shear_stress",
+                             "deviator",
+                             "anisotropy",
+                             "mu",
+                             "inertial_number",
+                             "pressure_stderr",
+                             "anisotropy_stderr",
+                             "mu_stderr"})
+      d.add(name);
+    const char *which[3] = {"max", "mid", "min"};
+    for (const char *w : which)
+      for (const auto &a : axis)
+        d.add(std::string("e_") + w + "_" + a);
+    if (!box_)
+      for (const char *name :
+           {"coaxiality", "principal_misalignment", "neutral_misalignment"})
+        d.add(name);
+    d.numbers["stress_sign_compression_positive"] = 1;
+    std::vector<double> block_p, block_a, block_mu;
+    for (std::size_t iz = 0; iz < nz; ++iz)
+      for (std::size_t ir = 0; ir < nr; ++ir)
+        {
+          const std::size_t b = iz * nr + ir;
+          if (!(d.fields["samples"][b] > 0))
+            continue;
+          double sigma[6] = {};
+          block_p.clear();
+          block_a.clear();
+          block_mu.clear();
+          for (const auto &blk : used)
+            {
+              const double *a = &blk.sums[quantities * b];
+              double        s_block[6];
+              for (int c = 0; c < 6; ++c)
+                {
+                  s_block[c] = (a[con + c] + a[kin + c]) / blk.samples;
+                  sigma[c] += (a[con + c] + a[kin + c]) / n;
+                }
+              const auto m = measures(s_block);
+              block_p.push_back(m.p);
+              if (m.p > 0)
+                {
+                  block_a.push_back(m.deviator / m.p);
+                  block_mu.push_back(m.tau / m.p);
+                }
+            }
+          for (int c = 0; c < 6; ++c)
+            d.fields[names[c]][b] = sigma[c];
+          const auto   m                   = measures(sigma);
+          const double p                   = m.p;
+          d.fields["pressure"][b]          = p;
+          d.fields["pressure_stderr"][b]   = standard_error(block_p);
+          d.fields["anisotropy_stderr"][b] = standard_error(block_a);
+          d.fields["mu_stderr"][b]         = standard_error(block_mu);
+          Eigen::Matrix3d t;
+          t << sigma[0], sigma[1], sigma[2], sigma[1], sigma[3], sigma[4],
+            sigma[2], sigma[4], sigma[5];
+          const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(t);
+          // Eigen sorts ascending: min, mid, max. Sign of each eigenvector: its
+          // largest component positive (an eigenvector is a direction, not an
+          // orientation).
+          Eigen::Vector3d e[3];
+          for (int k = 0; k < 3; ++k)
+            {
+              e[k] = eig.eigenvectors().col(2 - k);
+              Eigen::Index big;
+              e[k].cwiseAbs().maxCoeff(&big);
+              if (e[k][big] < 0)
+                e[k] = -e[k];
+              for (int q = 0; q < 3; ++q)
+                d.fields[std::string("e_") + which[k] + "_" + axis[q]][b] =
+                  e[k][q];
+            }
+          d.fields["sigma_max"][b]    = eig.eigenvalues()[2];
+          d.fields["sigma_mid"][b]    = eig.eigenvalues()[1];
+          d.fields["sigma_min"][b]    = eig.eigenvalues()[0];
+          d.fields["shear_stress"][b] = m.tau;
+          d.fields["deviator"][b]     = m.deviator;
+          if (p > 0)
+            {
+              d.fields["anisotropy"][b] = m.deviator / p;
+              d.fields["mu"][b]         = m.tau / p;
+              const double rate         = d.fields["strain_rate"][b];
+              d.fields["inertial_number"][b] =
+                rate * d.d_mean / std::sqrt(p / d.rho_p);
+            }
+          // Co-axiality with the strain rate D = sym grad v of v_phi(r, z):
+          // D_rphi = d1, D_phiz = d2, eigenvalues -rate, 0, +rate. Co-axial
+          // stress (compression positive) has its major principal direction
+          // along D's compressive one, (d1/rate, -1, d2/rate)/sqrt 2, and its
+          // middle one along the neutral direction (d2, 0, -d1)/rate.
+          const double d1 = d.fields["d1"][b], d2 = d.fields["d2"][b],
+                       rate = d.fields["strain_rate"][b];
+          if (box_ || !(rate > 0))
+            continue;
+          Eigen::Matrix3d D;
+          D << 0, d1, 0, d1, 0, d2, 0, d2, 0;
+          const Eigen::Matrix3d dev = t - p * Eigen::Matrix3d::Identity();
+          if (dev.norm() > 0)
+            d.fields["coaxiality"][b] =
+              -(dev.array() * D.array()).sum() / (dev.norm() * D.norm());
+          const Eigen::Vector3d compressive =
+            Eigen::Vector3d(d1 / rate, -1, d2 / rate) / std::sqrt(2.0);
+          const Eigen::Vector3d neutral(d2 / rate, 0, -d1 / rate);
+          auto angle = [](const Eigen::Vector3d &a, const Eigen::Vector3d &c) {
+            return std::acos(std::clamp(std::abs(a.dot(c)), 0.0, 1.0)) * 180 /
+                   pi;
+          };
+          d.fields["principal_misalignment"][b] = angle(e[0], compressive);
+          d.fields["neutral_misalignment"][b]   = angle(e[1], neutral);
+        }
+  }
+
+  void
+  Averager::save(Hdf5File &f, const std::string &group) const
+  {
+    std::vector<double> meta = {double(r_.size()),
+                                double(z_.size()),
+                                double(quantities),
+                                double(blocks_.size()),
+                                double(coordination_),
+                                double(stress_),
+                                double(fabric_)};
+    std::vector<double> starts, times, lasts, counts, sums;
+    for (const auto &b : blocks_)
+      {
+        starts.push_back(double(b.index));
+        times.push_back(b.time_sum);
+        lasts.push_back(b.last_time);
+        counts.push_back(double(b.samples));
+        sums.insert(sums.end(), b.sums.begin(), b.sums.end());
+      }
+    f.write(group + "/meta", meta);
+    f.write(group + "/block_index", starts);
+    f.write(group + "/block_time_sum", times);
+    f.write(group + "/block_last_time", lasts);
+    f.write(group + "/block_samples", counts);
+    f.write(group + "/sums", sums);
+  }
+
+  void
+  Averager::load(const Hdf5File &f, const std::string &group)
+  {
+    const auto meta = f.read_double(group + "/meta");
+    if (meta.size() != 7 || std::size_t(meta[0]) != r_.size() ||
+        std::size_t(meta[1]) != z_.size() || int(meta[2]) != quantities)
+      throw InputError(f.path(),
+                       "averaging",
+                       "the stored averaging state was made with another grid; "
+                       "start a new run (without --resume)");
+    const auto starts      = f.read_double(group + "/block_index"),
+               counts      = f.read_double(group + "/block_samples");
+    const auto times       = f.read_double(group + "/block_time_sum"),
+               lasts       = f.read_double(group + "/block_last_time");
+    const auto        sums = f.read_double(group + "/sums");
+    const std::size_t per  = quantities * r_.size() * z_.size();
+    if (starts.size() != std::size_t(meta[3]) ||
+        counts.size() != starts.size() || times.size() != starts.size() ||
+        lasts.size() != starts.size() || sums.size() != per * starts.size())
+      throw InputError(
+        f.path(),
+        "averaging",
+        "the stored averaging state is inconsistent (truncated file?)");
+    blocks_.clear();
+    for (std::size_t k = 0; k < starts.size(); ++k)
+      blocks_.push_back({long(starts[k]),
+                         times[k],
+                         lasts[k],
+                         std::size_t(counts[k]),
+                         std::vector<double>(sums.begin() + k * per,
+                                             sums.begin() + (k + 1) * per)});
+    coordination_ = meta[4] != 0;
+    stress_       = meta[5] != 0;
+    fabric_       = meta[6] != 0;
+  }
+
+} // namespace shearband::dem
 
 #include <algorithm>
 #include <filesystem>
 #include <unordered_map>
 
-namespace shearband::dem {
+namespace shearband::dem
+{
 
-void add_frame(Averager& avg, const Frame& fr, const std::string& where) {
-  const std::size_t n = fr.motion.size(), m = fr.pair.size() / 2;
-  if (fr.id.size() != n || fr.radius.size() != n || fr.position.size() != 3 * n || fr.velocity.size() != 3 * n)
-    throw InputError(where, "", "particle datasets of different lengths");
-  if (fr.pair.size() != 2 * m || fr.force.size() != 3 * m || fr.branch.size() != 3 * m)
-    throw InputError(where, "", "contact datasets of different lengths");
-  std::unordered_map<std::int64_t, std::size_t> index;
-  index.reserve(2 * n);
-  for (std::size_t i = 0; i < n; ++i) index[fr.id[i]] = i;
-  auto lookup = [&](std::int64_t id) {
-    const auto it = index.find(id);
-    if (it == index.end())
-      throw InputError(where, "", "a contact names particle " + std::to_string(id) + ", which is not in the snapshot");
-    return it->second;
-  };
-  // Per particle: contact count and sum of n (x) n over its contacts (walls included).
-  std::vector<double> per_particle(n, 0.0), fabric(6 * n, 0.0);
-  std::vector<ContactSegment> contacts;
-  contacts.reserve(m);
-  for (std::size_t c = 0; c < m; ++c) {
-    const std::size_t i = lookup(fr.pair[2 * c]);
-    const bool mobile_pair = fr.pair[2 * c + 1] >= 0;
-    const std::size_t j = mobile_pair ? lookup(fr.pair[2 * c + 1]) : n;
-    // The share of the branch inside the flow (see ContactSegment).
-    const double share = mobile_pair && fr.motion[j] != 0 ? fr.radius[i] / (fr.radius[i] + fr.radius[j]) : 1.0;
-    ContactSegment seg{};
-    for (int q = 0; q < 3; ++q) {
-      seg.start[q] = fr.position[3 * i + q];
-      seg.branch[q] = share * fr.branch[3 * c + q];
-      seg.force[q] = fr.force[3 * c + q];
+  void
+  add_frame(Averager &avg, const Frame &fr, const std::string &where)
+  {
+    const std::size_t n = fr.motion.size(), m = fr.pair.size() / 2;
+    if (fr.id.size() != n || fr.radius.size() != n ||
+        fr.position.size() != 3 * n || fr.velocity.size() != 3 * n)
+      throw InputError(where, "", "particle datasets of different lengths");
+    if (fr.pair.size() != 2 * m || fr.force.size() != 3 * m ||
+        fr.branch.size() != 3 * m)
+      throw InputError(where, "", "contact datasets of different lengths");
+    std::unordered_map<std::int64_t, std::size_t> index;
+    index.reserve(2 * n);
+    for (std::size_t i = 0; i < n; ++i)
+      index[fr.id[i]] = i;
+    auto lookup = [&](std::int64_t id) {
+      const auto it = index.find(id);
+      if (it == index.end())
+        throw InputError(where,
+                         "",
+                         "a contact names particle " + std::to_string(id) +
+                           ", which is not in the snapshot");
+      return it->second;
+    };
+    // Per particle: contact count and sum of n (x) n over its contacts (walls
+    // included).
+    std::vector<double>         per_particle(n, 0.0), fabric(6 * n, 0.0);
+    std::vector<ContactSegment> contacts;
+    contacts.reserve(m);
+    for (std::size_t c = 0; c < m; ++c)
+      {
+        const std::size_t i           = lookup(fr.pair[2 * c]);
+        const bool        mobile_pair = fr.pair[2 * c + 1] >= 0;
+        const std::size_t j = mobile_pair ? lookup(fr.pair[2 * c + 1]) : n;
+        // The share of the branch inside the flow (see ContactSegment).
+        const double   share = mobile_pair && fr.motion[j] != 0 ?
+                                 fr.radius[i] / (fr.radius[i] + fr.radius[j]) :
+                                 1.0;
+        ContactSegment seg{};
+        for (int q = 0; q < 3; ++q)
+          {
+            seg.start[q]  = fr.position[3 * i + q];
+            seg.branch[q] = share * fr.branch[3 * c + q];
+            seg.force[q]  = fr.force[3 * c + q];
+          }
+        contacts.push_back(seg);
+        const double *l   = &fr.branch[3 * c];
+        const double  len = std::sqrt(l[0] * l[0] + l[1] * l[1] + l[2] * l[2]);
+        if (!(len > 0))
+          continue;
+        const double u[3]  = {l[0] / len, l[1] / len, l[2] / len};
+        const double nn[6] = {u[0] * u[0],
+                              u[0] * u[1],
+                              u[0] * u[2],
+                              u[1] * u[1],
+                              u[1] * u[2],
+                              u[2] * u[2]};
+        for (std::size_t k : {i, j})
+          {
+            if (k == n)
+              continue;
+            per_particle[k] += 1;
+            for (int q = 0; q < 6; ++q)
+              fabric[6 * k + q] += nn[q];
+          }
+      }
+    std::vector<double> x, y, z, vx, vy, vz, a, bonds, fab;
+    for (std::size_t i = 0; i < n; ++i)
+      {
+        if (fr.motion[i] != 0)
+          continue; // glued wall particles are not part of the flow
+        x.push_back(fr.position[3 * i]);
+        y.push_back(fr.position[3 * i + 1]);
+        z.push_back(fr.position[3 * i + 2]);
+        vx.push_back(fr.velocity[3 * i]);
+        vy.push_back(fr.velocity[3 * i + 1]);
+        vz.push_back(fr.velocity[3 * i + 2]);
+        a.push_back(fr.radius[i]);
+        bonds.push_back(per_particle[i]);
+        fab.insert(fab.end(),
+                   fabric.begin() + 6 * i,
+                   fabric.begin() + 6 * i + 6);
+      }
+    ParticleSample sample{x.data(),
+                          y.data(),
+                          z.data(),
+                          vx.data(),
+                          vy.data(),
+                          vz.data(),
+                          a.data(),
+                          x.size()};
+    sample.contacts = bonds.data();
+    sample.fabric   = fab.data();
+    avg.add(sample, contacts, fr.time);
+  }
+
+  namespace
+  {
+    std::vector<std::string>
+    snapshot_files(const std::string &dir)
+    {
+      namespace fs = std::filesystem;
+      std::vector<std::string> files;
+      const fs::path           snaps = fs::path(dir) / "snapshots";
+      std::error_code          ec;
+      if (fs::is_directory(snaps, ec))
+        for (const auto &e : fs::directory_iterator(snaps))
+          if (e.path().extension() == ".h5" &&
+              e.path().filename().string().rfind("snapshot_", 0) == 0)
+            files.push_back(e.path().string());
+      std::sort(files.begin(), files.end());
+      if (files.empty())
+        throw InputError(
+          dir,
+          "",
+          "no snapshots (snapshots/snapshot_*.h5) in this run directory");
+      return files;
     }
-    contacts.push_back(seg);
-    const double* l = &fr.branch[3 * c];
-    const double len = std::sqrt(l[0] * l[0] + l[1] * l[1] + l[2] * l[2]);
-    if (!(len > 0)) continue;
-    const double u[3] = {l[0] / len, l[1] / len, l[2] / len};
-    const double nn[6] = {u[0] * u[0], u[0] * u[1], u[0] * u[2], u[1] * u[1], u[1] * u[2], u[2] * u[2]};
-    for (std::size_t k : {i, j}) {
-      if (k == n) continue;
-      per_particle[k] += 1;
-      for (int q = 0; q < 6; ++q) fabric[6 * k + q] += nn[q];
-    }
+  } // namespace
+
+  std::string
+  snapshot_scene_text(const std::string &dir)
+  {
+    return Hdf5File(snapshot_files(dir).front(), Hdf5File::Mode::read)
+      .read_attribute_string("scene");
   }
-  std::vector<double> x, y, z, vx, vy, vz, a, bonds, fab;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (fr.motion[i] != 0) continue;  // glued wall particles are not part of the flow
-    x.push_back(fr.position[3 * i]); y.push_back(fr.position[3 * i + 1]); z.push_back(fr.position[3 * i + 2]);
-    vx.push_back(fr.velocity[3 * i]); vy.push_back(fr.velocity[3 * i + 1]); vz.push_back(fr.velocity[3 * i + 2]);
-    a.push_back(fr.radius[i]);
-    bonds.push_back(per_particle[i]);
-    fab.insert(fab.end(), fabric.begin() + 6 * i, fabric.begin() + 6 * i + 6);
+
+  FieldsData
+  average_snapshots(const Scene &scene, const std::string &dir)
+  {
+    Averager avg(scene);
+    for (const auto &file : snapshot_files(dir))
+      {
+        Hdf5File f(file, Hdf5File::Mode::read);
+        Frame    fr;
+        fr.time = f.read_attribute_double("time");
+        if (fr.time < scene.averaging.start_time - 1e-12)
+          continue;
+        fr.id       = f.read_int64("/particles/id");
+        fr.motion   = f.read_uint8("/particles/motion");
+        fr.radius   = f.read_double("/particles/radius");
+        fr.position = f.read_double("/particles/position");
+        fr.velocity = f.read_double("/particles/velocity");
+        fr.pair     = f.read_int64("/contacts/pair");
+        fr.force    = f.read_double("/contacts/force");
+        fr.branch   = f.read_double("/contacts/branch");
+        add_frame(avg, fr, file);
+      }
+    if (avg.samples() == 0)
+      throw InputError(dir,
+                       "averaging/start time",
+                       "no snapshot at or after " +
+                         std::to_string(scene.averaging.start_time) + " s");
+    return avg.finish();
   }
-  ParticleSample sample{x.data(), y.data(), z.data(), vx.data(), vy.data(), vz.data(), a.data(), x.size()};
-  sample.contacts = bonds.data();
-  sample.fabric = fab.data();
-  avg.add(sample, contacts, fr.time);
-}
 
-namespace {
-std::vector<std::string> snapshot_files(const std::string& dir) {
-  namespace fs = std::filesystem;
-  std::vector<std::string> files;
-  const fs::path snaps = fs::path(dir) / "snapshots";
-  std::error_code ec;
-  if (fs::is_directory(snaps, ec))
-    for (const auto& e : fs::directory_iterator(snaps))
-      if (e.path().extension() == ".h5" && e.path().filename().string().rfind("snapshot_", 0) == 0)
-        files.push_back(e.path().string());
-  std::sort(files.begin(), files.end());
-  if (files.empty()) throw InputError(dir, "", "no snapshots (snapshots/snapshot_*.h5) in this run directory");
-  return files;
-}
-}  // namespace
-
-std::string snapshot_scene_text(const std::string& dir) {
-  return Hdf5File(snapshot_files(dir).front(), Hdf5File::Mode::read).read_attribute_string("scene");
-}
-
-FieldsData average_snapshots(const Scene& scene, const std::string& dir) {
-  Averager avg(scene);
-  for (const auto& file : snapshot_files(dir)) {
-    Hdf5File f(file, Hdf5File::Mode::read);
-    Frame fr;
-    fr.time = f.read_attribute_double("time");
-    if (fr.time < scene.averaging.start_time - 1e-12) continue;
-    fr.id = f.read_int64("/particles/id");
-    fr.motion = f.read_uint8("/particles/motion");
-    fr.radius = f.read_double("/particles/radius");
-    fr.position = f.read_double("/particles/position");
-    fr.velocity = f.read_double("/particles/velocity");
-    fr.pair = f.read_int64("/contacts/pair");
-    fr.force = f.read_double("/contacts/force");
-    fr.branch = f.read_double("/contacts/branch");
-    add_frame(avg, fr, file);
-  }
-  if (avg.samples() == 0)
-    throw InputError(dir, "averaging/start time",
-                     "no snapshot at or after " + std::to_string(scene.averaging.start_time) + " s");
-  return avg.finish();
-}
-
-}  // namespace shearband::dem
+} // namespace shearband::dem

@@ -8,36 +8,43 @@
 
 #include "common/scene.h"
 
-namespace shearband::dem {
+namespace shearband::dem
+{
 
-struct RunOptions {
-  std::string output_directory;  // required
-  bool resume = false;           // continue from output_directory/checkpoint.h5
-  bool quiet = false;            // no progress lines
-  std::ostream* log = nullptr;   // where the progress lines go; nullptr = std::cerr
-};
+  struct RunOptions
+  {
+    std::string output_directory; // required
+    bool        resume = false; // continue from output_directory/checkpoint.h5
+    bool        quiet  = false; // no progress lines
+    std::ostream *log =
+      nullptr; // where the progress lines go; nullptr = std::cerr
+  };
 
-struct RunSummary {
-  double simulated_time = 0;
-  long long steps = 0;
-  long long mobile_particles = 0;
-  long long glued_particles = 0;
-  double wall_seconds = 0;
-  double particle_steps_per_second = 0;
-  // Online averaging (averaging/enabled): the samples taken, the wall time they
-  // cost, and the fields file written at the end ("" when there was no sample).
-  std::size_t averaging_samples = 0;
-  double averaging_seconds = 0;
-  std::string fields_file;
-};
+  struct RunSummary
+  {
+    double    simulated_time            = 0;
+    long long steps                     = 0;
+    long long mobile_particles          = 0;
+    long long glued_particles           = 0;
+    double    wall_seconds              = 0;
+    double    particle_steps_per_second = 0;
+    // Online averaging (averaging/enabled): the samples taken, the wall time
+    // they cost, and the fields file written at the end ("" when there was no
+    // sample).
+    std::size_t averaging_samples = 0;
+    double      averaging_seconds = 0;
+    std::string fields_file;
+  };
 
-// Checks what only the DEM can check (time step against t_c, geometry that
-// cannot hold the particles, ...); throws InputError naming the entry.
-void validate(const Scene& scene);
+  // Checks what only the DEM can check (time step against t_c, geometry that
+  // cannot hold the particles, ...); throws InputError naming the entry.
+  void
+  validate(const Scene &scene);
 
-// With averaging/enabled, samples are added to the fields every averaging/sample
-// interval from averaging/start time on, kept in the checkpoints, and written to
-// DIR/fields.h5 at the end.
-RunSummary run(const Scene& scene, const RunOptions& options);
+  // With averaging/enabled, samples are added to the fields every
+  // averaging/sample interval from averaging/start time on, kept in the
+  // checkpoints, and written to DIR/fields.h5 at the end.
+  RunSummary
+  run(const Scene &scene, const RunOptions &options);
 
-}  // namespace shearband::dem
+} // namespace shearband::dem

@@ -7,17 +7,23 @@
 
 #include "dem/system.h"
 
-namespace shearband::dem {
+namespace shearband::dem
+{
 
-class VtuSeries {
- public:
-  explicit VtuSeries(std::string directory) : directory_(std::move(directory)) {}
-  // Writes DIR/particles_NNNNNN.vtu (N = index) and a DIR/particles.pvd that lists
-  // indices 0..index at times index * interval (so a resumed run keeps the series).
-  void write(const System& system, long long index, double interval);
+  class VtuSeries
+  {
+  public:
+    explicit VtuSeries(std::string directory)
+      : directory_(std::move(directory))
+    {}
+    // Writes DIR/particles_NNNNNN.vtu (N = index) and a DIR/particles.pvd that
+    // lists indices 0..index at times index * interval (so a resumed run keeps
+    // the series).
+    void
+    write(const System &system, long long index, double interval);
 
- private:
-  std::string directory_;
-};
+  private:
+    std::string directory_;
+  };
 
-}  // namespace shearband::dem
+} // namespace shearband::dem

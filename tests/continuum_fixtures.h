@@ -7,56 +7,77 @@
 
 #include "continuum/continuum.h"
 
-namespace shearband::test {
+namespace shearband::test
+{
 
-// The seed's split-bottom cell at H = 24 mm, lithostatic pressure with rho_b = 1200 kg/m^3.
-inline continuum::ProblemData split_bottom_seed(int degree, int refinements) {
-  continuum::ProblemData d;
-  d.geometry = GeometryType::split_bottom;
-  d.R_i = 0.0147;
-  d.R_s = 0.085;
-  d.R_o = 0.110;
-  d.H = 0.024;
-  d.Omega = 2 * M_PI * 0.02;
-  d.pressure = [H = d.H](double, double z) { return 1200 * 9.81 * (H - z); };
-  d.degree = degree;
-  d.refinements = refinements;
-  return d;
-}
+  // The seed's split-bottom cell at H = 24 mm, lithostatic pressure with rho_b
+  // = 1200 kg/m^3.
+  inline continuum::ProblemData
+  split_bottom_seed(int degree, int refinements)
+  {
+    continuum::ProblemData d;
+    d.geometry = GeometryType::split_bottom;
+    d.R_i      = 0.0147;
+    d.R_s      = 0.085;
+    d.R_o      = 0.110;
+    d.H        = 0.024;
+    d.Omega    = 2 * M_PI * 0.02;
+    d.pressure = [H = d.H](double, double z) { return 1200 * 9.81 * (H - z); };
+    d.degree   = degree;
+    d.refinements = refinements;
+    return d;
+  }
 
-// The Couette cell R_i = 50 mm, R_o = 100 mm, traction-free bottom, constant p = 100 Pa:
-// omega depends on r only, so one coarse cell of size H in z (R_o - R_i = 50 mm across).
-inline continuum::ProblemData couette_cell(int degree, int refinements, double H) {
-  continuum::ProblemData d;
-  d.geometry = GeometryType::couette;
-  d.bottom = BottomType::free;
-  d.R_i = 0.05;
-  d.R_o = 0.10;
-  d.R_s = 0.075;
-  d.H = H;
-  d.coarse_cell_size = H;
-  d.Omega = 2 * M_PI * 0.02;
-  d.pressure = [](double, double) { return 100.0; };
-  d.degree = degree;
-  d.refinements = refinements;
-  return d;
-}
+  // The Couette cell R_i = 50 mm, R_o = 100 mm, traction-free bottom, constant
+  // p = 100 Pa: omega depends on r only, so one coarse cell of size H in z (R_o
+  // - R_i = 50 mm across).
+  inline continuum::ProblemData
+  couette_cell(int degree, int refinements, double H)
+  {
+    continuum::ProblemData d;
+    d.geometry         = GeometryType::couette;
+    d.bottom           = BottomType::free;
+    d.R_i              = 0.05;
+    d.R_o              = 0.10;
+    d.R_s              = 0.075;
+    d.H                = H;
+    d.coarse_cell_size = H;
+    d.Omega            = 2 * M_PI * 0.02;
+    d.pressure         = [](double, double) { return 100.0; };
+    d.degree           = degree;
+    d.refinements      = refinements;
+    return d;
+  }
 
-// A Gmsh 2.2 mesh of the Couette test rectangle: 4 x 1 quads, lines tagged (inner, outer,
-// bottom, top) = the given ids; r0 shifts the radii (r0 = -0.05 puts the inner wall at r = 0).
-inline void write_msh(const std::string& path, int inner, int outer, int bottom, int top, double r0 = 0.0) {
-  std::ofstream f(path);
-  f << "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n10\n";
-  for (int j = 0; j < 2; ++j)
-    for (int i = 0; i < 5; ++i) f << 1 + i + 5 * j << " " << r0 + 0.05 + 0.0125 * i << " " << 0.0125 * j << " 0\n";
-  f << "$EndNodes\n$Elements\n14\n";
-  int id = 1;
-  for (int i = 0; i < 4; ++i) f << id++ << " 3 2 7 1 " << 1 + i << " " << 2 + i << " " << 7 + i << " " << 6 + i << "\n";
-  for (int i = 0; i < 4; ++i) f << id++ << " 1 2 " << bottom << " 2 " << 1 + i << " " << 2 + i << "\n";
-  for (int i = 0; i < 4; ++i) f << id++ << " 1 2 " << top << " 3 " << 6 + i << " " << 7 + i << "\n";
-  f << id++ << " 1 2 " << inner << " 4 1 6\n";
-  f << id++ << " 1 2 " << outer << " 5 5 10\n";
-  f << "$EndElements\n";
-}
+  // A Gmsh 2.2 mesh of the Couette test rectangle: 4 x 1 quads, lines tagged
+  // (inner, outer, bottom, top) = the given ids; r0 shifts the radii (r0 =
+  // -0.05 puts the inner wall at r = 0).
+  inline void
+  write_msh(const std::string &path,
+            int                inner,
+            int                outer,
+            int                bottom,
+            int                top,
+            double             r0 = 0.0)
+  {
+    std::ofstream f(path);
+    f << "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n10\n";
+    for (int j = 0; j < 2; ++j)
+      for (int i = 0; i < 5; ++i)
+        f << 1 + i + 5 * j << " " << r0 + 0.05 + 0.0125 * i << " " << 0.0125 * j
+          << " 0\n";
+    f << "$EndNodes\n$Elements\n14\n";
+    int id = 1;
+    for (int i = 0; i < 4; ++i)
+      f << id++ << " 3 2 7 1 " << 1 + i << " " << 2 + i << " " << 7 + i << " "
+        << 6 + i << "\n";
+    for (int i = 0; i < 4; ++i)
+      f << id++ << " 1 2 " << bottom << " 2 " << 1 + i << " " << 2 + i << "\n";
+    for (int i = 0; i < 4; ++i)
+      f << id++ << " 1 2 " << top << " 3 " << 6 + i << " " << 7 + i << "\n";
+    f << id++ << " 1 2 " << inner << " 4 1 6\n";
+    f << id++ << " 1 2 " << outer << " 5 5 10\n";
+    f << "$EndElements\n";
+  }
 
-}  // namespace shearband::test
+} // namespace shearband::test

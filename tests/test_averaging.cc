@@ -5,120 +5,171 @@
 #include <filesystem>
 #include <random>
 
-#include "dem_fixtures.h"
 #include "common/contact_law.h"
 #include "common/errors.h"
 #include "dem/averaging.h"
+#include "dem_fixtures.h"
 
 using namespace shearband;
 
-namespace {
+namespace
+{
 
-Scene cell() {
-  Scene s;
-  s.geometry.type = GeometryType::split_bottom;
-  s.geometry.sector_angle = 30;
-  s.geometry.fill_height = 0.02;
-  s.drive.rotation_rate = 0.01;
-  return s;
-}
-
-struct Cloud {
-  std::vector<double> x, y, z, vx, vy, vz, a;
-  dem::ParticleSample sample() const { return {x.data(), y.data(), z.data(), vx.data(), vy.data(), vz.data(), a.data(), x.size()}; }
-  // A particle at cylindrical (r, phi, z) turning with angular velocity w about z.
-  void add(double r, double phi, double zz, double radius, double w) {
-    x.push_back(r * std::cos(phi)); y.push_back(r * std::sin(phi)); z.push_back(zz);
-    vx.push_back(-w * y.back()); vy.push_back(w * x.back()); vz.push_back(0);
-    a.push_back(radius);
+  Scene
+  cell()
+  {
+    Scene s;
+    s.geometry.type         = GeometryType::split_bottom;
+    s.geometry.sector_angle = 30;
+    s.geometry.fill_height  = 0.02;
+    s.drive.rotation_rate   = 0.01;
+    return s;
   }
-};
 
-// One particle at every bin centre, turning with omega(r, z).
-template <class Omega>
-Cloud at_bin_centres(const dem::Averager& avg, Omega omega) {
-  Cloud c;
-  for (double z : avg.z_centres())
-    for (double r : avg.r_centres()) c.add(r, 0.2, z, 1e-3, omega(r, z));
-  return c;
-}
+  struct Cloud
+  {
+    std::vector<double> x, y, z, vx, vy, vz, a;
+    dem::ParticleSample
+    sample() const
+    {
+      return {x.data(),
+              y.data(),
+              z.data(),
+              vx.data(),
+              vy.data(),
+              vz.data(),
+              a.data(),
+              x.size()};
+    }
+    // A particle at cylindrical (r, phi, z) turning with angular velocity w
+    // about z.
+    void
+    add(double r, double phi, double zz, double radius, double w)
+    {
+      x.push_back(r * std::cos(phi));
+      y.push_back(r * std::sin(phi));
+      z.push_back(zz);
+      vx.push_back(-w * y.back());
+      vy.push_back(w * x.back());
+      vz.push_back(0);
+      a.push_back(radius);
+    }
+  };
 
-}  // namespace
+  // One particle at every bin centre, turning with omega(r, z).
+  template <class Omega>
+  Cloud
+  at_bin_centres(const dem::Averager &avg, Omega omega)
+  {
+    Cloud c;
+    for (double z : avg.z_centres())
+      for (double r : avg.r_centres())
+        c.add(r, 0.2, z, 1e-3, omega(r, z));
+    return c;
+  }
 
-TEST_CASE("averaging: mass, rigid rotation, linear shear, band, block errors", "[averaging]") {
-  const Scene scene = cell();
+} // namespace
+
+TEST_CASE("averaging: mass, rigid rotation, linear shear, band, block errors",
+          "[averaging]")
+{
+  const Scene  scene = cell();
   const double Omega = 2 * pi * scene.drive.rotation_rate;
 
-  SECTION("the density field integrates to the particle mass") {
-    dem::Averager avg(scene);
-    Cloud c;
-    std::mt19937_64 rng(4);
+  SECTION("the density field integrates to the particle mass")
+  {
+    dem::Averager                          avg(scene);
+    Cloud                                  c;
+    std::mt19937_64                        rng(4);
     std::uniform_real_distribution<double> u(0, 1);
-    double total = 0;
-    for (int k = 0; k < 3000; ++k) {
-      const double r = std::sqrt(0.0147 * 0.0147 + u(rng) * (0.11 * 0.11 - 0.0147 * 0.0147));
-      const double a = 0.78e-3 + u(rng) * 0.78e-3;
-      c.add(r, u(rng) * pi / 6, u(rng) * 0.02, a, 0.3 * u(rng));
-      total += sphere_mass(a, scene.particles.density);
-    }
+    double                                 total = 0;
+    for (int k = 0; k < 3000; ++k)
+      {
+        const double r =
+          std::sqrt(0.0147 * 0.0147 + u(rng) * (0.11 * 0.11 - 0.0147 * 0.0147));
+        const double a = 0.78e-3 + u(rng) * 0.78e-3;
+        c.add(r, u(rng) * pi / 6, u(rng) * 0.02, a, 0.3 * u(rng));
+        total += sphere_mass(a, scene.particles.density);
+      }
     avg.add(c.sample());
-    const FieldsData f = avg.finish();
-    double integral = 0;
+    const FieldsData f        = avg.finish();
+    double           integral = 0;
     for (std::size_t iz = 0; iz < f.n_z(); ++iz)
-      for (std::size_t ir = 0; ir < f.n_r(); ++ir) integral += f.at("density", iz, ir) * avg.cell_volume(ir);
+      for (std::size_t ir = 0; ir < f.n_r(); ++ir)
+        integral += f.at("density", iz, ir) * avg.cell_volume(ir);
     CHECK(integral == Approx(total).epsilon(1e-12));
   }
-  SECTION("rigid rotation: omega/Omega = 1 and no strain rate") {
-    dem::Averager avg(scene);
-    Cloud c;
-    std::mt19937_64 rng(5);
+  SECTION("rigid rotation: omega/Omega = 1 and no strain rate")
+  {
+    dem::Averager                          avg(scene);
+    Cloud                                  c;
+    std::mt19937_64                        rng(5);
     std::uniform_real_distribution<double> u(0, 1);
-    for (int k = 0; k < 3000; ++k) c.add(0.015 + 0.094 * u(rng), u(rng) * pi / 6, 0.02 * u(rng), 1e-3, Omega);
+    for (int k = 0; k < 3000; ++k)
+      c.add(
+        0.015 + 0.094 * u(rng), u(rng) * pi / 6, 0.02 * u(rng), 1e-3, Omega);
     avg.add(c.sample());
-    const FieldsData f = avg.finish();
-    int bins = 0;
-    for (std::size_t b = 0; b < f.fields.at("omega").size(); ++b) {
-      if (!std::isfinite(f.fields.at("omega")[b])) continue;
-      ++bins;
-      CHECK(f.fields.at("omega_over_Omega")[b] == Approx(1.0).margin(1e-12));
-      const double rate = f.fields.at("strain_rate")[b];
-      if (std::isfinite(rate)) CHECK(rate < 1e-12 * Omega);
-    }
+    const FieldsData f    = avg.finish();
+    int              bins = 0;
+    for (std::size_t b = 0; b < f.fields.at("omega").size(); ++b)
+      {
+        if (!std::isfinite(f.fields.at("omega")[b]))
+          continue;
+        ++bins;
+        CHECK(f.fields.at("omega_over_Omega")[b] == Approx(1.0).margin(1e-12));
+        const double rate = f.fields.at("strain_rate")[b];
+        if (std::isfinite(rate))
+          CHECK(rate < 1e-12 * Omega);
+      }
     CHECK(bins > 200);
-    // Momentum: the mass-weighted omega field integrates to sum m omega of the particles.
+    // Momentum: the mass-weighted omega field integrates to sum m omega of the
+    // particles.
     double field = 0, particles = 0;
     for (std::size_t iz = 0; iz < f.n_z(); ++iz)
-      for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
-        const double rho = f.at("density", iz, ir), w = f.at("omega", iz, ir);
-        if (rho > 0) field += rho * w * avg.cell_volume(ir);  // sum m omega, per bin
-      }
-    for (std::size_t k = 0; k < c.x.size(); ++k) particles += sphere_mass(c.a[k], scene.particles.density) * Omega;
+      for (std::size_t ir = 0; ir < f.n_r(); ++ir)
+        {
+          const double rho = f.at("density", iz, ir), w = f.at("omega", iz, ir);
+          if (rho > 0)
+            field += rho * w * avg.cell_volume(ir); // sum m omega, per bin
+        }
+    for (std::size_t k = 0; k < c.x.size(); ++k)
+      particles += sphere_mass(c.a[k], scene.particles.density) * Omega;
     CHECK(field == Approx(particles).epsilon(1e-10));
   }
-  SECTION("linear shear omega = c z: gamma_dot = r c / 2 and theta = 90 degrees, exactly") {
+  SECTION(
+    "linear shear omega = c z: gamma_dot = r c / 2 and theta = 90 degrees, exactly")
+  {
     dem::Averager avg(scene);
-    const double c = 3.0;  // 1/(m s)
-    avg.add(at_bin_centres(avg, [&](double, double z) { return c * z; }).sample());
+    const double  c = 3.0; // 1/(m s)
+    avg.add(
+      at_bin_centres(avg, [&](double, double z) { return c * z; }).sample());
     const FieldsData f = avg.finish();
     for (std::size_t iz = 0; iz < f.n_z(); ++iz)
-      for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
-        CHECK(f.at("strain_rate", iz, ir) == Approx(0.5 * f.r[ir] * c).epsilon(1e-9));
-        CHECK(f.at("d1", iz, ir) == Approx(0).margin(1e-12));
-        CHECK(f.at("theta", iz, ir) == Approx(pi / 2).margin(1e-9));
-      }
+      for (std::size_t ir = 0; ir < f.n_r(); ++ir)
+        {
+          CHECK(f.at("strain_rate", iz, ir) ==
+                Approx(0.5 * f.r[ir] * c).epsilon(1e-9));
+          CHECK(f.at("d1", iz, ir) == Approx(0).margin(1e-12));
+          CHECK(f.at("theta", iz, ir) == Approx(pi / 2).margin(1e-9));
+        }
   }
-  SECTION("an erf profile: the band fit at every height recovers R_c and W") {
+  SECTION("an erf profile: the band fit at every height recovers R_c and W")
+  {
     dem::Averager avg(scene);
-    const double rc = 0.07, w = 0.012;
-    avg.add(at_bin_centres(avg, [&](double r, double) { return Omega * (0.5 + 0.5 * std::erf((r - rc) / w)); }).sample());
+    const double  rc = 0.07, w = 0.012;
+    avg.add(at_bin_centres(avg, [&](double r, double) {
+              return Omega * (0.5 + 0.5 * std::erf((r - rc) / w));
+            }).sample());
     const FieldsData f = avg.finish();
     REQUIRE(f.band_z.size() == f.n_z());
-    for (std::size_t iz = 0; iz < f.n_z(); ++iz) {
-      CHECK(f.band_R_c[iz] == Approx(rc).margin(1e-8));
-      CHECK(f.band_W[iz] == Approx(w).margin(1e-8));
-    }
+    for (std::size_t iz = 0; iz < f.n_z(); ++iz)
+      {
+        CHECK(f.band_R_c[iz] == Approx(rc).margin(1e-8));
+        CHECK(f.band_W[iz] == Approx(w).margin(1e-8));
+      }
     // fields.h5 round trip: what is written is read back unchanged.
-    const std::string path = (shearband::test::scratch_root() / "shearband_test_fields.h5").string();
+    const std::string path =
+      (shearband::test::scratch_root() / "shearband_test_fields.h5").string();
     write_fields(path, f);
     const FieldsData back = read_fields(path);
     CHECK(back.r == f.r);
@@ -129,207 +180,298 @@ TEST_CASE("averaging: mass, rigid rotation, linear shear, band, block errors", "
     CHECK(back.coordinates == "rz");
     CHECK(back.Omega == f.Omega);
   }
-  SECTION("two blocks: standard error |a - b| / 2; samples within a block are pooled") {
-    Scene blocked = scene;
+  SECTION(
+    "two blocks: standard error |a - b| / 2; samples within a block are pooled")
+  {
+    Scene blocked                    = scene;
     blocked.averaging.block_interval = 0.25;
     dem::Averager avg(blocked);
-    // Block 1: t = 0 and 0.1 (omega 0.1 and 0.3 -> mean 0.2); block 2: t = 0.3 (0.6).
-    avg.add(at_bin_centres(avg, [&](double, double) { return 0.1 * Omega; }).sample(), {}, 0.0);
-    avg.add(at_bin_centres(avg, [&](double, double) { return 0.3 * Omega; }).sample(), {}, 0.1);
-    avg.add(at_bin_centres(avg, [&](double, double) { return 0.6 * Omega; }).sample(), {}, 0.3);
+    // Block 1: t = 0 and 0.1 (omega 0.1 and 0.3 -> mean 0.2); block 2: t = 0.3
+    // (0.6).
+    avg.add(
+      at_bin_centres(avg, [&](double, double) { return 0.1 * Omega; }).sample(),
+      {},
+      0.0);
+    avg.add(
+      at_bin_centres(avg, [&](double, double) { return 0.3 * Omega; }).sample(),
+      {},
+      0.1);
+    avg.add(
+      at_bin_centres(avg, [&](double, double) { return 0.6 * Omega; }).sample(),
+      {},
+      0.3);
     CHECK(avg.blocks() == 2);
     const FieldsData f = avg.finish();
-    CHECK(f.at("omega_over_Omega", 2, 5) == Approx(1.0 / 3.0).margin(1e-12));  // mass-weighted over samples
+    CHECK(f.at("omega_over_Omega", 2, 5) ==
+          Approx(1.0 / 3.0).margin(1e-12)); // mass-weighted over samples
     CHECK(f.at("omega_over_Omega_stderr", 2, 5) == Approx(0.2).margin(1e-12));
     CHECK(f.at("samples", 2, 5) == Approx(3).epsilon(1e-12));
   }
 }
 
-TEST_CASE("averaging: Gaussian kernel and the box in (x, z) conserve mass and momentum", "[averaging][gaussian]") {
-  Scene scene = cell();
+TEST_CASE(
+  "averaging: Gaussian kernel and the box in (x, z) conserve mass and momentum",
+  "[averaging][gaussian]")
+{
+  Scene scene            = cell();
   scene.averaging.kernel = AveragingKernel::gaussian;
-  scene.averaging.width = 1e-3;
-  scene.averaging.dr = scene.averaging.dz = 0.5e-3;  // grid finer than w: the sums below are integrals
-  const double Omega = 2 * pi * scene.drive.rotation_rate;
+  scene.averaging.width  = 1e-3;
+  scene.averaging.dr     = scene.averaging.dz =
+    0.5e-3; // grid finer than w: the sums below are integrals
+  const double    Omega = 2 * pi * scene.drive.rotation_rate;
   std::mt19937_64 rng(6);
   std::uniform_real_distribution<double> u(0, 1);
   // A packing-like cloud: centres at least a radius from every wall.
-  Cloud c;
-  double mass = 0;
-  const double ri = scene.geometry.inner_radius, ro = scene.geometry.outer_radius;
-  for (int k = 0; k < 4000; ++k) {
-    const double a = 0.78e-3 + u(rng) * 0.78e-3;
-    const double r = std::sqrt((ri + a) * (ri + a) + u(rng) * ((ro - a) * (ro - a) - (ri + a) * (ri + a)));
-    c.add(r, u(rng) * pi / 6, a + u(rng) * (0.02 - a), a, Omega);
-    mass += sphere_mass(a, scene.particles.density);
-  }
+  Cloud        c;
+  double       mass = 0;
+  const double ri   = scene.geometry.inner_radius,
+               ro   = scene.geometry.outer_radius;
+  for (int k = 0; k < 4000; ++k)
+    {
+      const double a = 0.78e-3 + u(rng) * 0.78e-3;
+      const double r =
+        std::sqrt((ri + a) * (ri + a) +
+                  u(rng) * ((ro - a) * (ro - a) - (ri + a) * (ri + a)));
+      c.add(r, u(rng) * pi / 6, a + u(rng) * (0.02 - a), a, Omega);
+      mass += sphere_mass(a, scene.particles.density);
+    }
   dem::Averager avg(scene);
   avg.add(c.sample());
-  const FieldsData f = avg.finish();
-  double integral = 0, momentum = 0;
+  const FieldsData f        = avg.finish();
+  double           integral = 0, momentum = 0;
   for (std::size_t iz = 0; iz < f.n_z(); ++iz)
-    for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
-      const double rho = f.at("density", iz, ir);
-      integral += rho * avg.cell_volume(ir);
-      if (rho > 0) momentum += rho * f.at("omega", iz, ir) * avg.cell_volume(ir);
-    }
-  INFO("Gaussian w = 1 mm on a 0.5 mm grid: mass integral / mass = " << integral / mass);
-  CHECK(integral == Approx(mass).epsilon(0.01));  // the issue's 1 %; the kernel is normalised inside the walls
+    for (std::size_t ir = 0; ir < f.n_r(); ++ir)
+      {
+        const double rho = f.at("density", iz, ir);
+        integral += rho * avg.cell_volume(ir);
+        if (rho > 0)
+          momentum += rho * f.at("omega", iz, ir) * avg.cell_volume(ir);
+      }
+  INFO("Gaussian w = 1 mm on a 0.5 mm grid: mass integral / mass = "
+       << integral / mass);
+  CHECK(integral ==
+        Approx(mass).epsilon(
+          0.01)); // the issue's 1 %; the kernel is normalised inside the walls
   CHECK(momentum == Approx(mass * Omega).epsilon(0.01));
   for (std::size_t b = 0; b < f.fields.at("omega").size(); ++b)
-    if (f.fields.at("density")[b] > 1e-6 * scene.particles.density)  // where there is matter
+    if (f.fields.at("density")[b] >
+        1e-6 * scene.particles.density) // where there is matter
       REQUIRE(f.fields.at("omega_over_Omega")[b] == Approx(1.0).margin(1e-9));
 
-  SECTION("box: periodic in x, averaged over y; v_y = c z gives d2 = c/2 exactly") {
+  SECTION(
+    "box: periodic in x, averaged over y; v_y = c z gives d2 = c/2 exactly")
+  {
     Scene box;
-    box.geometry.type = GeometryType::box;
-    box.geometry.box_lx = 0.02;
-    box.geometry.box_ly = 0.01;
+    box.geometry.type        = GeometryType::box;
+    box.geometry.box_lx      = 0.02;
+    box.geometry.box_ly      = 0.01;
     box.geometry.fill_height = 0.01;
-    box.averaging.dr = 0.002;
-    box.averaging.dz = 0.002;
-    const double shear = 4.0;  // 1/s
-    for (AveragingKernel kernel : {AveragingKernel::bins, AveragingKernel::gaussian}) {
-      box.averaging.kernel = kernel;
-      box.averaging.width = 2e-3;  // the grid spacing: the sums over the grid are integrals
-      dem::Averager b(box);
-      Cloud k;
-      double m = 0;
-      for (int i = 0; i < 3000; ++i) {
-        const double a = 0.5e-3;
-        k.x.push_back(u(rng) * 0.02); k.y.push_back(u(rng) * 0.01); k.z.push_back(a + u(rng) * 0.009);
-        k.vx.push_back(0); k.vz.push_back(0); k.vy.push_back(shear * k.z.back()); k.a.push_back(a);
-        m += sphere_mass(a, box.particles.density);
-      }
-      b.add(k.sample());
-      const FieldsData g = b.finish();
-      CHECK(g.coordinates == "xz");
-      CHECK(g.fields.count("v_y") == 1);
-      CHECK(g.fields.count("omega") == 0);
-      double total = 0;
-      for (std::size_t iz = 0; iz < g.n_z(); ++iz)
-        for (std::size_t ix = 0; ix < g.n_r(); ++ix) total += g.at("density", iz, ix) * b.cell_volume(ix);
-      CHECK(total == Approx(m).epsilon(kernel == AveragingKernel::bins ? 1e-12 : 0.01));
-      if (kernel == AveragingKernel::bins)  // a bin's mean of v_y = c z is c times its mean z: check d2 in the bulk
-        for (std::size_t iz = 1; iz + 1 < 5; ++iz)
+    box.averaging.dr         = 0.002;
+    box.averaging.dz         = 0.002;
+    const double shear       = 4.0; // 1/s
+    for (AveragingKernel kernel :
+         {AveragingKernel::bins, AveragingKernel::gaussian})
+      {
+        box.averaging.kernel = kernel;
+        box.averaging.width =
+          2e-3; // the grid spacing: the sums over the grid are integrals
+        dem::Averager b(box);
+        Cloud         k;
+        double        m = 0;
+        for (int i = 0; i < 3000; ++i)
+          {
+            const double a = 0.5e-3;
+            k.x.push_back(u(rng) * 0.02);
+            k.y.push_back(u(rng) * 0.01);
+            k.z.push_back(a + u(rng) * 0.009);
+            k.vx.push_back(0);
+            k.vz.push_back(0);
+            k.vy.push_back(shear * k.z.back());
+            k.a.push_back(a);
+            m += sphere_mass(a, box.particles.density);
+          }
+        b.add(k.sample());
+        const FieldsData g = b.finish();
+        CHECK(g.coordinates == "xz");
+        CHECK(g.fields.count("v_y") == 1);
+        CHECK(g.fields.count("omega") == 0);
+        double total = 0;
+        for (std::size_t iz = 0; iz < g.n_z(); ++iz)
           for (std::size_t ix = 0; ix < g.n_r(); ++ix)
-            CHECK(g.at("d2", iz, ix) == Approx(0.5 * shear).epsilon(0.15));
-    }
+            total += g.at("density", iz, ix) * b.cell_volume(ix);
+        CHECK(total == Approx(m).epsilon(
+                         kernel == AveragingKernel::bins ? 1e-12 : 0.01));
+        if (kernel ==
+            AveragingKernel::bins) // a bin's mean of v_y = c z is c times its
+                                   // mean z: check d2 in the bulk
+          for (std::size_t iz = 1; iz + 1 < 5; ++iz)
+            for (std::size_t ix = 0; ix < g.n_r(); ++ix)
+              CHECK(g.at("d2", iz, ix) == Approx(0.5 * shear).epsilon(0.15));
+      }
   }
 }
 
-TEST_CASE("averaging: stress eigenvectors and co-axiality with the strain rate", "[averaging][coaxial]") {
-  // omega = c z (d1 = 0, d2 = r c / 2) and, in every bin, a stress p I + s_phiz made by
-  // short contact segments at the bin centre; compression positive.
-  const Scene scene = cell();
+TEST_CASE("averaging: stress eigenvectors and co-axiality with the strain rate",
+          "[averaging][coaxial]")
+{
+  // omega = c z (d1 = 0, d2 = r c / 2) and, in every bin, a stress p I + s_phiz
+  // made by short contact segments at the bin centre; compression positive.
+  const Scene  scene = cell();
   const double c = 2.0, p = 50.0, s = 10.0, L = 1e-5;
-  for (int variant = 0; variant < 2; ++variant) {
-    dem::Averager avg(scene);
-    Cloud cloud = at_bin_centres(avg, [&](double, double z) { return c * z; });
-    std::vector<dem::ContactSegment> contacts;
-    for (std::size_t k = 0; k < cloud.x.size(); ++k) {
-      const double r = std::hypot(cloud.x[k], cloud.y[k]);
-      const std::size_t ir = std::size_t((r - scene.geometry.inner_radius) / (avg.r_centres()[1] - avg.r_centres()[0]));
-      const double V = avg.cell_volume(ir);
-      const double er[3] = {cloud.x[k] / r, cloud.y[k] / r, 0}, ephi[3] = {-er[1], er[0], 0}, ez[3] = {0, 0, 1};
-      const double* axes[3] = {er, ephi, ez};
-      auto segment = [&](const double* l_dir, const double* f_dir, double f) {
-        dem::ContactSegment seg{};
-        for (int q = 0; q < 3; ++q) {
-          seg.start[q] = (q == 0 ? cloud.x[k] : q == 1 ? cloud.y[k] : cloud.z[k]) - 0.5 * L * l_dir[q];
-          seg.branch[q] = L * l_dir[q];
-          seg.force[q] = f * f_dir[q];
+  for (int variant = 0; variant < 2; ++variant)
+    {
+      dem::Averager avg(scene);
+      Cloud         cloud =
+        at_bin_centres(avg, [&](double, double z) { return c * z; });
+      std::vector<dem::ContactSegment> contacts;
+      for (std::size_t k = 0; k < cloud.x.size(); ++k)
+        {
+          const double      r = std::hypot(cloud.x[k], cloud.y[k]);
+          const std::size_t ir =
+            std::size_t((r - scene.geometry.inner_radius) /
+                        (avg.r_centres()[1] - avg.r_centres()[0]));
+          const double V       = avg.cell_volume(ir);
+          const double er[3]   = {cloud.x[k] / r, cloud.y[k] / r, 0},
+                       ephi[3] = {-er[1], er[0], 0}, ez[3] = {0, 0, 1};
+          const double *axes[3] = {er, ephi, ez};
+          auto          segment =
+            [&](const double *l_dir, const double *f_dir, double f) {
+              dem::ContactSegment seg{};
+              for (int q = 0; q < 3; ++q)
+                {
+                  seg.start[q] = (q == 0 ? cloud.x[k] :
+                                  q == 1 ? cloud.y[k] :
+                                           cloud.z[k]) -
+                                 0.5 * L * l_dir[q];
+                  seg.branch[q] = L * l_dir[q];
+                  seg.force[q]  = f * f_dir[q];
+                }
+              contacts.push_back(seg);
+            };
+          for (const double *e : axes)
+            segment(e, e, -p * V / L); // -f l / V = p e e
+          // Off-diagonal -1/2 (f_a l_b + f_b l_a) / V = -s on (phi, z)
+          // (co-axial) or (r, z) (not).
+          segment(ez, variant == 0 ? ephi : er, 2 * s * V / L);
         }
-        contacts.push_back(seg);
-      };
-      for (const double* e : axes) segment(e, e, -p * V / L);  // -f l / V = p e e
-      // Off-diagonal -1/2 (f_a l_b + f_b l_a) / V = -s on (phi, z) (co-axial) or (r, z) (not).
-      segment(ez, variant == 0 ? ephi : er, 2 * s * V / L);
+      avg.add(cloud.sample(), contacts);
+      const FieldsData  f  = avg.finish();
+      const std::size_t iz = 3, ir = 10;
+      CHECK(f.at("pressure", iz, ir) == Approx(p).epsilon(1e-9));
+      if (variant == 0)
+        {
+          CHECK(f.at("sigma_phiz", iz, ir) == Approx(-s).epsilon(1e-6));
+          CHECK(f.at("coaxiality", iz, ir) == Approx(1).margin(1e-6));
+          CHECK(f.at("principal_misalignment", iz, ir) ==
+                Approx(0).margin(1e-3)); // degrees
+          CHECK(f.at("neutral_misalignment", iz, ir) == Approx(0).margin(1e-3));
+          CHECK(f.at("sigma_max", iz, ir) == Approx(p + s).epsilon(1e-6));
+          CHECK(f.at("anisotropy", iz, ir) ==
+                Approx(s / p).epsilon(1e-6)); // sqrt(J2) = s
+          CHECK(f.at("mu", iz, ir) == Approx(s / p).epsilon(1e-6));
+          // Major direction (0, -1, 1)/sqrt 2, sign fixed by its largest
+          // component.
+          CHECK(std::abs(f.at("e_max_phi", iz, ir)) ==
+                Approx(std::sqrt(0.5)).epsilon(1e-6));
+          CHECK(std::abs(f.at("e_max_z", iz, ir)) ==
+                Approx(std::sqrt(0.5)).epsilon(1e-6));
+          CHECK(f.at("e_max_r", iz, ir) == Approx(0).margin(1e-6));
+        }
+      else
+        {
+          CHECK(f.at("sigma_rz", iz, ir) == Approx(-s).epsilon(1e-6));
+          CHECK(f.at("coaxiality", iz, ir) ==
+                Approx(0).margin(1e-6)); // dev sigma : D = 0
+          CHECK(f.at("neutral_misalignment", iz, ir) ==
+                Approx(90).margin(1e-3));
+          CHECK(f.at("mu", iz, ir) ==
+                Approx(0).margin(1e-6)); // |tau| counts only s_rphi and s_phiz
+        }
     }
-    avg.add(cloud.sample(), contacts);
-    const FieldsData f = avg.finish();
-    const std::size_t iz = 3, ir = 10;
-    CHECK(f.at("pressure", iz, ir) == Approx(p).epsilon(1e-9));
-    if (variant == 0) {
-      CHECK(f.at("sigma_phiz", iz, ir) == Approx(-s).epsilon(1e-6));
-      CHECK(f.at("coaxiality", iz, ir) == Approx(1).margin(1e-6));
-      CHECK(f.at("principal_misalignment", iz, ir) == Approx(0).margin(1e-3));  // degrees
-      CHECK(f.at("neutral_misalignment", iz, ir) == Approx(0).margin(1e-3));
-      CHECK(f.at("sigma_max", iz, ir) == Approx(p + s).epsilon(1e-6));
-      CHECK(f.at("anisotropy", iz, ir) == Approx(s / p).epsilon(1e-6));  // sqrt(J2) = s
-      CHECK(f.at("mu", iz, ir) == Approx(s / p).epsilon(1e-6));
-      // Major direction (0, -1, 1)/sqrt 2, sign fixed by its largest component.
-      CHECK(std::abs(f.at("e_max_phi", iz, ir)) == Approx(std::sqrt(0.5)).epsilon(1e-6));
-      CHECK(std::abs(f.at("e_max_z", iz, ir)) == Approx(std::sqrt(0.5)).epsilon(1e-6));
-      CHECK(f.at("e_max_r", iz, ir) == Approx(0).margin(1e-6));
-    } else {
-      CHECK(f.at("sigma_rz", iz, ir) == Approx(-s).epsilon(1e-6));
-      CHECK(f.at("coaxiality", iz, ir) == Approx(0).margin(1e-6));  // dev sigma : D = 0
-      CHECK(f.at("neutral_misalignment", iz, ir) == Approx(90).margin(1e-3));
-      CHECK(f.at("mu", iz, ir) == Approx(0).margin(1e-6));  // |tau| counts only s_rphi and s_phiz
-    }
-  }
 }
 
-TEST_CASE("averaging: a static column of touching spheres carries its weight (Eq. 2)", "[averaging][stress]") {
-  // N spheres stacked on the bottom at r = 5 cm: contact k (between spheres k and
-  // k+1 from the bottom) carries the weight of the N - k spheres above it.
-  const Scene scene = cell();
+TEST_CASE(
+  "averaging: a static column of touching spheres carries its weight (Eq. 2)",
+  "[averaging][stress]")
+{
+  // N spheres stacked on the bottom at r = 5 cm: contact k (between spheres k
+  // and k+1 from the bottom) carries the weight of the N - k spheres above it.
+  const Scene   scene = cell();
   dem::Averager avg(scene);
-  const int N = 8;
-  const double a = 1e-3, g = 9.81, m = sphere_mass(a, scene.particles.density), r0 = 0.05, phi = 0.2;
-  Cloud c;
+  const int     N = 8;
+  const double  a = 1e-3, g = 9.81, m = sphere_mass(a, scene.particles.density),
+               r0 = 0.05, phi = 0.2;
+  Cloud                            c;
   std::vector<dem::ContactSegment> contacts;
-  for (int k = 0; k < N; ++k) {
-    c.add(r0, phi, a + 2 * a * k, a, 0);
-    if (k + 1 < N)  // force on sphere k from k+1 (downward), branch up to k+1's centre
-      contacts.push_back({{c.x[k], c.y[k], c.z[k]}, {0, 0, 2 * a}, {0, 0, -(N - 1 - k) * m * g}});
-  }
-  contacts.push_back({{c.x[0], c.y[0], c.z[0]}, {0, 0, -a}, {0, 0, N * m * g}});  // the bottom wall, half-branch
-  // Contacts per sphere: the bottom one touches the wall and one sphere, the top one
-  // a single sphere, the others two.
+  for (int k = 0; k < N; ++k)
+    {
+      c.add(r0, phi, a + 2 * a * k, a, 0);
+      if (k + 1 <
+          N) // force on sphere k from k+1 (downward), branch up to k+1's centre
+        contacts.push_back({{c.x[k], c.y[k], c.z[k]},
+                            {0, 0, 2 * a},
+                            {0, 0, -(N - 1 - k) * m * g}});
+    }
+  contacts.push_back({{c.x[0], c.y[0], c.z[0]},
+                      {0, 0, -a},
+                      {0, 0, N * m * g}}); // the bottom wall, half-branch
+  // Contacts per sphere: the bottom one touches the wall and one sphere, the
+  // top one a single sphere, the others two.
   std::vector<double> per_sphere(N, 2.0);
   per_sphere[N - 1] = 1;
-  std::vector<double> fabric(6 * N, 0.0);  // n (x) n of vertical contacts: zz only
-  for (int k = 0; k < N; ++k) fabric[6 * k + 5] = per_sphere[k];
-  auto sample = c.sample();
+  std::vector<double> fabric(6 * N,
+                             0.0); // n (x) n of vertical contacts: zz only
+  for (int k = 0; k < N; ++k)
+    fabric[6 * k + 5] = per_sphere[k];
+  auto sample     = c.sample();
   sample.contacts = per_sphere.data();
-  sample.fabric = fabric.data();
+  sample.fabric   = fabric.data();
   avg.add(sample, contacts);
-  const FieldsData f = avg.finish();
-  double contacts_total = 0, spheres = 0;
+  const FieldsData f              = avg.finish();
+  double           contacts_total = 0, spheres = 0;
   for (std::size_t b = 0; b < f.fields.at("coordination").size(); ++b)
-    if (std::isfinite(f.fields.at("coordination")[b])) {
-      contacts_total += f.fields.at("coordination")[b] * f.fields.at("samples")[b];
-      spheres += f.fields.at("samples")[b];
-    }
+    if (std::isfinite(f.fields.at("coordination")[b]))
+      {
+        contacts_total +=
+          f.fields.at("coordination")[b] * f.fields.at("samples")[b];
+        spheres += f.fields.at("samples")[b];
+      }
   CHECK(spheres == N);
   CHECK(contacts_total == 2 * N - 1);
   double integral = 0, rz_part = 0;
   for (std::size_t iz = 0; iz < f.n_z(); ++iz)
-    for (std::size_t ir = 0; ir < f.n_r(); ++ir) {
-      const double szz = f.at("sigma_zz", iz, ir);
-      if (std::isfinite(szz)) integral += szz * avg.cell_volume(ir);
-      const double srz = f.at("sigma_rz", iz, ir);
-      if (std::isfinite(srz)) rz_part += std::abs(srz);
-    }
-  // sum over contacts of f_z l_z = m g (2a N(N-1)/2 + a N): what the stress integral must hold.
+    for (std::size_t ir = 0; ir < f.n_r(); ++ir)
+      {
+        const double szz = f.at("sigma_zz", iz, ir);
+        if (std::isfinite(szz))
+          integral += szz * avg.cell_volume(ir);
+        const double srz = f.at("sigma_rz", iz, ir);
+        if (std::isfinite(srz))
+          rz_part += std::abs(srz);
+      }
+  // sum over contacts of f_z l_z = m g (2a N(N-1)/2 + a N): what the stress
+  // integral must hold.
   const double expected = m * g * (2 * a * N * (N - 1) / 2.0 + a * N);
   CHECK(integral == Approx(expected).epsilon(1e-12));
-  CHECK(rz_part == Approx(0).margin(1e-15));  // a vertical column has no r-z shear
-  // Fabric: the volume integral of F_zz = sum over spheres of V_p times its contacts.
+  CHECK(rz_part ==
+        Approx(0).margin(1e-15)); // a vertical column has no r-z shear
+  // Fabric: the volume integral of F_zz = sum over spheres of V_p times its
+  // contacts.
   double fabric_zz = 0, fabric_rr = 0;
   for (std::size_t iz = 0; iz < f.n_z(); ++iz)
     for (std::size_t ir = 0; ir < f.n_r(); ++ir)
-      if (std::isfinite(f.at("fabric_zz", iz, ir))) {
-        fabric_zz += f.at("fabric_zz", iz, ir) * avg.cell_volume(ir);
-        fabric_rr += std::abs(f.at("fabric_rr", iz, ir));
-      }
-  CHECK(fabric_zz == Approx(4.0 / 3.0 * pi * a * a * a * (2 * N - 1)).epsilon(1e-12));
+      if (std::isfinite(f.at("fabric_zz", iz, ir)))
+        {
+          fabric_zz += f.at("fabric_zz", iz, ir) * avg.cell_volume(ir);
+          fabric_rr += std::abs(f.at("fabric_rr", iz, ir));
+        }
+  CHECK(fabric_zz ==
+        Approx(4.0 / 3.0 * pi * a * a * a * (2 * N - 1)).epsilon(1e-12));
   CHECK(fabric_rr == 0);
   // In the bin of the lowest sphere the stress is compressive (positive).
   const std::size_t ir = std::size_t((r0 - 0.0147) / (f.r[1] - f.r[0]));
   CHECK(f.at("sigma_zz", 0, ir) > 0);
   CHECK(f.at("pressure", 0, ir) > 0);
-  CHECK(f.at("sigma_max", 0, ir) == Approx(f.at("sigma_zz", 0, ir)).epsilon(1e-9));
+  CHECK(f.at("sigma_max", 0, ir) ==
+        Approx(f.at("sigma_zz", 0, ir)).epsilon(1e-9));
 }

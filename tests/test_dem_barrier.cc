@@ -1,9 +1,9 @@
-// The DEM's team barrier (dem/team_barrier.h): every write before wait() is seen
-// after it, on the spinning path and on the sleeping (futex) path, also when the
-// wait is split into arrive() and wait(ticket).
+// The DEM's team barrier (dem/team_barrier.h): every write before wait() is
+// seen after it, on the spinning path and on the sleeping (futex) path, also
+// when the wait is split into arrive() and wait(ticket).
+#include <catch2/catch.hpp>
 #include <omp.h>
 
-#include <catch2/catch.hpp>
 #include <chrono>
 #include <vector>
 
@@ -11,47 +11,65 @@
 
 using shearband::dem::TeamBarrier;
 
-namespace {
+namespace
+{
 
-// Rounds of: each thread writes its slot, barrier, each thread checks every slot,
-// barrier. Returns the number of stale reads (0 when the barrier orders them).
-// Split: the first barrier as the DEM step uses it, arrive(), uneven work on the
-// thread's own data, wait(ticket).
-long stale_reads(int team, std::chrono::nanoseconds spin, int rounds, bool split = false) {
-  TeamBarrier barrier(team, spin);
-  std::vector<long> slot(team * 16, -1), own(team * 16, 0);  // 16 apart: no two threads on one line
-  long stale = 0;
-#pragma omp parallel num_threads(team) reduction(+ : stale)
+  // Rounds of: each thread writes its slot, barrier, each thread checks every
+  // slot, barrier. Returns the number of stale reads (0 when the barrier orders
+  // them). Split: the first barrier as the DEM step uses it, arrive(), uneven
+  // work on the thread's own data, wait(ticket).
+  long
+  stale_reads(int                      team,
+              std::chrono::nanoseconds spin,
+              int                      rounds,
+              bool                     split = false)
   {
-    const int t = omp_get_thread_num();
-    for (int r = 0; r < rounds; ++r) {
-      slot[t * 16] = r;
-      if (split) {
-        const unsigned ticket = barrier.arrive();
-        for (int k = 0; k < (t + r) % 7 * 50; ++k) own[t * 16] += k;
-        barrier.wait(ticket);
-      } else {
-        barrier.wait();
-      }
-      for (int u = 0; u < team; ++u) stale += slot[u * 16] != r;
-      barrier.wait();
+    TeamBarrier       barrier(team, spin);
+    std::vector<long> slot(team * 16, -1),
+      own(team * 16, 0); // 16 apart: no two threads on one line
+    long stale = 0;
+#pragma omp parallel num_threads(team) reduction(+ : stale)
+    {
+      const int t = omp_get_thread_num();
+      for (int r = 0; r < rounds; ++r)
+        {
+          slot[t * 16] = r;
+          if (split)
+            {
+              const unsigned ticket = barrier.arrive();
+              for (int k = 0; k < (t + r) % 7 * 50; ++k)
+                own[t * 16] += k;
+              barrier.wait(ticket);
+            }
+          else
+            {
+              barrier.wait();
+            }
+          for (int u = 0; u < team; ++u)
+            stale += slot[u * 16] != r;
+          barrier.wait();
+        }
     }
+    return stale;
   }
-  return stale;
-}
 
-}  // namespace
+} // namespace
 
-TEST_CASE("DEM team barrier: writes before wait are seen after it, spinning and sleeping", "[dem][threads]") {
+TEST_CASE(
+  "DEM team barrier: writes before wait are seen after it, spinning and sleeping",
+  "[dem][threads]")
+{
   REQUIRE(omp_get_max_threads() >= 1);
   // Spinning: the usual path on a quiet machine.
   CHECK(stale_reads(2, std::chrono::microseconds(50), 20000) == 0);
   // No spin at all: every waiter goes to FUTEX_WAIT (or finds the generation
-  // already changed); a lost wake-up would hang here, a missing fence would count.
+  // already changed); a lost wake-up would hang here, a missing fence would
+  // count.
   CHECK(stale_reads(2, std::chrono::nanoseconds(0), 5000) == 0);
   // More threads than the machine's two cores: waiters must sleep for progress.
   CHECK(stale_reads(4, std::chrono::microseconds(5), 2000) == 0);
-  // Split into arrive and wait, with uneven work in between, spinning and sleeping.
+  // Split into arrive and wait, with uneven work in between, spinning and
+  // sleeping.
   CHECK(stale_reads(2, std::chrono::microseconds(50), 20000, true) == 0);
   CHECK(stale_reads(2, std::chrono::nanoseconds(0), 5000, true) == 0);
   CHECK(stale_reads(4, std::chrono::microseconds(5), 2000, true) == 0);
