@@ -5,8 +5,8 @@
 set -euo pipefail
 
 packages=(
-  # build
-  build-essential cmake pkg-config
+  # build, and the format check (clang-format, .clang-format)
+  build-essential cmake pkg-config clang-format git
   # libraries (deal.II pulls its OpenMPI HDF5, Trilinos, p4est, SUNDIALS)
   libdeal.ii-dev libeigen3-dev libsundials-dev libhdf5-openmpi-dev catch2
   nlohmann-json3-dev

@@ -27,3 +27,5 @@ add_test(NAME python_shearband_io COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/s
 # The include direction between the source folders (scripts/check_includes.py), and its self-test.
 add_test(NAME include_direction COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/check_includes.py ${CMAKE_SOURCE_DIR})
 add_test(NAME include_direction_self_test COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/check_includes.py --self-test)
+# Every C++ file formatted by .clang-format (scripts/check_format.sh).
+add_test(NAME clang_format COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check_format.sh)
