@@ -164,8 +164,7 @@ namespace shearband::dem
       // the glue thread rewrites the turning ones every step
       // (System::set_glued_kinematics), and a cache line shared with a resting
       // bump that another thread's rows read moved between the cores every step
-      // (the random floor interleaved the two: 123 changes along the 518 glued
-      // particles of split_bottom_quick).
+      // (the random floor order interleaves the two).
       std::stable_partition(wall.placed.begin(),
                             wall.placed.end(),
                             [](const Glued &g) {

@@ -260,12 +260,10 @@ namespace shearband::dem
     std::size_t glue_farthest_ =
       0; // the rotating glued particle farthest from the axis
     // One per thread, for contributions outside its rows. Cache-line aligned:
-    // the threads write their own `touched` while reading the other members,
-    // and a shared line between two threads' buffers cost half the 2-thread
-    // speed-up. The reader (the owner of the rows) zeroes what it took: a
-    // writer that reset its own entries, so that the reader only reads them,
-    // made the 2-thread runs 3-10 % slower (A/B, box and split_bottom_quick,
-    // 2026-12-17).
+    // the threads write their own `touched` while reading the other members.
+    // The reader (the owner of the rows) zeroes what it took, which measured
+    // faster than the writer resetting its own entries
+    // (bench/notes/2026-12-17-dem-threads.md).
     struct alignas(64) RemoteForces
     {
       std::vector<double> f;    // fx, fy, fz (, tx, ty, tz) blocks of n_total

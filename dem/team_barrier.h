@@ -5,12 +5,10 @@
 // Why not `#pragma omp barrier`: libgomp spins up to GOMP_SPINCOUNT = 300,000
 // iterations (milliseconds) before it sleeps. When another process shares the
 // two cores, one of our two threads is descheduled for a time slice at a time
-// and the other spins that slice away at every one of the three barriers of a
-// step: a 2-thread run of split_bottom_quick took 74 s instead of ~4 s next to
-// a parallel compile (and 2.1 s with GOMP_SPINCOUNT=1000, which cannot be set
-// from inside the program: libgomp reads it before main). A step's barriers
-// wait a few microseconds on a quiet machine, so a 50 us spin almost never
-// sleeps there.
+// and the other spins that slice away at every barrier of a step (many times
+// slower: bench/notes/2026-12-17-dem-threads.md); GOMP_SPINCOUNT cannot be set
+// from inside the program, libgomp reads it before main. A step's barriers wait
+// a few microseconds on a quiet machine, so a 50 us spin almost never sleeps.
 #include <sys/syscall.h>
 #include <unistd.h>
 
