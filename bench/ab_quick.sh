@@ -15,8 +15,9 @@ for r in $(seq "$rounds"); do
   for b in old new; do
     bin=${!b}
     d="${TMPDIR:-/tmp}/ab_quick_$b"; rm -rf "$d"; cp -r "$src" "$d"
-    "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$d" --resume --threads "$th" --set "dem/end time=0.25" \
-      --set "dem/snapshot interval=0" --set "dem/load balance=$bal" --quiet >/dev/null 2>&1
+    "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$d" --resume --threads "$th" --set "dem/end time=0.25" --set "averaging/enabled=false" \
+      --set "dem/snapshot interval=0" --set "dem/load balance=$bal" --quiet > "$d.log" 2>&1 ||
+      { echo "ab_quick: the $b binary failed: $(tail -1 "$d.log")"; exit 1; }
     python3 - "$d/dem_summary.json" "$b" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[1]))

@@ -75,13 +75,13 @@ wait
 pair=$(awk -v a="$(rate_of "$work/box_pa.log")" -v b="$(rate_of "$work/box_pb.log")" 'BEGIN {printf "%.3g", a + b}')
 
 if [ ! -f "$work/quick_settled/checkpoint.h5" ] || [ "$bin" -nt "$work/quick_settled/checkpoint.h5" ]; then
-  "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_settled" --set "dem/end time=0.05" \
+  "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_settled" --set "dem/end time=0.05" --set "averaging/enabled=false" \
     --set "dem/snapshot interval=0" > "$work/quick_settle.log" 2>&1
 fi
 quick_rate() {  # threads [load balance]
   rm -rf "$work/quick_t$1"; cp -r "$work/quick_settled" "$work/quick_t$1"
   "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_t$1" --resume --threads "$1" \
-    --set "dem/load balance=${2:-fixed}" --set "dem/end time=0.35" --set "dem/snapshot interval=0" \
+    --set "dem/load balance=${2:-fixed}" --set "dem/end time=0.35" --set "dem/snapshot interval=0" --set "averaging/enabled=false" \
     > "$work/quick_t$1.log" 2>&1
   rate_of "$work/quick_t$1.log"
 }
@@ -97,7 +97,7 @@ pin() { if command -v taskset >/dev/null && [ "$(nproc)" -ge 2 ]; then taskset -
 cpu=0
 for side in a b; do
   pin "$cpu" "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_p$side" --resume --threads 1 \
-    --set "dem/end time=0.35" --set "dem/snapshot interval=0" > "$work/quick_p$side.log" 2>&1 &
+    --set "dem/end time=0.35" --set "dem/snapshot interval=0" --set "averaging/enabled=false" > "$work/quick_p$side.log" 2>&1 &
   cpu=$((cpu + 1))
 done
 wait
