@@ -206,6 +206,10 @@ namespace shearband::dem
 
     Progress progress(log, options.quiet, scene.dem.progress_interval);
     progress.reset(sys.step);
+    // The code's identity goes into every checkpoint; its digest of the
+    // executable is computed once per process, here rather than inside the
+    // timed steps.
+    code_identity();
     const auto      wall_start = std::chrono::steady_clock::now();
     const long long step_start = sys.step;
     long long       steps_done = 0;
