@@ -100,16 +100,6 @@ namespace shearband::pipeline
       }
     };
 
-    json
-    read_json(const std::string &path)
-    {
-      return read_json_file(path);
-    }
-    void
-    write_json(const std::string &path, const json &j)
-    {
-      write_json_file(path, j);
-    }
 
     std::string
     now_utc()
@@ -167,7 +157,7 @@ namespace shearband::pipeline
         : path_((fs::path(dir) / "stages.json").string())
       {
         if (fs::exists(path_))
-          book_ = read_json(path_);
+          book_ = read_json_file(path_);
         if (!book_.is_object())
           book_ = json::object();
       }
@@ -249,7 +239,7 @@ namespace shearband::pipeline
       void
       save() const
       {
-        write_json(path_, book_);
+        write_json_file(path_, book_);
       }
       std::string path_;
       json        book_;
@@ -561,7 +551,7 @@ namespace shearband::pipeline
                 (fs::path(dir) / "laws" / (model + ".json")).string();
               if (!fs::exists(law))
                 continue;
-              const json   j   = read_json(law);
+              const json   j   = read_json_file(law);
               const double aic = j["fit"].value("aic", double(INFINITY));
               choice.push_back(
                 {{"model", model},
@@ -572,12 +562,12 @@ namespace shearband::pipeline
             }
           if (!best.empty())
             {
-              json doc =
-                read_json((fs::path(dir) / "laws" / (best + ".json")).string());
+              json doc = read_json_file(
+                (fs::path(dir) / "laws" / (best + ".json")).string());
               doc["fit"]["selected_by"] =
                 "lowest flow aic among the flow families (shearband run, calibration scene only)";
               doc["fit"]["flow_choice"] = choice;
-              write_json(best_law, doc);
+              write_json_file(best_law, doc);
               const double seconds = std::chrono::duration<double>(
                                        std::chrono::steady_clock::now() - t0)
                                        .count();
@@ -747,7 +737,7 @@ namespace shearband::pipeline
     std::string convergence_model;
     if (fs::exists(best_law))
       {
-        const json        l = read_json(best_law);
+        const json        l = read_json_file(best_law);
         const std::string m = l.value("model", "");
         if (fs::exists(fs::path(dir) / "predictions" / m / "prediction.h5"))
           convergence_model = m;
@@ -824,8 +814,8 @@ namespace shearband::pipeline
                     break; // the next mesh would cost 4-8 times more than this
                            // one
                 }
-            write_json(convergence,
-                       {{"model", convergence_model}, {"rows", rows}});
+            write_json_file(convergence,
+                            {{"model", convergence_model}, {"rows", rows}});
             book.finish("convergence",
                         hash,
                         "done",
@@ -1029,7 +1019,7 @@ namespace shearband::pipeline
     s["dem"]["steadiness"] = steadiness_json(dem);
     const auto dem_summary = fs::path(dir) / "dem_summary.json";
     if (fs::exists(dem_summary))
-      s["dem"]["run"] = read_json(dem_summary.string());
+      s["dem"]["run"] = read_json_file(dem_summary.string());
     s["dem"]["cost_curves"] = json::array({cost_curve_json(
       dem, s["scene"]["name"], s["dem"].value("run", json()))});
     for (const auto &key : {"samples", "blocks"})
@@ -1037,7 +1027,8 @@ namespace shearband::pipeline
         s["dem"][key] = dem.numbers.at(key);
     if (fs::exists(fs::path(dir) / "stages.json"))
       {
-        const json stages = read_json((fs::path(dir) / "stages.json").string());
+        const json stages =
+          read_json_file((fs::path(dir) / "stages.json").string());
         for (auto it = stages.begin(); it != stages.end(); ++it)
           s["stages"][it.key()] = {
             {"status", it.value().value("status", "")},
@@ -1075,7 +1066,7 @@ namespace shearband::pipeline
         const auto law = fs::path(dir) / "laws" / (model + ".json");
         if (fs::exists(law))
           {
-            const json l     = read_json(law.string());
+            const json l     = read_json_file(law.string());
             m["parameters"]  = l.value("parameters", json::object());
             m["uncertainty"] = l.value("uncertainty", json::object());
             m["fit"]         = l.value("fit", json::object());
@@ -1191,7 +1182,7 @@ namespace shearband::pipeline
     const auto convergence = fs::path(dir) / "convergence.json";
     if (fs::exists(convergence))
       {
-        json        c      = read_json(convergence.string());
+        json        c      = read_json_file(convergence.string());
         const json *finest = nullptr;
         double      most   = -1;
         for (const auto &row : c["rows"])
@@ -1250,7 +1241,7 @@ namespace shearband::pipeline
           const auto ts = entry.path() / "summary.json";
           if (!fs::exists(ts))
             continue;
-          const json t = read_json(ts.string());
+          const json t = read_json_file(ts.string());
           json       e;
           e["H"]              = t["scene"]["H"];
           e["Omega"]          = t["scene"]["Omega"];
@@ -1318,7 +1309,7 @@ namespace shearband::pipeline
                   << " left out of the size study: its scene differs from this run's in more than the sector angle\n";
                 continue;
               }
-            const json run = read_json(summary.string());
+            const json run = read_json_file(summary.string());
             s["dem_size_study"][entry.path().filename().string()] = {
               {"run", run},
               {"sector_angle_degrees", size_scene.geometry.sector_angle},
@@ -1342,7 +1333,7 @@ namespace shearband::pipeline
     s["best_model_by_omega_error"] = best;
     write_xdmf((fs::path(dir) / "compare.xmf").string(), grids);
     const std::string path = (fs::path(dir) / "summary.json").string();
-    write_json(path, s);
+    write_json_file(path, s);
     out << "shearband compare: " << path << "\n";
     return path;
   }

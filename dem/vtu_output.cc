@@ -199,9 +199,9 @@ namespace shearband::dem
     char              name[64];
     std::snprintf(name, sizeof name, "particles_%06lld.vtu", index);
     std::filesystem::create_directories(directory_);
-    const std::string walls = directory_ + "/walls.vtu";
-    if (!std::filesystem::exists(walls))
-      write_walls(s.geometry, walls);
+    // Rewritten with every frame (a few hundred quads): a new run into the same
+    // directory must not show the walls of the last one.
+    write_walls(s.geometry, directory_ + "/walls.vtu");
 
     std::vector<double>       points(3 * n), velocity(3 * n);
     std::vector<std::int64_t> connectivity(n), offsets(n), id(n);
