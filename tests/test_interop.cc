@@ -614,15 +614,14 @@ TEST_CASE("interop: round trip with LIGGGHTS on a small split-bottom ring",
   INFO("omega/Omega chi^2 per bin "
        << chi2 / bins << " over " << bins << " bins; mean pressure "
        << p_a / bins << " Pa (LIGGGHTS) vs " << p_b / bins << " Pa (embedded)");
-  // omega/Omega agrees within its standard errors: two embedded realizations of
-  // this scene (different packings) give chi^2 per bin 1.5, the block errors
-  // being slightly optimistic.
+  // omega/Omega agrees within its standard errors; the limit allows for block
+  // errors that are slightly optimistic, as two embedded realizations show
+  // (bench/notes/2026-12-18-interop-and-hostile-files.md).
   CHECK(chi2 / bins < 3);
-  // The mean pressure of the bulk, set by how the walls' glued particles carry
-  // the weight in this 4 d deep cell: it varies between realizations (different
-  // settled packings, or 1 and 2 threads from the same one) by up to 7 % (47.7
-  // to 51.3 Pa). A wrong force column or unit in the import is far outside 12
-  // %.
+  // The mean pressure of the bulk is set by how the walls' glued particles
+  // carry the weight in this 4 d deep cell, which differs between realizations
+  // (the same note); a wrong force column or unit in the import is far outside
+  // 12 %.
   CHECK(p_a == Approx(p_b).epsilon(0.12));
   // LIGGGHTS' walls turn: the bottom bin at the rotating outer wall moves with
   // it, at the inner wall it stays nearly at rest (the band sits near R_s).
