@@ -614,10 +614,12 @@ TEST_CASE("interop: round trip with LIGGGHTS on a small split-bottom ring",
   INFO("omega/Omega chi^2 per bin "
        << chi2 / bins << " over " << bins << " bins; mean pressure "
        << p_a / bins << " Pa (LIGGGHTS) vs " << p_b / bins << " Pa (embedded)");
-  // omega/Omega agrees within its standard errors; the limit allows for block
-  // errors that are slightly optimistic, as two embedded realizations show
-  // (bench/notes/2026-12-18-interop-and-hostile-files.md).
-  CHECK(chi2 / bins < 3);
+  // omega/Omega agrees as well as two realizations of the embedded engine do.
+  // The block errors are optimistic: the embedded engine's own realizations of
+  // this start differ by chi^2 per bin up to about 4, so the limit is twice
+  // that (bench/notes/2026-12-18-interop-and-hostile-files.md). A misread
+  // column or unit moves omega/Omega by tens of standard errors per bin.
+  CHECK(chi2 / bins < 8);
   // The mean pressure of the bulk is set by how the walls' glued particles
   // carry the weight in this 4 d deep cell, which differs between realizations
   // (the same note); a wrong force column or unit in the import is far outside
