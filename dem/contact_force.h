@@ -1,0 +1,119 @@
+// The contact law of DESIGN.md §2 for one contact, on values: a linear
+// spring-dashpot normal force that never pulls, and a tangential spring with
+// viscous damping under a Coulomb cap. The pair loop, the walls, the contact
+// output and the energy all call these.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+namespace shearband::dem
+{
+
+  struct ContactParameters
+  {
+    double kn = 0, gamma_n = 0; // N/m, kg/s
+    double friction = 0;        // Coulomb coefficient; 0 = frictionless kernel
+    double kt = 0, gamma_t = 0; // N/m, kg/s
+  };
+
+  // f_n = max(0, k_n delta - gamma_n v_n), v_n the normal approach speed
+  // taken positive when the contact opens.
+  inline double
+  normal_force(double kn, double gamma_n, double delta, double vn)
+  {
+    const double fn = kn * delta - gamma_n * vn;
+    return fn > 0 ? fn : 0;
+  }
+
+  // The tangential force of a contact with normal n, tangential slip velocity
+  // vt and spring e (in the frame of the row's particle): the spring is turned
+  // into the tangent plane at its length and stretched by vt dt; the force
+  // -k_t e - gamma_t vt is capped at mu f_n, and a capped spring is shortened
+  // to match (Cundall-Strack).
+  struct Tangential
+  {
+    double fx, fy, fz;
+  };
+  inline Tangential
+  tangential_force(double  kt,
+                   double  gamma_t,
+                   double  mu,
+                   double  fn,
+                   double  dt,
+                   double  nx,
+                   double  ny,
+                   double  nz,
+                   double  vtx,
+                   double  vty,
+                   double  vtz,
+                   double &ex,
+                   double &ey,
+                   double &ez)
+  {
+    const double len0 = std::sqrt(ex * ex + ey * ey + ez * ez);
+    const double en   = ex * nx + ey * ny + ez * nz;
+    ex -= en * nx;
+    ey -= en * ny;
+    ez -= en * nz;
+    const double len1 = std::sqrt(ex * ex + ey * ey + ez * ez);
+    if (len1 > 0)
+      {
+        const double sc = len0 / len1;
+        ex *= sc;
+        ey *= sc;
+        ez *= sc;
+      }
+    ex += vtx * dt;
+    ey += vty * dt;
+    ez += vtz * dt;
+    double ftx = -kt * ex - gamma_t * vtx, fty = -kt * ey - gamma_t * vty,
+           ftz       = -kt * ez - gamma_t * vtz;
+    const double ft  = std::sqrt(ftx * ftx + fty * fty + ftz * ftz);
+    const double cap = mu * fn;
+    if (ft > cap)
+      {
+        const double sc = ft > 0 ? cap / ft : 0;
+        ftx *= sc;
+        fty *= sc;
+        ftz *= sc;
+        ex = -(ftx + gamma_t * vtx) / kt;
+        ey = -(fty + gamma_t * vty) / kt;
+        ez = -(ftz + gamma_t * vtz) / kt;
+      }
+    return {ftx, fty, ftz};
+  }
+
+  // The smooth frictionless walls: the bottom plane z = 0 and, in a ring
+  // cell, the cylinders r = r_in and r = r_out.
+  struct Walls
+  {
+    bool   ring  = false;
+    double r_in  = 0;
+    double r_out = 0;
+  };
+  enum WallId : std::int64_t
+  {
+    bottom_wall         = -1,
+    inner_cylinder_wall = -2,
+    outer_cylinder_wall = -3
+  };
+
+  // Calls f(delta, nx, ny, nz, wall) for each wall, with the overlap delta
+  // (> 0 in contact) of a sphere of radius a at (x, y, z) and the wall's unit
+  // normal into the cell.
+  template <class F>
+  inline void
+  for_each_wall(const Walls &w, double x, double y, double z, double a, F &&f)
+  {
+    f(a - z, 0.0, 0.0, 1.0, bottom_wall);
+    if (w.ring)
+      {
+        const double rr = std::sqrt(x * x + y * y);
+        const double ex = x / rr, ey = y / rr;
+        f(a - (rr - w.r_in), ex, ey, 0.0, inner_cylinder_wall);
+        f(a - (w.r_out - rr), -ex, -ey, 0.0, outer_cylinder_wall);
+      }
+  }
+
+} // namespace shearband::dem

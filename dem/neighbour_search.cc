@@ -1,0 +1,207 @@
+#include "dem/neighbour_search.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace shearband::dem
+{
+
+  namespace
+  {
+
+    // Uniform cells of edge >= the largest interaction range, over a box that
+    // holds the real particles plus one margin; positions outside are clamped
+    // to the edge cells (only ghosts that can touch no real particle end up
+    // there). The cell index runs fastest along axes[0] and slowest along
+    // axes[2]: sorted particles, and so the threads' blocks of rows, are
+    // layered along axes[2].
+    struct CellGrid
+    {
+      double origin[3] = {0, 0, 0}, inv_size = 1;
+      int    axes[3] = {0, 1, 2};
+      int    n[3]    = {1, 1, 1}; // cells along axes[0], axes[1], axes[2]
+
+      CellGrid(const Particles          &p,
+               double                    cell_size,
+               double                    margin,
+               const std::array<int, 3> &order)
+      {
+        double lo[3] = {INFINITY, INFINITY, INFINITY},
+               hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+        for (std::size_t i = 0; i < p.n_real; ++i)
+          {
+            lo[0] = std::min(lo[0], p.x[i]);
+            hi[0] = std::max(hi[0], p.x[i]);
+            lo[1] = std::min(lo[1], p.y[i]);
+            hi[1] = std::max(hi[1], p.y[i]);
+            lo[2] = std::min(lo[2], p.z[i]);
+            hi[2] = std::max(hi[2], p.z[i]);
+          }
+        inv_size = 1.0 / cell_size;
+        for (int a = 0; a < 3; ++a)
+          {
+            axes[a]     = order[a];
+            const int c = order[a];
+            origin[a]   = lo[c] - margin;
+            n[a] =
+              std::max(1, int((hi[c] + margin - origin[a]) * inv_size) + 1);
+          }
+      }
+      int
+      coord(double v, int a) const
+      {
+        return std::clamp(int((v - origin[a]) * inv_size), 0, n[a] - 1);
+      }
+      int
+      cell_of(double x, double y, double z) const
+      {
+        const double r[3] = {x, y, z};
+        return (coord(r[axes[2]], 2) * n[1] + coord(r[axes[1]], 1)) * n[0] +
+               coord(r[axes[0]], 0);
+      }
+      int
+      count() const
+      {
+        return n[0] * n[1] * n[2];
+      }
+    };
+
+    // Counting sort of indices [0, n) by cell: start[c]..start[c+1] lists c.
+    void
+    bin(const CellGrid             &grid,
+        const Particles            &p,
+        std::size_t                 n,
+        std::vector<int>           &cell,
+        std::vector<std::uint32_t> &start,
+        std::vector<std::uint32_t> &order)
+    {
+      cell.resize(n);
+      start.assign(grid.count() + 1, 0);
+      for (std::size_t i = 0; i < n; ++i)
+        {
+          cell[i] = grid.cell_of(p.x[i], p.y[i], p.z[i]);
+          ++start[cell[i] + 1];
+        }
+      std::partial_sum(start.begin(), start.end(), start.begin());
+      order.resize(n);
+      std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+      for (std::size_t i = 0; i < n; ++i)
+        order[fill[cell[i]]++] = std::uint32_t(i);
+    }
+
+    template <class T>
+    void
+    permute(std::vector<T>                   &v,
+            const std::vector<std::uint32_t> &order,
+            std::size_t                       n,
+            std::size_t                       stride = 1)
+    {
+      if (v.empty())
+        return;
+      std::vector<T> tmp(v.begin(), v.begin() + n * stride);
+      for (std::size_t k = 0; k < n; ++k)
+        for (std::size_t s = 0; s < stride; ++s)
+          v[k * stride + s] = tmp[order[k] * stride + s];
+    }
+
+  } // namespace
+
+  void
+  sort_by_cell(Particles &p, double cell_size, const std::array<int, 3> &axes)
+  {
+    CellGrid                   grid(p, cell_size, cell_size, axes);
+    std::vector<int>           cell;
+    std::vector<std::uint32_t> start, order;
+    bin(grid, p, p.n_mobile, cell, start, order);
+    const std::size_t n = p.n_mobile;
+    for (auto *v : {&p.x,
+                    &p.y,
+                    &p.z,
+                    &p.vx,
+                    &p.vy,
+                    &p.vz,
+                    &p.fx,
+                    &p.fy,
+                    &p.fz,
+                    &p.radius,
+                    &p.inv_mass,
+                    &p.inv_inertia})
+      permute(*v, order, n);
+    if (p.rotations)
+      {
+        for (auto *v : {&p.wx, &p.wy, &p.wz, &p.tx, &p.ty, &p.tz})
+          permute(*v, order, n);
+        permute(p.spring_partner, order, n, Particles::spring_slots);
+        permute(p.spring_x, order, n, Particles::spring_slots);
+        permute(p.spring_y, order, n, Particles::spring_slots);
+        permute(p.spring_z, order, n, Particles::spring_slots);
+      }
+    permute(p.id, order, n);
+    permute(p.motion, order, n);
+  }
+
+  void
+  CellSearch::bin_particles(const Particles          &p,
+                            double                    cell_size,
+                            const std::array<int, 3> &axes)
+  {
+    const CellGrid grid(p, cell_size, cell_size, axes);
+    nx = grid.n[0];
+    ny = grid.n[1];
+    nz = grid.n[2];
+    bin(grid, p, p.n_total, cell, start, order);
+  }
+
+  void
+  CellSearch::search_rows(const Particles &p,
+                          double           skin,
+                          std::size_t      begin,
+                          std::size_t      end,
+                          Rows            &out) const
+  {
+    out.first = begin;
+    out.count.assign(end - begin, 0);
+    out.partner.clear();
+    const int            nx = this->nx, ny = this->ny, nz = this->nz;
+    const int           *cell_of = cell.data();
+    const std::uint32_t *first   = start.data();
+    const std::uint32_t *sorted  = order.data();
+    const double        *X = p.x.data(), *Y = p.y.data(), *Z = p.z.data(),
+                 *A       = p.radius.data();
+    const std::int64_t *K = key.data();
+    for (std::size_t i = begin; i < end; ++i)
+      {
+        const std::size_t row_begin = out.partner.size();
+        const int         ci        = cell_of[i];
+        const int    cx = ci % nx, cy = (ci / nx) % ny, cz = ci / (nx * ny);
+        const double xi = X[i], yi = Y[i], zi = Z[i], reach = A[i] + skin;
+        const std::int64_t key_i = K[i];
+        for (int z = std::max(0, cz - 1); z <= std::min(nz - 1, cz + 1); ++z)
+          for (int y = std::max(0, cy - 1); y <= std::min(ny - 1, cy + 1); ++y)
+            {
+              // The three cells along the grid's fastest axis are contiguous
+              // in `order`.
+              const int           row = (z * ny + y) * nx;
+              const std::uint32_t s0  = first[row + std::max(0, cx - 1)],
+                                  s1 =
+                                    first[row + std::min(nx - 1, cx + 1) + 1];
+              for (std::uint32_t s = s0; s < s1; ++s)
+                {
+                  const std::uint32_t j = sorted[s];
+                  // each pair once, in the smaller key's row (j = i too)
+                  if (K[j] <= key_i)
+                    continue;
+                  const double rx = xi - X[j], ry = yi - Y[j], rz = zi - Z[j];
+                  const double range = reach + A[j];
+                  if (rx * rx + ry * ry + rz * rz < range * range)
+                    out.partner.push_back(j);
+                }
+            }
+        // Sorted partners: the force sum order does not depend on the cells.
+        std::sort(out.partner.begin() + row_begin, out.partner.end());
+        out.count[i - begin] = std::uint32_t(out.partner.size() - row_begin);
+      }
+  }
+
+} // namespace shearband::dem
