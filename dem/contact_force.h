@@ -17,6 +17,28 @@ namespace shearband::dem
     double kt = 0, gamma_t = 0; // N/m, kg/s
   };
 
+  // Two spheres at separation r = x_i - x_j whose radii add to `sum`: the
+  // distance d, the unit normal n = r / d (from j to i) and the overlap
+  // delta = sum - d. False when they do not touch.
+  struct PairGeometry
+  {
+    double d, nx, ny, nz, delta;
+  };
+  inline bool
+  touching(double rx, double ry, double rz, double sum, PairGeometry &g)
+  {
+    const double d2 = rx * rx + ry * ry + rz * rz;
+    if (d2 >= sum * sum)
+      return false;
+    g.d                = std::sqrt(d2);
+    const double inv_d = 1.0 / g.d;
+    g.nx               = rx * inv_d;
+    g.ny               = ry * inv_d;
+    g.nz               = rz * inv_d;
+    g.delta            = sum - g.d;
+    return true;
+  }
+
   // f_n = max(0, k_n delta - gamma_n v_n), v_n the normal approach speed
   // taken positive when the contact opens.
   inline double
@@ -80,6 +102,28 @@ namespace shearband::dem
         ex = -(ftx + gamma_t * vtx) / kt;
         ey = -(fty + gamma_t * vty) / kt;
         ez = -(ftz + gamma_t * vtz) / kt;
+      }
+    return {ftx, fty, ftz};
+  }
+
+  // The elastic part of a tangential spring's force, -k_t e, under the
+  // Coulomb cap mu f_n (the contact output: the spring as the step left it).
+  inline Tangential
+  elastic_tangential_force(double kt,
+                           double mu,
+                           double fn,
+                           double ex,
+                           double ey,
+                           double ez)
+  {
+    double       ftx = -kt * ex, fty = -kt * ey, ftz = -kt * ez;
+    const double ft  = std::sqrt(ftx * ftx + fty * fty + ftz * ftz);
+    const double cap = mu * fn;
+    if (ft > cap)
+      {
+        ftx *= cap / ft;
+        fty *= cap / ft;
+        ftz *= cap / ft;
       }
     return {ftx, fty, ftz};
   }

@@ -97,16 +97,11 @@ namespace shearband::dem
         for (std::uint32_t k = list.row_start[i]; k < list.row_start[i + 1];
              ++k)
           {
-            const std::uint32_t j  = partner[k];
-            const double        rx = xi - X[j], ry = yi - Y[j], rz = zi - Z[j];
-            const double        sum = ai + A[j];
-            const double        d2  = rx * rx + ry * ry + rz * rz;
-            if (d2 >= sum * sum)
+            const std::uint32_t j = partner[k];
+            PairGeometry        g;
+            if (!touching(xi - X[j], yi - Y[j], zi - Z[j], ai + A[j], g))
               continue;
-            const double d     = std::sqrt(d2);
-            const double inv_d = 1.0 / d;
-            const double nx = rx * inv_d, ny = ry * inv_d, nz = rz * inv_d;
-            const double delta = sum - d;
+            const double nx = g.nx, ny = g.ny, nz = g.nz, delta = g.delta;
             double       ux = vxi - VX[j], uy = vyi - VY[j], uz = vzi - VZ[j];
             if constexpr (Friction)
               {

@@ -401,9 +401,11 @@ namespace shearband::dem
   std::vector<ContactRecord>
   System::contacts() const
   {
-    const auto                &p = particles;
+    const auto             &p = particles;
+    const ContactParameters c = contact;
+    const Walls   walls{geometry.ring(), geometry.r_in, geometry.r_out};
+    constexpr int S = Particles::spring_slots;
     std::vector<ContactRecord> out;
-    constexpr int              S = Particles::spring_slots;
     for (std::size_t i = 0; i < p.n_mobile; ++i)
       {
         const double ai = p.radius[i];
@@ -412,68 +414,55 @@ namespace shearband::dem
           {
             const std::uint32_t j  = list.partner[k];
             const double        rx = p.x[i] - p.x[j], ry = p.y[i] - p.y[j],
-                         rz  = p.z[i] - p.z[j];
-            const double d   = std::sqrt(rx * rx + ry * ry + rz * rz),
-                         sum = ai + p.radius[j];
-            if (d >= sum)
+                         rz = p.z[i] - p.z[j];
+            PairGeometry g;
+            if (!touching(rx, ry, rz, ai + p.radius[j], g))
               continue;
-            const double nx = rx / d, ny = ry / d, nz = rz / d;
-            const double vn = (p.vx[i] - p.vx[j]) * nx +
-                              (p.vy[i] - p.vy[j]) * ny +
-                              (p.vz[i] - p.vz[j]) * nz;
-            const double fn =
-              std::max(0.0, contact.kn * (sum - d) - contact.gamma_n * vn);
-            ContactRecord c{
-              p.id[i], p.id[j], fn * nx, fn * ny, fn * nz, -rx, -ry, -rz};
-            if (p.rotations) // the elastic part of the tangential force, capped
+            const double vn = (p.vx[i] - p.vx[j]) * g.nx +
+                              (p.vy[i] - p.vy[j]) * g.ny +
+                              (p.vz[i] - p.vz[j]) * g.nz;
+            const double  fn = normal_force(c.kn, c.gamma_n, g.delta, vn);
+            ContactRecord r{
+              p.id[i], p.id[j], fn * g.nx, fn * g.ny, fn * g.nz, -rx, -ry, -rz};
+            if (p.rotations)
               for (int s = 0; s < S; ++s)
                 if (p.spring_partner[i * S + s] == p.id[j])
                   {
-                    double ftx = -contact.kt * p.spring_x[i * S + s],
-                           fty = -contact.kt * p.spring_y[i * S + s],
-                           ftz = -contact.kt * p.spring_z[i * S + s];
-                    const double ft =
-                                   std::sqrt(ftx * ftx + fty * fty + ftz * ftz),
-                                 cap = contact.friction * fn;
-                    if (ft > cap)
-                      {
-                        ftx *= cap / ft;
-                        fty *= cap / ft;
-                        ftz *= cap / ft;
-                      }
-                    c.fx += ftx;
-                    c.fy += fty;
-                    c.fz += ftz;
+                    const Tangential t =
+                      elastic_tangential_force(c.kt,
+                                               c.friction,
+                                               fn,
+                                               p.spring_x[i * S + s],
+                                               p.spring_y[i * S + s],
+                                               p.spring_z[i * S + s]);
+                    r.fx += t.fx;
+                    r.fy += t.fy;
+                    r.fz += t.fz;
                   }
-            out.push_back(c);
+            out.push_back(r);
           }
-        auto wall = [&](double       delta,
-                        double       nx,
-                        double       ny,
-                        double       nz,
-                        std::int64_t wall_id) {
-          if (delta <= 0)
-            return;
-          const double vn = p.vx[i] * nx + p.vy[i] * ny + p.vz[i] * nz;
-          const double fn =
-            std::max(0.0, contact.kn * delta - contact.gamma_n * vn);
-          const double reach = ai - delta; // centre to contact point
-          out.push_back({p.id[i],
-                         wall_id,
-                         fn * nx,
-                         fn * ny,
-                         fn * nz,
-                         -reach * nx,
-                         -reach * ny,
-                         -reach * nz});
-        };
-        wall(ai - p.z[i], 0, 0, 1, -1);
-        if (geometry.ring())
-          {
-            const double rr = std::hypot(p.x[i], p.y[i]);
-            wall(ai - (rr - geometry.r_in), p.x[i] / rr, p.y[i] / rr, 0, -2);
-            wall(ai - (geometry.r_out - rr), -p.x[i] / rr, -p.y[i] / rr, 0, -3);
-          }
+        for_each_wall(
+          walls,
+          p.x[i],
+          p.y[i],
+          p.z[i],
+          ai,
+          [&](
+            double delta, double nx, double ny, double nz, std::int64_t wall) {
+            if (delta <= 0)
+              return;
+            const double vn    = p.vx[i] * nx + p.vy[i] * ny + p.vz[i] * nz;
+            const double fn    = normal_force(c.kn, c.gamma_n, delta, vn);
+            const double reach = ai - delta; // centre to contact
+            out.push_back({p.id[i],
+                           wall,
+                           fn * nx,
+                           fn * ny,
+                           fn * nz,
+                           -reach * nx,
+                           -reach * ny,
+                           -reach * nz});
+          });
       }
     return out;
   }
@@ -481,32 +470,33 @@ namespace shearband::dem
   double
   System::elastic_energy() const
   {
-    double      e = 0;
-    const auto &p = particles;
+    const auto  &p  = particles;
+    const double kn = contact.kn;
+    const Walls  walls{geometry.ring(), geometry.r_in, geometry.r_out};
+    double       e = 0;
     for (std::size_t i = 0; i < p.n_mobile; ++i)
       {
         for (std::uint32_t k = list.row_start[i]; k < list.row_start[i + 1];
              ++k)
           {
             const std::uint32_t j = list.partner[k];
-            const double d = std::sqrt((p.x[i] - p.x[j]) * (p.x[i] - p.x[j]) +
-                                       (p.y[i] - p.y[j]) * (p.y[i] - p.y[j]) +
-                                       (p.z[i] - p.z[j]) * (p.z[i] - p.z[j]));
-            const double delta = p.radius[i] + p.radius[j] - d;
-            if (delta > 0)
-              e += 0.5 * contact.kn * delta * delta;
+            PairGeometry        g;
+            if (touching(p.x[i] - p.x[j],
+                         p.y[i] - p.y[j],
+                         p.z[i] - p.z[j],
+                         p.radius[i] + p.radius[j],
+                         g))
+              e += 0.5 * kn * g.delta * g.delta;
           }
-        auto wall = [&](double delta) {
-          if (delta > 0)
-            e += 0.5 * contact.kn * delta * delta;
-        };
-        wall(p.radius[i] - p.z[i]);
-        if (geometry.ring())
-          {
-            const double rr = std::hypot(p.x[i], p.y[i]);
-            wall(p.radius[i] - (rr - geometry.r_in));
-            wall(p.radius[i] - (geometry.r_out - rr));
-          }
+        for_each_wall(walls,
+                      p.x[i],
+                      p.y[i],
+                      p.z[i],
+                      p.radius[i],
+                      [&](double delta, double, double, double, std::int64_t) {
+                        if (delta > 0)
+                          e += 0.5 * kn * delta * delta;
+                      });
       }
     for (std::size_t q = 0; q < p.spring_partner.size(); ++q)
       if (p.spring_partner[q] >= 0)
@@ -515,6 +505,5 @@ namespace shearband::dem
               p.spring_z[q] * p.spring_z[q]);
     return e;
   }
-
 
 } // namespace shearband::dem
