@@ -72,6 +72,7 @@ set(SHEARBAND_WARNINGS -Wall -Wextra -Wno-unused-parameter)
 
 add_subdirectory(common)
 add_subdirectory(dem)
+add_subdirectory(averaging)
 add_subdirectory(interop)
 add_subdirectory(calibration)
 add_subdirectory(continuum)

@@ -3,7 +3,7 @@
 # in-process; main.cc is a one-line main over it.
 add_library(shearband_cli STATIC cli.cc cli.h pipeline.cc pipeline.h band_validation.cc band_validation.h)
 target_include_directories(shearband_cli PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(shearband_cli PUBLIC shearband_parameters shearband_dem shearband_interop shearband_calibration shearband_continuum shearband_flowfit shearband_laws shearband_common)
+target_link_libraries(shearband_cli PUBLIC shearband_parameters shearband_dem shearband_averaging shearband_interop shearband_calibration shearband_continuum shearband_flowfit shearband_laws shearband_common)
 target_compile_options(shearband_cli PRIVATE ${SHEARBAND_WARNINGS})
 target_compile_definitions(shearband_cli PRIVATE SHEARBAND_VERSION="${PROJECT_VERSION}"
                                                  SHEARBAND_DEAL_II_VERSION="${DEAL_II_PACKAGE_VERSION}"

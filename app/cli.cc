@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "app/pipeline.h"
+#include "averaging/online.h"
 #include "calibration/calibrate.h"
 #include "calibration/laws.h"
 #include "common/code_version.h"
@@ -33,7 +34,6 @@
 #include "common/parameters.h"
 #include "common/scene.h"
 #include "continuum/continuum.h"
-#include "dem/averaging.h"
 #include "dem/run.h"
 #include "flowfit/flow_calibration.h"
 #include "interop/export_lammps.h"
@@ -383,7 +383,7 @@ namespace shearband::cli
       dem::RunSummary     s;
       try
         {
-          s = dem::run(scene, options);
+          s = averaging::run_with_averaging(scene, options);
         }
       catch (const InputError &)
         {
@@ -465,11 +465,11 @@ namespace shearband::cli
       const Scene scene =
         a.values.count("scene") ?
           read_scene(a.values.at("scene"), a.sets) :
-          read_scene_from_string(dem::snapshot_scene_text(dir),
+          read_scene_from_string(averaging::snapshot_scene_text(dir),
                                  dir + "/snapshots (scene)",
                                  a.sets);
       const FieldsData    fields  = directory ?
-                                      dem::average_snapshots(scene, dir) :
+                                      averaging::average_snapshots(scene, dir) :
                                       interop::average_files(scene, a.positional);
       const std::string   out_dir = a.values.count("output") ?
                                       a.values.at("output") :

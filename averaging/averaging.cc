@@ -1,4 +1,4 @@
-#include "dem/averaging.h"
+#include "averaging/averaging.h"
 
 #include <Eigen/Dense>
 
@@ -9,7 +9,7 @@
 #include "common/errors.h"
 #include "common/hdf5_file.h"
 
-namespace shearband::dem
+namespace shearband::averaging
 {
 
   namespace
@@ -779,13 +779,13 @@ namespace shearband::dem
     fabric_       = meta[6] != 0;
   }
 
-} // namespace shearband::dem
+} // namespace shearband::averaging
 
 #include <algorithm>
 #include <filesystem>
 #include <unordered_map>
 
-namespace shearband::dem
+namespace shearband::averaging
 {
 
   void
@@ -943,4 +943,4 @@ namespace shearband::dem
     return avg.finish();
   }
 
-} // namespace shearband::dem
+} // namespace shearband::averaging

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "common/fields_file.h"
+#include "common/frame.h"
 #include "common/scene.h"
 
 namespace shearband
@@ -36,7 +37,7 @@ namespace shearband
   class Hdf5File;
 }
 
-namespace shearband::dem
+namespace shearband::averaging
 {
 
   // One sample's particles as the averaging needs them (mobile ones only).
@@ -138,22 +139,10 @@ namespace shearband::dem
     std::vector<Block>  blocks_;
   };
 
-} // namespace shearband::dem
+} // namespace shearband::averaging
 
-namespace shearband::dem
+namespace shearband::averaging
 {
-
-  // One stored or live configuration, as a snapshot file holds it (DESIGN.md §6
-  // ids: contacts with id_j = -1 bottom, -2 inner, -3 outer wall).
-  struct Frame
-  {
-    double                    time = 0;
-    std::vector<std::int64_t> id;
-    std::vector<std::uint8_t> motion; // 0 mobile, else glued
-    std::vector<double>       radius, position, velocity; // n, 3n, 3n
-    std::vector<std::int64_t> pair;                       // 2 per contact
-    std::vector<double>       force, branch;              // 3 per contact
-  };
 
   // Adds a frame to the averager (mobile particles, contact shares inside the
   // flow, contact counts, fabric). `where` names the source in error messages.
@@ -171,4 +160,4 @@ namespace shearband::dem
   std::string
   snapshot_scene_text(const std::string &run_directory);
 
-} // namespace shearband::dem
+} // namespace shearband::averaging

@@ -23,10 +23,12 @@ for t in 1 2; do
   echo "neutrality: DEM split_bottom_quick, 0.2 s of shear, $t thread(s)"
   "$bin" dem "$root/inputs/split_bottom_quick.prm" -o "$work/quick_t$t" -q --threads "$t" \
     --set "dem/end time=0.2" --set "averaging/start time=0.1" --set "dem/load balance=fixed" \
-    --set "dem/snapshot interval=0" --set "dem/vtu interval=0" > "$work/quick_t$t.log" 2>&1
+    --set "dem/snapshot interval=0" --set "dem/vtu interval=0" > "$work/quick_t$t.log" 2>&1 ||
+    { echo "neutrality: the DEM run failed: $(tail -1 "$work/quick_t$t.log")"; exit 2; }
 done
 echo "neutrality: shearband run on the CI scene"
-"$bin" run "$root/inputs/split_bottom_ci.prm" -o "$work/ci" --threads 1 > "$work/ci.log" 2>&1
+"$bin" run "$root/inputs/split_bottom_ci.prm" -o "$work/ci" --threads 1 > "$work/ci.log" 2>&1 ||
+  { echo "neutrality: the pipeline failed: $(tail -1 "$work/ci.log")"; exit 2; }
 rm -rf "$work/quick_t1/vtu" "$work/quick_t2/vtu"
 /usr/bin/python3 "$here/neutrality_digest.py" "quick_t1=$work/quick_t1" "quick_t2=$work/quick_t2" "ci=$work/ci" \
   > "$work/digests.json"

@@ -40,8 +40,7 @@ namespace shearband::dem
                    const RunClock        &clock,
                    const std::mt19937_64 &rng,
                    const std::string     &scene_text,
-                   const Averager        *averaging,
-                   const Averager        *windows)
+                   const RunObserver     *observer)
   {
     const std::string tmp = temporary_path(path);
     {
@@ -102,10 +101,8 @@ namespace shearband::dem
       f.write("/list/x_built", s.list.x_built);
       f.write("/list/y_built", s.list.y_built);
       f.write("/list/z_built", s.list.z_built);
-      if (averaging)
-        averaging->save(f, "/averaging");
-      if (windows)
-        windows->save(f, "/averaging_windows");
+      if (observer)
+        observer->save(f);
     }
     commit_temporary(path);
   }
@@ -115,8 +112,7 @@ namespace shearband::dem
                   System            &s,
                   RunClock          &clock,
                   std::mt19937_64   &rng,
-                  Averager          *averaging,
-                  Averager          *windows)
+                  RunObserver       *observer)
   {
     Hdf5File f(path, Hdf5File::Mode::read);
     if (f.read_attribute_int64("format") != checkpoint_format)
@@ -203,10 +199,8 @@ namespace shearband::dem
                        "",
                        "neighbour list does not match the particle count");
     s.attach_restored_list();
-    if (averaging && f.exists("/averaging/meta"))
-      averaging->load(f, "/averaging");
-    if (windows && f.exists("/averaging_windows/meta"))
-      windows->load(f, "/averaging_windows");
+    if (observer)
+      observer->load(f);
   }
 
   Frame

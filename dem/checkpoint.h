@@ -7,7 +7,8 @@
 #include <random>
 #include <string>
 
-#include "dem/averaging.h"
+#include "common/frame.h"
+#include "dem/run_observer.h"
 #include "dem/system.h"
 
 namespace shearband::dem
@@ -26,28 +27,25 @@ namespace shearband::dem
     double settle_time = 0; // simulated time spent settling
   };
 
-  // averaging: the fields accumulated so far while the DEM runs (stored in the
-  // same file, so the particles and the averages always belong to the same
-  // step).
+  // observer: its state (the fields accumulated so far while the DEM runs) in
+  // the same file, so the particles and the averages always belong to the same
+  // step.
   void
   write_checkpoint(const std::string     &path,
                    const System          &system,
                    const RunClock        &clock,
                    const std::mt19937_64 &rng,
                    const std::string     &scene_text,
-                   const Averager        *averaging = nullptr,
-                   const Averager        *windows   = nullptr);
+                   const RunObserver     *observer = nullptr);
   // Restores into a System constructed from the same scene; throws InputError
   // when the file does not belong to this scene (particle count, time step,
-  // friction). With `averaging`, restores the accumulated fields too (if the
-  // file has them).
+  // friction). With `observer`, restores its state too.
   void
   read_checkpoint(const std::string &path,
                   System            &system,
                   RunClock          &clock,
                   std::mt19937_64   &rng,
-                  Averager          *averaging = nullptr,
-                  Averager          *windows   = nullptr);
+                  RunObserver       *observer = nullptr);
 
   // The system's current configuration as the averaging takes it (real
   // particles, every contact with its force and branch vector).

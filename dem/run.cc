@@ -16,7 +16,6 @@
 #include "common/errors.h"
 #include "common/fields_file.h"
 #include "common/json_file.h"
-#include "dem/averaging.h"
 #include "dem/checkpoint.h"
 #include "dem/preparation.h"
 #include "dem/system.h"
@@ -158,24 +157,14 @@ namespace shearband::dem
     System          sys(scene, Geometry::from_scene(scene));
     std::mt19937_64 rng(scene.dem.seed);
     RunClock        clock;
-    // Online averaging: the fields from averaging/start time, and (window
-    // interval > 0) one block per window from the shear start.
-    std::unique_ptr<Averager> averager, windows;
-    Scene                     window_scene = scene;
-    window_scene.averaging.start_time      = 0;
-    window_scene.averaging.block_interval  = scene.averaging.window_interval;
-    if (scene.averaging.enabled)
-      averager = std::make_unique<Averager>(scene);
-    if (scene.averaging.enabled && scene.averaging.window_interval > 0)
-      windows = std::make_unique<Averager>(window_scene);
+    RunObserver    *observer = options.observer;
     if (options.resume)
       {
         if (!fs::exists(checkpoint))
           throw InputError(checkpoint,
                            "",
                            "--resume: no checkpoint to resume from");
-        read_checkpoint(
-          checkpoint, sys, clock, rng, averager.get(), windows.get());
+        read_checkpoint(checkpoint, sys, clock, rng, observer);
       }
     else
       {
@@ -185,13 +174,7 @@ namespace shearband::dem
           clock.phase = Phase::shearing;
         if (clock.phase == Phase::shearing)
           sys.start_shearing();
-        write_checkpoint(checkpoint,
-                         sys,
-                         clock,
-                         rng,
-                         scene.text,
-                         averager.get(),
-                         windows.get());
+        write_checkpoint(checkpoint, sys, clock, rng, scene.text, observer);
       }
     auto &p = sys.particles;
     if (!options.quiet)
@@ -256,13 +239,8 @@ namespace shearband::dem
             check(sys.advance(chunk), checkpoint);
             steps_done += chunk;
             if (every > 0 && sys.step % every < chunk)
-              write_checkpoint(checkpoint,
-                               sys,
-                               clock,
-                               rng,
-                               scene.text,
-                               averager.get(),
-                               windows.get());
+              write_checkpoint(
+                checkpoint, sys, clock, rng, scene.text, observer);
             progress.report("settling",
                             sys,
                             sys.time(),
@@ -275,13 +253,7 @@ namespace shearband::dem
         sys.speed_limit   = 0;
         sys.start_shearing();
         progress.reset(sys.step);
-        write_checkpoint(checkpoint,
-                         sys,
-                         clock,
-                         rng,
-                         scene.text,
-                         averager.get(),
-                         windows.get());
+        write_checkpoint(checkpoint, sys, clock, rng, scene.text, observer);
         if (!options.quiet)
           say(log,
               "[dem] settled after %.3g s; shearing with Omega = %.4g rad/s\n",
@@ -300,8 +272,7 @@ namespace shearband::dem
     const long long every_vtu    = steps_for(scene.dem.vtu_interval, sys.dt);
     const long long every_report = std::max(1LL, steps_for(0.01, sys.dt));
     const long long every_sample =
-      averager ? steps_for(scene.averaging.sample_interval, sys.dt) : 0;
-    double    averaging_seconds = 0;
+      observer ? steps_for(observer->interval(), sys.dt) : 0;
     VtuSeries vtu(dir + "/vtu");
     if (every_snapshot > 0)
       fs::create_directories(dir + "/snapshots");
@@ -330,33 +301,13 @@ namespace shearband::dem
                           sys.step / every_snapshot);
             write_snapshot(dir + name, sys, scene.text);
           }
-        const bool sample_now =
-          every_sample > 0 && sys.step % every_sample == 0;
-        const bool for_fields =
-          sample_now && sys.time() >= scene.averaging.start_time - 0.5 * sys.dt;
-        if (for_fields || (sample_now && windows))
-          {
-            const auto  t0    = std::chrono::steady_clock::now();
-            const Frame frame = capture_frame(sys);
-            if (for_fields)
-              add_frame(*averager, frame, dir);
-            if (windows)
-              add_frame(*windows, frame, dir);
-            averaging_seconds += std::chrono::duration<double>(
-                                   std::chrono::steady_clock::now() - t0)
-                                   .count();
-          }
+        if (every_sample > 0 && sys.step % every_sample == 0)
+          observer->observe(sys, dir);
         if (every_vtu > 0 && sys.step % every_vtu == 0)
           vtu.write(sys, sys.step / every_vtu, scene.dem.vtu_interval);
         if (every_checkpoint > 0 && sys.step % every_checkpoint == 0 &&
             sys.step < end_step)
-          write_checkpoint(checkpoint,
-                           sys,
-                           clock,
-                           rng,
-                           scene.text,
-                           averager.get(),
-                           windows.get());
+          write_checkpoint(checkpoint, sys, clock, rng, scene.text, observer);
         progress.report("shear",
                         sys,
                         sys.time(),
@@ -365,8 +316,7 @@ namespace shearband::dem
                         "list builds");
       }
     clock.phase = Phase::done;
-    write_checkpoint(
-      checkpoint, sys, clock, rng, scene.text, averager.get(), windows.get());
+    write_checkpoint(checkpoint, sys, clock, rng, scene.text, observer);
 
     RunSummary summary;
     summary.simulated_time   = sys.time();
@@ -399,7 +349,7 @@ namespace shearband::dem
         {"particle_steps_per_second", summary.particle_steps_per_second},
         {"time_step", sys.dt},
         {"threads", sys.threads},
-        {"averaging_samples", averager ? averager->samples() : std::size_t(0)},
+        {"averaging_samples", observer ? observer->samples() : std::size_t(0)},
         {"resumed", options.resume},
         {"list_builds", sys.timing.list_builds},
         {"list_build_seconds", sys.timing.list_seconds},
@@ -426,27 +376,8 @@ namespace shearband::dem
         shares.push_back(std::round(share * 1e4) / 1e4);
       write_json_file((fs::path(dir) / "dem_summary.json").string(), j);
     }
-    if (averager && averager->samples() > 0)
-      {
-        summary.averaging_samples = averager->samples();
-        summary.averaging_seconds = averaging_seconds;
-        summary.fields_file       = (fs::path(dir) / "fields.h5").string();
-        FieldsData fields         = averager->finish();
-        if (windows)
-          windows->add_windows(fields);
-        write_fields(summary.fields_file, fields);
-        if (!options.quiet)
-          say(
-            log,
-            "[dem] averaged %zu samples in %zu blocks (%.3g s of wall time, %.2g %% of the run) -> %s\n",
-            averager->samples(),
-            averager->blocks(),
-            averaging_seconds,
-            summary.wall_seconds > 0 ?
-              100 * averaging_seconds / summary.wall_seconds :
-              0.0,
-            summary.fields_file.c_str());
-      }
+    if (observer)
+      observer->finish(dir, summary, log, options.quiet);
     return summary;
   }
 

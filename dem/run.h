@@ -7,6 +7,7 @@
 #include <string>
 
 #include "common/scene.h"
+#include "dem/run_observer.h"
 
 namespace shearband::dem
 {
@@ -18,6 +19,8 @@ namespace shearband::dem
     bool        quiet  = false; // no progress lines
     std::ostream *log =
       nullptr; // where the progress lines go; nullptr = std::cerr
+    // takes the system while it shears (the online averaging); may be null
+    RunObserver *observer = nullptr;
   };
 
   struct RunSummary
@@ -41,9 +44,9 @@ namespace shearband::dem
   void
   validate(const Scene &scene);
 
-  // With averaging/enabled, samples are added to the fields every
-  // averaging/sample interval from averaging/start time on, kept in the
-  // checkpoints, and written to DIR/fields.h5 at the end.
+  // With an observer, it is called every observer->interval() of shear, its
+  // state is kept in the checkpoints, and it finishes after the last step
+  // (averaging::run_with_averaging wires the online averaging).
   RunSummary
   run(const Scene &scene, const RunOptions &options);
 

@@ -203,7 +203,7 @@ namespace shearband::interop
     // Adds the contacts of a dump local snapshot to the frame (particles
     // already in).
     void
-    add_lammps_contacts(dem::Frame         &fr,
+    add_lammps_contacts(Frame              &fr,
                         const DumpSnapshot &s,
                         const Scene        &scene,
                         const std::string  &path)
@@ -264,10 +264,10 @@ namespace shearband::interop
         }
     }
 
-    dem::Frame
+    Frame
     frame_of(const DumpParticles &p, double time)
     {
-      dem::Frame fr;
+      Frame fr;
       fr.time = time;
       fr.id.assign(p.id.begin(), p.id.end());
       fr.motion.assign(p.glued.begin(), p.glued.end());
@@ -279,7 +279,7 @@ namespace shearband::interop
 
   } // namespace
 
-  std::vector<dem::Frame>
+  std::vector<Frame>
   lammps_frames(const Scene                    &scene,
                 const std::vector<std::string> &particle_files,
                 const std::vector<std::string> &contact_files)
@@ -310,8 +310,8 @@ namespace shearband::interop
                                std::to_string(t));
           contacts[t] = Held{std::move(s), path};
         }
-    std::vector<dem::Frame> frames;
-    std::set<long long>     timesteps;
+    std::vector<Frame>  frames;
+    std::set<long long> timesteps;
     for (const auto &path : particle_files)
       for (const auto &s : read_dump_file(path))
         {
@@ -340,7 +340,7 @@ namespace shearband::interop
           const double time = snapshot_time(s, scene, path);
           if (time < scene.averaging.start_time - 1e-12)
             continue;
-          dem::Frame fr = frame_of(p, time);
+          Frame fr = frame_of(p, time);
           if (!contact_files.empty())
             {
               const auto it = contacts.find(s.timestep);
@@ -355,11 +355,9 @@ namespace shearband::interop
             }
           frames.push_back(std::move(fr));
         }
-    std::sort(frames.begin(),
-              frames.end(),
-              [](const dem::Frame &a, const dem::Frame &b) {
-                return a.time < b.time;
-              });
+    std::sort(frames.begin(), frames.end(), [](const Frame &a, const Frame &b) {
+      return a.time < b.time;
+    });
     return frames;
   }
 
@@ -427,11 +425,11 @@ namespace shearband::interop
       }
     };
 
-    std::vector<dem::Frame>
+    std::vector<Frame>
     read_mercury_data(const std::string &path)
     {
-      Reader                  r(path);
-      std::vector<dem::Frame> out;
+      Reader             r(path);
+      std::vector<Frame> out;
       while (r.next())
         {
           if (r.line.find_first_not_of(" \t\r") == std::string::npos)
@@ -445,7 +443,7 @@ namespace shearband::interop
           if (h[0] < 0 || h[0] != std::floor(h[0]))
             r.fail("the particle count N must be a whole number >= 0");
           const std::size_t n = std::size_t(h[0]);
-          dem::Frame        fr;
+          Frame             fr;
           fr.time = h[1];
           for (std::size_t i = 0; i < n; ++i)
             {
@@ -541,9 +539,7 @@ namespace shearband::interop
     }
 
     void
-    add_mercury_contacts(dem::Frame      &fr,
-                         const FstatStep &step,
-                         const Scene     &scene)
+    add_mercury_contacts(Frame &fr, const FstatStep &step, const Scene &scene)
     {
       std::set<std::pair<std::int64_t, std::int64_t>> seen;
       const std::int64_t n = std::int64_t(fr.id.size());
@@ -586,7 +582,7 @@ namespace shearband::interop
 
   } // namespace
 
-  std::vector<dem::Frame>
+  std::vector<Frame>
   mercury_frames(const Scene                    &scene,
                  const std::vector<std::string> &data_files,
                  const std::vector<std::string> &fstat_files)
@@ -595,7 +591,7 @@ namespace shearband::interop
     for (const auto &path : fstat_files)
       for (auto &s : read_mercury_fstat(path))
         steps.push_back(std::move(s));
-    std::vector<dem::Frame> frames;
+    std::vector<Frame> frames;
     for (const auto &path : data_files)
       for (auto &fr : read_mercury_data(path))
         {
@@ -620,11 +616,9 @@ namespace shearband::interop
             }
           frames.push_back(std::move(fr));
         }
-    std::sort(frames.begin(),
-              frames.end(),
-              [](const dem::Frame &a, const dem::Frame &b) {
-                return a.time < b.time;
-              });
+    std::sort(frames.begin(), frames.end(), [](const Frame &a, const Frame &b) {
+      return a.time < b.time;
+    });
     return frames;
   }
 
@@ -668,9 +662,9 @@ namespace shearband::interop
                        "averaging/start time",
                        "no snapshot at or after " +
                          std::to_string(scene.averaging.start_time) + " s");
-    dem::Averager avg(scene);
+    averaging::Averager avg(scene);
     for (std::size_t k = 0; k < frames.size(); ++k)
-      dem::add_frame(avg, frames[k], inputs.front());
+      averaging::add_frame(avg, frames[k], inputs.front());
     FieldsData  d = avg.finish();
     std::string files;
     for (const auto &in : inputs)

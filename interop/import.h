@@ -1,6 +1,6 @@
 // Import of other DEM engines' output into shearband's averaging (issue #7):
 // LAMMPS/LIGGGHTS text dumps and MercuryDPM .data/.fstat files become
-// dem::Frame objects and go through the same dem::add_frame as the embedded
+// Frame objects and go through the same averaging::add_frame as the embedded
 // engine's snapshots, so fields.h5 has the same layout and the same averaging
 // grid. Formats and limits: interop/README.md.
 #pragma once
@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "averaging/averaging.h"
 #include "common/fields_file.h"
 #include "common/scene.h"
-#include "dem/averaging.h"
 
 namespace shearband::interop
 {
@@ -32,7 +32,7 @@ namespace shearband::interop
   // Frames of LAMMPS `dump custom` particle files and (optionally) `dump local`
   // contact files, matched by TIMESTEP; snapshots before averaging/start time
   // are skipped. Contact columns: see interop/README.md.
-  std::vector<dem::Frame>
+  std::vector<Frame>
   lammps_frames(const Scene                    &scene,
                 const std::vector<std::string> &particle_files,
                 const std::vector<std::string> &contact_files);
@@ -41,7 +41,7 @@ namespace shearband::interop
   // ymax zmax", then N rows "x y z vx vy vz radius ...") and .fstat files
   // (contact rows "t i j cx cy cz delta delta_t fn ft nx ny nz tx ty tz"),
   // matched by time.
-  std::vector<dem::Frame>
+  std::vector<Frame>
   mercury_frames(const Scene                    &scene,
                  const std::vector<std::string> &data_files,
                  const std::vector<std::string> &fstat_files);

@@ -15,17 +15,19 @@ import re
 import sys
 
 # folder -> the folders it may include (besides itself). The pipeline's order: common at
-# the bottom; dem; interop beside dem (it reads and writes other engines' files through
-# dem's averaging); calibration; continuum (it solves the calibrated laws); flowfit
-# (calibration on the flow, through the continuum); app (the command line, the pipeline).
+# the bottom; dem; averaging above it (fed by the DEM's runs through dem::RunObserver,
+# and by snapshots); interop beside dem and averaging (other engines' files in and
+# out); calibration; continuum (it solves the calibrated laws); flowfit (calibration
+# on the flow, through the continuum); app (the command line, the pipeline).
 ALLOWED = {
     "common": set(),
     "dem": {"common"},
-    "interop": {"common", "dem"},
+    "averaging": {"common", "dem"},
+    "interop": {"common", "dem", "averaging"},
     "calibration": {"common"},
     "continuum": {"common", "calibration"},
     "flowfit": {"common", "calibration", "continuum"},
-    "app": {"common", "dem", "interop", "calibration", "continuum", "flowfit"},
+    "app": {"common", "dem", "averaging", "interop", "calibration", "continuum", "flowfit"},
 }
 DEAL_II_ALLOWED = {"continuum", "common/parameters.cc"}
 LOCAL = re.compile(r'^\s*#\s*include\s+"([^"/]+)/[^"]+"')
@@ -63,8 +65,9 @@ def self_test():
         assert violations(root) == [], violations(root)
         write("dem/c.cc", '#include "interop/b.h"\n')
         write("calibration/d.cc", "#include <deal.II/base/tensor.h>\n")
+        write("dem/e.cc", '#include "averaging/averaging.h"\n')  # the engine feeds the averaging, never the reverse
         found = violations(root)
-        assert sorted(v.split(":")[0] for v in found) == ["calibration/d.cc", "dem/c.cc"], found
+        assert sorted(v.split(":")[0] for v in found) == ["calibration/d.cc", "dem/c.cc", "dem/e.cc"], found
     print("check_includes: self-test passed")
 
 

@@ -14,7 +14,7 @@
     run.laws["mu_of_I"].parameters, .units       # DIR/laws/MODEL.json; run.law: DIR/law.json (or None)
     run.summary["models"]                        # DIR/summary.json as a dict (or None)
 
-Files (layout: DESIGN.md §6, dem/README.md, continuum/README.md): `load_fields` reads a
+Files (layout: DESIGN.md §6, averaging/README.md, continuum/README.md): `load_fields` reads a
 fields.h5 or prediction.h5: /grid/r, /grid/z and the geometry attributes are required,
 /fields/NAME must be n_z x n_r; /band (z, R_c, W and the optional R_c_stderr, W_stderr,
 residual) and /windows (time and n_windows x n_z x n_r arrays) are optional, and an

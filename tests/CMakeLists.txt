@@ -2,7 +2,7 @@
 # test case by test case (ctest -R "param|cli" runs a subset).
 file(GLOB SHEARBAND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cc)
 add_executable(shearband_tests catch_main.cc ${SHEARBAND_TEST_SOURCES})
-target_link_libraries(shearband_tests PRIVATE shearband_dem shearband_interop shearband_parameters shearband_cli shearband_common shearband_laws shearband_continuum shearband_flowfit
+target_link_libraries(shearband_tests PRIVATE shearband_dem shearband_averaging shearband_interop shearband_parameters shearband_cli shearband_common shearband_laws shearband_continuum shearband_flowfit
                                               Catch2::Catch2 OpenMP::OpenMP_CXX)
 target_compile_options(shearband_tests PRIVATE ${SHEARBAND_WARNINGS})
 # The command-line tests run the real program.

@@ -5,9 +5,9 @@
 #include <filesystem>
 #include <random>
 
+#include "averaging/averaging.h"
 #include "common/contact_law.h"
 #include "common/errors.h"
-#include "dem/averaging.h"
 #include "dem_fixtures.h"
 
 using namespace shearband;
@@ -29,7 +29,7 @@ namespace
   struct Cloud
   {
     std::vector<double> x, y, z, vx, vy, vz, a;
-    dem::ParticleSample
+    averaging::ParticleSample
     sample() const
     {
       return {x.data(),
@@ -59,7 +59,7 @@ namespace
   // One particle at every bin centre, turning with omega(r, z).
   template <class Omega>
   Cloud
-  at_bin_centres(const dem::Averager &avg, Omega omega)
+  at_bin_centres(const averaging::Averager &avg, Omega omega)
   {
     Cloud c;
     for (double z : avg.z_centres())
@@ -78,7 +78,7 @@ TEST_CASE("averaging: mass, rigid rotation, linear shear, band, block errors",
 
   SECTION("the density field integrates to the particle mass")
   {
-    dem::Averager                          avg(scene);
+    averaging::Averager                    avg(scene);
     Cloud                                  c;
     std::mt19937_64                        rng(4);
     std::uniform_real_distribution<double> u(0, 1);
@@ -101,7 +101,7 @@ TEST_CASE("averaging: mass, rigid rotation, linear shear, band, block errors",
   }
   SECTION("rigid rotation: omega/Omega = 1 and no strain rate")
   {
-    dem::Averager                          avg(scene);
+    averaging::Averager                    avg(scene);
     Cloud                                  c;
     std::mt19937_64                        rng(5);
     std::uniform_real_distribution<double> u(0, 1);
@@ -139,8 +139,8 @@ TEST_CASE("averaging: mass, rigid rotation, linear shear, band, block errors",
   SECTION(
     "linear shear omega = c z: gamma_dot = r c / 2 and theta = 90 degrees, exactly")
   {
-    dem::Averager avg(scene);
-    const double  c = 3.0; // 1/(m s)
+    averaging::Averager avg(scene);
+    const double        c = 3.0; // 1/(m s)
     avg.add(
       at_bin_centres(avg, [&](double, double z) { return c * z; }).sample());
     const FieldsData f = avg.finish();
@@ -155,8 +155,8 @@ TEST_CASE("averaging: mass, rigid rotation, linear shear, band, block errors",
   }
   SECTION("an erf profile: the band fit at every height recovers R_c and W")
   {
-    dem::Averager avg(scene);
-    const double  rc = 0.07, w = 0.012;
+    averaging::Averager avg(scene);
+    const double        rc = 0.07, w = 0.012;
     avg.add(at_bin_centres(avg, [&](double r, double) {
               return Omega * (0.5 + 0.5 * std::erf((r - rc) / w));
             }).sample());
@@ -185,7 +185,7 @@ TEST_CASE("averaging: mass, rigid rotation, linear shear, band, block errors",
   {
     Scene blocked                    = scene;
     blocked.averaging.block_interval = 0.25;
-    dem::Averager avg(blocked);
+    averaging::Averager avg(blocked);
     // Block 1: t = 0 and 0.1 (omega 0.1 and 0.3 -> mean 0.2); block 2: t = 0.3
     // (0.6).
     avg.add(
@@ -235,7 +235,7 @@ TEST_CASE(
       c.add(r, u(rng) * pi / 6, a + u(rng) * (0.02 - a), a, Omega);
       mass += sphere_mass(a, scene.particles.density);
     }
-  dem::Averager avg(scene);
+  averaging::Averager avg(scene);
   avg.add(c.sample());
   const FieldsData f        = avg.finish();
   double           integral = 0, momentum = 0;
@@ -275,9 +275,9 @@ TEST_CASE(
         box.averaging.kernel = kernel;
         box.averaging.width =
           2e-3; // the grid spacing: the sums over the grid are integrals
-        dem::Averager b(box);
-        Cloud         k;
-        double        m = 0;
+        averaging::Averager b(box);
+        Cloud               k;
+        double              m = 0;
         for (int i = 0; i < 3000; ++i)
           {
             const double a = 0.5e-3;
@@ -320,10 +320,10 @@ TEST_CASE("averaging: stress eigenvectors and co-axiality with the strain rate",
   const double c = 2.0, p = 50.0, s = 10.0, L = 1e-5;
   for (int variant = 0; variant < 2; ++variant)
     {
-      dem::Averager avg(scene);
-      Cloud         cloud =
+      averaging::Averager avg(scene);
+      Cloud               cloud =
         at_bin_centres(avg, [&](double, double z) { return c * z; });
-      std::vector<dem::ContactSegment> contacts;
+      std::vector<averaging::ContactSegment> contacts;
       for (std::size_t k = 0; k < cloud.x.size(); ++k)
         {
           const double      r = std::hypot(cloud.x[k], cloud.y[k]);
@@ -336,7 +336,7 @@ TEST_CASE("averaging: stress eigenvectors and co-axiality with the strain rate",
           const double *axes[3] = {er, ephi, ez};
           auto          segment =
             [&](const double *l_dir, const double *f_dir, double f) {
-              dem::ContactSegment seg{};
+              averaging::ContactSegment seg{};
               for (int q = 0; q < 3; ++q)
                 {
                   seg.start[q] = (q == 0 ? cloud.x[k] :
@@ -396,13 +396,13 @@ TEST_CASE(
 {
   // N spheres stacked on the bottom at r = 5 cm: contact k (between spheres k
   // and k+1 from the bottom) carries the weight of the N - k spheres above it.
-  const Scene   scene = cell();
-  dem::Averager avg(scene);
-  const int     N = 8;
-  const double  a = 1e-3, g = 9.81, m = sphere_mass(a, scene.particles.density),
+  const Scene         scene = cell();
+  averaging::Averager avg(scene);
+  const int           N = 8;
+  const double a = 1e-3, g = 9.81, m = sphere_mass(a, scene.particles.density),
                r0 = 0.05, phi = 0.2;
-  Cloud                            c;
-  std::vector<dem::ContactSegment> contacts;
+  Cloud                                  c;
+  std::vector<averaging::ContactSegment> contacts;
   for (int k = 0; k < N; ++k)
     {
       c.add(r0, phi, a + 2 * a * k, a, 0);

@@ -8,9 +8,9 @@
 #include <random>
 #include <sstream>
 
+#include "averaging/online.h"
 #include "common/fields_file.h"
 #include "common/hdf5_file.h"
-#include "dem/averaging.h"
 #include "dem/preparation.h"
 #include "dem/run.h"
 #include "dem_fixtures.h"
@@ -179,16 +179,16 @@ TEST_CASE(
   const std::string once   = test::temp_dir("resume_once"),
                     twice  = test::temp_dir("resume_twice");
   options.output_directory = once;
-  const auto summary       = dem::run(scene, options);
+  const auto summary       = averaging::run_with_averaging(scene, options);
   CHECK(summary.simulated_time == Approx(0.02).margin(1e-5));
 
   options.output_directory = twice;
   scene.dem.end_time       = 0.01;
-  dem::run(scene, options);
+  averaging::run_with_averaging(scene, options);
   const auto half    = state(twice + "/checkpoint.h5");
   scene.dem.end_time = 0.02;
   options.resume     = true;
-  dem::run(scene, options);
+  averaging::run_with_averaging(scene, options);
 
   const auto a = state(once + "/checkpoint.h5"),
              b = state(twice + "/checkpoint.h5");
@@ -384,7 +384,7 @@ TEST_CASE(
   dem::RunOptions options;
   options.quiet            = true;
   options.output_directory = test::temp_dir("snapshot");
-  dem::run(scene, options);
+  averaging::run_with_averaging(scene, options);
   Hdf5File   f(options.output_directory + "/snapshots/snapshot_000001.h5",
              Hdf5File::Mode::read);
   const auto ids    = f.read_int64("/particles/id");
@@ -488,8 +488,9 @@ TEST_CASE(
   dem::RunOptions options;
   options.quiet            = true;
   options.output_directory = test::temp_dir("lithostatic");
-  const auto       summary = dem::run(scene, options);
-  const FieldsData f = dem::average_snapshots(scene, options.output_directory);
+  const auto       summary = averaging::run_with_averaging(scene, options);
+  const FieldsData f =
+    averaging::average_snapshots(scene, options.output_directory);
   // Online (accumulated while the DEM ran) and offline (from the snapshots)
   // agree exactly.
   REQUIRE(summary.averaging_samples == 2);
@@ -553,7 +554,8 @@ TEST_CASE(
   for (double w : {d / 4, d / 2, d})
     {
       cg.averaging.width = w;
-      by_width.push_back(dem::average_snapshots(cg, options.output_directory));
+      by_width.push_back(
+        averaging::average_snapshots(cg, options.output_directory));
     }
   const FieldsData &ref = by_width.back();
   for (int k = 0; k < 2; ++k)

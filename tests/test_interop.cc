@@ -15,13 +15,13 @@
 #include <vector>
 
 #include "app/cli.h"
+#include "averaging/averaging.h"
 #include "common/contact_law.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
 #include "common/lammps_dump.h"
 #include "common/parameters.h"
 #include "common/scene.h"
-#include "dem/averaging.h"
 #include "dem/preparation.h"
 #include "dem_fixtures.h"
 #include "interop/export_lammps.h"
@@ -244,8 +244,8 @@ TEST_CASE("interop: LAMMPS dump reader and import", "[interop]")
     CHECK(fr.force[0] == 0.012);
     // The contact stress integrates to -f (x) l over the box: sum sigma_xx V =
     // 0.012 N x 0.0019 m.
-    dem::Averager avg(scene);
-    dem::add_frame(avg, fr, "test");
+    averaging::Averager avg(scene);
+    averaging::add_frame(avg, fr, "test");
     const FieldsData f   = avg.finish();
     double           sum = 0;
     for (std::size_t iz = 0; iz < f.n_z(); ++iz)
@@ -305,8 +305,8 @@ TEST_CASE("interop: MercuryDPM .data and .fstat", "[interop]")
   CHECK(fr.branch[5] == Approx(-(a - delta)).epsilon(1e-12));
   // Through the averaging: sum sigma_zz V = f l of both contacts (compression
   // positive).
-  dem::Averager avg(scene);
-  dem::add_frame(avg, fr, d);
+  averaging::Averager avg(scene);
+  averaging::add_frame(avg, fr, d);
   const FieldsData fields = avg.finish();
   double           sum    = 0;
   for (std::size_t iz = 0; iz < fields.n_z(); ++iz)
@@ -775,8 +775,8 @@ TEST_CASE("interop: export-lammps decks", "[interop]")
     REQUIRE(frames.size() == 1);
     CHECK(frames[0].motion[0] == 0);
     CHECK(frames[0].motion[1] == 1);
-    dem::Averager avg(box_scene());
-    dem::add_frame(avg, frames[0], p);
+    averaging::Averager avg(box_scene());
+    averaging::add_frame(avg, frames[0], p);
     const FieldsData f    = avg.finish();
     double           mass = 0;
     for (std::size_t iz = 0; iz < f.n_z(); ++iz)
