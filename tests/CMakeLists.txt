@@ -29,3 +29,28 @@ add_test(NAME include_direction COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scr
 add_test(NAME include_direction_self_test COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/scripts/check_includes.py --self-test)
 # Every C++ file formatted by .clang-format (scripts/check_format.sh).
 add_test(NAME clang_format COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check_format.sh)
+# The pipeline on the CI scene (tests/test_pipeline.cc, hidden from the discovery): one
+# run, the fixture, whose directory four cases read. The case that reruns in it goes
+# after the two that only read it; the killed-and-resumed run has directories of its own.
+if(POLICY CMP0110) # test names with spaces and colons
+  cmake_policy(SET CMP0110 NEW)
+endif()
+set(SHEARBAND_PIPELINE_RUN "pipeline: shearband run on the CI scene")
+set(SHEARBAND_PIPELINE_OUTPUTS "pipeline: every stage's output exists and parses")
+set(SHEARBAND_PIPELINE_REPORT "pipeline: the report and the ParaView collection")
+set(SHEARBAND_PIPELINE_RERUN "pipeline: a rerun redoes nothing and a changed entry only its stages")
+set(SHEARBAND_PIPELINE_RESUME "pipeline: a run killed in the DEM resumes to the same summary")
+add_test(NAME "${SHEARBAND_PIPELINE_RUN}" COMMAND shearband_tests "[pipeline_run]")
+add_test(NAME "${SHEARBAND_PIPELINE_OUTPUTS}" COMMAND shearband_tests "[pipeline_outputs]")
+add_test(NAME "${SHEARBAND_PIPELINE_REPORT}" COMMAND shearband_tests "[pipeline_report]")
+add_test(NAME "${SHEARBAND_PIPELINE_RERUN}" COMMAND shearband_tests "[pipeline_rerun]")
+add_test(NAME "${SHEARBAND_PIPELINE_RESUME}" COMMAND shearband_tests "[pipeline_resume]")
+set_tests_properties("${SHEARBAND_PIPELINE_RUN}" PROPERTIES FIXTURES_SETUP pipeline_ci)
+set_tests_properties("${SHEARBAND_PIPELINE_OUTPUTS}" "${SHEARBAND_PIPELINE_REPORT}" "${SHEARBAND_PIPELINE_RERUN}"
+                     PROPERTIES FIXTURES_REQUIRED pipeline_ci RESOURCE_LOCK pipeline_ci_directory)
+set_tests_properties("${SHEARBAND_PIPELINE_RERUN}" PROPERTIES
+                     DEPENDS "${SHEARBAND_PIPELINE_OUTPUTS};${SHEARBAND_PIPELINE_REPORT}")
+set_tests_properties("${SHEARBAND_PIPELINE_RESUME}" PROPERTIES FIXTURES_REQUIRED pipeline_ci)
+set_tests_properties("${SHEARBAND_PIPELINE_RUN}" "${SHEARBAND_PIPELINE_OUTPUTS}" "${SHEARBAND_PIPELINE_REPORT}"
+                     "${SHEARBAND_PIPELINE_RERUN}" "${SHEARBAND_PIPELINE_RESUME}"
+                     PROPERTIES WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

@@ -1,7 +1,8 @@
-// shearband run on the CI scene (issue #6): every stage's output exists and
-// parses, summary.json holds the key figures, a rerun redoes nothing, a run
-// killed in the middle and rerun ends with the same summary, and the report
-// renders in Chromium.
+// shearband run on the CI scene: every stage's output exists and parses,
+// summary.json holds the key figures, a rerun redoes nothing, a run killed in
+// the middle and rerun ends with the same summary, and the report renders in
+// Chromium. The first case runs the pipeline once; ctest runs it as the fixture
+// of the others (tests/CMakeLists.txt), which read its directory.
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
@@ -87,40 +88,80 @@ namespace
     return status;
   }
 
+  const std::string size_study = "output/size study sectors=20";
+
+  std::string
+  ci_scene()
+  {
+    return std::string(SHEARBAND_SOURCE_DIR) + "/inputs/split_bottom_ci.prm";
+  }
+
+  // The fixture's run directory, the transfer scene it used, and the summary
+  // and stages as its first run left them (later cases rerun in the directory).
+  fs::path
+  run_dir()
+  {
+    return test::scratch_root() / "shearband_test_pipeline";
+  }
+  fs::path
+  transfer_scene()
+  {
+    return test::scratch_root() / "shearband_test_pipeline_scene" /
+           "ci_f04.prm";
+  }
+  fs::path
+  first_run()
+  {
+    return test::scratch_root() / "shearband_test_pipeline_first";
+  }
+
+  // The run directory of the fixture, which the case needs.
+  fs::path
+  fixture_run_dir()
+  {
+    INFO("no fixture run in "
+         << run_dir()
+         << ": ctest runs \"pipeline: shearband run on the CI "
+            "scene\" first (ctest -R pipeline)");
+    REQUIRE(fs::exists(first_run() / "summary.json"));
+    return run_dir();
+  }
+
+  std::vector<std::string>
+  run_args(const fs::path &dir, const std::vector<std::string> &extra = {})
+  {
+    std::vector<std::string> args = {"run",
+                                     ci_scene(),
+                                     "-o",
+                                     dir.string(),
+                                     "--threads",
+                                     "1",
+                                     "--transfer",
+                                     transfer_scene().string(),
+                                     "--set",
+                                     size_study};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  }
+
 } // namespace
 
-TEST_CASE(
-  "pipeline: shearband run on the CI scene, rerun, interrupted run, report",
-  "[pipeline]")
+TEST_CASE("pipeline: shearband run on the CI scene", "[.][pipeline_run]")
 {
-  const std::string scene =
-    std::string(SHEARBAND_SOURCE_DIR) + "/inputs/split_bottom_ci.prm";
   const fs::path dir = test::temp_dir("pipeline");
+  fs::remove_all(first_run());
   // A transfer scene: the CI scene at twice the rotation rate (the later entry
   // wins).
-  const fs::path faster =
-    fs::path(test::temp_dir("pipeline_scene")) / "ci_f04.prm";
+  fs::create_directories(transfer_scene().parent_path());
   {
-    std::ifstream in(scene);
-    std::ofstream o(faster);
+    std::ifstream in(ci_scene());
+    std::ofstream o(transfer_scene());
     o << in.rdbuf() << "\nsubsection drive\n  set rotation rate = 0.04\nend\n";
   }
-  std::string text;
   // With a DEM size study at 20 degrees (4/3 of the particles) for the report's
   // cost figure.
-  const std::string size_study = "output/size study sectors=20";
-  REQUIRE(run_shearband({"run",
-                         scene,
-                         "-o",
-                         dir.string(),
-                         "--threads",
-                         "1",
-                         "--transfer",
-                         faster.string(),
-                         "--set",
-                         size_study},
-                        &text) == 0);
-
+  std::string text;
+  REQUIRE(run_shearband(run_args(dir), &text) == 0);
   // The run's log (the console's lines with their times) and the scene as run.
   {
     std::ifstream     f(dir / "run.log");
@@ -136,8 +177,18 @@ TEST_CASE(
       std::regex("\\n[0-9]{2}:[0-9]{2}:[0-9]{2} \\[dem\\] done: t = ")));
     const Scene as_run = read_scene((dir / "scene.prm").string());
     CHECK(scene_to_prm(as_run) ==
-          scene_to_prm(read_scene(scene, {size_study})));
+          scene_to_prm(read_scene(ci_scene(), {size_study})));
   }
+  // What the later cases compare against.
+  fs::create_directories(first_run());
+  fs::copy_file(dir / "summary.json", first_run() / "summary.json");
+  fs::copy_file(dir / "stages.json", first_run() / "stages.json");
+}
+
+TEST_CASE("pipeline: every stage's output exists and parses",
+          "[.][pipeline_outputs]")
+{
+  const fs::path dir = fixture_run_dir();
   // The bundled scene writes a few particle frames for ParaView, with the
   // walls.
   CHECK(fs::exists(dir / "vtu" / "particles.pvd"));
@@ -262,19 +313,84 @@ TEST_CASE(
     size["run"]["mobile_particles"].get<double>() ==
     Approx(4.0 / 3 * summary["dem"]["run"]["mobile_particles"].get<double>())
       .epsilon(0.1));
+}
 
+TEST_CASE("pipeline: the report and the ParaView collection",
+          "[.][pipeline_report]")
+{
+  const fs::path dir     = fixture_run_dir();
+  const json     summary = load(dir / "summary.json");
+  // The report: every figure it references exists; headless Chromium renders
+  // it.
+  std::ifstream     page(dir / "report" / "index.html");
+  std::stringstream html;
+  html << page.rdbuf();
+  const std::string h       = html.str();
+  int               figures = 0;
+  const std::regex  img("src=\"([^\"]+)\"");
+  for (auto it = std::sregex_iterator(h.begin(), h.end(), img);
+       it != std::sregex_iterator();
+       ++it)
+    {
+      INFO((*it)[1]);
+      CHECK(fs::exists(dir / "report" / (*it)[1].str()));
+      // Every figure also as SVG (print).
+      CHECK(fs::exists(
+        (dir / "report" / (*it)[1].str()).replace_extension(".svg")));
+      ++figures;
+    }
+  CHECK(figures >= 5);
+  // No table of raw JSON: the DEM run and the claims are tables.
+  CHECK(h.find("{&quot;") == std::string::npos);
+  CHECK(h.find("{\"") == std::string::npos);
+  // ParaView: the DEM fields and every prediction in one XDMF collection.
+  {
+    std::ifstream     xmf(dir / "compare.xmf");
+    std::stringstream x;
+    x << xmf.rdbuf();
+    CHECK(x.str().find("CollectionType=\"Spatial\"") != std::string::npos);
+    for (const auto &model : summary["models"].items())
+      CHECK(x.str().find("predictions/" + model.key() +
+                         "/prediction.h5:/fields/omega_over_Omega") !=
+            std::string::npos);
+  }
+  CHECK(h.find("<h2>References</h2>") != std::string::npos);
+  CHECK(h.find("Fenistein") != std::string::npos);
+  // The DEM cost table holds both system sizes.
+  CHECK(h.find(summary["scene"]["name"].get<std::string>() + " (") !=
+        std::string::npos);
+  CHECK(h.find("sector_20 (") != std::string::npos);
+  if (fs::exists("/usr/bin/chromium"))
+    {
+      const fs::path shot =
+        fs::path(test::temp_dir("pipeline_screenshot")) / "report.png";
+      const std::string command =
+        "/usr/bin/chromium --headless --no-sandbox --disable-gpu --hide-scrollbars "
+        "--window-size=1100,3000 --screenshot=" +
+        shot.string() + " file://" + (dir / "report" / "index.html").string() +
+        " > /dev/null 2>&1";
+      CHECK(std::system(command.c_str()) == 0);
+      REQUIRE(fs::exists(shot));
+      CHECK(fs::file_size(shot) >
+            20000); // a rendered page with figures, not a blank one
+    }
+  else
+    {
+      WARN(
+        "chromium is not installed (scripts/install-deps.sh installs it): the report was not rendered");
+    }
+}
+
+TEST_CASE(
+  "pipeline: a rerun redoes nothing and a changed entry only its stages",
+  "[.][pipeline_rerun]")
+{
+  const fs::path    dir    = fixture_run_dir();
+  const json        stages = load(first_run() / "stages.json");
+  const std::string scene  = ci_scene();
+  std::string       text;
   // A rerun redoes nothing.
-  REQUIRE(run_shearband({"run",
-                         scene,
-                         "-o",
-                         dir.string(),
-                         "--threads",
-                         "1",
-                         "--transfer",
-                         faster.string(),
-                         "--set",
-                         size_study},
-                        &text) == 0);
+  REQUIRE(run_shearband(run_args(dir), &text) == 0);
   const std::regex up_to_date("up to date");
   const int        redone =
     int(std::count(text.begin(), text.end(), '\n')) -
@@ -302,19 +418,9 @@ TEST_CASE(
 
   // A calibration entry changed: the calibration is redone with it, the DEM is
   // not.
-  REQUIRE(run_shearband({"run",
-                         scene,
-                         "-o",
-                         dir.string(),
-                         "--threads",
-                         "1",
-                         "--transfer",
-                         faster.string(),
-                         "--set",
-                         size_study,
-                         "--set",
-                         "calibration/flowing fraction=0.3"},
-                        &text) == 0);
+  REQUIRE(
+    run_shearband(run_args(dir, {"--set", "calibration/flowing fraction=0.3"}),
+                  &text) == 0);
   INFO(text);
   if (!absent.empty() &&
       load(dir / "stages.json")["calibrate_" + absent]["status"] != "done")
@@ -355,7 +461,15 @@ TEST_CASE(
     fs::remove_all(stale);
     pipeline::compare(dir.string(), out); // the summary as the run left it
   }
+}
 
+TEST_CASE("pipeline: a run killed in the DEM resumes to the same summary",
+          "[.][pipeline_resume]")
+{
+  fixture_run_dir();
+  const json        summary = load(first_run() / "summary.json");
+  const std::string scene   = ci_scene();
+  std::string       text;
   // Killed in the middle of the DEM, then rerun: the same summary (the DEM
   // resumes bitwise from its checkpoint, so every later stage sees the same
   // fields).
@@ -436,63 +550,4 @@ TEST_CASE(
     CHECK(forced.find("calibrate_rate_independent: up to date") !=
           std::string::npos);
   }
-
-  // The report: every figure it references exists; headless Chromium renders
-  // it.
-  std::ifstream     page(dir / "report" / "index.html");
-  std::stringstream html;
-  html << page.rdbuf();
-  const std::string h       = html.str();
-  int               figures = 0;
-  const std::regex  img("src=\"([^\"]+)\"");
-  for (auto it = std::sregex_iterator(h.begin(), h.end(), img);
-       it != std::sregex_iterator();
-       ++it)
-    {
-      INFO((*it)[1]);
-      CHECK(fs::exists(dir / "report" / (*it)[1].str()));
-      // Every figure also as SVG (print).
-      CHECK(fs::exists(
-        (dir / "report" / (*it)[1].str()).replace_extension(".svg")));
-      ++figures;
-    }
-  CHECK(figures >= 5);
-  // No table of raw JSON: the DEM run and the claims are tables.
-  CHECK(h.find("{&quot;") == std::string::npos);
-  CHECK(h.find("{\"") == std::string::npos);
-  // ParaView: the DEM fields and every prediction in one XDMF collection.
-  {
-    std::ifstream     xmf(dir / "compare.xmf");
-    std::stringstream x;
-    x << xmf.rdbuf();
-    CHECK(x.str().find("CollectionType=\"Spatial\"") != std::string::npos);
-    for (const auto &model : summary["models"].items())
-      CHECK(x.str().find("predictions/" + model.key() +
-                         "/prediction.h5:/fields/omega_over_Omega") !=
-            std::string::npos);
-  }
-  CHECK(h.find("<h2>References</h2>") != std::string::npos);
-  CHECK(h.find("Fenistein") != std::string::npos);
-  // The DEM cost table holds both system sizes.
-  CHECK(h.find(summary["scene"]["name"].get<std::string>() + " (") !=
-        std::string::npos);
-  CHECK(h.find("sector_20 (") != std::string::npos);
-  if (fs::exists("/usr/bin/chromium"))
-    {
-      const fs::path    shot = dir / "report" / "screenshot.png";
-      const std::string command =
-        "/usr/bin/chromium --headless --no-sandbox --disable-gpu --hide-scrollbars "
-        "--window-size=1100,3000 --screenshot=" +
-        shot.string() + " file://" + (dir / "report" / "index.html").string() +
-        " > /dev/null 2>&1";
-      CHECK(std::system(command.c_str()) == 0);
-      REQUIRE(fs::exists(shot));
-      CHECK(fs::file_size(shot) >
-            20000); // a rendered page with figures, not a blank one
-    }
-  else
-    {
-      WARN(
-        "chromium is not installed (scripts/install-deps.sh installs it): the report was not rendered");
-    }
 }
