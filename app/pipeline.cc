@@ -266,6 +266,92 @@ namespace shearband::pipeline
       return {status, o.str(), e.str(), seconds};
     }
 
+    // What a stage's action reports: its status ("done", "not identifiable",
+    // "failed") and a one-line message; a nonzero exit stops the run, and the
+    // stage is redone next time. A failure that is a result (a law the solver
+    // cannot solve) keeps its hash and is not redone.
+    struct StageOutcome
+    {
+      std::string status = "done";
+      std::string message;
+      int         exit = 0;
+    };
+
+    // A stage for the book: the hash of its inputs, the files that must exist
+    // for it to be up to date, and the result a "done" stage leaves (one whose
+    // result is missing is redone; "" when the outputs say it all).
+    struct StageSpec
+    {
+      std::string              name, hash;
+      std::vector<std::string> outputs;
+      std::string              result;
+    };
+
+    // Every stage's bookkeeping, once: whether it is up to date, and the
+    // start, the timed action and the finish in stages.json.
+    class StageRunner
+    {
+    public:
+      StageRunner(StageBook &book, std::ostream &out)
+        : book_(book)
+        , out_(out)
+      {}
+      void
+      note(const std::string &stage, const std::string &what) const
+      {
+        out_ << "[run] " << stage << ": " << what << "\n";
+      }
+      bool
+      up_to_date(const StageSpec &stage) const
+      {
+        return book_.up_to_date(stage.name, stage.hash, stage.outputs) &&
+               (stage.result.empty() || status(stage) != "done" ||
+                fs::exists(stage.result));
+      }
+      std::string
+      status(const StageSpec &stage) const
+      {
+        return book_.entry(stage.name).value("status", "");
+      }
+      // Runs the stage unless it is up to date; the action's exit code.
+      template <class Action>
+      int
+      run(const StageSpec &stage, Action &&action)
+      {
+        if (up_to_date(stage))
+          {
+            note(stage.name,
+                 stage.result.empty() ? "up to date" :
+                                        "up to date (" + status(stage) + ")");
+            return 0;
+          }
+        book_.start(stage.name, stage.hash);
+        return execute(stage, action);
+      }
+      // The action, timed, and its outcome in the book (the caller has
+      // decided that it runs).
+      template <class Action>
+      int
+      execute(const StageSpec &stage, Action &&action)
+      {
+        const auto         t0      = std::chrono::steady_clock::now();
+        const StageOutcome outcome = action();
+        const double       seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+            .count();
+        book_.finish(stage.name,
+                     outcome.exit != 0 ? "" : stage.hash,
+                     outcome.status,
+                     seconds,
+                     outcome.message);
+        return outcome.exit;
+      }
+
+    private:
+      StageBook    &book_;
+      std::ostream &out_;
+    };
+
     // "path = value" lines of the scene's entries under PREFIXES (or, with
     // EXCLUDE, of all the others): what one stage depends on, for its hash.
     std::string
@@ -369,8 +455,9 @@ namespace shearband::pipeline
         sets_args.push_back("--set");
         sets_args.push_back(s);
       }
-    auto note = [&](const std::string &stage, const std::string &what) {
-      out << "[run] " << stage << ": " << what << "\n";
+    StageRunner stages(book, out);
+    auto        note = [&](const std::string &stage, const std::string &what) {
+      stages.note(stage, what);
     };
 
     // --- DEM, with the fields accumulated online (a stage, in DEM_DIR; 0 on
@@ -382,10 +469,12 @@ namespace shearband::pipeline
                          const std::string              &dem_dir) -> int {
       const std::string f    = (fs::path(dem_dir) / "fields.h5").string();
       const std::string hash = Hash().add(SHEARBAND_VERSION).add(text).hex();
-      if (book.up_to_date(stage,
-                          hash,
-                          {f,
-                           (fs::path(dem_dir) / "dem_summary.json").string()}))
+      const StageSpec   spec{stage,
+                           hash,
+                           {f,
+                              (fs::path(dem_dir) / "dem_summary.json").string()},
+                           ""};
+      if (stages.up_to_date(spec))
         {
           // The policy: a DEM run (minutes to hours) is reused across code
           // versions, loudly; every other stage is redone when the code changes
@@ -405,33 +494,32 @@ namespace shearband::pipeline
                           fs::exists(fs::path(dem_dir) / "checkpoint.h5");
       if (!resume)
         book.start(stage, hash);
-      std::vector<std::string> args = {"dem", scene_file, "-o", dem_dir};
-      args.insert(args.end(), sets.begin(), sets.end());
-      if (!req.threads.empty())
-        {
-          args.push_back("--threads");
-          args.push_back(req.threads);
-        }
-      if (resume)
-        args.push_back("--resume");
-      note(stage, resume ? "resuming from the checkpoint" : "running");
-      const StageResult r = run_command(args, out);
-      if (r.status != 0)
-        {
-          err << r.err;
-          book.finish(stage, "", "failed", r.seconds, last_line(r.err));
-          return r.status;
-        }
-      if (!fs::exists(f))
-        {
-          err
-            << "shearband run: the DEM run of " << scene_file
-            << " wrote no fields.h5 (is averaging/start time before dem/end time?)\n";
-          book.finish(stage, "", "failed", r.seconds, "no fields.h5");
-          return 1;
-        }
-      book.finish(stage, hash, "done", r.seconds, last_line(r.out));
-      return 0;
+      return stages.execute(spec, [&]() -> StageOutcome {
+        std::vector<std::string> args = {"dem", scene_file, "-o", dem_dir};
+        args.insert(args.end(), sets.begin(), sets.end());
+        if (!req.threads.empty())
+          {
+            args.push_back("--threads");
+            args.push_back(req.threads);
+          }
+        if (resume)
+          args.push_back("--resume");
+        note(stage, resume ? "resuming from the checkpoint" : "running");
+        const StageResult r = run_command(args, out);
+        if (r.status != 0)
+          {
+            err << r.err;
+            return {"failed", last_line(r.err), r.status};
+          }
+        if (!fs::exists(f))
+          {
+            err
+              << "shearband run: the DEM run of " << scene_file
+              << " wrote no fields.h5 (is averaging/start time before dem/end time?)\n";
+            return {"failed", "no fields.h5", 1};
+          }
+        return {"done", last_line(r.out)};
+      });
     };
     const std::string fields = (fs::path(dir) / "fields.h5").string();
     if (const int status =
@@ -475,41 +563,29 @@ namespace shearband::pipeline
                               .add(calibration_values)
                               .add(on_flow ? "flow\n" + flow_values : "stress")
                               .hex();
-        if (book.up_to_date(stage, hash, {}) &&
-            (book.entry(stage).value("status", "") != "done" ||
-             fs::exists(law)))
-          {
-            note(stage,
-                 "up to date (" + book.entry(stage).value("status", "") + ")");
-          }
-        else
-          {
-            book.start(stage, hash);
-            fs::remove(law);
-            std::vector<std::string> args = {
-              "calibrate", fields, "-o", law, "--model", model};
-            if (on_flow)
-              args.push_back("--flow");
-            const StageResult r = run_command(with_scene(args), out);
-            // A family the data cannot identify is a result, not a failure of
-            // the run.
-            if (r.status == 2)
-              {
-                note(stage, "not identifiable: " + last_line(r.err));
-                book.finish(
-                  stage, hash, "not identifiable", r.seconds, last_line(r.err));
-              }
-            else if (r.status != 0)
-              {
-                err << r.err;
-                book.finish(stage, "", "failed", r.seconds, last_line(r.err));
-                return r.status;
-              }
-            else
-              {
-                book.finish(stage, hash, "done", r.seconds, last_line(r.out));
-              }
-          }
+        if (const int status =
+              stages.run({stage, hash, {}, law}, [&]() -> StageOutcome {
+                fs::remove(law);
+                std::vector<std::string> args = {
+                  "calibrate", fields, "-o", law, "--model", model};
+                if (on_flow)
+                  args.push_back("--flow");
+                const StageResult r = run_command(with_scene(args), out);
+                // A family the data cannot identify is a result, not a failure
+                // of the run.
+                if (r.status == 2)
+                  {
+                    note(stage, "not identifiable: " + last_line(r.err));
+                    return {"not identifiable", last_line(r.err)};
+                  }
+                if (r.status != 0)
+                  {
+                    err << r.err;
+                    return {"failed", last_line(r.err), r.status};
+                  }
+                return {"done", last_line(r.out)};
+              }))
+          return status;
         if (fs::exists(law))
           calibrated.push_back(model);
       }
@@ -529,67 +605,42 @@ namespace shearband::pipeline
             h.add_file(law);
         }
       const std::string hash = h.hex();
-      if (book.up_to_date("calibrate", hash, {}) &&
-          (book.entry("calibrate").value("status", "") != "done" ||
-           fs::exists(best_law)))
-        {
-          note("calibrate",
-               "up to date (" + book.entry("calibrate").value("status", "") +
-                 ")");
-        }
-      else
-        {
-          book.start("calibrate", hash);
-          fs::remove(best_law);
-          const auto  t0 = std::chrono::steady_clock::now();
-          std::string best;
-          double      best_aic = INFINITY;
-          json        choice   = json::array();
-          for (const auto &model : flow)
-            {
-              const std::string law =
-                (fs::path(dir) / "laws" / (model + ".json")).string();
-              if (!fs::exists(law))
-                continue;
-              const json   j   = read_json_file(law);
-              const double aic = j["fit"].value("aic", double(INFINITY));
-              choice.push_back(
-                {{"model", model},
-                 {"flow_aic", aic},
-                 {"flow_rmse", j["fit"].value("rmse", double(NAN))}});
-              if (aic < best_aic)
-                best_aic = aic, best = model;
-            }
-          if (!best.empty())
-            {
-              json doc = read_json_file(
-                (fs::path(dir) / "laws" / (best + ".json")).string());
-              doc["fit"]["selected_by"] =
-                "lowest flow aic among the flow families (shearband run, calibration scene only)";
-              doc["fit"]["flow_choice"] = choice;
-              write_json_file(best_law, doc);
-              const double seconds = std::chrono::duration<double>(
-                                       std::chrono::steady_clock::now() - t0)
-                                       .count();
-              note("calibrate", best + " (lowest flow aic)");
-              book.finish("calibrate",
-                          hash,
-                          "done",
-                          seconds,
-                          best + " by the lowest flow aic");
-            }
-          else
-            {
-              const StageResult r =
-                run_command(with_scene({"calibrate", fields, "-o", best_law}),
-                            out);
-              book.finish("calibrate",
-                          hash,
-                          r.status == 0 ? "done" : "not identifiable",
-                          r.seconds,
-                          last_line(r.status == 0 ? r.out : r.err));
-            }
-        }
+      stages.run({"calibrate", hash, {}, best_law}, [&]() -> StageOutcome {
+        fs::remove(best_law);
+        std::string best;
+        double      best_aic = INFINITY;
+        json        choice   = json::array();
+        for (const auto &model : flow)
+          {
+            const std::string law =
+              (fs::path(dir) / "laws" / (model + ".json")).string();
+            if (!fs::exists(law))
+              continue;
+            const json   j   = read_json_file(law);
+            const double aic = j["fit"].value("aic", double(INFINITY));
+            choice.push_back(
+              {{"model", model},
+               {"flow_aic", aic},
+               {"flow_rmse", j["fit"].value("rmse", double(NAN))}});
+            if (aic < best_aic)
+              best_aic = aic, best = model;
+          }
+        if (!best.empty())
+          {
+            json doc = read_json_file(
+              (fs::path(dir) / "laws" / (best + ".json")).string());
+            doc["fit"]["selected_by"] =
+              "lowest flow aic among the flow families (shearband run, calibration scene only)";
+            doc["fit"]["flow_choice"] = choice;
+            write_json_file(best_law, doc);
+            note("calibrate", best + " (lowest flow aic)");
+            return {"done", best + " by the lowest flow aic"};
+          }
+        const StageResult r =
+          run_command(with_scene({"calibrate", fields, "-o", best_law}), out);
+        return {r.status == 0 ? "done" : "not identifiable",
+                last_line(r.status == 0 ? r.out : r.err)};
+      });
     }
     if (calibrated.empty())
       {
@@ -611,35 +662,23 @@ namespace shearband::pipeline
       const std::string prediction =
         (fs::path(pdir) / "prediction.h5").string();
       const std::string hash = Hash().add(code).add(text).add_file(law).hex();
-      if (book.up_to_date(stage, hash, {}) &&
-          (book.entry(stage).value("status", "") != "done" ||
-           fs::exists(prediction)))
-        {
-          note(stage,
-               "up to date (" + book.entry(stage).value("status", "") + ")");
-          return;
-        }
-      book.start(stage, hash);
-      std::vector<std::string> args = {
-        "predict", scene_file, "--law", law, "-o", pdir};
-      args.insert(args.end(), sets.begin(), sets.end());
-      // continuum/pressure = dem (and the bulk density) read this run's fields
-      // unless the scene names a file.
-      if (sc.continuum.pressure_file.empty())
-        args.push_back("--set"),
-          args.push_back("continuum/pressure file=" + fields_file);
-      const StageResult r = run_command(args, out);
-      if (r.status != 0)
-        {
-          // A law the solver cannot solve is reported, and the others go on.
-          note(stage, "failed: " + last_line(r.err));
-          book.finish(stage, hash, "failed", r.seconds, last_line(r.err));
-          fs::remove(prediction);
-        }
-      else
-        {
-          book.finish(stage, hash, "done", r.seconds, last_line(r.out));
-        }
+      stages.run({stage, hash, {}, prediction}, [&]() -> StageOutcome {
+        std::vector<std::string> args = {
+          "predict", scene_file, "--law", law, "-o", pdir};
+        args.insert(args.end(), sets.begin(), sets.end());
+        // continuum/pressure = dem (and the bulk density) read this run's
+        // fields unless the scene names a file.
+        if (sc.continuum.pressure_file.empty())
+          args.push_back("--set"),
+            args.push_back("continuum/pressure file=" + fields_file);
+        const StageResult r = run_command(args, out);
+        if (r.status == 0)
+          return {"done", last_line(r.out)};
+        // A law the solver cannot solve is reported, and the others go on.
+        note(stage, "failed: " + last_line(r.err));
+        fs::remove(prediction);
+        return {"failed", last_line(r.err)};
+      });
     };
     // A width set by the mesh is no prediction: each prediction is repeated on
     // the mesh refined once less (PDIR/coarser/), and compare marks a band that
@@ -755,15 +794,9 @@ namespace shearband::pipeline
           (fs::path(dir) / "laws" / (convergence_model + ".json")).string();
         const std::string hash =
           Hash().add(code).add(canonical).add_file(law).hex();
-        if (book.up_to_date("convergence", hash, {convergence}))
-          {
-            note("convergence", "up to date");
-          }
-        else
-          {
-            book.start("convergence", hash);
-            const auto t0   = std::chrono::steady_clock::now();
-            json       rows = json::array();
+        stages.run(
+          {"convergence", hash, {convergence}, ""}, [&]() -> StageOutcome {
+            json rows = json::array();
             for (int degree = 1; degree <= 2; ++degree)
               for (int refinements = 1;
                    refinements <= scene.continuum.convergence_refinements;
@@ -816,14 +849,8 @@ namespace shearband::pipeline
                 }
             write_json_file(convergence,
                             {{"model", convergence_model}, {"rows", rows}});
-            book.finish("convergence",
-                        hash,
-                        "done",
-                        std::chrono::duration<double>(
-                          std::chrono::steady_clock::now() - t0)
-                          .count(),
-                        convergence_model);
-          }
+            return {"done", convergence_model};
+          });
       }
 
     // --- DEM size study: the same physics at other sector angles (more or
@@ -879,24 +906,10 @@ namespace shearband::pipeline
       }
     const std::string summary = (fs::path(dir) / "summary.json").string();
     {
-      const std::string hash = inputs.hex();
-      if (book.up_to_date("compare", hash, {summary}))
-        {
-          note("compare", "up to date");
-        }
-      else
-        {
-          const auto t0 = std::chrono::steady_clock::now();
-          book.start("compare", hash);
-          compare(dir, out);
-          book.finish("compare",
-                      hash,
-                      "done",
-                      std::chrono::duration<double>(
-                        std::chrono::steady_clock::now() - t0)
-                        .count(),
-                      "");
-        }
+      stages.run({"compare", inputs.hex(), {summary}, ""}, [&] {
+        compare(dir, out);
+        return StageOutcome{};
+      });
     }
     {
       const std::string index =
@@ -906,23 +919,10 @@ namespace shearband::pipeline
           .add_file(summary)
           .add_file(std::string(SHEARBAND_SOURCE_DIR) + "/scripts/report.py")
           .hex();
-      if (book.up_to_date("report", hash, {index}))
-        {
-          note("report", "up to date");
-        }
-      else
-        {
-          const auto t0 = std::chrono::steady_clock::now();
-          book.start("report", hash);
-          report(dir, out);
-          book.finish("report",
-                      hash,
-                      "done",
-                      std::chrono::duration<double>(
-                        std::chrono::steady_clock::now() - t0)
-                        .count(),
-                      "");
-        }
+      stages.run({"report", hash, {index}, ""}, [&] {
+        report(dir, out);
+        return StageOutcome{};
+      });
     }
     out << "[run] done: " << summary << ", "
         << (fs::path(dir) / "report" / "index.html").string() << "\n";
