@@ -252,19 +252,27 @@ namespace shearband::pipeline
       double      seconds;
     };
 
-    // A stage is the same command a user would type, run in-process.
+
+    // A stage as a typed call into its library, in-process: its output lines
+    // on OUT (and kept), its one-line error and exit status as the command line
+    // gives them (cli::guarded), its wall time.
+    template <class Call>
     StageResult
-    run_command(const std::vector<std::string> &args, std::ostream &out)
+    call_stage(std::ostream &out, Call &&call)
     {
       std::ostringstream o, e;
       const auto         t0     = std::chrono::steady_clock::now();
-      const int          status = cli::run(args, o, e);
+      const int          status = cli::guarded(e, [&] {
+        call(o);
+        return 0;
+      });
       const double       seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
           .count();
       out << o.str();
       return {status, o.str(), e.str(), seconds};
     }
+
 
     // What a stage's action reports: its status ("done", "not identifiable",
     // "failed") and a one-line message; a nonzero exit stops the run, and the
@@ -447,21 +455,15 @@ namespace shearband::pipeline
                       scene_to_prm(scene));
     StageBook book(dir);
     book.force(req.force);
-    const std::string        code      = code_digest();
-    const std::string        canonical = scene_to_prm(scene);
-    std::vector<std::string> sets_args;
-    for (const auto &s : req.sets)
-      {
-        sets_args.push_back("--set");
-        sets_args.push_back(s);
-      }
-    StageRunner stages(book, out);
-    auto        note = [&](const std::string &stage, const std::string &what) {
+    const std::string code      = code_digest();
+    const std::string canonical = scene_to_prm(scene);
+    StageRunner       stages(book, out);
+    auto note = [&](const std::string &stage, const std::string &what) {
       stages.note(stage, what);
     };
 
     // --- DEM, with the fields accumulated online (a stage, in DEM_DIR; 0 on
-    // success).
+    // success): the scene file with the entries SETS ("path=value").
     auto dem_stage = [&](const std::string              &stage,
                          const std::string              &scene_file,
                          const std::string              &text,
@@ -495,17 +497,18 @@ namespace shearband::pipeline
       if (!resume)
         book.start(stage, hash);
       return stages.execute(spec, [&]() -> StageOutcome {
-        std::vector<std::string> args = {"dem", scene_file, "-o", dem_dir};
-        args.insert(args.end(), sets.begin(), sets.end());
+        // The stage's scene: its file with the run's --set entries (the
+        // size study's sector among them) and --threads.
+        std::vector<std::string> overrides = sets;
         if (!req.threads.empty())
-          {
-            args.push_back("--threads");
-            args.push_back(req.threads);
-          }
-        if (resume)
-          args.push_back("--resume");
+          overrides.push_back("dem/threads=" + req.threads);
         note(stage, resume ? "resuming from the checkpoint" : "running");
-        const StageResult r = run_command(args, out);
+        const StageResult r = call_stage(out, [&](std::ostream &o) {
+          cli::DemRequest request;
+          request.output_directory = dem_dir;
+          request.resume           = resume;
+          cli::run_dem(read_scene(scene_file, overrides), request, o);
+        });
         if (r.status != 0)
           {
             err << r.err;
@@ -523,19 +526,13 @@ namespace shearband::pipeline
     };
     const std::string fields = (fs::path(dir) / "fields.h5").string();
     if (const int status =
-          dem_stage("dem", req.scene_file, dem_values(scene), sets_args, dir))
+          dem_stage("dem", req.scene_file, dem_values(scene), req.sets, dir))
       return status;
     // The calibration reads its entries from this scene (not from the one
     // stored in fields.h5), so that a change of calibration/ redoes the
     // calibration and not the DEM.
     const std::string calibration_values =
       scene_values(scene, {"calibration/"});
-    auto with_scene = [&](std::vector<std::string> args) {
-      args.push_back("--scene");
-      args.push_back(req.scene_file);
-      args.insert(args.end(), sets_args.begin(), sets_args.end());
-      return args;
-    };
     const std::string fields_hash = Hash().add_fields(fields).hex();
 
     // --- Calibration: every family, and the best (law.json).
@@ -566,11 +563,11 @@ namespace shearband::pipeline
         if (const int status =
               stages.run({stage, hash, {}, law}, [&]() -> StageOutcome {
                 fs::remove(law);
-                std::vector<std::string> args = {
-                  "calibrate", fields, "-o", law, "--model", model};
-                if (on_flow)
-                  args.push_back("--flow");
-                const StageResult r = run_command(with_scene(args), out);
+                const cli::CalibrateRequest request{
+                  fields, law, model, on_flow, scene, req.sets};
+                const StageResult r = call_stage(out, [&](std::ostream &o) {
+                  cli::run_calibrate(request, o);
+                });
                 // A family the data cannot identify is a result, not a failure
                 // of the run.
                 if (r.status == 2)
@@ -636,8 +633,9 @@ namespace shearband::pipeline
             note("calibrate", best + " (lowest flow aic)");
             return {"done", best + " by the lowest flow aic"};
           }
-        const StageResult r =
-          run_command(with_scene({"calibrate", fields, "-o", best_law}), out);
+        const StageResult r = call_stage(out, [&](std::ostream &o) {
+          cli::run_calibrate({fields, best_law, "", false, scene, req.sets}, o);
+        });
         return {r.status == 0 ? "done" : "not identifiable",
                 last_line(r.status == 0 ? r.out : r.err)};
       });
@@ -649,8 +647,8 @@ namespace shearband::pipeline
         return 2;
       }
 
-    // --- Predictions (a stage: scene, law -> PDIR/prediction.h5; a failure is
-    // recorded).
+    // --- Predictions (a stage: the scene file with the entries SETS, law ->
+    // PDIR/prediction.h5; a failure is recorded).
     auto predict_stage = [&](const std::string              &stage,
                              const std::string              &scene_file,
                              const Scene                    &sc,
@@ -663,15 +661,14 @@ namespace shearband::pipeline
         (fs::path(pdir) / "prediction.h5").string();
       const std::string hash = Hash().add(code).add(text).add_file(law).hex();
       stages.run({stage, hash, {}, prediction}, [&]() -> StageOutcome {
-        std::vector<std::string> args = {
-          "predict", scene_file, "--law", law, "-o", pdir};
-        args.insert(args.end(), sets.begin(), sets.end());
+        std::vector<std::string> overrides = sets;
         // continuum/pressure = dem (and the bulk density) read this run's
         // fields unless the scene names a file.
         if (sc.continuum.pressure_file.empty())
-          args.push_back("--set"),
-            args.push_back("continuum/pressure file=" + fields_file);
-        const StageResult r = run_command(args, out);
+          overrides.push_back("continuum/pressure file=" + fields_file);
+        const StageResult r = call_stage(out, [&](std::ostream &o) {
+          cli::run_predict(read_scene(scene_file, overrides), law, pdir, o);
+        });
         if (r.status == 0)
           return {"done", last_line(r.out)};
         // A law the solver cannot solve is reported, and the others go on.
@@ -699,7 +696,6 @@ namespace shearband::pipeline
           fs::remove_all(coarser);
           return;
         }
-      sets.push_back("--set");
       sets.push_back("continuum/refinements=" +
                      std::to_string(sc.continuum.refinements - 1));
       predict_stage("mesh_check_" + stage,
@@ -723,7 +719,7 @@ namespace shearband::pipeline
                         req.scene_file,
                         scene,
                         canonical,
-                        sets_args,
+                        req.sets,
                         (fs::path(dir) / "laws" / (model + ".json")).string(),
                         (fs::path(dir) / "predictions" / model).string(),
                         fields);
@@ -807,23 +803,23 @@ namespace shearband::pipeline
                      ("q" + std::to_string(degree) + "_r" +
                       std::to_string(refinements)))
                       .string();
-                  std::vector<std::string> args = {
-                    "predict", req.scene_file, "--law", law, "-o", cdir};
-                  args.insert(args.end(), sets_args.begin(), sets_args.end());
+                  std::vector<std::string> overrides = req.sets;
                   if (scene.continuum.pressure_file.empty())
-                    args.push_back("--set"),
-                      args.push_back("continuum/pressure file=" + fields);
-                  args.push_back("--set"),
-                    args.push_back("continuum/degree=" +
-                                   std::to_string(degree));
-                  args.push_back("--set"),
-                    args.push_back("continuum/refinements=" +
-                                   std::to_string(refinements));
+                    overrides.push_back("continuum/pressure file=" + fields);
+                  overrides.push_back("continuum/degree=" +
+                                      std::to_string(degree));
+                  overrides.push_back("continuum/refinements=" +
+                                      std::to_string(refinements));
                   std::ostringstream quiet;
-                  const StageResult  r   = run_command(args, quiet);
-                  json               row = {{"degree", degree},
-                                            {"refinements", refinements},
-                                            {"status", r.status}};
+                  const StageResult r = call_stage(quiet, [&](std::ostream &o) {
+                    cli::run_predict(read_scene(req.scene_file, overrides),
+                                     law,
+                                     cdir,
+                                     o);
+                  });
+                  json              row = {{"degree", degree},
+                                           {"refinements", refinements},
+                                           {"status", r.status}};
                   if (r.status == 0)
                     {
                       const FieldsData p = read_fields(
@@ -865,8 +861,7 @@ namespace shearband::pipeline
         std::snprintf(name, sizeof name, "sector_%g", angle);
         const std::string sdir = (fs::path(dir) / "size" / name).string();
         fs::create_directories(sdir);
-        std::vector<std::string> sets = sets_args;
-        sets.push_back("--set");
+        std::vector<std::string> sets = req.sets;
         sets.push_back("geometry/sector angle=" +
                        parameter_value(other, "geometry/sector angle"));
         // A size-study run that fails (e.g. its overlap guard) costs the report
