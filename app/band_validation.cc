@@ -449,4 +449,24 @@ namespace shearband::pipeline
     return curve;
   }
 
+  // The band fit of a fields file as JSON arrays (null where no band was
+  // fitted).
+  nlohmann::json
+  band_json(const FieldsData &f)
+  {
+    auto arr = [](const std::vector<double> &v) {
+      json a = json::array();
+      for (double x : v)
+        a.push_back(std::isfinite(x) ? json(x) : json(nullptr));
+      return a;
+    };
+    return {{"z", arr(f.band_z)},
+            {"R_c", arr(f.band_R_c)},
+            {"W", arr(f.band_W)},
+            {"R_c_stderr", arr(f.band_R_c_stderr)},
+            {"W_stderr", arr(f.band_W_stderr)},
+            {"residual", arr(f.band_residual)}};
+  }
+
+
 } // namespace shearband::pipeline

@@ -10,6 +10,11 @@
 namespace shearband::pipeline
 {
 
+  // The band fit of a fields file as JSON arrays (null where no band was
+  // fitted).
+  nlohmann::json
+  band_json(const FieldsData &f);
+
   // R_c rms [d] and W rms [%] of the prediction p against the DEM over 0.2 H <=
   // z <= H - 2 d, beside the DEM's median standard errors.
   nlohmann::json

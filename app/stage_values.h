@@ -1,0 +1,29 @@
+// What the pipeline's stages hash and stamp: the scene entries a stage reads,
+// as "path = value" lines, and the time of day. Shared by the run and compare.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "common/scene.h"
+
+namespace shearband::pipeline
+{
+
+  // "path = value" lines of the scene's entries under PREFIXES (or, with
+  // EXCLUDE, of all the others): what one stage depends on, for its hash.
+  std::string
+  scene_values(const Scene                    &scene,
+               const std::vector<std::string> &prefixes,
+               bool                            exclude = false);
+
+  // The DEM (and its online averaging) does not read the calibration,
+  // continuum or output entries: changing those must not redo a DEM run.
+  std::string
+  dem_values(const Scene &scene);
+
+  // Now, as 2026-12-18T16:20:00Z.
+  std::string
+  now_utc();
+
+} // namespace shearband::pipeline
