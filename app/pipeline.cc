@@ -15,6 +15,7 @@
 
 #include "app/band_validation.h"
 #include "app/cli.h"
+#include "app/stage_book.h"
 #include "app/stage_values.h"
 #include "calibration/laws.h"
 #include "common/atomic_file.h"
@@ -44,324 +45,576 @@ namespace shearband::pipeline
   namespace
   {
 
-    // FNV-1a, 64 bit: enough to tell whether an input changed (not a security
-    // hash).
-    struct Hash
-    {
-      std::uint64_t h = 1469598103934665603ULL;
-      Hash &
-      add(const std::string &bytes)
-      {
-        for (unsigned char c : bytes)
-          {
-            h ^= c;
-            h *= 1099511628211ULL;
-          }
-        h ^= 0xff; // a separator, so ("ab", "c") differs from ("a", "bc")
-        h *= 1099511628211ULL;
-        return *this;
-      }
-      Hash &
-      add_file(const std::string &path)
-      {
-        std::ifstream f(path, std::ios::binary);
-        if (!f)
-          throw RunError("cannot read " + path);
-        std::ostringstream s;
-        s << f.rdbuf();
-        return add(s.str());
-      }
-      // The numbers of a fields/prediction file (not its bytes: HDF5 files
-      // carry metadata, such as object times, that differ between identical
-      // contents).
-      Hash &
-      add_fields(const std::string &path)
-      {
-        const FieldsData d       = read_fields(path);
-        auto             numbers = [&](const std::vector<double> &v) {
-          return add(std::string(reinterpret_cast<const char *>(v.data()),
-                                 v.size() * sizeof(double)));
-        };
-        numbers(d.r);
-        numbers(d.z);
-        for (const auto &[name, v] : d.fields)
-          add(name), numbers(v);
-        for (const auto &[name, v] : d.windows)
-          add(name), numbers(v);
-        numbers(d.band_R_c);
-        numbers(d.band_W);
-        return *this;
-      }
-      std::string
-      hex() const
-      {
-        char b[17];
-        std::snprintf(b, sizeof b, "%016llx", (unsigned long long)h);
-        return b;
-      }
-    };
-
-
-
-    // The record of what was done: stage name -> {hash, status, wall_seconds,
-    // message}. A stream buffer that writes to the console as it is and to the
-    // log with the time at the start of each line.
-    class TimedTee : public std::streambuf
+    // One `shearband run` after its checks: the stages in order, each a
+    // method; run() reads like the pipeline. What one stage leaves for the
+    // next (the fields, the calibrated families, the transfer and size
+    // directories) is a member.
+    class Pipeline
     {
     public:
-      TimedTee(std::streambuf *console, std::streambuf *log)
-        : console_(console)
-        , log_(log)
-      {}
+      Pipeline(const RunRequest &req,
+               const Scene      &scene,
+               std::string       dir,
+               std::ostream     &out,
+               std::ostream     &err)
+        : req(req)
+        , scene(scene)
+        , dir(std::move(dir))
+        , out(out)
+        , err(err)
+        , book(this->dir)
+        , stages(book, out)
+        , code(code_digest())
+        , canonical(scene_to_prm(scene))
+      {
+        book.force(req.force);
+      }
 
-    protected:
       int
-      overflow(int c) override
+      run()
       {
-        if (c == traits_type::eof())
-          return traits_type::not_eof(c);
-        if (line_start_)
-          {
-            const std::time_t t = std::time(nullptr);
-            char              stamp[16];
-            std::strftime(stamp, sizeof stamp, "%H:%M:%S ", std::gmtime(&t));
-            log_->sputn(stamp, std::streamsize(std::strlen(stamp)));
-          }
-        line_start_ = c == '\n';
-        log_->sputc(char(c));
-        return console_->sputc(char(c));
-      }
-      int
-      sync() override
-      {
-        log_->pubsync();
-        return console_->pubsync();
-      }
-
-    private:
-      std::streambuf *console_, *log_;
-      bool            line_start_ = true;
-    };
-
-    class StageBook
-    {
-    public:
-      explicit StageBook(const std::string &dir)
-        : path_((fs::path(dir) / "stages.json").string())
-      {
-        if (fs::exists(path_))
-          book_ = read_json_file(path_);
-        if (!book_.is_object())
-          book_ = json::object();
-      }
-      // --force[=STAGE]: "all", or a stage name, which also forces the stages
-      // named NAME_... .
-      void
-      force(const std::vector<std::string> &stages)
-      {
-        force_ = stages;
-      }
-      bool
-      forced(const std::string &stage) const
-      {
-        for (const auto &f : force_)
-          if (f == "all" || stage == f || stage.rfind(f + "_", 0) == 0)
-            return true;
-        return false;
-      }
-      bool
-      up_to_date(const std::string              &stage,
-                 const std::string              &hash,
-                 const std::vector<std::string> &outputs) const
-      {
-        if (forced(stage))
-          return false;
-        if (!book_.contains(stage) || book_[stage].value("hash", "") != hash)
-          return false;
-        for (const auto &o : outputs)
-          if (!fs::exists(o))
-            return false;
-        return true;
-      }
-      bool
-      started_with(const std::string &stage, const std::string &hash) const
-      {
-        return !forced(stage) && book_.contains(stage) &&
-               book_[stage].value("started_hash", "") == hash;
-      }
-      const json &
-      entry(const std::string &stage) const
-      {
-        return book_.at(stage);
-      }
-      bool
-      has(const std::string &stage) const
-      {
-        return book_.contains(stage);
-      }
-      void
-      start(const std::string &stage, const std::string &hash)
-      {
-        book_[stage]["started_hash"] = hash;
-        book_[stage]["hash"]         = "";
-        save();
-      }
-      void
-      finish(const std::string &stage,
-             const std::string &hash,
-             const std::string &status,
-             double             seconds,
-             const std::string &message)
-      {
-        book_[stage]["hash"]         = hash;
-        book_[stage]["status"]       = status;
-        book_[stage]["wall_seconds"] = seconds;
-        book_[stage]["message"]      = message;
-        book_[stage]["finished"]     = now_utc();
-        book_[stage]["code"]         = code_identity();
-        save();
-      }
-      json
-      all() const
-      {
-        return book_;
-      }
-
-    private:
-      std::vector<std::string> force_;
-      void
-      save() const
-      {
-        write_json_file(path_, book_);
-      }
-      std::string path_;
-      json        book_;
-    };
-
-    struct StageResult
-    {
-      int         status;
-      std::string out, err;
-      double      seconds;
-    };
-
-
-    // A stage as a typed call into its library, in-process: its output lines
-    // on OUT (and kept), its one-line error and exit status as the command line
-    // gives them (cli::guarded), its wall time.
-    template <class Call>
-    StageResult
-    call_stage(std::ostream &out, Call &&call)
-    {
-      std::ostringstream o, e;
-      const auto         t0     = std::chrono::steady_clock::now();
-      const int          status = cli::guarded(e, [&] {
-        call(o);
+        if (const int status = dem())
+          return status;
+        if (const int status = calibrate())
+          return status;
+        predict();
+        if (const int status = transfers())
+          return status;
+        convergence_study();
+        size_study();
+        compare_and_report();
         return 0;
-      });
-      const double       seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
-          .count();
-      out << o.str();
-      return {status, o.str(), e.str(), seconds};
-    }
+      }
 
+    private:
+      const RunRequest &req;
+      const Scene      &scene;
+      const std::string dir;
+      std::ostream     &out, &err;
+      StageBook         book;
+      StageRunner       stages;
+      const std::string code, canonical;
+      std::string       fields, fields_hash, calibration_values, flow_values;
+      std::vector<std::string> flow, calibrated;
+      std::string              best_law, convergence, summary;
+      std::vector<std::string> transfer_dirs, size_dirs;
 
-    // What a stage's action reports: its status ("done", "not identifiable",
-    // "failed") and a one-line message; a nonzero exit stops the run, and the
-    // stage is redone next time. A failure that is a result (a law the solver
-    // cannot solve) keeps its hash and is not redone.
-    struct StageOutcome
-    {
-      std::string status = "done";
-      std::string message;
-      int         exit = 0;
-    };
-
-    // A stage for the book: the hash of its inputs, the files that must exist
-    // for it to be up to date, and the result a "done" stage leaves (one whose
-    // result is missing is redone; "" when the outputs say it all).
-    struct StageSpec
-    {
-      std::string              name, hash;
-      std::vector<std::string> outputs;
-      std::string              result;
-    };
-
-    // Every stage's bookkeeping, once: whether it is up to date, and the
-    // start, the timed action and the finish in stages.json.
-    class StageRunner
-    {
-    public:
-      StageRunner(StageBook &book, std::ostream &out)
-        : book_(book)
-        , out_(out)
-      {}
       void
       note(const std::string &stage, const std::string &what) const
       {
-        out_ << "[run] " << stage << ": " << what << "\n";
+        stages.note(stage, what);
       }
-      bool
-      up_to_date(const StageSpec &stage) const
-      {
-        return book_.up_to_date(stage.name, stage.hash, stage.outputs) &&
-               (stage.result.empty() || status(stage) != "done" ||
-                fs::exists(stage.result));
-      }
-      std::string
-      status(const StageSpec &stage) const
-      {
-        return book_.entry(stage.name).value("status", "");
-      }
-      // Runs the stage unless it is up to date; the action's exit code.
-      template <class Action>
+
+      // --- DEM, with the fields accumulated online (a stage, in DEM_DIR; 0 on
+      // success): the scene file with the entries SETS ("path=value").
       int
-      run(const StageSpec &stage, Action &&action)
+      dem_stage(const std::string              &stage,
+                const std::string              &scene_file,
+                const std::string              &text,
+                const std::vector<std::string> &sets,
+                const std::string              &dem_dir)
       {
-        if (up_to_date(stage))
+        const std::string f    = (fs::path(dem_dir) / "fields.h5").string();
+        const std::string hash = Hash().add(SHEARBAND_VERSION).add(text).hex();
+        const StageSpec   spec{
+          stage,
+          hash,
+          {f, (fs::path(dem_dir) / "dem_summary.json").string()},
+          ""};
+        if (stages.up_to_date(spec))
           {
-            note(stage.name,
-                 stage.result.empty() ? "up to date" :
-                                        "up to date (" + status(stage) + ")");
+            // The policy: a DEM run (minutes to hours) is reused across code
+            // versions, loudly; every other stage is redone when the code
+            // changes (its hash holds the code's digest).
+            const std::string made_by = book.entry(stage).value(
+              "code", std::string("an unrecorded code version"));
+            if (made_by != code_identity())
+              note(stage,
+                   "REUSING a DEM run made by " + made_by + " (this is " +
+                     code_identity() + "); --force=" + stage + " redoes it");
+            else
+              note(stage, "up to date");
             return 0;
           }
-        book_.start(stage.name, stage.hash);
-        return execute(stage, action);
+        const bool resume = book.started_with(stage, hash) &&
+                            fs::exists(fs::path(dem_dir) / "checkpoint.h5");
+        if (!resume)
+          book.start(stage, hash);
+        return stages.execute(spec, [&]() -> StageOutcome {
+          // The stage's scene: its file with the run's --set entries (the
+          // size study's sector among them) and --threads.
+          std::vector<std::string> overrides = sets;
+          if (!req.threads.empty())
+            overrides.push_back("dem/threads=" + req.threads);
+          note(stage, resume ? "resuming from the checkpoint" : "running");
+          const StageResult r = call_stage(out, [&](std::ostream &o) {
+            cli::DemRequest request;
+            request.output_directory = dem_dir;
+            request.resume           = resume;
+            cli::run_dem(read_scene(scene_file, overrides), request, o);
+          });
+          if (r.status != 0)
+            {
+              err << r.err;
+              return {"failed", last_line(r.err), r.status};
+            }
+          if (!fs::exists(f))
+            {
+              err
+                << "shearband run: the DEM run of " << scene_file
+                << " wrote no fields.h5 (is averaging/start time before dem/end time?)\n";
+              return {"failed", "no fields.h5", 1};
+            }
+          return {"done", last_line(r.out)};
+        });
       }
-      // The action, timed, and its outcome in the book (the caller has
-      // decided that it runs).
-      template <class Action>
-      int
-      execute(const StageSpec &stage, Action &&action)
+
+      // --- Predictions (a stage: the scene file with the entries SETS, law ->
+      // PDIR/prediction.h5; a failure is recorded).
+      void
+      predict_stage(const std::string              &stage,
+                    const std::string              &scene_file,
+                    const Scene                    &sc,
+                    const std::string              &text,
+                    const std::vector<std::string> &sets,
+                    const std::string              &law,
+                    const std::string              &pdir,
+                    const std::string              &fields_file)
       {
-        const auto         t0      = std::chrono::steady_clock::now();
-        const StageOutcome outcome = action();
-        const double       seconds =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
-            .count();
-        book_.finish(stage.name,
-                     outcome.exit != 0 ? "" : stage.hash,
-                     outcome.status,
-                     seconds,
-                     outcome.message);
-        return outcome.exit;
+        const std::string prediction =
+          (fs::path(pdir) / "prediction.h5").string();
+        const std::string hash = Hash().add(code).add(text).add_file(law).hex();
+        stages.run({stage, hash, {}, prediction}, [&]() -> StageOutcome {
+          std::vector<std::string> overrides = sets;
+          // continuum/pressure = dem (and the bulk density) read this run's
+          // fields unless the scene names a file.
+          if (sc.continuum.pressure_file.empty())
+            overrides.push_back("continuum/pressure file=" + fields_file);
+          const StageResult r = call_stage(out, [&](std::ostream &o) {
+            cli::run_predict(read_scene(scene_file, overrides), law, pdir, o);
+          });
+          if (r.status == 0)
+            return {"done", last_line(r.out)};
+          // A law the solver cannot solve is reported, and the others go on.
+          note(stage, "failed: " + last_line(r.err));
+          fs::remove(prediction);
+          return {"failed", last_line(r.err)};
+        });
       }
 
-    private:
-      StageBook    &book_;
-      std::ostream &out_;
-    };
+      // A width set by the mesh is no prediction: each prediction is repeated
+      // on the mesh refined once less (PDIR/coarser/), and compare marks a band
+      // that moves between the two.
+      void
+      predict_and_check(const std::string       &stage,
+                        const std::string       &scene_file,
+                        const Scene             &sc,
+                        const std::string       &text,
+                        std::vector<std::string> sets,
+                        const std::string       &law,
+                        const std::string       &pdir,
+                        const std::string       &fields_file)
+      {
+        predict_stage(
+          stage, scene_file, sc, text, sets, law, pdir, fields_file);
+        const std::string coarser = (fs::path(pdir) / "coarser").string();
+        if (sc.continuum.refinements < 1 ||
+            !fs::exists(fs::path(pdir) / "prediction.h5"))
+          {
+            fs::remove_all(coarser);
+            return;
+          }
+        sets.push_back("continuum/refinements=" +
+                       std::to_string(sc.continuum.refinements - 1));
+        predict_stage("mesh_check_" + stage,
+                      scene_file,
+                      sc,
+                      text,
+                      sets,
+                      law,
+                      coarser,
+                      fields_file);
+      }
 
-    std::string
-    last_line(const std::string &s)
-    {
-      std::string t = s;
-      while (!t.empty() && t.back() == '\n')
-        t.pop_back();
-      const auto k = t.rfind('\n');
-      return k == std::string::npos ? t : t.substr(k + 1);
-    }
+      // The DEM of the run's scene, with its online averaging: DIR/fields.h5.
+      int
+      dem()
+      {
+        fields = (fs::path(dir) / "fields.h5").string();
+        if (const int status = dem_stage(
+              "dem", req.scene_file, dem_values(scene), req.sets, dir))
+          return status;
+        // The calibration reads its entries from this scene (not from the one
+        // stored in fields.h5), so that a change of calibration/ redoes the
+        // calibration and not the DEM.
+        calibration_values = scene_values(scene, {"calibration/"});
+        fields_hash        = Hash().add_fields(fields).hex();
+
+        return 0;
+      }
+
+      // Every law family (laws/MODEL.json), then the run's law (law.json).
+      int
+      calibrate()
+      {
+        // --- Calibration: every family, and the best (law.json).
+        fs::create_directories(fs::path(dir) / "laws");
+        // The flow families are fitted on the flow (calibrate --flow: the
+        // continuum in the loop), so their calibration also depends on the
+        // cell, the drive and the solver's entries.
+        flow        = law::flow_family_names();
+        flow_values = scene_values(
+          scene,
+          {"continuum/", "geometry/", "drive/", "particles/", "dem/gravity"});
+        for (const auto &model : law::family_names())
+          {
+            const std::string law =
+              (fs::path(dir) / "laws" / (model + ".json")).string();
+            const bool on_flow =
+              std::find(flow.begin(), flow.end(), model) != flow.end();
+            const std::string stage = "calibrate_" + model,
+                              hash  = Hash()
+                                       .add(code)
+                                       .add(fields_hash)
+                                       .add(model)
+                                       .add(calibration_values)
+                                       .add(on_flow ? "flow\n" + flow_values :
+                                                      "stress")
+                                       .hex();
+            if (const int status =
+                  stages.run({stage, hash, {}, law}, [&]() -> StageOutcome {
+                    fs::remove(law);
+                    const cli::CalibrateRequest request{
+                      fields, law, model, on_flow, scene, req.sets};
+                    const StageResult r = call_stage(out, [&](std::ostream &o) {
+                      cli::run_calibrate(request, o);
+                    });
+                    // A family the data cannot identify is a result, not a
+                    // failure of the run.
+                    if (r.status == 2)
+                      {
+                        note(stage, "not identifiable: " + last_line(r.err));
+                        return {"not identifiable", last_line(r.err)};
+                      }
+                    if (r.status != 0)
+                      {
+                        err << r.err;
+                        return {"failed", last_line(r.err), r.status};
+                      }
+                    return {"done", last_line(r.out)};
+                  }))
+              return status;
+            if (fs::exists(law))
+              calibrated.push_back(model);
+          }
+        // law.json: the flow family with the lowest flow AIC (all fitted to the
+        // same bins with the same weights), chosen on this scene alone: the
+        // transfer scenes are only predicted. With no flow family fitted, the
+        // stress calibration's best by held-out error.
+        best_law = (fs::path(dir) / "law.json").string();
+        {
+          Hash h;
+          h.add(code).add(fields_hash).add(calibration_values).add("best");
+          for (const auto &model : flow)
+            {
+              const std::string law =
+                (fs::path(dir) / "laws" / (model + ".json")).string();
+              if (fs::exists(law))
+                h.add_file(law);
+            }
+          const std::string hash = h.hex();
+          stages.run({"calibrate", hash, {}, best_law}, [&]() -> StageOutcome {
+            fs::remove(best_law);
+            std::string best;
+            double      best_aic = INFINITY;
+            json        choice   = json::array();
+            for (const auto &model : flow)
+              {
+                const std::string law =
+                  (fs::path(dir) / "laws" / (model + ".json")).string();
+                if (!fs::exists(law))
+                  continue;
+                const json   j   = read_json_file(law);
+                const double aic = j["fit"].value("aic", double(INFINITY));
+                choice.push_back(
+                  {{"model", model},
+                   {"flow_aic", aic},
+                   {"flow_rmse", j["fit"].value("rmse", double(NAN))}});
+                if (aic < best_aic)
+                  best_aic = aic, best = model;
+              }
+            if (!best.empty())
+              {
+                json doc = read_json_file(
+                  (fs::path(dir) / "laws" / (best + ".json")).string());
+                doc["fit"]["selected_by"] =
+                  "lowest flow aic among the flow families (shearband run, calibration scene only)";
+                doc["fit"]["flow_choice"] = choice;
+                write_json_file(best_law, doc);
+                note("calibrate", best + " (lowest flow aic)");
+                return {"done", best + " by the lowest flow aic"};
+              }
+            const StageResult r = call_stage(out, [&](std::ostream &o) {
+              cli::run_calibrate({fields, best_law, "", false, scene, req.sets},
+                                 o);
+            });
+            return {r.status == 0 ? "done" : "not identifiable",
+                    last_line(r.status == 0 ? r.out : r.err)};
+          });
+        }
+        if (calibrated.empty())
+          {
+            err << "shearband run: no law family could be calibrated on "
+                << fields << " (see " << dir
+                << "/stages.json); nothing to predict\n";
+            return 2;
+          }
+
+        return 0;
+      }
+
+      // Every calibrated law on this scene: predictions/MODEL.
+      void
+      predict()
+      {
+        // A family not calibrated in this run (no longer identifiable on new
+        // fields) keeps no prediction from an earlier run: compare would report
+        // it against these fields.
+        for (const auto &model : law::family_names())
+          if (std::find(calibrated.begin(), calibrated.end(), model) ==
+              calibrated.end())
+            fs::remove_all(fs::path(dir) / "predictions" / model);
+        for (const auto &model : calibrated)
+          predict_and_check(
+            "predict_" + model,
+            req.scene_file,
+            scene,
+            canonical,
+            req.sets,
+            (fs::path(dir) / "laws" / (model + ".json")).string(),
+            (fs::path(dir) / "predictions" / model).string(),
+            fields);
+      }
+
+      int
+      transfers()
+      {
+        // --- Calibrate here, predict there: each transfer scene's DEM and the
+        // predictions with this scene's laws, compared in
+        // DIR/transfer/NAME/summary.json.
+        for (const auto &transfer_file : req.transfer_scenes)
+          {
+            const Scene other = read_scene(transfer_file, {});
+            if (other.geometry.type == GeometryType::box ||
+                !other.averaging.enabled)
+              throw InputError(
+                transfer_file,
+                "geometry/type",
+                "a transfer scene must be a ring cell with averaging/enabled");
+            const std::string tdir =
+              (fs::path(dir) / "transfer" / other.name).string();
+            fs::create_directories(tdir);
+            const std::string text = scene_to_prm(other);
+            if (const int status = dem_stage("transfer_dem_" + other.name,
+                                             transfer_file,
+                                             dem_values(other),
+                                             {},
+                                             tdir))
+              return status;
+            for (const auto &model : law::family_names())
+              if (std::find(calibrated.begin(), calibrated.end(), model) ==
+                  calibrated.end())
+                fs::remove_all(fs::path(tdir) / "predictions" / model);
+            for (const auto &model : calibrated)
+              predict_and_check(
+                "transfer_predict_" + other.name + "_" + model,
+                transfer_file,
+                other,
+                text,
+                {},
+                (fs::path(dir) / "laws" / (model + ".json")).string(),
+                (fs::path(tdir) / "predictions" / model).string(),
+                (fs::path(tdir) / "fields.h5").string());
+            std::ostringstream quiet;
+            compare(tdir, quiet); // cheap: always redone
+            transfer_dirs.push_back(tdir);
+          }
+
+        return 0;
+      }
+
+      void
+      convergence_study()
+      {
+        // --- Continuum cost against discretisation error: the best model (or
+        // the first that was predicted) on meshes of 1..continuum/convergence
+        // refinements, Q1 and Q2.
+        std::string convergence_model;
+        if (fs::exists(best_law))
+          {
+            const json        l = read_json_file(best_law);
+            const std::string m = l.value("model", "");
+            if (fs::exists(fs::path(dir) / "predictions" / m / "prediction.h5"))
+              convergence_model = m;
+          }
+        for (const auto &m : calibrated)
+          if (convergence_model.empty() &&
+              fs::exists(fs::path(dir) / "predictions" / m / "prediction.h5"))
+            convergence_model = m;
+        convergence = (fs::path(dir) / "convergence.json").string();
+        if (!convergence_model.empty() &&
+            scene.continuum.convergence_refinements > 0)
+          {
+            const std::string law =
+              (fs::path(dir) / "laws" / (convergence_model + ".json")).string();
+            const std::string hash =
+              Hash().add(code).add(canonical).add_file(law).hex();
+            stages.run(
+              {"convergence", hash, {convergence}, ""}, [&]() -> StageOutcome {
+                json rows = json::array();
+                for (int degree = 1; degree <= 2; ++degree)
+                  for (int refinements = 1;
+                       refinements <= scene.continuum.convergence_refinements;
+                       ++refinements)
+                    {
+                      const std::string cdir =
+                        (fs::path(dir) / "convergence" /
+                         ("q" + std::to_string(degree) + "_r" +
+                          std::to_string(refinements)))
+                          .string();
+                      std::vector<std::string> overrides = req.sets;
+                      if (scene.continuum.pressure_file.empty())
+                        overrides.push_back("continuum/pressure file=" +
+                                            fields);
+                      overrides.push_back("continuum/degree=" +
+                                          std::to_string(degree));
+                      overrides.push_back("continuum/refinements=" +
+                                          std::to_string(refinements));
+                      std::ostringstream quiet;
+                      const StageResult  r =
+                        call_stage(quiet, [&](std::ostream &o) {
+                          cli::run_predict(read_scene(req.scene_file,
+                                                      overrides),
+                                           law,
+                                           cdir,
+                                           o);
+                        });
+                      json row = {{"degree", degree},
+                                  {"refinements", refinements},
+                                  {"status", r.status}};
+                      if (r.status == 0)
+                        {
+                          const FieldsData p = read_fields(
+                            (fs::path(cdir) / "prediction.h5").string());
+                          row["n_dofs"] = p.numbers.count("n_dofs") ?
+                                            p.numbers.at("n_dofs") :
+                                            0.0;
+                          row["solve_seconds"] =
+                            p.numbers.count("solve_seconds") ?
+                              p.numbers.at("solve_seconds") :
+                              0.0;
+                          row["wall_seconds"] = r.seconds;
+                          row["band"]         = band_json(p);
+                          row["file"] =
+                            (fs::path(cdir) / "prediction.h5").string();
+                        }
+                      else
+                        {
+                          row["message"] = last_line(r.err);
+                        }
+                      rows.push_back(row);
+                      if (r.seconds > 5)
+                        break; // the next mesh would cost 4-8 times more than
+                               // this one
+                    }
+                write_json_file(convergence,
+                                {{"model", convergence_model}, {"rows", rows}});
+                return {"done", convergence_model};
+              });
+          }
+      }
+
+      void
+      size_study()
+      {
+        // --- DEM size study: the same physics at other sector angles (more or
+        // fewer particles), for the report's DEM cost against the statistical
+        // error of the band.
+        for (const double angle : size_study_angles(scene))
+          {
+            Scene other                 = scene;
+            other.geometry.sector_angle = angle;
+            char name[64];
+            std::snprintf(name, sizeof name, "sector_%g", angle);
+            const std::string sdir = (fs::path(dir) / "size" / name).string();
+            fs::create_directories(sdir);
+            std::vector<std::string> sets = req.sets;
+            sets.push_back("geometry/sector angle=" +
+                           parameter_value(other, "geometry/sector angle"));
+            // A size-study run that fails (e.g. its overlap guard) costs the
+            // report one curve, not the run: it is recorded in stages.json and
+            // the run goes on.
+            if (const int status = dem_stage("size_dem_" + std::string(name),
+                                             req.scene_file,
+                                             dem_values(other),
+                                             sets,
+                                             sdir))
+              {
+                note("size_dem_" + std::string(name),
+                     "failed (exit " + std::to_string(status) +
+                       "): left out of the report");
+                continue;
+              }
+            size_dirs.push_back(sdir);
+          }
+      }
+
+      void
+      compare_and_report()
+      {
+        // --- Compare and report.
+        Hash inputs;
+        inputs.add(code).add(fields_hash);
+        for (const auto &d : size_dirs)
+          inputs.add_fields((fs::path(d) / "fields.h5").string()).add(d);
+        if (fs::exists(convergence))
+          inputs.add_file(convergence);
+        for (const auto &t : transfer_dirs)
+          inputs.add_fields((fs::path(t) / "fields.h5").string()).add(t);
+        if (fs::exists(best_law))
+          inputs.add_file(best_law);
+        for (const auto &model : law::family_names())
+          { // what compare() reads: every prediction present
+            const auto prediction =
+              fs::path(dir) / "predictions" / model / "prediction.h5";
+            if (fs::exists(prediction))
+              inputs.add(model).add_fields(prediction.string());
+          }
+        summary = (fs::path(dir) / "summary.json").string();
+        {
+          stages.run({"compare", inputs.hex(), {summary}, ""}, [&] {
+            compare(dir, out);
+            return StageOutcome{};
+          });
+        }
+        {
+          const std::string index =
+            (fs::path(dir) / "report" / "index.html").string();
+          const std::string hash =
+            Hash()
+              .add_file(summary)
+              .add_file(std::string(SHEARBAND_SOURCE_DIR) +
+                        "/scripts/report.py")
+              .hex();
+          stages.run({"report", hash, {index}, ""}, [&] {
+            report(dir, out);
+            return StageOutcome{};
+          });
+        }
+        out << "[run] done: " << summary << ", "
+            << (fs::path(dir) / "report" / "index.html").string() << "\n";
+      }
+    };
 
   } // namespace
 
@@ -414,475 +667,7 @@ namespace shearband::pipeline
     } progress_to(err);
     write_file_atomic((fs::path(dir) / "scene.prm").string(),
                       scene_to_prm(scene));
-    StageBook book(dir);
-    book.force(req.force);
-    const std::string code      = code_digest();
-    const std::string canonical = scene_to_prm(scene);
-    StageRunner       stages(book, out);
-    auto note = [&](const std::string &stage, const std::string &what) {
-      stages.note(stage, what);
-    };
-
-    // --- DEM, with the fields accumulated online (a stage, in DEM_DIR; 0 on
-    // success): the scene file with the entries SETS ("path=value").
-    auto dem_stage = [&](const std::string              &stage,
-                         const std::string              &scene_file,
-                         const std::string              &text,
-                         const std::vector<std::string> &sets,
-                         const std::string              &dem_dir) -> int {
-      const std::string f    = (fs::path(dem_dir) / "fields.h5").string();
-      const std::string hash = Hash().add(SHEARBAND_VERSION).add(text).hex();
-      const StageSpec   spec{stage,
-                           hash,
-                           {f,
-                              (fs::path(dem_dir) / "dem_summary.json").string()},
-                           ""};
-      if (stages.up_to_date(spec))
-        {
-          // The policy: a DEM run (minutes to hours) is reused across code
-          // versions, loudly; every other stage is redone when the code changes
-          // (its hash holds the code's digest).
-          const std::string made_by =
-            book.entry(stage).value("code",
-                                    std::string("an unrecorded code version"));
-          if (made_by != code_identity())
-            note(stage,
-                 "REUSING a DEM run made by " + made_by + " (this is " +
-                   code_identity() + "); --force=" + stage + " redoes it");
-          else
-            note(stage, "up to date");
-          return 0;
-        }
-      const bool resume = book.started_with(stage, hash) &&
-                          fs::exists(fs::path(dem_dir) / "checkpoint.h5");
-      if (!resume)
-        book.start(stage, hash);
-      return stages.execute(spec, [&]() -> StageOutcome {
-        // The stage's scene: its file with the run's --set entries (the
-        // size study's sector among them) and --threads.
-        std::vector<std::string> overrides = sets;
-        if (!req.threads.empty())
-          overrides.push_back("dem/threads=" + req.threads);
-        note(stage, resume ? "resuming from the checkpoint" : "running");
-        const StageResult r = call_stage(out, [&](std::ostream &o) {
-          cli::DemRequest request;
-          request.output_directory = dem_dir;
-          request.resume           = resume;
-          cli::run_dem(read_scene(scene_file, overrides), request, o);
-        });
-        if (r.status != 0)
-          {
-            err << r.err;
-            return {"failed", last_line(r.err), r.status};
-          }
-        if (!fs::exists(f))
-          {
-            err
-              << "shearband run: the DEM run of " << scene_file
-              << " wrote no fields.h5 (is averaging/start time before dem/end time?)\n";
-            return {"failed", "no fields.h5", 1};
-          }
-        return {"done", last_line(r.out)};
-      });
-    };
-    const std::string fields = (fs::path(dir) / "fields.h5").string();
-    if (const int status =
-          dem_stage("dem", req.scene_file, dem_values(scene), req.sets, dir))
-      return status;
-    // The calibration reads its entries from this scene (not from the one
-    // stored in fields.h5), so that a change of calibration/ redoes the
-    // calibration and not the DEM.
-    const std::string calibration_values =
-      scene_values(scene, {"calibration/"});
-    const std::string fields_hash = Hash().add_fields(fields).hex();
-
-    // --- Calibration: every family, and the best (law.json).
-    fs::create_directories(fs::path(dir) / "laws");
-    std::vector<std::string> calibrated;
-    // The flow families are fitted on the flow (calibrate --flow: the continuum
-    // in the loop), so their calibration also depends on the cell, the drive
-    // and the solver's entries.
-    const auto        flow        = law::flow_family_names();
-    const std::string flow_values = scene_values(
-      scene,
-      {"continuum/", "geometry/", "drive/", "particles/", "dem/gravity"});
-    for (const auto &model : law::family_names())
-      {
-        const std::string law =
-          (fs::path(dir) / "laws" / (model + ".json")).string();
-        const bool on_flow =
-          std::find(flow.begin(), flow.end(), model) != flow.end();
-        const std::string stage = "calibrate_" + model,
-                          hash =
-                            Hash()
-                              .add(code)
-                              .add(fields_hash)
-                              .add(model)
-                              .add(calibration_values)
-                              .add(on_flow ? "flow\n" + flow_values : "stress")
-                              .hex();
-        if (const int status =
-              stages.run({stage, hash, {}, law}, [&]() -> StageOutcome {
-                fs::remove(law);
-                const cli::CalibrateRequest request{
-                  fields, law, model, on_flow, scene, req.sets};
-                const StageResult r = call_stage(out, [&](std::ostream &o) {
-                  cli::run_calibrate(request, o);
-                });
-                // A family the data cannot identify is a result, not a failure
-                // of the run.
-                if (r.status == 2)
-                  {
-                    note(stage, "not identifiable: " + last_line(r.err));
-                    return {"not identifiable", last_line(r.err)};
-                  }
-                if (r.status != 0)
-                  {
-                    err << r.err;
-                    return {"failed", last_line(r.err), r.status};
-                  }
-                return {"done", last_line(r.out)};
-              }))
-          return status;
-        if (fs::exists(law))
-          calibrated.push_back(model);
-      }
-    // law.json: the flow family with the lowest flow AIC (all fitted to the
-    // same bins with the same weights), chosen on this scene alone: the
-    // transfer scenes are only predicted. With no flow family fitted, the
-    // stress calibration's best by held-out error.
-    const std::string best_law = (fs::path(dir) / "law.json").string();
-    {
-      Hash h;
-      h.add(code).add(fields_hash).add(calibration_values).add("best");
-      for (const auto &model : flow)
-        {
-          const std::string law =
-            (fs::path(dir) / "laws" / (model + ".json")).string();
-          if (fs::exists(law))
-            h.add_file(law);
-        }
-      const std::string hash = h.hex();
-      stages.run({"calibrate", hash, {}, best_law}, [&]() -> StageOutcome {
-        fs::remove(best_law);
-        std::string best;
-        double      best_aic = INFINITY;
-        json        choice   = json::array();
-        for (const auto &model : flow)
-          {
-            const std::string law =
-              (fs::path(dir) / "laws" / (model + ".json")).string();
-            if (!fs::exists(law))
-              continue;
-            const json   j   = read_json_file(law);
-            const double aic = j["fit"].value("aic", double(INFINITY));
-            choice.push_back(
-              {{"model", model},
-               {"flow_aic", aic},
-               {"flow_rmse", j["fit"].value("rmse", double(NAN))}});
-            if (aic < best_aic)
-              best_aic = aic, best = model;
-          }
-        if (!best.empty())
-          {
-            json doc = read_json_file(
-              (fs::path(dir) / "laws" / (best + ".json")).string());
-            doc["fit"]["selected_by"] =
-              "lowest flow aic among the flow families (shearband run, calibration scene only)";
-            doc["fit"]["flow_choice"] = choice;
-            write_json_file(best_law, doc);
-            note("calibrate", best + " (lowest flow aic)");
-            return {"done", best + " by the lowest flow aic"};
-          }
-        const StageResult r = call_stage(out, [&](std::ostream &o) {
-          cli::run_calibrate({fields, best_law, "", false, scene, req.sets}, o);
-        });
-        return {r.status == 0 ? "done" : "not identifiable",
-                last_line(r.status == 0 ? r.out : r.err)};
-      });
-    }
-    if (calibrated.empty())
-      {
-        err << "shearband run: no law family could be calibrated on " << fields
-            << " (see " << dir << "/stages.json); nothing to predict\n";
-        return 2;
-      }
-
-    // --- Predictions (a stage: the scene file with the entries SETS, law ->
-    // PDIR/prediction.h5; a failure is recorded).
-    auto predict_stage = [&](const std::string              &stage,
-                             const std::string              &scene_file,
-                             const Scene                    &sc,
-                             const std::string              &text,
-                             const std::vector<std::string> &sets,
-                             const std::string              &law,
-                             const std::string              &pdir,
-                             const std::string              &fields_file) {
-      const std::string prediction =
-        (fs::path(pdir) / "prediction.h5").string();
-      const std::string hash = Hash().add(code).add(text).add_file(law).hex();
-      stages.run({stage, hash, {}, prediction}, [&]() -> StageOutcome {
-        std::vector<std::string> overrides = sets;
-        // continuum/pressure = dem (and the bulk density) read this run's
-        // fields unless the scene names a file.
-        if (sc.continuum.pressure_file.empty())
-          overrides.push_back("continuum/pressure file=" + fields_file);
-        const StageResult r = call_stage(out, [&](std::ostream &o) {
-          cli::run_predict(read_scene(scene_file, overrides), law, pdir, o);
-        });
-        if (r.status == 0)
-          return {"done", last_line(r.out)};
-        // A law the solver cannot solve is reported, and the others go on.
-        note(stage, "failed: " + last_line(r.err));
-        fs::remove(prediction);
-        return {"failed", last_line(r.err)};
-      });
-    };
-    // A width set by the mesh is no prediction: each prediction is repeated on
-    // the mesh refined once less (PDIR/coarser/), and compare marks a band that
-    // moves between the two.
-    auto predict_and_check = [&](const std::string       &stage,
-                                 const std::string       &scene_file,
-                                 const Scene             &sc,
-                                 const std::string       &text,
-                                 std::vector<std::string> sets,
-                                 const std::string       &law,
-                                 const std::string       &pdir,
-                                 const std::string       &fields_file) {
-      predict_stage(stage, scene_file, sc, text, sets, law, pdir, fields_file);
-      const std::string coarser = (fs::path(pdir) / "coarser").string();
-      if (sc.continuum.refinements < 1 ||
-          !fs::exists(fs::path(pdir) / "prediction.h5"))
-        {
-          fs::remove_all(coarser);
-          return;
-        }
-      sets.push_back("continuum/refinements=" +
-                     std::to_string(sc.continuum.refinements - 1));
-      predict_stage("mesh_check_" + stage,
-                    scene_file,
-                    sc,
-                    text,
-                    sets,
-                    law,
-                    coarser,
-                    fields_file);
-    };
-    // A family not calibrated in this run (no longer identifiable on new
-    // fields) keeps no prediction from an earlier run: compare would report it
-    // against these fields.
-    for (const auto &model : law::family_names())
-      if (std::find(calibrated.begin(), calibrated.end(), model) ==
-          calibrated.end())
-        fs::remove_all(fs::path(dir) / "predictions" / model);
-    for (const auto &model : calibrated)
-      predict_and_check("predict_" + model,
-                        req.scene_file,
-                        scene,
-                        canonical,
-                        req.sets,
-                        (fs::path(dir) / "laws" / (model + ".json")).string(),
-                        (fs::path(dir) / "predictions" / model).string(),
-                        fields);
-
-    // --- Calibrate here, predict there: each transfer scene's DEM and the
-    // predictions with this scene's laws, compared in
-    // DIR/transfer/NAME/summary.json.
-    std::vector<std::string> transfer_dirs;
-    for (const auto &transfer_file : req.transfer_scenes)
-      {
-        const Scene other = read_scene(transfer_file, {});
-        if (other.geometry.type == GeometryType::box ||
-            !other.averaging.enabled)
-          throw InputError(
-            transfer_file,
-            "geometry/type",
-            "a transfer scene must be a ring cell with averaging/enabled");
-        const std::string tdir =
-          (fs::path(dir) / "transfer" / other.name).string();
-        fs::create_directories(tdir);
-        const std::string text = scene_to_prm(other);
-        if (const int status = dem_stage("transfer_dem_" + other.name,
-                                         transfer_file,
-                                         dem_values(other),
-                                         {},
-                                         tdir))
-          return status;
-        for (const auto &model : law::family_names())
-          if (std::find(calibrated.begin(), calibrated.end(), model) ==
-              calibrated.end())
-            fs::remove_all(fs::path(tdir) / "predictions" / model);
-        for (const auto &model : calibrated)
-          predict_and_check(
-            "transfer_predict_" + other.name + "_" + model,
-            transfer_file,
-            other,
-            text,
-            {},
-            (fs::path(dir) / "laws" / (model + ".json")).string(),
-            (fs::path(tdir) / "predictions" / model).string(),
-            (fs::path(tdir) / "fields.h5").string());
-        std::ostringstream quiet;
-        compare(tdir, quiet); // cheap: always redone
-        transfer_dirs.push_back(tdir);
-      }
-
-    // --- Continuum cost against discretisation error: the best model (or the
-    // first that was predicted) on meshes of 1..continuum/convergence
-    // refinements, Q1 and Q2.
-    std::string convergence_model;
-    if (fs::exists(best_law))
-      {
-        const json        l = read_json_file(best_law);
-        const std::string m = l.value("model", "");
-        if (fs::exists(fs::path(dir) / "predictions" / m / "prediction.h5"))
-          convergence_model = m;
-      }
-    for (const auto &m : calibrated)
-      if (convergence_model.empty() &&
-          fs::exists(fs::path(dir) / "predictions" / m / "prediction.h5"))
-        convergence_model = m;
-    const std::string convergence =
-      (fs::path(dir) / "convergence.json").string();
-    if (!convergence_model.empty() &&
-        scene.continuum.convergence_refinements > 0)
-      {
-        const std::string law =
-          (fs::path(dir) / "laws" / (convergence_model + ".json")).string();
-        const std::string hash =
-          Hash().add(code).add(canonical).add_file(law).hex();
-        stages.run(
-          {"convergence", hash, {convergence}, ""}, [&]() -> StageOutcome {
-            json rows = json::array();
-            for (int degree = 1; degree <= 2; ++degree)
-              for (int refinements = 1;
-                   refinements <= scene.continuum.convergence_refinements;
-                   ++refinements)
-                {
-                  const std::string cdir =
-                    (fs::path(dir) / "convergence" /
-                     ("q" + std::to_string(degree) + "_r" +
-                      std::to_string(refinements)))
-                      .string();
-                  std::vector<std::string> overrides = req.sets;
-                  if (scene.continuum.pressure_file.empty())
-                    overrides.push_back("continuum/pressure file=" + fields);
-                  overrides.push_back("continuum/degree=" +
-                                      std::to_string(degree));
-                  overrides.push_back("continuum/refinements=" +
-                                      std::to_string(refinements));
-                  std::ostringstream quiet;
-                  const StageResult r = call_stage(quiet, [&](std::ostream &o) {
-                    cli::run_predict(read_scene(req.scene_file, overrides),
-                                     law,
-                                     cdir,
-                                     o);
-                  });
-                  json              row = {{"degree", degree},
-                                           {"refinements", refinements},
-                                           {"status", r.status}};
-                  if (r.status == 0)
-                    {
-                      const FieldsData p = read_fields(
-                        (fs::path(cdir) / "prediction.h5").string());
-                      row["n_dofs"]        = p.numbers.count("n_dofs") ?
-                                               p.numbers.at("n_dofs") :
-                                               0.0;
-                      row["solve_seconds"] = p.numbers.count("solve_seconds") ?
-                                               p.numbers.at("solve_seconds") :
-                                               0.0;
-                      row["wall_seconds"]  = r.seconds;
-                      row["band"]          = band_json(p);
-                      row["file"] = (fs::path(cdir) / "prediction.h5").string();
-                    }
-                  else
-                    {
-                      row["message"] = last_line(r.err);
-                    }
-                  rows.push_back(row);
-                  if (r.seconds > 5)
-                    break; // the next mesh would cost 4-8 times more than this
-                           // one
-                }
-            write_json_file(convergence,
-                            {{"model", convergence_model}, {"rows", rows}});
-            return {"done", convergence_model};
-          });
-      }
-
-    // --- DEM size study: the same physics at other sector angles (more or
-    // fewer particles), for the report's DEM cost against the statistical error
-    // of the band.
-    std::vector<std::string> size_dirs;
-    for (const double angle : size_study_angles(scene))
-      {
-        Scene other                 = scene;
-        other.geometry.sector_angle = angle;
-        char name[64];
-        std::snprintf(name, sizeof name, "sector_%g", angle);
-        const std::string sdir = (fs::path(dir) / "size" / name).string();
-        fs::create_directories(sdir);
-        std::vector<std::string> sets = req.sets;
-        sets.push_back("geometry/sector angle=" +
-                       parameter_value(other, "geometry/sector angle"));
-        // A size-study run that fails (e.g. its overlap guard) costs the report
-        // one curve, not the run: it is recorded in stages.json and the run
-        // goes on.
-        if (const int status = dem_stage("size_dem_" + std::string(name),
-                                         req.scene_file,
-                                         dem_values(other),
-                                         sets,
-                                         sdir))
-          {
-            note("size_dem_" + std::string(name),
-                 "failed (exit " + std::to_string(status) +
-                   "): left out of the report");
-            continue;
-          }
-        size_dirs.push_back(sdir);
-      }
-
-    // --- Compare and report.
-    Hash inputs;
-    inputs.add(code).add(fields_hash);
-    for (const auto &d : size_dirs)
-      inputs.add_fields((fs::path(d) / "fields.h5").string()).add(d);
-    if (fs::exists(convergence))
-      inputs.add_file(convergence);
-    for (const auto &t : transfer_dirs)
-      inputs.add_fields((fs::path(t) / "fields.h5").string()).add(t);
-    if (fs::exists(best_law))
-      inputs.add_file(best_law);
-    for (const auto &model : law::family_names())
-      { // what compare() reads: every prediction present
-        const auto prediction =
-          fs::path(dir) / "predictions" / model / "prediction.h5";
-        if (fs::exists(prediction))
-          inputs.add(model).add_fields(prediction.string());
-      }
-    const std::string summary = (fs::path(dir) / "summary.json").string();
-    {
-      stages.run({"compare", inputs.hex(), {summary}, ""}, [&] {
-        compare(dir, out);
-        return StageOutcome{};
-      });
-    }
-    {
-      const std::string index =
-        (fs::path(dir) / "report" / "index.html").string();
-      const std::string hash =
-        Hash()
-          .add_file(summary)
-          .add_file(std::string(SHEARBAND_SOURCE_DIR) + "/scripts/report.py")
-          .hex();
-      stages.run({"report", hash, {index}, ""}, [&] {
-        report(dir, out);
-        return StageOutcome{};
-      });
-    }
-    out << "[run] done: " << summary << ", "
-        << (fs::path(dir) / "report" / "index.html").string() << "\n";
-    return 0;
+    return Pipeline(req, scene, dir, out, err).run();
   }
 
 } // namespace shearband::pipeline
