@@ -13,10 +13,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "app/band_validation.h"
 #include "app/cli.h"
 #include "app/stage_book.h"
-#include "app/stage_values.h"
 #include "calibration/laws.h"
 #include "common/atomic_file.h"
 #include "common/code_version.h"
@@ -27,6 +25,8 @@
 #include "common/parameters.h"
 #include "common/scene.h"
 #include "common/xdmf.h"
+#include "compare/band_validation.h"
+#include "compare/stage_values.h"
 #include "flowfit/flow_calibration.h"
 
 #ifndef SHEARBAND_VERSION

@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "compare/compare.h"
+
 namespace shearband::pipeline
 {
 
@@ -39,16 +41,5 @@ namespace shearband::pipeline
   // Runs every stage that is not up to date; returns the exit status.
   int
   run(const RunRequest &request, std::ostream &out, std::ostream &err);
-
-  // fields.h5 against every prediction in DIR -> DIR/summary.json (returns its
-  // path). Throws InputError when DIR has no fields.h5; without a prediction,
-  // the DEM band only.
-  std::string
-  compare(const std::string &directory, std::ostream &out);
-
-  // DIR/summary.json and the files it names -> DIR/report/index.html with PNG
-  // figures, by scripts/report.py under /usr/bin/python3. Returns its path.
-  std::string
-  report(const std::string &directory, std::ostream &out);
 
 } // namespace shearband::pipeline

@@ -18,11 +18,11 @@
 #include <vector>
 
 #include "app/cli.h"
-#include "app/stage_values.h"
 #include "common/code_version.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
 #include "common/json_file.h"
+#include "compare/stage_values.h"
 
 namespace shearband::pipeline
 {

@@ -18,7 +18,8 @@ import sys
 # the bottom; dem; averaging above it (fed by the DEM's runs through dem::RunObserver,
 # and by snapshots); interop beside dem and averaging (other engines' files in and
 # out); calibration; continuum (it solves the calibrated laws); flowfit (calibration
-# on the flow, through the continuum); app (the command line, the pipeline).
+# on the flow, through the continuum); compare (the stages' files against each other, the
+# report); app (the command line, the pipeline).
 ALLOWED = {
     "common": set(),
     "dem": {"common"},
@@ -27,7 +28,8 @@ ALLOWED = {
     "calibration": {"common"},
     "continuum": {"common", "calibration"},
     "flowfit": {"common", "calibration", "continuum"},
-    "app": {"common", "dem", "averaging", "interop", "calibration", "continuum", "flowfit"},
+    "compare": {"common", "calibration"},
+    "app": {"common", "dem", "averaging", "interop", "calibration", "continuum", "flowfit", "compare"},
 }
 DEAL_II_ALLOWED = {"continuum", "common/parameters.cc"}
 LOCAL = re.compile(r'^\s*#\s*include\s+"([^"/]+)/[^"]+"')

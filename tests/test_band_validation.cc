@@ -10,8 +10,8 @@
 #include <random>
 #include <vector>
 
-#include "app/band_validation.h"
 #include "common/fields_file.h"
+#include "compare/band_validation.h"
 
 using namespace shearband;
 

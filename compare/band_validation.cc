@@ -1,4 +1,4 @@
-#include "app/band_validation.h"
+#include "compare/band_validation.h"
 
 #include <algorithm>
 #include <cmath>

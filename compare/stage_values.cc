@@ -1,4 +1,4 @@
-#include "app/stage_values.h"
+#include "compare/stage_values.h"
 
 #include <ctime>
 

@@ -4,8 +4,8 @@
 #include <filesystem>
 #include <string>
 
-#include "app/pipeline.h"
 #include "common/errors.h"
+#include "compare/compare.h"
 
 namespace shearband::pipeline
 {

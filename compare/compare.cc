@@ -2,6 +2,8 @@
 // summary.json (the DEM band and its steadiness, each model's errors and
 // validation, the transfer scenes, the size study, the continuum's
 // convergence), with compare.xmf for ParaView.
+#include "compare/compare.h"
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -12,9 +14,6 @@
 #include <utility>
 #include <vector>
 
-#include "app/band_validation.h"
-#include "app/pipeline.h"
-#include "app/stage_values.h"
 #include "calibration/laws.h"
 #include "common/code_version.h"
 #include "common/errors.h"
@@ -22,6 +21,8 @@
 #include "common/json_file.h"
 #include "common/parameters.h"
 #include "common/xdmf.h"
+#include "compare/band_validation.h"
+#include "compare/stage_values.h"
 
 namespace shearband::pipeline
 {

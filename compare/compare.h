@@ -1,0 +1,23 @@
+// The compare and report stages: a run directory's DEM fields against every
+// prediction in it (summary.json, compare.xmf), and the report page. Below the
+// pipeline (app/), above the solvers: it reads their files.
+#pragma once
+
+#include <ostream>
+#include <string>
+
+namespace shearband::pipeline
+{
+
+  // fields.h5 against every prediction in DIR -> DIR/summary.json (returns its
+  // path). Throws InputError when DIR has no fields.h5; without a prediction,
+  // the DEM band only.
+  std::string
+  compare(const std::string &directory, std::ostream &out);
+
+  // DIR/summary.json and the files it names -> DIR/report/index.html with PNG
+  // figures, by scripts/report.py under /usr/bin/python3. Returns its path.
+  std::string
+  report(const std::string &directory, std::ostream &out);
+
+} // namespace shearband::pipeline
