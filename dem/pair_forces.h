@@ -1,7 +1,7 @@
 // The force loop: for each listed row, its pairs' contact forces and its wall
 // contacts. The row's own force is summed in registers and added once; the
 // reaction on each partner goes to a `Reactions` policy, which is where the
-// serial and the threaded schedules differ (serial_reactions.h,
+// serial and the threaded schedules differ (SerialReactions in system.cc,
 // ThreadedReactions in thread_schedule.cc). The loop itself knows no threads.
 #pragma once
 
