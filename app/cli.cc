@@ -56,9 +56,8 @@ namespace shearband::cli
 
     // The streams of the current run() (the program's std::cout/std::cerr, or a
     // test's string streams).
-    std::ostream *out_stream      = &std::cout;
-    std::ostream *err_stream      = &std::cerr;
-    std::ostream *progress_stream = &std::cerr;
+    std::ostream *out_stream = &std::cout;
+    std::ostream *err_stream = &std::cerr;
     std::ostream &
     out()
     {
@@ -591,20 +590,6 @@ namespace shearband::cli
     }
 
   } // namespace
-
-  std::ostream *
-  current_progress_stream()
-  {
-    return progress_stream;
-  }
-
-  std::ostream *
-  set_progress_stream(std::ostream *stream)
-  {
-    std::ostream *previous = progress_stream;
-    progress_stream        = stream ? stream : &std::cerr;
-    return previous;
-  }
 
   int
   guarded(std::ostream &err, const std::function<int()> &body)

@@ -17,7 +17,7 @@ namespace shearband::cli
 
   // Runs `shearband ARGS...` (ARGS without the program name). Normal output
   // goes to OUT, the one-line error messages to ERR, the DEM's progress lines
-  // to the progress stream. Returns the exit status: 0 success; 1 a run that
+  // to std::cerr. Returns the exit status: 0 success; 1 a run that
   // had to stop (RunError, I/O); 2 bad input (InputError) or a usage error; 3 a
   // stage that is not implemented yet.
   int
@@ -39,8 +39,7 @@ namespace shearband::cli
     std::string   output_directory;
     bool          resume = false;
     bool          quiet  = false;
-    std::ostream *log =
-      nullptr; // the progress lines; nullptr: the progress stream
+    std::ostream *log    = nullptr; // the progress lines; nullptr: std::cerr
   };
   dem::RunSummary
   run_dem(const Scene &scene, const DemRequest &request, std::ostream &out);
@@ -69,10 +68,5 @@ namespace shearband::cli
               const std::string &dir,
               std::ostream      &out);
 
-  // The progress stream (std::cerr unless set): the DEM's lines while it runs,
-  // live, also when a caller captures ERR (shearband run points it at its
-  // console and run.log). Returns the previous one.
-  std::ostream *
-  set_progress_stream(std::ostream *stream);
 
 } // namespace shearband::cli

@@ -30,8 +30,5 @@ namespace shearband::cli
   void
   check_resume_scene(const Scene &scene, const std::string &checkpoint);
 
-  // Where the DEM's progress lines go now (set_progress_stream).
-  std::ostream *
-  current_progress_stream();
 
 } // namespace shearband::cli

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <iostream>
 #include <memory>
 #include <optional>
 #include <set>
@@ -263,7 +264,7 @@ namespace shearband::cli
     options.output_directory = request.output_directory;
     options.resume           = request.resume;
     options.quiet            = request.quiet;
-    options.log = request.log ? request.log : current_progress_stream();
+    options.log              = request.log ? request.log : &std::cerr;
 
     std::error_code ec;
     const fs::path  dir(options.output_directory);

@@ -151,6 +151,8 @@ namespace shearband::pipeline
             cli::DemRequest request;
             request.output_directory = dem_dir;
             request.resume           = resume;
+            // The DEM's progress lines, live on the console and in run.log.
+            request.log = &err;
             cli::run_dem(read_scene(scene_file, overrides), request, o);
           });
           if (r.status != 0)
@@ -653,18 +655,6 @@ namespace shearband::pipeline
     TimedTee out_buffer(console.rdbuf(), log_file.rdbuf()),
       err_buffer(console_err.rdbuf(), log_file.rdbuf());
     std::ostream out(&out_buffer), err(&err_buffer);
-    // The DEM stages' progress lines, live on the console and in run.log.
-    struct ProgressTo
-    {
-      std::ostream *previous;
-      explicit ProgressTo(std::ostream &s)
-        : previous(cli::set_progress_stream(&s))
-      {}
-      ~ProgressTo()
-      {
-        cli::set_progress_stream(previous);
-      }
-    } progress_to(err);
     write_file_atomic((fs::path(dir) / "scene.prm").string(),
                       scene_to_prm(scene));
     return Pipeline(req, scene, dir, out, err).run();
