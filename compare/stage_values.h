@@ -22,7 +22,7 @@ namespace shearband::pipeline
   std::string
   dem_values(const Scene &scene);
 
-  // Now, as 2026-12-18T16:20:00Z.
+  // The current time in UTC, as YYYY-MM-DDTHH:MM:SSZ.
   std::string
   now_utc();
 
