@@ -23,6 +23,7 @@
 
 #include "app/command_checks.h"
 #include "app/pipeline.h"
+#include "app/scene_parameters.h"
 #include "averaging/online.h"
 #include "calibration/calibrate.h"
 #include "calibration/laws.h"
@@ -32,7 +33,6 @@
 #include "common/fields_file.h"
 #include "common/hdf5_file.h"
 #include "common/json_file.h"
-#include "common/parameters.h"
 #include "common/scene.h"
 #include "continuum/continuum.h"
 #include "dem/run.h"
@@ -449,7 +449,7 @@ namespace shearband::cli
         "compare", a, 1, 1, "the run directory (shearband compare DIR)");
       require_exists(a.positional[0], "the run directory", true);
       const DirectoryLock lock(a.positional[0]);
-      pipeline::compare(a.positional[0], out());
+      pipeline::compare(a.positional[0], scene_parameters(), out());
       pipeline::report(a.positional[0], out());
       return 0;
     }
@@ -511,19 +511,23 @@ namespace shearband::cli
         scene = read_scene(a.positional[0], a.sets);
       if (format == "prm")
         {
-          print_parameters(out(), scene ? &*scene : nullptr);
+          print_parameters(scene_parameters(),
+                           out(),
+                           scene ? &*scene : nullptr);
           return 0;
         }
       // JSON: every parameter with its documentation, the values allowed, the
       // default and the value (the scene's, if given), for scripts and GUIs.
       nlohmann::ordered_json doc =
         nlohmann::ordered_json::object(); // in declaration order
-      for (const auto &p : parameter_info())
-        doc[p.path] = {
-          {"doc", p.doc},
-          {"allowed", p.allowed},
-          {"default", p.default_value},
-          {"value", scene ? parameter_value(*scene, p.path) : p.default_value}};
+      for (const auto &p : parameter_info(scene_parameters()))
+        doc[p.path] = {{"doc", p.doc},
+                       {"allowed", p.allowed},
+                       {"default", p.default_value},
+                       {"value",
+                        scene ?
+                          parameter_value(scene_parameters(), *scene, p.path) :
+                          p.default_value}};
       out() << doc.dump(2) << "\n";
       return 0;
     }

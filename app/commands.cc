@@ -15,6 +15,7 @@
 
 #include "app/cli.h"
 #include "app/command_checks.h"
+#include "app/scene_parameters.h"
 #include "averaging/online.h"
 #include "calibration/calibrate.h"
 #include "calibration/laws.h"
@@ -24,7 +25,6 @@
 #include "common/fields_file.h"
 #include "common/hdf5_file.h"
 #include "common/json_file.h"
-#include "common/parameters.h"
 #include "continuum/continuum.h"
 #include "dem/run.h"
 #include "flowfit/flow_calibration.h"
@@ -78,13 +78,15 @@ namespace shearband::cli
       text = f.read_attribute_string("scene");
     }
     const Scene stored = read_scene_from_string(text, checkpoint + " (scene)");
-    for (const auto &path : parameter_paths())
+    for (const auto &path : parameter_paths(scene_parameters()))
       {
         if (may_change.count(path) || path.rfind("calibration/", 0) == 0 ||
             path.rfind("continuum/", 0) == 0 || path.rfind("output/", 0) == 0)
           continue;
-        const std::string now  = parameter_value(scene, path),
-                          then = parameter_value(stored, path);
+        const std::string now =
+                            parameter_value(scene_parameters(), scene, path),
+                          then =
+                            parameter_value(scene_parameters(), stored, path);
         if (now != then)
           throw InputError(
             scene.file,

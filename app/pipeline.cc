@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "app/cli.h"
+#include "app/scene_parameters.h"
 #include "app/stage_book.h"
 #include "calibration/laws.h"
 #include "common/atomic_file.h"
@@ -22,7 +23,6 @@
 #include "common/errors.h"
 #include "common/fields_file.h"
 #include "common/json_file.h"
-#include "common/parameters.h"
 #include "common/scene.h"
 #include "common/xdmf.h"
 #include "compare/band_validation.h"
@@ -65,7 +65,7 @@ namespace shearband::pipeline
         , book(this->dir)
         , stages(book, out)
         , code(code_digest())
-        , canonical(scene_to_prm(scene))
+        , canonical(scene_to_prm(scene_parameters(), scene))
       {
         book.force(req.force);
       }
@@ -243,14 +243,18 @@ namespace shearband::pipeline
       dem()
       {
         fields = (fs::path(dir) / "fields.h5").string();
-        if (const int status = dem_stage(
-              "dem", req.scene_file, dem_values(scene), req.sets, dir))
+        if (const int status = dem_stage("dem",
+                                         req.scene_file,
+                                         dem_values(scene_parameters(), scene),
+                                         req.sets,
+                                         dir))
           return status;
         // The calibration reads its entries from this scene (not from the one
         // stored in fields.h5), so that a change of calibration/ redoes the
         // calibration and not the DEM.
-        calibration_values = scene_values(scene, {"calibration/"});
-        fields_hash        = Hash().add_fields(fields).hex();
+        calibration_values =
+          scene_values(scene_parameters(), scene, {"calibration/"});
+        fields_hash = Hash().add_fields(fields).hex();
 
         return 0;
       }
@@ -266,6 +270,7 @@ namespace shearband::pipeline
         // cell, the drive and the solver's entries.
         flow        = law::flow_family_names();
         flow_values = scene_values(
+          scene_parameters(),
           scene,
           {"continuum/", "geometry/", "drive/", "particles/", "dem/gravity"});
         for (const auto &model : law::family_names())
@@ -416,12 +421,13 @@ namespace shearband::pipeline
             const std::string tdir =
               (fs::path(dir) / "transfer" / other.name).string();
             fs::create_directories(tdir);
-            const std::string text = scene_to_prm(other);
-            if (const int status = dem_stage("transfer_dem_" + other.name,
-                                             transfer_file,
-                                             dem_values(other),
-                                             {},
-                                             tdir))
+            const std::string text = scene_to_prm(scene_parameters(), other);
+            if (const int status =
+                  dem_stage("transfer_dem_" + other.name,
+                            transfer_file,
+                            dem_values(scene_parameters(), other),
+                            {},
+                            tdir))
               return status;
             for (const auto &model : law::family_names())
               if (std::find(calibrated.begin(), calibrated.end(), model) ==
@@ -438,7 +444,7 @@ namespace shearband::pipeline
                 (fs::path(tdir) / "predictions" / model).string(),
                 (fs::path(tdir) / "fields.h5").string());
             std::ostringstream quiet;
-            compare(tdir, quiet); // cheap: always redone
+            compare(tdir, scene_parameters(), quiet); // cheap: always redone
             transfer_dirs.push_back(tdir);
           }
 
@@ -552,15 +558,18 @@ namespace shearband::pipeline
             fs::create_directories(sdir);
             std::vector<std::string> sets = req.sets;
             sets.push_back("geometry/sector angle=" +
-                           parameter_value(other, "geometry/sector angle"));
+                           parameter_value(scene_parameters(),
+                                           other,
+                                           "geometry/sector angle"));
             // A size-study run that fails (e.g. its overlap guard) costs the
             // report one curve, not the run: it is recorded in stages.json and
             // the run goes on.
-            if (const int status = dem_stage("size_dem_" + std::string(name),
-                                             req.scene_file,
-                                             dem_values(other),
-                                             sets,
-                                             sdir))
+            if (const int status =
+                  dem_stage("size_dem_" + std::string(name),
+                            req.scene_file,
+                            dem_values(scene_parameters(), other),
+                            sets,
+                            sdir))
               {
                 note("size_dem_" + std::string(name),
                      "failed (exit " + std::to_string(status) +
@@ -595,7 +604,7 @@ namespace shearband::pipeline
         summary = (fs::path(dir) / "summary.json").string();
         {
           stages.run({"compare", inputs.hex(), {summary}, ""}, [&] {
-            compare(dir, out);
+            compare(dir, scene_parameters(), out);
             return StageOutcome{};
           });
         }
@@ -656,7 +665,7 @@ namespace shearband::pipeline
       err_buffer(console_err.rdbuf(), log_file.rdbuf());
     std::ostream out(&out_buffer), err(&err_buffer);
     write_file_atomic((fs::path(dir) / "scene.prm").string(),
-                      scene_to_prm(scene));
+                      scene_to_prm(scene_parameters(), scene));
     return Pipeline(req, scene, dir, out, err).run();
   }
 

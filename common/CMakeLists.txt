@@ -1,30 +1,18 @@
 # common/: the data contracts shared by every stage.
 
-# Scene, the error types, the contact-law closed forms, the HDF5 layer. No deal.II.
+# Scene, the error types, the contact-law closed forms, the HDF5 layer, the scene
+# file reader (parameters.cc, over the tables the modules declare). No deal.II.
 # The code's identity (common/code_version.h): git describe, regenerated at every build.
 add_custom_target(shearband_code_version
   COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${PROJECT_BINARY_DIR}/generated/shearband_code_version.h
           -DPROJECT_VERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/code_version.cmake
   BYPRODUCTS ${PROJECT_BINARY_DIR}/generated/shearband_code_version.h
   COMMENT "shearband: git describe")
-add_library(shearband_common STATIC hdf5_file.cc band_fit.cc fields_file.cc field_units.cc lammps_dump.cc xdmf.cc atomic_file.cc json_file.cc directory_lock.cc code_version.cc)
+add_library(shearband_common STATIC hdf5_file.cc band_fit.cc fields_file.cc field_units.cc lammps_dump.cc xdmf.cc atomic_file.cc json_file.cc directory_lock.cc code_version.cc
+                              parameter_table.cc parameters.cc)
 add_dependencies(shearband_common shearband_code_version)
 target_include_directories(shearband_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(shearband_common PRIVATE ${PROJECT_BINARY_DIR}/generated)
 target_compile_features(shearband_common PUBLIC cxx_std_17)
 target_link_libraries(shearband_common PUBLIC shearband_hdf5 nlohmann_json::nlohmann_json PRIVATE ZLIB::ZLIB)
 target_compile_options(shearband_common PRIVATE ${SHEARBAND_WARNINGS})
-
-# The parameter layer: scene files (.prm/.json) -> Scene. parameters.cc is the
-# only translation unit here that includes deal.II (its ParameterHandler);
-# parameters.h does not, so users of this library compile without deal.II.
-add_library(shearband_parameters STATIC parameters.cc parameters.h)
-target_include_directories(shearband_parameters PUBLIC ${PROJECT_SOURCE_DIR})
-# deal_ii_setup_target() uses the plain target_link_libraries signature, so
-# this target must use it too.
-target_link_libraries(shearband_parameters shearband_common)
-deal_ii_setup_target(shearband_parameters)
-# deal.II's compile flags and definitions are for parameters.cc only: do not
-# impose them (-O2 -g -pedantic ...) on everything that links the library.
-set_property(TARGET shearband_parameters PROPERTY INTERFACE_COMPILE_OPTIONS "")
-set_property(TARGET shearband_parameters PROPERTY INTERFACE_COMPILE_DEFINITIONS "")

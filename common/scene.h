@@ -1,6 +1,6 @@
 // The scene: every parameter of a run as a plain value type.
-// Filled by common/parameters.cc from a deal.II ParameterHandler file; the DEM,
-// calibration and continuum stages read this struct and never see deal.II.
+// Filled by common/parameters.cc from a scene file, with the entries each
+// module declares (MODULE/parameters.cc); every stage reads this struct.
 #pragma once
 
 #include <cstdint>

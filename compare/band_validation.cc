@@ -6,7 +6,6 @@
 #include <string>
 #include <vector>
 
-#include "common/parameters.h"
 #include "common/scene.h"
 
 namespace shearband::pipeline
@@ -203,7 +202,7 @@ namespace shearband::pipeline
   // of successive chunks of 4 blocks from the shear start) shows how it got
   // there.
   json
-  steadiness_json(const FieldsData &dem)
+  steadiness_json(const FieldsData &dem, double block_interval)
   {
     const auto   it = dem.windows.find("omega_over_Omega");
     const double t0 = dem.numbers.count("averaging_start_time") ?
@@ -217,18 +216,7 @@ namespace shearband::pipeline
       return {
         {"status",
          "no /windows/omega_over_Omega or no averaging interval in fields.h5"}};
-    // Windows per block: the scene's averaging/block interval over the window
-    // length (fields without a readable scene, e.g. from other tools, take the
-    // default block interval).
-    double block_interval = Scene{}.averaging.block_interval;
-    try
-      {
-        if (!dem.scene.empty())
-          block_interval = read_scene_from_string(dem.scene, "fields.h5")
-                             .averaging.block_interval;
-      }
-    catch (const std::exception &)
-      {}
+    // Windows per block: the block interval over the window length.
     const double      window    = dem.window_time[1] - dem.window_time[0];
     const std::size_t per_block = std::max<std::size_t>(
       1, std::size_t(std::ceil(block_interval / window - 1e-6)));

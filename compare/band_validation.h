@@ -36,10 +36,11 @@ namespace shearband::pipeline
   targets_verdict(nlohmann::json &validation);
 
   // The drift of the DEM band between the halves of the averaging interval
-  // against its standard error (from /windows), and the band's history from the
-  // shear start.
+  // against its standard error (from /windows, in blocks of BLOCK_INTERVAL, the
+  // scene's averaging/block interval), and the band's history from the shear
+  // start.
   nlohmann::json
-  steadiness_json(const FieldsData &dem);
+  steadiness_json(const FieldsData &dem, double block_interval);
 
   // The DEM's cost against the statistical error of its band, at the highest
   // height at least 2 d below the surface: the windows after the averaging

@@ -43,10 +43,31 @@ namespace shearband::pipeline
       return -1;
     }
 
+    // The scene's averaging/block interval; fields without a readable scene
+    // (e.g. from other tools) take the default.
+    double
+    block_interval(const ParameterTable &scene_parameters,
+                   const FieldsData     &dem)
+    {
+      if (!dem.scene.empty())
+        try
+          {
+            return read_scene_from_string(scene_parameters,
+                                          dem.scene,
+                                          "fields.h5")
+              .averaging.block_interval;
+          }
+        catch (const std::exception &)
+          {}
+      return Scene{}.averaging.block_interval;
+    }
+
   } // namespace
 
   std::string
-  compare(const std::string &dir, std::ostream &out)
+  compare(const std::string    &dir,
+          const ParameterTable &scene_parameters,
+          std::ostream         &out)
   {
     const std::string fields_path = (fs::path(dir) / "fields.h5").string();
     if (!fs::exists(fields_path))
@@ -95,8 +116,9 @@ namespace shearband::pipeline
       "Phys. Rev. Lett. 92, 094301 (2004)"};
     for (const auto &model : law::family_names())
       s["references"]["models"][model] = law::model_references(model);
-    s["dem"]["band"]       = band_json(dem);
-    s["dem"]["steadiness"] = steadiness_json(dem);
+    s["dem"]["band"] = band_json(dem);
+    s["dem"]["steadiness"] =
+      steadiness_json(dem, block_interval(scene_parameters, dem));
     const auto dem_summary = fs::path(dir) / "dem_summary.json";
     if (fs::exists(dem_summary))
       s["dem"]["run"] = read_json_file(dem_summary.string());
@@ -366,7 +388,9 @@ namespace shearband::pipeline
     if (fs::is_directory(sdir))
       {
         const Scene this_scene =
-          read_scene_from_string(dem.scene, fields_path + " (scene)");
+          read_scene_from_string(scene_parameters,
+                                 dem.scene,
+                                 fields_path + " (scene)");
         std::vector<fs::directory_entry> entries(fs::directory_iterator(sdir),
                                                  fs::directory_iterator{});
         std::sort(entries.begin(),
@@ -379,10 +403,13 @@ namespace shearband::pipeline
               continue;
             const FieldsData f = read_fields(fields.string());
             const Scene      size_scene =
-              read_scene_from_string(f.scene, fields.string() + " (scene)");
+              read_scene_from_string(scene_parameters,
+                                     f.scene,
+                                     fields.string() + " (scene)");
             Scene expected                 = this_scene;
             expected.geometry.sector_angle = size_scene.geometry.sector_angle;
-            if (dem_values(expected) != dem_values(size_scene))
+            if (dem_values(scene_parameters, expected) !=
+                dem_values(scene_parameters, size_scene))
               {
                 out
                   << "shearband compare: " << entry.path().string()

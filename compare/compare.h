@@ -6,14 +6,18 @@
 #include <ostream>
 #include <string>
 
+#include "common/parameter_table.h"
+
 namespace shearband::pipeline
 {
 
   // fields.h5 against every prediction in DIR -> DIR/summary.json (returns its
   // path). Throws InputError when DIR has no fields.h5; without a prediction,
-  // the DEM band only.
+  // the DEM band only. SCENE_PARAMETERS reads the scenes stored in the fields.
   std::string
-  compare(const std::string &directory, std::ostream &out);
+  compare(const std::string    &directory,
+          const ParameterTable &scene_parameters,
+          std::ostream         &out);
 
   // DIR/summary.json and the files it names -> DIR/report/index.html with PNG
   // figures, by scripts/report.py under /usr/bin/python3. Returns its path.

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "common/parameter_table.h"
 #include "common/scene.h"
 
 namespace shearband::pipeline
@@ -13,14 +14,15 @@ namespace shearband::pipeline
   // "path = value" lines of the scene's entries under PREFIXES (or, with
   // EXCLUDE, of all the others): what one stage depends on, for its hash.
   std::string
-  scene_values(const Scene                    &scene,
+  scene_values(const ParameterTable           &table,
+               const Scene                    &scene,
                const std::vector<std::string> &prefixes,
                bool                            exclude = false);
 
   // The DEM (and its online averaging) does not read the calibration,
   // continuum or output entries: changing those must not redo a DEM run.
   std::string
-  dem_values(const Scene &scene);
+  dem_values(const ParameterTable &table, const Scene &scene);
 
   // The current time in UTC, as YYYY-MM-DDTHH:MM:SSZ.
   std::string

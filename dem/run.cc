@@ -29,8 +29,8 @@ namespace shearband::dem
   void
   validate(const Scene &scene)
   {
-    // The parameter layer (common/parameters.cc) checks each entry and the time
-    // step against t_c; here only what needs the DEM's view of the geometry.
+    // The scene's checks (dem/parameters.cc) cover each entry and the time step
+    // against t_c; here only what needs the DEM's view of the geometry.
     const auto &pp = scene.particles;
     if (scene.geometry.type == GeometryType::box &&
         (scene.geometry.box_lx < 4 * pp.radius_max ||

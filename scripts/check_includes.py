@@ -6,8 +6,7 @@
 
 Each folder may include its own headers and those of the folders listed for it in
 ALLOWED, never one above it: a cycle (dem/ including interop/, which includes dem/) is
-an error. deal.II headers stay out of every folder but continuum/ (and the one parameter
-file that uses ParameterHandler), because one deal.II translation unit takes 20-45 s and
+an error. deal.II headers stay out of every folder but continuum/, because one deal.II translation unit takes 20-45 s and
 up to 1.8 GB to compile. Prints every violation as FILE:LINE and exits 1 if there is one.
 """
 import os
@@ -31,7 +30,7 @@ ALLOWED = {
     "compare": {"common", "calibration"},
     "app": {"common", "dem", "averaging", "interop", "calibration", "continuum", "flowfit", "compare"},
 }
-DEAL_II_ALLOWED = {"continuum", "common/parameters.cc"}
+DEAL_II_ALLOWED = {"continuum"}
 LOCAL = re.compile(r'^\s*#\s*include\s+"([^"/]+)/[^"]+"')
 DEAL_II = re.compile(r'^\s*#\s*include\s+<deal\.II/')
 

@@ -2,7 +2,7 @@
 # test case by test case (ctest -R "param|cli" runs a subset).
 file(GLOB SHEARBAND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cc)
 add_executable(shearband_tests catch_main.cc ${SHEARBAND_TEST_SOURCES})
-target_link_libraries(shearband_tests PRIVATE shearband_dem shearband_averaging shearband_interop shearband_parameters shearband_cli shearband_common shearband_laws shearband_continuum shearband_flowfit
+target_link_libraries(shearband_tests PRIVATE shearband_dem shearband_averaging shearband_interop shearband_cli shearband_common shearband_laws shearband_continuum shearband_flowfit
                                               Catch2::Catch2 OpenMP::OpenMP_CXX)
 target_compile_options(shearband_tests PRIVATE ${SHEARBAND_WARNINGS})
 # The command-line tests run the real program.
@@ -54,3 +54,10 @@ set_tests_properties("${SHEARBAND_PIPELINE_RESUME}" PROPERTIES FIXTURES_REQUIRED
 set_tests_properties("${SHEARBAND_PIPELINE_RUN}" "${SHEARBAND_PIPELINE_OUTPUTS}" "${SHEARBAND_PIPELINE_REPORT}"
                      "${SHEARBAND_PIPELINE_RERUN}" "${SHEARBAND_PIPELINE_RESUME}"
                      PROPERTIES WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
+# deal.II reads our scene files and writes exactly the Scene::text we make of them
+# (tests/dealii_scene_format.cc: the one test source that includes deal.II).
+add_executable(dealii_scene_format dealii_scene_format.cc)
+target_link_libraries(dealii_scene_format shearband_cli)
+deal_ii_setup_target(dealii_scene_format)
+add_test(NAME scene_text_is_dealii_short_prm COMMAND dealii_scene_format ${CMAKE_SOURCE_DIR}/inputs)

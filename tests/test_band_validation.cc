@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "common/fields_file.h"
+#include "common/scene.h"
 #include "compare/band_validation.h"
 
 using namespace shearband;
@@ -18,9 +19,10 @@ using namespace shearband;
 namespace
 {
 
-  constexpr double window =
-    0.1; // s; the default averaging/block interval 0.25 s is 3 windows
-  constexpr int n_windows = 80; // 8 s of shear, averaged over 4-8 s
+  constexpr double window = 0.1; // s
+  // The default averaging/block interval: 0.25 s is 3 windows.
+  const double  block_interval = Scene{}.averaging.block_interval;
+  constexpr int n_windows      = 80; // 8 s of shear, averaged over 4-8 s
 
   // R_c(t) = R_c0 + rate * (t - 4 s), W = 12 mm; noise of amplitude `noise` per
   // bin, the same for `correlated` consecutive windows (counted from the
@@ -68,7 +70,8 @@ TEST_CASE(
   "[compare][steadiness]")
 {
   // 1 mm/s: the halves' centres are 2 s apart, a drift of 2 mm = 1.33 d.
-  const auto s = pipeline::steadiness_json(windows(1e-3, 0.02, 1, 1));
+  const auto s =
+    pipeline::steadiness_json(windows(1e-3, 0.02, 1, 1), block_interval);
   REQUIRE(s.contains("steady"));
   CHECK_FALSE(s["steady"].get<bool>());
   CHECK(s["mean_R_c_drift_stderr_diameters"].get<double>() <
@@ -105,7 +108,8 @@ TEST_CASE(
   for (int seed = 0; seed < seeds; ++seed)
     {
       const auto s =
-        pipeline::steadiness_json(windows(0.0, 0.03, 3, 100 + seed));
+        pipeline::steadiness_json(windows(0.0, 0.03, 3, 100 + seed),
+                                  block_interval);
       REQUIRE(s.contains("mean_abs_z_R_c"));
       sum += 0.5 * (s["mean_abs_z_R_c"].get<double>() +
                     s["mean_abs_z_W"].get<double>());
@@ -129,10 +133,12 @@ TEST_CASE("a drift too small for the validation targets leaves the band steady",
 {
   // 0.03 mm/s: 0.06 mm = 0.04 d between the halves' centres, against a bound of
   // 0.5 d.
-  const auto slow = pipeline::steadiness_json(windows(3e-5, 0.02, 1, 7));
+  const auto slow =
+    pipeline::steadiness_json(windows(3e-5, 0.02, 1, 7), block_interval);
   CHECK(slow["steady"].get<bool>());
   // 0.4 mm/s: 0.53 d, beyond the bound.
-  const auto fast = pipeline::steadiness_json(windows(4e-4, 0.02, 1, 7));
+  const auto fast =
+    pipeline::steadiness_json(windows(4e-4, 0.02, 1, 7), block_interval);
   CHECK_FALSE(fast["steady"].get<bool>());
   CHECK(fast["mean_R_c_drift_diameters"].get<double>() ==
         Approx(0.8e-3 / 1.5e-3).epsilon(0.1));
@@ -144,9 +150,9 @@ TEST_CASE("steadiness needs windows in the averaging interval",
   FieldsData f = windows(0.0, 0.0, 1, 0);
   f.numbers["averaging_start_time"] =
     7.5; // 5 windows: fewer than 2 blocks per half
-  CHECK(pipeline::steadiness_json(f).contains("status"));
+  CHECK(pipeline::steadiness_json(f, block_interval).contains("status"));
   f.windows.clear();
-  CHECK(pipeline::steadiness_json(f).contains("status"));
+  CHECK(pipeline::steadiness_json(f, block_interval).contains("status"));
 }
 
 TEST_CASE("a band width that changes with the mesh is marked as not converged",

@@ -20,7 +20,7 @@
 #include <vector>
 
 #include "app/cli.h"
-#include "common/parameters.h"
+#include "app/scene_parameters.h"
 
 #ifndef SHEARBAND_BINARY
 #  error "tests/CMakeLists.txt must define SHEARBAND_BINARY"
@@ -354,7 +354,8 @@ TEST_CASE("cli: params, stages not built yet, usage", "[cli]")
            "json"});
     REQUIRE(r.status == 0);
     const auto params = nlohmann::json::parse(r.out);
-    CHECK(params.size() == shearband::parameter_paths().size());
+    CHECK(params.size() ==
+          shearband::parameter_paths(shearband::scene_parameters()).size());
     CHECK(params["dem/end time"]["value"] == "24");
     CHECK(params["dem/end time"]["default"] == "1");
     CHECK(contains(params["dem/end time"]["doc"].get<std::string>(), "[s]"));

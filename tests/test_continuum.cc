@@ -14,10 +14,10 @@
 #include <vector>
 
 #include "app/cli.h"
+#include "app/scene_parameters.h"
 #include "calibration/laws.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
-#include "common/parameters.h"
 #include "continuum/continuum.h"
 #include "continuum_fixtures.h"
 

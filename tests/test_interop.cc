@@ -15,12 +15,12 @@
 #include <vector>
 
 #include "app/cli.h"
+#include "app/scene_parameters.h"
 #include "averaging/averaging.h"
 #include "common/contact_law.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
 #include "common/lammps_dump.h"
-#include "common/parameters.h"
 #include "common/scene.h"
 #include "dem/preparation.h"
 #include "dem_fixtures.h"

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
+#include "app/scene_parameters.h"
 #include "common/contact_law.h"
 #include "common/errors.h"
-#include "common/parameters.h"
 
 namespace fs = std::filesystem;
 using namespace shearband;
@@ -114,7 +114,7 @@ TEST_CASE("params: reading scene files", "[param]")
     CHECK(s.continuum.pressure == d.continuum.pressure);
     CHECK(s.output_directory.empty());
     // Scene::text holds every parameter.
-    for (const auto &path : parameter_paths())
+    for (const auto &path : parameter_paths(scene_parameters()))
       {
         const auto name = path.substr(path.rfind('/') + 1);
         INFO(path);
@@ -123,7 +123,7 @@ TEST_CASE("params: reading scene files", "[param]")
   }
   SECTION("the stable paths of DESIGN.md §6 are all declared")
   {
-    const auto                  paths = parameter_paths();
+    const auto                  paths = parameter_paths(scene_parameters());
     const std::set<std::string> declared(paths.begin(), paths.end());
     CHECK(declared.size() == paths.size()); // each declared once
     for (const char *p : {"geometry/type",
@@ -217,29 +217,32 @@ TEST_CASE("params: reading scene files", "[param]")
     CHECK(again.dem.time_step == s.dem.time_step);
     CHECK(again.geometry.box_ly == s.geometry.box_ly);
     CHECK(again.output_directory == s.output_directory);
-    for (const auto &path : parameter_paths())
+    for (const auto &path : parameter_paths(scene_parameters()))
       {
         INFO(path);
-        CHECK(parameter_value(again, path) == parameter_value(s, path));
+        CHECK(parameter_value(scene_parameters(), again, path) ==
+              parameter_value(scene_parameters(), s, path));
       }
     // And so does scene_to_prm.
-    const Scene third = read_scene_from_string(scene_to_prm(s), "third.prm");
-    for (const auto &path : parameter_paths())
+    const Scene third =
+      read_scene_from_string(scene_to_prm(scene_parameters(), s), "third.prm");
+    for (const auto &path : parameter_paths(scene_parameters()))
       {
         INFO(path);
-        CHECK(parameter_value(third, path) == parameter_value(s, path));
+        CHECK(parameter_value(scene_parameters(), third, path) ==
+              parameter_value(scene_parameters(), s, path));
       }
   }
   SECTION("print_parameters lists every entry with range, unit and default")
   {
     std::ostringstream out;
-    print_parameters(out, nullptr);
+    print_parameters(scene_parameters(), out, nullptr);
     const std::string text = out.str();
     CHECK(contains(text, "set split radius = 0.085"));
     CHECK(contains(text, "Radius R_i of the inner cylinder, at rest [m]"));
     CHECK(contains(text, "a real number v with 0 < v <= 360"));
     CHECK(contains(text, "one of split_bottom, couette, box"));
-    for (const auto &path : parameter_paths())
+    for (const auto &path : parameter_paths(scene_parameters()))
       {
         INFO(path);
         CHECK(contains(text, "set " + path.substr(path.rfind('/') + 1) + " ="));
@@ -276,7 +279,8 @@ TEST_CASE("params: reading scene files", "[param]")
             block.clear();
           }
       }
-    CHECK(entries == static_cast<int>(parameter_paths().size()));
+    CHECK(entries ==
+          static_cast<int>(parameter_paths(scene_parameters()).size()));
 
     // The printout is itself a scene file; with a scene its values are printed.
     TempDir     dir;
@@ -284,7 +288,7 @@ TEST_CASE("params: reading scene files", "[param]")
       dir.write("a.prm",
                 "subsection geometry\n set fill height = 0.05\nend\n"));
     std::ostringstream cur;
-    print_parameters(cur, &s);
+    print_parameters(scene_parameters(), cur, &s);
     CHECK(contains(cur.str(), "set fill height = 0.05"));
     CHECK(contains(cur.str(),
                    "# Default: 0.036 (changed)\n  set fill height = 0.05\n"));
@@ -309,14 +313,14 @@ TEST_CASE("params: reading scene files", "[param]")
   SECTION("check_scene refuses a bad Scene built in code")
   {
     Scene s;
-    CHECK_NOTHROW(check_scene(s, "code"));
+    CHECK_NOTHROW(check_scene(scene_parameters(), s, "code"));
     s.averaging.dr = 0;
-    CHECK_THROWS_AS(check_scene(s, "code"), InputError);
+    CHECK_THROWS_AS(check_scene(scene_parameters(), s, "code"), InputError);
     s                       = Scene();
     s.geometry.inner_radius = s.geometry.split_radius;
     try
       {
-        check_scene(s, "code");
+        check_scene(scene_parameters(), s, "code");
         FAIL("no InputError");
       }
     catch (const InputError &e)

@@ -22,9 +22,9 @@
 
 #include "app/cli.h"
 #include "app/pipeline.h"
+#include "app/scene_parameters.h"
 #include "calibration/laws.h"
 #include "common/fields_file.h"
-#include "common/parameters.h"
 #include "dem_fixtures.h"
 #include "flowfit/flow_calibration.h"
 
@@ -176,8 +176,9 @@ TEST_CASE("pipeline: shearband run on the CI scene", "[.][pipeline_run]")
       t.str(),
       std::regex("\\n[0-9]{2}:[0-9]{2}:[0-9]{2} \\[dem\\] done: t = ")));
     const Scene as_run = read_scene((dir / "scene.prm").string());
-    CHECK(scene_to_prm(as_run) ==
-          scene_to_prm(read_scene(ci_scene(), {size_study})));
+    CHECK(
+      scene_to_prm(scene_parameters(), as_run) ==
+      scene_to_prm(scene_parameters(), read_scene(ci_scene(), {size_study})));
   }
   // What the later cases compare against.
   fs::create_directories(first_run());
@@ -448,10 +449,10 @@ TEST_CASE(
     FieldsData f     = read_fields((stale / "fields.h5").string());
     Scene      other = read_scene_from_string(f.scene, "stale");
     other.dem.seed += 1;
-    f.scene = scene_to_prm(other);
+    f.scene = scene_to_prm(scene_parameters(), other);
     write_fields((stale / "fields.h5").string(), f);
     std::ostringstream out;
-    pipeline::compare(dir.string(), out);
+    pipeline::compare(dir.string(), scene_parameters(), out);
     INFO(out.str());
     CHECK(out.str().find("sector_stale left out of the size study") !=
           std::string::npos);
@@ -459,7 +460,9 @@ TEST_CASE(
     CHECK_FALSE(compared["dem_size_study"].contains("sector_stale"));
     CHECK(compared["dem_size_study"].contains("sector_20"));
     fs::remove_all(stale);
-    pipeline::compare(dir.string(), out); // the summary as the run left it
+    pipeline::compare(dir.string(),
+                      scene_parameters(),
+                      out); // the summary as the run left it
   }
 }
 
