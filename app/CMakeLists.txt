@@ -7,8 +7,7 @@ target_include_directories(shearband_cli PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shearband_cli PUBLIC shearband_compare shearband_dem shearband_averaging shearband_interop shearband_calibration shearband_continuum shearband_flowfit shearband_laws shearband_common)
 target_compile_options(shearband_cli PRIVATE ${SHEARBAND_WARNINGS})
 target_compile_definitions(shearband_cli PRIVATE SHEARBAND_VERSION="${PROJECT_VERSION}"
-                                                 SHEARBAND_DEAL_II_VERSION="${DEAL_II_PACKAGE_VERSION}"
-                                                 SHEARBAND_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+                                                 SHEARBAND_DEAL_II_VERSION="${DEAL_II_PACKAGE_VERSION}")
 
 add_executable(shearband main.cc)
 target_link_libraries(shearband PRIVATE shearband_cli)

@@ -32,9 +32,6 @@
 #ifndef SHEARBAND_VERSION
 #  define SHEARBAND_VERSION "unknown"
 #endif
-#ifndef SHEARBAND_SOURCE_DIR
-#  define SHEARBAND_SOURCE_DIR "."
-#endif
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -612,11 +609,7 @@ namespace shearband::pipeline
           const std::string index =
             (fs::path(dir) / "report" / "index.html").string();
           const std::string hash =
-            Hash()
-              .add_file(summary)
-              .add_file(std::string(SHEARBAND_SOURCE_DIR) +
-                        "/scripts/report.py")
-              .hex();
+            Hash().add_file(summary).add(report_scripts()).hex();
           stages.run({"report", hash, {index}, ""}, [&] {
             report(dir, out);
             return StageOutcome{};

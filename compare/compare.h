@@ -20,8 +20,14 @@ namespace shearband::pipeline
           std::ostream         &out);
 
   // DIR/summary.json and the files it names -> DIR/report/index.html with PNG
-  // figures, by scripts/report.py under /usr/bin/python3. Returns its path.
+  // figures, by report.py (compiled in, written to DIR/report/ with the run
+  // loader it imports) under /usr/bin/python3 or $SHEARBAND_PYTHON. Returns
+  // its path.
   std::string
   report(const std::string &directory, std::ostream &out);
+
+  // The text of the scripts report() runs, for the report stage's hash.
+  std::string
+  report_scripts();
 
 } // namespace shearband::pipeline

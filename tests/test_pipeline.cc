@@ -341,6 +341,19 @@ TEST_CASE("pipeline: the report and the ParaView collection",
       ++figures;
     }
   CHECK(figures >= 5);
+  // The scripts that drew it are the program's, kept beside the report: the
+  // source tree's compare/report.py and scripts/shearband_io.py, byte for byte.
+  auto text = [](const fs::path &p) {
+    std::ifstream     in(p, std::ios::binary);
+    std::stringstream t;
+    t << in.rdbuf();
+    return t.str();
+  };
+  const fs::path source(SHEARBAND_SOURCE_DIR);
+  CHECK(text(dir / "report" / "report.py") ==
+        text(source / "compare" / "report.py"));
+  CHECK(text(dir / "report" / "shearband_io.py") ==
+        text(source / "scripts" / "shearband_io.py"));
   // No table of raw JSON: the DEM run and the claims are tables.
   CHECK(h.find("{&quot;") == std::string::npos);
   CHECK(h.find("{\"") == std::string::npos);

@@ -1,9 +1,9 @@
 #!/usr/bin/python3
 """The validation report of a shearband run directory (issue #6).
 
-  /usr/bin/python3 scripts/report.py DIR
+  /usr/bin/python3 compare/report.py DIR   (shearband report DIR writes it to DIR/report/ and runs it)
 
-Reads the run through scripts/shearband_io.py: DIR/summary.json (shearband compare),
+Reads the run through shearband_io.py (scripts/; beside it in DIR/report/): DIR/summary.json (shearband compare),
 DIR/fields.h5 (the DEM fields and their band), the predictions of the models summary.json
 names (DIR/predictions/MODEL/prediction.h5), DIR/law.json, DIR/laws/*.json and the
 transfer scenes (DIR/transfer/NAME). Writes DIR/report/index.html with every figure beside
@@ -37,7 +37,11 @@ import h5py
 import matplotlib
 import numpy as np
 
-import shearband_io
+try:
+    import shearband_io
+except ImportError:  # run from the source tree: the loader is in scripts/
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts"))
+    import shearband_io
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402

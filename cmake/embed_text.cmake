@@ -1,0 +1,16 @@
+# Writes OUT, a header that holds the text of IN as the string constant
+# shearband::embedded::NAME, so the program carries a script it runs (the report)
+# and does not look for it in the source tree. Run at build time when IN changes.
+file(READ ${IN} text)
+string(FIND "${text}" ")sb_embedded\"" clash)
+if(NOT clash EQUAL -1)
+  message(FATAL_ERROR "${IN} contains the raw-string delimiter )sb_embedded\"")
+endif()
+set(content "// Generated from ${IN} by cmake/embed_text.cmake; do not edit.\n#pragma once\n\nnamespace shearband::embedded\n{\n  inline constexpr const char ${NAME}[] = R\"sb_embedded(${text})sb_embedded\";\n}\n")
+set(old "")
+if(EXISTS ${OUT})
+  file(READ ${OUT} old)
+endif()
+if(NOT old STREQUAL content)
+  file(WRITE ${OUT} "${content}")
+endif()
