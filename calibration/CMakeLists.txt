@@ -12,6 +12,7 @@ target_compile_options(shearband_laws PRIVATE ${SHEARBAND_WARNINGS})
 # SUNDIALS CVODES (the evolution law with forward sensitivities; cvodes, not cvode,
 # because deal.II pulls idas with the same N_Vector symbols, DESIGN.md §8).
 add_library(shearband_calibration STATIC least_squares.cc selection.cc fit_models.cc evolution.cc fluidity.cc calibrate.cc
+                                         candidates.cc claims.cc fit_checks.cc fit_json.cc transient.cc
                                          synthetic.cc parameters.cc)
 target_include_directories(shearband_calibration PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(shearband_calibration SYSTEM PRIVATE ${SHEARBAND_CVODES_INCLUDE})

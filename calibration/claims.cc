@@ -1,0 +1,409 @@
+#include "calibration/claims.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "calibration/evolution.h"
+#include "calibration/fit_checks.h"
+#include "calibration/fit_json.h"
+#include "calibration/least_squares.h"
+
+namespace shearband::calibration
+{
+  namespace
+  {
+
+    using nlohmann::json;
+
+    double
+    median(std::vector<double> v)
+    {
+      if (v.empty())
+        return NAN;
+      std::sort(v.begin(), v.end());
+      const std::size_t n = v.size();
+      return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+    }
+
+    // A quantile fit over the yield forms: the best by the check-loss AIC,
+    // bootstrapped.
+    struct Envelope
+    {
+      FitResult   fit;
+      std::string form;
+      json        forms = json::array();
+      ModelSpec   spec;
+    };
+
+    Envelope
+    upper_envelope(const FitData             &data,
+                   const std::vector<double> &y,
+                   double                     tau,
+                   int                        bootstrap)
+    {
+      Envelope        best;
+      QuantileOptions q;
+      q.bootstrap = 0;
+      bool have   = false;
+      for (YieldForm form : yield_forms)
+        {
+          const ModelSpec spec =
+            yield_surface_model(data, form, "yield_surface");
+          json entry = {{"form", form_name(form)}};
+          try
+            {
+              const FitResult r = fit_quantile(
+                spec.problem(y, std::vector<double>(y.size(), 1.0)), tau, q);
+              check_yield_surface(spec, r);
+              if (form == YieldForm::exponential)
+                check_scale(r, "p_0", data.p);
+              entry["status"]         = "ok";
+              entry["aic"]            = r.aic;
+              entry["check_loss"]     = r.check_loss;
+              entry["fraction_above"] = 1 - r.fraction_below;
+              try
+                {
+                  entry["cv_check_loss"] = cross_validated_check_loss(
+                    spec.problem(y, std::vector<double>(y.size(), 1.0)),
+                    tau,
+                    5);
+                }
+              catch (const std::exception &e)
+                {
+                  entry["cv_check_loss"] = nullptr;
+                }
+              entry["parameters"] = parameters_json(r);
+              if (!have || r.aic < best.fit.aic)
+                best.fit = r, best.form = form_name(form), best.spec = spec,
+                have = true;
+            }
+          catch (const FitFailed &e)
+            {
+              entry["status"] = std::string("failed: ") + e.what();
+              if (form == YieldForm::exponential && e.last().size() == 3)
+                {
+                  FitResult last;
+                  last.names = spec.names;
+                  last.theta = e.last();
+                  try
+                    {
+                      check_scale(last, "p_0", data.p);
+                    }
+                  catch (const NotIdentifiable &ni)
+                    {
+                      entry["status"] = std::string("not identifiable: ") +
+                                        ni.what() + " (" + e.what() + ")";
+                    }
+                }
+            }
+          catch (const std::exception &e)
+            {
+              entry["status"] = std::string("failed: ") + e.what();
+            }
+          best.forms.push_back(entry);
+        }
+      if (!have)
+        throw FitFailed(
+          "upper envelope: no yield-surface form could be fitted");
+      q.bootstrap = bootstrap;
+      best.fit =
+        fit_quantile(best.spec.problem(y, std::vector<double>(y.size(), 1.0)),
+                     tau,
+                     q);
+      return best;
+    }
+
+    std::vector<double>
+    evaluate_spec(const ModelSpec       &spec,
+                  const Eigen::VectorXd &theta,
+                  std::size_t            n)
+    {
+      std::vector<std::size_t> idx(n);
+      for (std::size_t i = 0; i < n; ++i)
+        idx[i] = i;
+      Eigen::VectorXd f(n);
+      Eigen::MatrixXd J(n, theta.size());
+      spec.f(theta, idx, f, J);
+      return std::vector<double>(f.data(), f.data() + n);
+    }
+
+    // A rate scale with its 95 % interval.
+    struct Interval
+    {
+      double value = NAN, lo = NAN, hi = NAN;
+    };
+
+    // 1: the yield surface, the upper envelope of a against p, and whether it
+    // is non-linear.
+    json
+    yield_surface_claim(const Envelope &a_env, const CalibrationOptions &o)
+    {
+      json   j          = {{"quantity", "anisotropy a = sigma_D / p against p"},
+                           {"method",
+                            "quantile regression (IRLS on the check loss), tau = " +
+                              std::to_string(o.tau_upper) +
+                              "; forms by the asymmetric-Laplace AIC"},
+                           {"forms", a_env.forms},
+                           {"chosen", a_env.form},
+                           {"nonlinear", a_env.form == "exponential"},
+                           {"parameters", parameters_json(a_env.fit)},
+                           {"uncertainty", uncertainty_json(a_env.fit)},
+                           {"interval_method", a_env.fit.interval_method}};
+      double aic_linear = NAN, aic_exp = NAN;
+      for (const auto &f : a_env.forms)
+        {
+          if (!f.contains("aic"))
+            continue;
+          if (f["form"] == "linear")
+            aic_linear = f["aic"].get<double>();
+          if (f["form"] == "exponential")
+            aic_exp = f["aic"].get<double>();
+        }
+      j["aic_linear_minus_exponential"] = number(aic_linear - aic_exp);
+      return j;
+    }
+
+    // 2: the anisotropy below mu_macro(p), the upper envelope of mu against p.
+    json
+    anisotropy_below_mu_macro_claim(const CalibrationBins    &bins,
+                                    const CalibrationOptions &o)
+    {
+      const std::size_t n = bins.size();
+      const Envelope    mu_env =
+        upper_envelope(bins.data, bins.mu, o.tau_upper, 0);
+      const std::vector<double> mu_macro =
+        evaluate_spec(mu_env.spec, mu_env.fit.theta, n);
+      std::size_t above = 0;
+      for (std::size_t i = 0; i < n; ++i)
+        above += bins.a[i] > mu_macro[i];
+      return {
+        {"mu_macro",
+         "the upper envelope (quantile tau = " + std::to_string(o.tau_upper) +
+           ") of mu = |tau| / p against p, form " + mu_env.form},
+        {"mu_macro_parameters", parameters_json(mu_env.fit)},
+        {"bins_above", above},
+        {"n", n},
+        {"fraction_above", double(above) / n},
+        {"reference_fraction_of_mu_above", 1 - mu_env.fit.fraction_below}};
+    }
+
+    // 3: the lower envelope of a against the strain rate, beside the rate
+    // scale of the stretched-exponential mu law. GAMMA_DOT_0 receives the
+    // envelope's rate scale.
+    json
+    lower_envelope_claim(const CalibrationBins     &bins,
+                         const std::vector<double> &a_max_at,
+                         const Candidate           *stretched,
+                         const CalibrationOptions  &o,
+                         Interval                  &gamma_dot_0)
+    {
+      const std::size_t n  = bins.size();
+      const ModelSpec   lb = lower_bound_model(bins.data);
+      QuantileOptions   q;
+      q.bootstrap = o.bootstrap;
+      json j      = {{"quantity", "anisotropy a against gamma_dot"},
+                     {"form",
+                      "a_lb = a_max [1 - exp(-(gamma_dot / gamma_dot_0)^alpha)]"},
+                     {"method",
+                      "quantile regression (IRLS on the check loss), tau = " +
+                        std::to_string(o.tau_lower)}};
+      if (bins.rate_data)
+        {
+          try
+            {
+              const FitResult r =
+                fit_quantile(lb.problem(bins.a, std::vector<double>(n, 1.0)),
+                             o.tau_lower,
+                             q);
+              check_scale(r, "gamma_dot_0", bins.data.gamma_dot);
+              j["parameters"]      = parameters_json(r);
+              j["uncertainty"]     = uncertainty_json(r);
+              j["interval_method"] = r.interval_method;
+              j["fraction_below"]  = r.fraction_below;
+              j["alpha_below_1"]   = r.upper[2] < 1;
+              double mean_amax     = 0;
+              for (double v : a_max_at)
+                mean_amax += v / n;
+              j["a_max_over_mean_yield_surface"] = r.theta[0] / mean_amax;
+              gamma_dot_0 = {r.theta[1], r.lower[1], r.upper[1]};
+            }
+          catch (const std::exception &e)
+            {
+              j["status"] = std::string("not fitted: ") + e.what();
+            }
+        }
+      else
+        {
+          j["status"] = "not fitted: the bins have no range of strain rates";
+        }
+      if (stretched)
+        {
+          const auto       &f = stretched->fit;
+          const std::size_t k = f.names.size();
+          j["mu_law"]         = {
+                    {"gamma_dot_0",
+                     interval_json(f.theta[k - 2], f.lower[k - 2], f.upper[k - 2])},
+                    {"alpha",
+                     interval_json(f.theta[k - 1], f.lower[k - 1], f.upper[k - 1])},
+                    {"alpha_below_1", f.upper[k - 1] < 1}};
+        }
+      return j;
+    }
+
+    // 4: the shear path s_0 / d = gamma_dot_0 T, from the lower envelope and
+    // from the mu law (the evolution law's 1 / beta is added by seed_claims).
+    json
+    shear_path_claim(double           T,
+                     const Interval  &lower_envelope,
+                     const Candidate *stretched)
+    {
+      json j = {
+        {"definition",
+         "s_0 / d = gamma_dot_0 T: the relative displacement, in particle diameters, of two layers one "
+         "diameter apart sheared at the rate gamma_dot_0 for the time T since the shear started (T = the "
+         "end of the averaging window); from the evolution law: s_0 / d = 1 / beta"},
+        {"T", number(T)}};
+      if (std::isfinite(T))
+        {
+          j["from_lower_envelope"] = interval_json(lower_envelope.value * T,
+                                                   lower_envelope.lo * T,
+                                                   lower_envelope.hi * T);
+          if (stretched)
+            {
+              const auto       &f = stretched->fit;
+              const std::size_t k = f.names.size();
+              j["from_mu_law"]    = interval_json(f.theta[k - 2] * T,
+                                               f.lower[k - 2] * T,
+                                               f.upper[k - 2] * T);
+            }
+        }
+      else
+        {
+          j["status"] =
+            "T unknown: the fields file has no averaging_end_time and no scene end time was given";
+        }
+      return j;
+    }
+
+    // 5: the evolution law da/dgamma = beta (a_ss - a) on the transient.
+    json
+    evolution_claim(const TransientInput &transient,
+                    std::ostream         &log,
+                    SeedClaims           &out)
+    {
+      json j = {
+        {"law", "da/dgamma = beta (a_ss - a), dgamma = gamma_dot dt"},
+        {"method",
+         "CVODES (BDF, rtol 1e-10) with forward sensitivities; Gauss-Newton"},
+        {"status", transient.status}};
+      if (!transient.present)
+        {
+          log << "shearband calibrate: evolution law: " << transient.status
+              << "\n";
+          return j;
+        }
+      // The series the law is fitted to, for the report's figure of the
+      // transient.
+      const TransientData &data = transient.data;
+      j["data"]                 = {{"time", data.t},
+                                   {"strain_rate", data.gamma_dot},
+                                   {"strain", data.accumulated_strain()},
+                                   {"anisotropy", data.a},
+                                   {"anisotropy_stderr", data.a_stderr}};
+      try
+        {
+          const FitResult r = fit_evolution(transient.data);
+          j["parameters"]   = parameters_json(r);
+          j["uncertainty"]  = uncertainty_json(r);
+          j["fit"] =
+            fit_json(r,
+                     transient.data.a_stderr.empty() ? "equal" :
+                                                       "1/anisotropy_stderr^2");
+          j["shear_path_d"] =
+            interval_json(1 / r.theta[0],
+                          1 / r.upper[0],
+                          r.lower[0] > 0 ? 1 / r.lower[0] : NAN);
+          out.beta = r.theta[0];
+          log << "shearband calibrate: evolution law: beta " << r.theta[0]
+              << " +- " << r.stderr_[0] << " from " << r.n << " windows, "
+              << r.iterations << " Gauss-Newton iterations\n";
+          out.evolution_fitted = true;
+        }
+      catch (const NotIdentifiable &e)
+        {
+          // The steady law stands without it: record why beta is not known.
+          j["status"] =
+            "not identifiable: parameters/" + e.parameter() + ": " + e.why();
+          log << "shearband calibrate: evolution law: "
+              << j["status"].get<std::string>() << "\n";
+        }
+      catch (const std::exception &e)
+        {
+          // E.g. CVODES failing on a beta that runs away when the windows
+          // show no transient.
+          j["status"] =
+            std::string("not identifiable: parameters/beta: the fit failed (") +
+            e.what() +
+            "); the windows may show no transient (the start-up is shorter than one window)";
+          log << "shearband calibrate: evolution law: "
+              << j["status"].get<std::string>() << "\n";
+        }
+      return j;
+    }
+
+    // 6: sigma_rz against the shear stress.
+    json
+    sigma_rz_claim(const Selection &sel)
+    {
+      std::vector<double> rz, tau;
+      for (const auto &b : sel.bins)
+        if (std::isfinite(b.sigma_rz) && std::isfinite(b.tau))
+          rz.push_back(std::abs(b.sigma_rz)), tau.push_back(b.tau);
+      json j = {
+        {"definition",
+         "median |sigma_rz| / median sqrt(sigma_rphi^2 + sigma_phiz^2) over the selected bins"}};
+      if (!rz.empty())
+        j["ratio"] = number(median(rz) / median(tau)), j["n"] = rz.size();
+      else
+        j["status"] = "the fields file has no sigma_rz, sigma_rphi, sigma_phiz";
+      return j;
+    }
+
+  } // namespace
+
+  SeedClaims
+  seed_claims(const Selection              &sel,
+              const CalibrationBins        &bins,
+              const std::vector<Candidate> &candidates,
+              const TransientInput         &transient,
+              const CalibrationOptions     &o,
+              std::ostream                 &log)
+  {
+    SeedClaims     out;
+    json          &claims = out.claims;
+    const Envelope a_env =
+      upper_envelope(bins.data, bins.a, o.tau_upper, o.bootstrap);
+    claims["1_yield_surface"] = yield_surface_claim(a_env, o);
+    const std::vector<double> a_max_at =
+      evaluate_spec(a_env.spec, a_env.fit.theta, bins.size());
+    claims["2_anisotropy_below_mu_macro"] =
+      anisotropy_below_mu_macro_claim(bins, o);
+    const Candidate *stretched = nullptr;
+    for (const auto &c : candidates)
+      if (c.model == "stretched_exponential" && c.ok())
+        stretched = &c;
+    Interval lower_envelope;
+    claims["3_lower_envelope"] =
+      lower_envelope_claim(bins, a_max_at, stretched, o, lower_envelope);
+    claims["4_shear_path"] =
+      shear_path_claim(o.shearing_time, lower_envelope, stretched);
+    claims["5_evolution"] = evolution_claim(transient, log, out);
+    if (out.evolution_fitted)
+      claims["4_shear_path"]["from_evolution"] =
+        claims["5_evolution"]["shear_path_d"];
+    claims["6_sigma_rz"] = sigma_rz_claim(sel);
+    return out;
+  }
+
+} // namespace shearband::calibration

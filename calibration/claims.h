@@ -1,0 +1,35 @@
+// The seed's six claims (DESIGN.md §4) measured on the selected bins and the
+// transient: the yield surface, the anisotropy against mu_macro, the lower
+// envelope, the shear path, the evolution law, sigma_rz. Each is a law.json
+// "claims" entry with its method, numbers and intervals, or the reason it has
+// none. Internal to calibration/ (calibrate.cc is the orchestrator).
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <ostream>
+#include <vector>
+
+#include "calibration/calibrate.h"
+#include "calibration/candidates.h"
+#include "calibration/selection.h"
+
+namespace shearband::calibration
+{
+
+  struct SeedClaims
+  {
+    nlohmann::json claims = nlohmann::json::object();
+    double         beta   = 0; // the evolution rate, 0 when not fitted
+    bool           evolution_fitted = false;
+  };
+
+  SeedClaims
+  seed_claims(const Selection              &sel,
+              const CalibrationBins        &bins,
+              const std::vector<Candidate> &candidates,
+              const TransientInput         &transient,
+              const CalibrationOptions     &o,
+              std::ostream                 &log);
+
+} // namespace shearband::calibration
