@@ -599,6 +599,10 @@ namespace shearband::averaging
       names[c] = "sigma_" + axis[tensor_a[c]] + axis[tensor_b[c]];
     for (const auto &name : names)
       d.add(name);
+    // The standard error of sigma_rz (sigma_xz): whether it is consistent with
+    // zero is one of the seed's claims.
+    const std::string rz_stderr = names[2] + "_stderr";
+    d.add(rz_stderr);
     for (const char *name : {"pressure",
                              "sigma_max",
                              "sigma_mid",
@@ -621,7 +625,7 @@ namespace shearband::averaging
            {"coaxiality", "principal_misalignment", "neutral_misalignment"})
         d.add(name);
     d.numbers["stress_sign_compression_positive"] = 1;
-    std::vector<double> block_p, block_a, block_mu;
+    std::vector<double> block_p, block_a, block_mu, block_rz;
     for (std::size_t iz = 0; iz < nz; ++iz)
       for (std::size_t ir = 0; ir < nr; ++ir)
         {
@@ -632,6 +636,7 @@ namespace shearband::averaging
           block_p.clear();
           block_a.clear();
           block_mu.clear();
+          block_rz.clear();
           for (const auto &blk : used)
             {
               const double *a = &blk.sums[quantities * b];
@@ -643,6 +648,7 @@ namespace shearband::averaging
                 }
               const auto m = measures(s_block);
               block_p.push_back(m.p);
+              block_rz.push_back(s_block[2]);
               if (m.p > 0)
                 {
                   block_a.push_back(m.deviator / m.p);
@@ -657,6 +663,7 @@ namespace shearband::averaging
           d.fields["pressure_stderr"][b]   = standard_error(block_p);
           d.fields["anisotropy_stderr"][b] = standard_error(block_a);
           d.fields["mu_stderr"][b]         = standard_error(block_mu);
+          d.fields[rz_stderr][b]           = standard_error(block_rz);
           Eigen::Matrix3d t;
           t << sigma[0], sigma[1], sigma[2], sigma[1], sigma[3], sigma[4],
             sigma[2], sigma[4], sigma[5];

@@ -115,7 +115,7 @@ namespace shearband::calibration
       fit_candidates(fields, sel, bins, o, log);
     const Choice     choice = choose_candidate(candidates, o, file);
     const SeedClaims claims =
-      seed_claims(sel, bins, candidates, transient, o, log);
+      seed_claims(fields, sel, bins, candidates, transient, o, log);
     return law_document(
       fields, sel, bins, candidates, choice, claims, o, file, log);
   }

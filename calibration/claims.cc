@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "calibration/evolution.h"
 #include "calibration/fit_checks.h"
 #include "calibration/fit_json.h"
 #include "calibration/least_squares.h"
+#include "common/errors.h"
 
 namespace shearband::calibration
 {
@@ -338,42 +340,243 @@ namespace shearband::calibration
           log << "shearband calibrate: evolution law: "
               << j["status"].get<std::string>() << "\n";
         }
-      catch (const std::exception &e)
+      // Anything else (CVODES failing) is a bug, not a property of the data:
+      // it stops the calibration.
+      catch (const std::runtime_error &e)
         {
-          // E.g. CVODES failing on a beta that runs away when the windows
-          // show no transient.
-          j["status"] =
-            std::string("not identifiable: parameters/beta: the fit failed (") +
-            e.what() +
-            "); the windows may show no transient (the start-up is shorter than one window)";
-          log << "shearband calibrate: evolution law: "
-              << j["status"].get<std::string>() << "\n";
+          throw RunError(std::string("evolution law: ") + e.what() +
+                         " (a failed integration is a bug of shearband, not a "
+                         "property of the windows)");
         }
-      return j;
-    }
-
-    // 6: sigma_rz against the shear stress.
-    json
-    sigma_rz_claim(const Selection &sel)
-    {
-      std::vector<double> rz, tau;
-      for (const auto &b : sel.bins)
-        if (std::isfinite(b.sigma_rz) && std::isfinite(b.tau))
-          rz.push_back(std::abs(b.sigma_rz)), tau.push_back(b.tau);
-      json j = {
-        {"definition",
-         "median |sigma_rz| / median sqrt(sigma_rphi^2 + sigma_phiz^2) over the selected bins"}};
-      if (!rz.empty())
-        j["ratio"] = number(median(rz) / median(tau)), j["n"] = rz.size();
-      else
-        j["status"] = "the fields file has no sigma_rz, sigma_rphi, sigma_phiz";
       return j;
     }
 
   } // namespace
 
+  json
+  sigma_rz_claim(const Selection &sel, double blocks)
+  {
+    json j = {
+      {"claim", "sigma_rz = 0"},
+      {"definition",
+       "z = sigma_rz / its standard error (the spread of the block means) in each selected bin; "
+       "sigma_rz is consistent with zero when the fraction of bins with |z| above the Student t "
+       "97.5 % quantile (blocks - 1 degrees of freedom) lies in the binomial 95 % range of 5 %, "
+       "and the mean z in mean +- 1.96 / sqrt(n) (both as for independent bins; neighbouring bins "
+       "are correlated, which widens both)"},
+      {"magnitude",
+       "ratio: median |sigma_rz| / median sqrt(sigma_rphi^2 + sigma_phiz^2), the size against the "
+       "shear stresses, not a test"}};
+    std::vector<double> rz, tau, z;
+    for (const auto &b : sel.bins)
+      if (std::isfinite(b.sigma_rz) && std::isfinite(b.tau))
+        {
+          rz.push_back(std::abs(b.sigma_rz)), tau.push_back(b.tau);
+          if (b.sigma_rz_stderr > 0)
+            z.push_back(b.sigma_rz / b.sigma_rz_stderr);
+        }
+    if (rz.empty())
+      {
+        j["status"] = "the fields file has no sigma_rz, sigma_rphi, sigma_phiz";
+        return j;
+      }
+    j["ratio"] = number(median(rz) / median(tau));
+    j["n"]     = rz.size();
+    if (!(blocks >= 2) || z.size() < 2)
+      {
+        j["status"] =
+          "not tested: " +
+          std::string(
+            !(blocks >= 2) ?
+              "fewer than 2 blocks in the fields file (no standard errors)" :
+              "no bin has sigma_rz_stderr > 0 (fields from an older shearband?)");
+        return j;
+      }
+    const double        t      = student_t_quantile(0.975, blocks - 1);
+    const std::size_t   n      = z.size();
+    std::size_t         beyond = 0;
+    double              sum = 0, sum2 = 0;
+    std::vector<double> abs_z;
+    for (const double v : z)
+      {
+        beyond += std::abs(v) > t;
+        sum += v, sum2 += v * v;
+        abs_z.push_back(std::abs(v));
+      }
+    const double fraction = double(beyond) / n,
+                 half     = 1.96 * std::sqrt(0.05 * 0.95 / n);
+    const double mean_z = sum / n, mean_band = 1.96 / std::sqrt(double(n));
+    const bool   consistent =
+      fraction <= 0.05 + half && std::abs(mean_z) <= mean_band;
+    j["blocks"]               = blocks;
+    j["tested_bins"]          = n;
+    j["threshold_abs_z"]      = t;
+    j["fraction_beyond"]      = fraction;
+    j["expected_fraction"]    = 0.05;
+    j["expected_range"]       = {std::max(0.0, 0.05 - half), 0.05 + half};
+    j["mean_z"]               = mean_z;
+    j["mean_z_range"]         = {-mean_band, mean_band};
+    j["rms_z"]                = std::sqrt(sum2 / n);
+    j["median_abs_z"]         = median(abs_z);
+    j["consistent_with_zero"] = consistent;
+    j["status"]               = "ok";
+    return j;
+  }
+
+  namespace
+  {
+
+    // One claim's row: the seed's statement, what we measured, its value and
+    // 95 % interval, and whether it holds (null: not measured, WHY says why).
+    json
+    verdict(const std::string &seed,
+            const std::string &measure,
+            const json        &value,
+            const json        &ci95,
+            const json        &holds,
+            const std::string &why)
+    {
+      return {{"seed", seed},
+              {"measure", measure},
+              {"value", value},
+              {"ci95", ci95},
+              {"holds", holds},
+              {"why", why}};
+    }
+
+    std::string
+    three_digits(double v)
+    {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.3g", v);
+      return buf;
+    }
+
+    std::string
+    status_of(const json &claim)
+    {
+      return claim.value("status", std::string("not measured"));
+    }
+
+    // The rows of the six claims, from their entries.
+    void
+    add_verdicts(json &claims)
+    {
+      const json null;
+      {
+        json &c      = claims["1_yield_surface"];
+        c["verdict"] = verdict(
+          "the maximal stress ratio a_max(p) depends on p non-linearly",
+          "AIC(linear) - AIC(exponential) of the upper envelope of a(p)",
+          c.value("aic_linear_minus_exponential", null),
+          null,
+          c.value("nonlinear", false),
+          "form chosen by AIC: " + c.value("chosen", std::string("-")));
+      }
+      {
+        json        &c   = claims["2_anisotropy_below_mu_macro"];
+        const double ref = c.value("reference_fraction_of_mu_above", NAN);
+        const double f   = c.value("fraction_above", NAN);
+        c["verdict"]     = verdict(
+          "the anisotropy a = sigma_D / p is always below mu_macro",
+          "fraction of bins with a above mu_macro(p), the 95 % envelope of mu",
+          number(f),
+          null,
+          std::isfinite(f) ? json(f <= ref) : null,
+          "holds when no more bins are above it than mu's own points (" +
+            three_digits(ref) +
+            "); sigma_D = sqrt(J_2) >= |tau| bin by bin (the seed's definition "
+                "of sigma_D is not in the text we have)");
+      }
+      {
+        json &c = claims["3_lower_envelope"];
+        if (c.contains("parameters"))
+          c["verdict"] = verdict(
+            "the lower bound of a rises with the strain rate as a stretched "
+            "exponential, alpha < 1",
+            "alpha of the lower envelope a_lb(gamma_dot) (quantile 0.05)",
+            c["parameters"].value("alpha", null),
+            c["uncertainty"].contains("alpha") ?
+              c["uncertainty"]["alpha"].value("ci95", null) :
+              null,
+            c.value("alpha_below_1", false),
+            "holds when the 95 % interval of alpha lies below 1");
+        else
+          c["verdict"] = verdict(
+            "the lower bound of a rises with the strain rate as a stretched "
+            "exponential, alpha < 1",
+            "alpha of the lower envelope a_lb(gamma_dot) (quantile 0.05)",
+            null,
+            null,
+            null,
+            status_of(c));
+      }
+      {
+        json             &c    = claims["4_shear_path"];
+        const char *const from = c.contains("from_evolution") ?
+                                   "from_evolution" :
+                                   "from_lower_envelope";
+        if (c.contains(from) && c[from]["value"].is_number())
+          {
+            const json &ci = c[from]["ci95"];
+            const bool  has =
+              ci.is_array() && ci[0].is_number() && ci[1].is_number();
+            c["verdict"] = verdict(
+              "the rate gamma_dot_0 corresponds to a shear path of about one "
+              "particle diameter",
+              std::string("s_0 / d ") +
+                (std::string(from) == "from_evolution" ?
+                   "= 1 / beta (the evolution law)" :
+                   "= gamma_dot_0 T (the lower envelope)"),
+              c[from]["value"],
+              ci,
+              has ? json(ci[0].get<double>() <= 1 && 1 <= ci[1].get<double>()) :
+                    null,
+              "holds when the 95 % interval contains 1");
+          }
+        else
+          c["verdict"] = verdict(
+            "the rate gamma_dot_0 corresponds to a shear path of about one "
+            "particle diameter",
+            "s_0 / d",
+            null,
+            null,
+            null,
+            status_of(c) + " (" + status_of(claims["3_lower_envelope"]) + ")");
+      }
+      {
+        json      &c  = claims["5_evolution"];
+        const bool ok = c.contains("parameters");
+        c["verdict"]  = verdict(
+          "the deviatoric stress evolves along the strain path, da/dgamma = "
+           "beta (a_ss - a)",
+          "beta from the start-up windows (CVODES, Gauss-Newton)",
+          ok ? c["parameters"].value("beta", null) : null,
+          ok ? c["uncertainty"]["beta"].value("ci95", null) : null,
+          ok ? json(true) : null,
+          ok ? "identified within a factor 10 (95 %)" : status_of(c));
+      }
+      {
+        json      &c      = claims["6_sigma_rz"];
+        const bool tested = c.contains("consistent_with_zero");
+        c["verdict"]      = verdict(
+          "sigma_rz is approximately 0",
+          "fraction of bins with |sigma_rz| above t_97.5 standard errors",
+          tested ? c["fraction_beyond"] : null,
+          tested ? c["expected_range"] : null,
+          tested ? c["consistent_with_zero"] : null,
+          tested ? "holds when sigma_rz is consistent with zero: the fraction "
+                        "in the range expected for zero (shown as the interval), "
+                        "the mean z near 0" :
+                        status_of(c));
+      }
+    }
+
+  } // namespace
+
   SeedClaims
-  seed_claims(const Selection              &sel,
+  seed_claims(const FieldsData             &fields,
+              const Selection              &sel,
               const CalibrationBins        &bins,
               const std::vector<Candidate> &candidates,
               const TransientInput         &transient,
@@ -402,7 +605,9 @@ namespace shearband::calibration
     if (out.evolution_fitted)
       claims["4_shear_path"]["from_evolution"] =
         claims["5_evolution"]["shear_path_d"];
-    claims["6_sigma_rz"] = sigma_rz_claim(sel);
+    claims["6_sigma_rz"] = sigma_rz_claim(
+      sel, fields.numbers.count("blocks") ? fields.numbers.at("blocks") : NAN);
+    add_verdicts(claims);
     return out;
   }
 

@@ -24,8 +24,15 @@ namespace shearband::calibration
     bool           evolution_fitted = false;
   };
 
+  // 6, on its own for the tests: sigma_rz against its standard errors; BLOCKS
+  // is the fields file's number of blocks (the standard errors' degrees of
+  // freedom + 1).
+  nlohmann::json
+  sigma_rz_claim(const Selection &sel, double blocks);
+
   SeedClaims
-  seed_claims(const Selection              &sel,
+  seed_claims(const FieldsData             &fields,
+              const Selection              &sel,
               const CalibrationBins        &bins,
               const std::vector<Candidate> &candidates,
               const TransientInput         &transient,

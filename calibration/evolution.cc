@@ -78,39 +78,27 @@ namespace shearband::calibration
   namespace
   {
 
+    // The law in the strain Gamma as the independent variable, da/dGamma =
+    // beta (a_ss - a): constant coefficients, whatever the rate history. In
+    // the time, da/dt = gamma_dot(t) beta (a_ss - a), the coefficient jumps
+    // with the windows' rates, and a large beta made CVODES fail.
     struct OdeData
     {
-      const TransientData *data;
-      EvolutionParameters  p;
-      // The piecewise-linear strain rate.
-      double
-      rate(double t) const
-      {
-        const auto &T = data->t;
-        const auto &G = data->gamma_dot;
-        if (t <= T.front())
-          return G.front();
-        if (t >= T.back())
-          return G.back();
-        const std::size_t k =
-          std::upper_bound(T.begin(), T.end(), t) - T.begin();
-        const double s = (t - T[k - 1]) / (T[k] - T[k - 1]);
-        return G[k - 1] + s * (G[k] - G[k - 1]);
-      }
+      EvolutionParameters p;
     };
 
     int
-    rhs(realtype t, N_Vector y, N_Vector ydot, void *user)
+    rhs(realtype, N_Vector y, N_Vector ydot, void *user)
     {
       const auto *d     = static_cast<const OdeData *>(user);
-      NV_Ith_S(ydot, 0) = d->rate(t) * d->p.beta * (d->p.a_ss - NV_Ith_S(y, 0));
+      NV_Ith_S(ydot, 0) = d->p.beta * (d->p.a_ss - NV_Ith_S(y, 0));
       return 0;
     }
 
     // s_j' = (df/da) s_j + df/dp_j, p = (beta, a_ss, a_0).
     int
-    sensitivity_rhs(int      ns,
-                    realtype t,
+    sensitivity_rhs(int ns,
+                    realtype,
                     N_Vector y,
                     N_Vector,
                     N_Vector *yS,
@@ -119,10 +107,10 @@ namespace shearband::calibration
                     N_Vector,
                     N_Vector)
     {
-      const auto  *d = static_cast<const OdeData *>(user);
-      const double g = d->rate(t), a = NV_Ith_S(y, 0);
-      const double dfda    = -g * d->p.beta;
-      const double dfdp[3] = {g * (d->p.a_ss - a), g * d->p.beta, 0.0};
+      const auto  *d       = static_cast<const OdeData *>(user);
+      const double a       = NV_Ith_S(y, 0);
+      const double dfda    = -d->p.beta;
+      const double dfdp[3] = {d->p.a_ss - a, d->p.beta, 0.0};
       for (int j = 0; j < ns; ++j)
         NV_Ith_S(ySdot[j], 0) = dfda * NV_Ith_S(yS[j], 0) + dfdp[j];
       return 0;
@@ -176,8 +164,13 @@ namespace shearband::calibration
                       const EvolutionTolerances &tol)
   {
     data.check();
-    OdeData ode{&data, p};
-    Cvodes  s;
+    if (!(std::isfinite(p.beta) && p.beta >= 0 && std::isfinite(p.a_ss) &&
+          std::isfinite(p.a_0)))
+      throw std::invalid_argument(
+        "evolution law: beta must be finite and >= 0, a_ss and a_0 finite");
+    const std::vector<double> gamma = data.accumulated_strain();
+    OdeData                   ode{p};
+    Cvodes                    s;
     s.y              = N_VNew_Serial(1, s.ctx);
     NV_Ith_S(s.y, 0) = p.a_0;
     s.mem            = CVodeCreate(CV_BDF, s.ctx);
@@ -213,15 +206,44 @@ namespace shearband::calibration
     out.a.resize(n);
     if (sensitivities)
       out.sensitivity.resize(n, 3);
-    double t = 0;
+    // A start-up over before the first window with strain: exp(-beta Gamma) <
+    // 1e-304 there, so a = a_ss to the last bit from that window on, which is
+    // what the integration would give (CVODES cannot start with a first step
+    // of 1 / beta below the resolution of the strain).
+    double first = 0;
+    for (const double g : gamma)
+      if (g > 0)
+        {
+          first = g;
+          break;
+        }
+    if (first > 0 && p.beta * first > 700)
+      {
+        for (std::size_t k = 0; k < n; ++k)
+          {
+            const bool started = gamma[k] > 0;
+            out.a[k]           = started ? p.a_ss : p.a_0;
+            if (sensitivities)
+              out.sensitivity.row(k) << 0.0, started ? 1.0 : 0.0,
+                started ? 0.0 : 1.0;
+          }
+        return out;
+      }
+    double t = 0; // the strain reached
     for (std::size_t k = 0; k < n; ++k)
       {
-        const double tk = data.t[k];
+        const double tk = gamma[k];
         if (tk > t)
           {
-            // Stop exactly at t_k: the rate has a kink there.
-            check_flag(CVodeSetStopTime(s.mem, tk), "CVodeSetStopTime");
-            check_flag(CVode(s.mem, tk, s.y, &t, CV_NORMAL), "CVode");
+            const int flag = CVode(s.mem, tk, s.y, &t, CV_NORMAL);
+            if (flag < 0)
+              {
+                std::ostringstream m;
+                m << "CVODES: CVode failed with flag " << flag
+                  << " at the strain " << t << " of " << tk << " (beta "
+                  << p.beta << ", a_ss " << p.a_ss << ", a_0 " << p.a_0 << ")";
+                throw std::runtime_error(m.str());
+              }
           }
         out.a[k] = NV_Ith_S(s.y, 0);
         if (sensitivities)
@@ -233,7 +255,7 @@ namespace shearband::calibration
           }
       }
     long steps = 0;
-    if (n > 0 && data.t.back() > 0)
+    if (n > 0 && gamma.back() > 0)
       check_flag(CVodeGetNumSteps(s.mem, &steps), "CVodeGetNumSteps");
     out.steps = steps;
     return out;
@@ -294,6 +316,10 @@ namespace shearband::calibration
                             const std::vector<std::size_t> &idx,
                             Eigen::VectorXd                &f,
                             Eigen::MatrixXd                &J) {
+      if (!std::isfinite(theta[0]) || !std::isfinite(theta[1]) ||
+          !std::isfinite(theta[2]))
+        throw FitFailed("the fit ran beta to " + std::to_string(theta[0]),
+                        theta);
       const EvolutionSolution sol =
         integrate_evolution(data, {theta[0], theta[1], theta[2]}, true);
       for (std::size_t k = 0; k < idx.size(); ++k)
@@ -306,7 +332,73 @@ namespace shearband::calibration
     options.method         = FitOptions::Method::gauss_newton;
     options.max_iterations = 100;
     options.step_tolerance = 1e-9;
-    return fit_least_squares(problem, options);
+
+    // The limit of no resolved transient (beta -> infinity: a = a_ss in every
+    // window): its chi^2 against the fit's, a likelihood-ratio test of the two
+    // parameters (beta, a_0) it lacks.
+    double sw = 0, swa = 0;
+    for (std::size_t k = 0; k < n; ++k)
+      sw += problem.weight[k], swa += problem.weight[k] * data.a[k];
+    double chi2_steady = 0;
+    for (std::size_t k = 0; k < n; ++k)
+      chi2_steady += problem.weight[k] * std::pow(data.a[k] - swa / sw, 2);
+    std::ostringstream first;
+    first << "the first window (t = " << data.t[0] << " s, strain " << gamma[0]
+          << ")";
+    auto steady_message = [&](const std::string &what) {
+      std::ostringstream m;
+      m << what << ": a constant anisotropy " << swa / sw
+        << " fits the windows as well (chi^2 " << chi2_steady
+        << "), so the start-up is not resolved: it is over by " << first.str()
+        << ", or the windows are too noisy to show it";
+      return m.str();
+    };
+
+    FitResult r;
+    try
+      {
+        r = fit_least_squares(problem, options);
+      }
+    catch (const NotIdentifiable &e)
+      {
+        throw NotIdentifiable("beta",
+                              steady_message(std::string("the fit of ") +
+                                             e.parameter() + " failed (" +
+                                             e.why() + ")"));
+      }
+    catch (const FitFailed &e)
+      {
+        throw NotIdentifiable("beta",
+                              steady_message(std::string("the fit failed (") +
+                                             e.what() + ")"));
+      }
+    // Chi^2 difference with 2 degrees of freedom, in units of the variance:
+    // the standard errors' (or the fit's residual variance when it is larger,
+    // or when there are no standard errors).
+    const double scale = data.a_stderr.empty() ? r.s2 : std::max(1.0, r.s2);
+    const double delta =
+      scale > 0 ? (chi2_steady - r.rss_weighted) / scale : INFINITY;
+    if (!(delta > 5.99))
+      {
+        std::ostringstream m;
+        m << "the fitted transient (beta " << r.theta[0]
+          << ") lowers chi^2 by only " << delta
+          << " against none (5.99 is the 95 % level for 2 parameters)";
+        throw NotIdentifiable("beta", steady_message(m.str()));
+      }
+    // Resolved means within a decade: a shear path 1 / beta known only to a
+    // factor of more than 10 is no measurement of it.
+    if (!(r.lower[0] > 0) || !(r.upper[0] <= 10 * r.lower[0]))
+      {
+        std::ostringstream m;
+        m << "beta = " << r.theta[0] << " has the 95 % interval [" << r.lower[0]
+          << ", " << r.upper[0]
+          << "], more than a factor 10 wide: the windows bound the strain "
+             "scale of the start-up but do not resolve it (it is over within "
+          << "a few windows after " << first.str() << ")";
+        throw NotIdentifiable("beta", m.str());
+      }
+    return r;
   }
 
 } // namespace shearband::calibration

@@ -6,9 +6,11 @@
 // i.e. da/dgamma = beta (a_ss - a) with dgamma = gamma_dot dt. Closed form for
 // any rate history: a(t) = a_ss + (a_0 - a_ss) exp(-beta Gamma(t)), Gamma(t) =
 // int_0^t gamma_dot. The calibration integrates the ODE with SUNDIALS CVODES
-// (BDF, dense Newton, tolerances below) together with its forward sensitivities
+// (BDF, dense Newton, tolerances below) in the strain Gamma, where its
+// coefficients are constant, together with its forward sensitivities
 // d a / d (beta, a_ss, a_0), and fits the three parameters by damped
-// Gauss-Newton on time-window data.
+// Gauss-Newton on time-window data. Windows that do not resolve the start-up
+// are refused, naming beta (fit_evolution).
 //
 // Input (TransientData): one entry per time window after the shear starts, the
 // window's centre time t_k [s], its strain rate gamma_dot_k [1/s] and its mean
@@ -88,9 +90,11 @@ namespace shearband::calibration
 
   // Gauss-Newton with CVODES sensitivities; parameters "beta" (> 0), "a_ss",
   // "a_0". Start: a_0 = first window, a_ss = mean of the last quarter, beta =
-  // ln 2 / (strain at half the change). Throws NotIdentifiable (naming
-  // beta/a_ss/a_0) when the windows cannot resolve them (fewer than 4 windows,
-  // no change of a, no strain).
+  // ln 2 / (strain at half the change). Throws NotIdentifiable naming beta when
+  // the windows cannot resolve it: fewer than 4 windows, no change of a, no
+  // strain; a fit that fails or lowers chi^2 by less than 5.99 (95 %, 2
+  // parameters) against a constant a (the start-up over by the first window,
+  // which the message names); a 95 % interval of beta wider than a factor 10.
   FitResult
   fit_evolution(const TransientData &data);
 

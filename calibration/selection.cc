@@ -65,7 +65,8 @@ namespace shearband::calibration
     const auto *samples = field("samples"), *mu_se = field("mu_stderr"),
                *a_se = field("anisotropy_stderr");
     const auto *s_rz = field("sigma_rz"), *s_rphi = field("sigma_rphi"),
-               *s_phiz = field("sigma_phiz");
+               *s_phiz  = field("sigma_phiz"),
+               *s_rz_se = field("sigma_rz_stderr");
 
     Selection sel;
     sel.options = o;
@@ -121,6 +122,8 @@ namespace shearband::calibration
               bin.sigma_rz = (*s_rz)[b];
               bin.tau      = std::hypot((*s_rphi)[b], (*s_phiz)[b]);
             }
+          if (s_rz_se)
+            bin.sigma_rz_stderr = (*s_rz_se)[b];
           candidates.push_back(bin);
         }
     double pmax = 0;

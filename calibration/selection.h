@@ -39,8 +39,9 @@ namespace shearband::calibration
     std::size_t iz = 0, ir = 0;
     double      r = 0, z = 0, gamma_dot = 0, p = 0, mu = 0, a = 0, I = 0;
     double      mu_stderr = NAN, a_stderr = NAN;
-    double      sigma_rz = NAN,
-           tau = NAN; // for the co-axiality claim (NaN when not in the file)
+    // For the sigma_rz claim (NaN when not in the file): sigma_rz, its
+    // standard error, and |tau| = sqrt(sigma_rphi^2 + sigma_phiz^2).
+    double sigma_rz = NAN, sigma_rz_stderr = NAN, tau = NAN;
   };
 
   struct Selection

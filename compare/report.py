@@ -103,7 +103,7 @@ def erf_profile(r, rc, w):
 
 
 # Every figure the report can write; one not written this time is removed, not left stale.
-FIGURES = ("omega_maps", "dem_maps", "profiles", "band", "calibration", "mu_inertial", "evolution", "dem_cost",
+FIGURES = ("omega_maps", "dem_maps", "profiles", "band", "calibration", "mu_inertial", "evolution", "sigma_rz", "dem_cost",
            "continuum_cost", "transfer", "validation_profiles", "band_history")
 
 
@@ -486,6 +486,50 @@ def fig_evolution(page, claims):
                 + evolution_text(evo))
 
 
+def fig_sigma_rz(page, dem, claims):
+    """Claim 6: sigma_rz over its standard error in every bin with samples, against a zero sigma_rz."""
+    title = "sigma_rz against its standard errors"
+    F = dem.fields
+    if "sigma_rz" not in F or "sigma_rz_stderr" not in F:
+        page.missing(title, "not available: fields.h5 has no sigma_rz_stderr (made by an older shearband)")
+        return
+    se = np.asarray(F["sigma_rz_stderr"], dtype=float)
+    z = np.asarray(F["sigma_rz"], dtype=float)[se > 0] / se[se > 0]
+    z = z[np.isfinite(z)]
+    if z.size < 2:
+        page.missing(title, "not available: fewer than 2 bins with a standard error of sigma_rz")
+        return
+    c6 = claims.get("6_sigma_rz", {})
+    t = c6.get("threshold_abs_z")
+    fig, axes = subplots(1, 1, (4.8, 3.2))
+    ax = axes[0][0]
+    lim = max(4.0, min(12.0, float(np.max(np.abs(z)))))
+    ax.hist(np.clip(z, -lim, lim), bins=40, range=(-lim, lim), density=True, color="C0", alpha=0.7,
+            label=f"{z.size} bins")
+    x = np.linspace(-lim, lim, 200)
+    # A zero sigma_rz over a standard error of B blocks: Student t with B - 1 degrees of freedom.
+    nu = float(c6.get("blocks", 0)) - 1
+    if nu >= 1:
+        from math import lgamma, pi
+        norm = np.exp(lgamma((nu + 1) / 2) - lgamma(nu / 2)) / np.sqrt(nu * pi)
+        ax.plot(x, norm * (1 + x * x / nu) ** (-(nu + 1) / 2), "k-", lw=1,
+                label=f"sigma_rz = 0 (Student t, {nu:g} degrees of freedom)")
+    else:
+        ax.plot(x, np.exp(-x * x / 2) / np.sqrt(2 * np.pi), "k-", lw=1, label="sigma_rz = 0 (unit normal)")
+    if t:
+        for sgn in (-1, 1):
+            ax.axvline(sgn * t, color="grey", ls=":", lw=0.8)
+    ax.set_xlabel("z = sigma_rz / its standard error")
+    ax.set_ylabel("density")
+    ax.legend(fontsize=7)
+    verdict = c6.get("verdict", {})
+    page.figure(fig, "sigma_rz.png", "Claim 6: sigma_rz in every bin of the DEM fields over its standard error "
+                "(the spread of the block means), clipped to +-12; a zero sigma_rz gives the curve (dotted: the "
+                f"threshold of law.json). Selected bins in law.json: fraction beyond {fmt(c6.get('fraction_beyond'))} "
+                f"(expected {interval(c6.get('expected_range'))}), mean z {fmt(c6.get('mean_z'))}: "
+                f"{ {True: 'consistent with zero', False: 'not consistent with zero'}.get(verdict.get('holds'), 'not tested')}.")
+
+
 # ---------------------------------------------------------------------------------------------
 # Cost, transfer, validation and history figures.
 
@@ -694,7 +738,8 @@ CLAIM_LABELS = {"T": "T, shear time at the end of the averaging", "shear_path_d"
                 "n": "bins", "reference_fraction_of_mu_above": "fraction of mu above its own envelope",
                 "mu_macro_parameters": "mu_macro(p)", "mu_law": "mu law", "chosen": "form chosen",
                 "aic_linear_minus_exponential": "AIC linear - exponential", "nonlinear": "nonlinear"}
-CLAIM_TEXT = ("quantity", "law", "form", "definition", "mu_macro", "method", "interval_method", "status")
+CLAIM_TEXT = ("quantity", "law", "form", "definition", "mu_macro", "method", "interval_method", "status", "claim",
+              "magnitude")
 FIT_ENTRIES = ("rmse", "cv_rmse", "aic", "n_points")
 
 
@@ -721,10 +766,27 @@ def claim_value_rows(key, v, unc=None, prefix=""):
     return [[label, fmt(v), interval(ci), claim_unit(key), ""]]
 
 
+def verdict_rows(claims):
+    """One row per claim: the seed's statement, our measure, value (95 % interval), holds."""
+    rows = []
+    for name, claim in claims.items():
+        v = claim.get("verdict") if isinstance(claim, dict) else None
+        if not v:
+            continue
+        holds = {True: "holds", False: "does not hold"}.get(v.get("holds"), "not measured")
+        value = fmt(v.get("value")) if v.get("value") is not None else "-"
+        rows.append([re.sub(r"^(\d+)_.*", r"\1", name), v.get("seed", ""), v.get("measure", ""), value,
+                     interval(v.get("ci95")) if v.get("ci95") else "-", holds, v.get("why", "")])
+    return rows
+
+
 def claims_html(claims):
     if not claims:
         return "<p>none recorded</p>"
     s = ""
+    rows = verdict_rows(claims)
+    if rows:
+        s += table(rows, ["claim", "the seed", "our measure", "value", "95 % interval", "verdict", "why"])
     for name, claim in claims.items():
         title = re.sub(r"^(\d+)_", r"\1. ", name).replace("_", " ")
         s += f"<h3>{html.escape(title)}</h3>"
@@ -735,7 +797,7 @@ def claims_html(claims):
         if notes:
             s += "<p>" + "<br>".join(html.escape(n) for n in notes) + "</p>"
         unc = claim.get("uncertainty", {})
-        rows = [row for k, v in claim.items() if k not in CLAIM_TEXT and k != "uncertainty"
+        rows = [row for k, v in claim.items() if k not in CLAIM_TEXT and k not in ("uncertainty", "verdict")
                 for row in claim_value_rows(k, v, unc if k == "parameters" else None)]
         if rows:
             s += table(rows, ["quantity", "value", "95 % interval", "unit", "note"])
@@ -846,6 +908,7 @@ def draw_figures(page, run, models, claims):
     bins = fig_calibration(page, dem, laws, claims)
     fig_inertial(page, dem, laws, bins)
     fig_evolution(page, claims)
+    fig_sigma_rz(page, dem, claims)
     rows = {"cost": fig_dem_cost(page, summary), "convergence": fig_continuum_cost(page, summary),
             "transfer": fig_transfer(page, run.directory, summary)}
     fig_validation_profiles(page, run.directory, summary)

@@ -316,45 +316,59 @@ TEST_CASE("averaging: stress eigenvectors and co-axiality with the strain rate",
 {
   // omega = c z (d1 = 0, d2 = r c / 2) and, in every bin, a stress p I + s_phiz
   // made by short contact segments at the bin centre; compression positive.
-  const Scene  scene = cell();
+  // The non-co-axial variant adds sigma_rz in two blocks, -s/2 and -3s/2: mean
+  // -s, standard error of the block means |(-s/2) - (-3s/2)| / 2 = s/2.
+  Scene scene                    = cell();
+  scene.averaging.block_interval = 0.25;
   const double c = 2.0, p = 50.0, s = 10.0, L = 1e-5;
   for (int variant = 0; variant < 2; ++variant)
     {
       averaging::Averager avg(scene);
       Cloud               cloud =
         at_bin_centres(avg, [&](double, double z) { return c * z; });
-      std::vector<averaging::ContactSegment> contacts;
-      for (std::size_t k = 0; k < cloud.x.size(); ++k)
+      auto contacts_with = [&](double s_off) {
+        std::vector<averaging::ContactSegment> contacts;
+        for (std::size_t k = 0; k < cloud.x.size(); ++k)
+          {
+            const double      r = std::hypot(cloud.x[k], cloud.y[k]);
+            const std::size_t ir =
+              std::size_t((r - scene.geometry.inner_radius) /
+                          (avg.r_centres()[1] - avg.r_centres()[0]));
+            const double V       = avg.cell_volume(ir);
+            const double er[3]   = {cloud.x[k] / r, cloud.y[k] / r, 0},
+                         ephi[3] = {-er[1], er[0], 0}, ez[3] = {0, 0, 1};
+            const double *axes[3] = {er, ephi, ez};
+            auto          segment =
+              [&](const double *l_dir, const double *f_dir, double f) {
+                averaging::ContactSegment seg{};
+                for (int q = 0; q < 3; ++q)
+                  {
+                    seg.start[q] = (q == 0 ? cloud.x[k] :
+                                    q == 1 ? cloud.y[k] :
+                                             cloud.z[k]) -
+                                   0.5 * L * l_dir[q];
+                    seg.branch[q] = L * l_dir[q];
+                    seg.force[q]  = f * f_dir[q];
+                  }
+                contacts.push_back(seg);
+              };
+            for (const double *e : axes)
+              segment(e, e, -p * V / L); // -f l / V = p e e
+            // Off-diagonal -1/2 (f_a l_b + f_b l_a) / V = -s on (phi, z)
+            // (co-axial) or (r, z) (not).
+            segment(ez, variant == 0 ? ephi : er, 2 * s_off * V / L);
+          }
+        return contacts;
+      };
+      if (variant == 0)
         {
-          const double      r = std::hypot(cloud.x[k], cloud.y[k]);
-          const std::size_t ir =
-            std::size_t((r - scene.geometry.inner_radius) /
-                        (avg.r_centres()[1] - avg.r_centres()[0]));
-          const double V       = avg.cell_volume(ir);
-          const double er[3]   = {cloud.x[k] / r, cloud.y[k] / r, 0},
-                       ephi[3] = {-er[1], er[0], 0}, ez[3] = {0, 0, 1};
-          const double *axes[3] = {er, ephi, ez};
-          auto          segment =
-            [&](const double *l_dir, const double *f_dir, double f) {
-              averaging::ContactSegment seg{};
-              for (int q = 0; q < 3; ++q)
-                {
-                  seg.start[q] = (q == 0 ? cloud.x[k] :
-                                  q == 1 ? cloud.y[k] :
-                                           cloud.z[k]) -
-                                 0.5 * L * l_dir[q];
-                  seg.branch[q] = L * l_dir[q];
-                  seg.force[q]  = f * f_dir[q];
-                }
-              contacts.push_back(seg);
-            };
-          for (const double *e : axes)
-            segment(e, e, -p * V / L); // -f l / V = p e e
-          // Off-diagonal -1/2 (f_a l_b + f_b l_a) / V = -s on (phi, z)
-          // (co-axial) or (r, z) (not).
-          segment(ez, variant == 0 ? ephi : er, 2 * s * V / L);
+          avg.add(cloud.sample(), contacts_with(s), 0.0);
         }
-      avg.add(cloud.sample(), contacts);
+      else
+        {
+          avg.add(cloud.sample(), contacts_with(0.5 * s), 0.0);
+          avg.add(cloud.sample(), contacts_with(1.5 * s), 0.3);
+        }
       const FieldsData  f  = avg.finish();
       const std::size_t iz = 3, ir = 10;
       CHECK(f.at("pressure", iz, ir) == Approx(p).epsilon(1e-9));
@@ -380,6 +394,8 @@ TEST_CASE("averaging: stress eigenvectors and co-axiality with the strain rate",
       else
         {
           CHECK(f.at("sigma_rz", iz, ir) == Approx(-s).epsilon(1e-6));
+          CHECK(f.at("sigma_rz_stderr", iz, ir) ==
+                Approx(0.5 * s).epsilon(1e-6));
           CHECK(f.at("coaxiality", iz, ir) ==
                 Approx(0).margin(1e-6)); // dev sigma : D = 0
           CHECK(f.at("neutral_misalignment", iz, ir) ==

@@ -441,6 +441,54 @@ TEST_CASE("calibration: the evolution law with CVODES and its sensitivities",
     CHECK(r.theta[1] == Approx(p.a_ss).epsilon(1e-6));
     CHECK(r.theta[2] == Approx(p.a_0).epsilon(1e-6));
   }
+  SECTION("a large beta integrates: CVODES works in the strain, where the "
+          "coefficient is constant")
+  {
+    // Rates that jump by a factor 10 from window to window, and betas whose
+    // start-up is over within a small fraction of the first window: in the
+    // time this failed (flag -3/-4 at t = 0).
+    TransientData w;
+    for (int k = 1; k <= 30; ++k)
+      w.t.push_back(0.1 * k), w.gamma_dot.push_back(k % 2 ? 0.1 : 1.0),
+        w.a.push_back(0);
+    // 3e4: beta Gamma up to 9e3 (CVODES); 1e30: exp(-beta Gamma) underflows
+    // from the first window on (a = a_ss exactly).
+    for (const double beta : {1e2, 1e4, 3e4, 1e30})
+      {
+        const EvolutionParameters big{beta, 0.35, 0.05};
+        const EvolutionSolution   s      = integrate_evolution(w, big, true);
+        const auto                closed = evolution_closed_form(w, big);
+        for (std::size_t k = 0; k < w.size(); ++k)
+          CHECK(s.a[k] == Approx(closed[k]).margin(1e-9));
+      }
+  }
+  SECTION("a start-up over by the first window is refused, naming beta and "
+          "the window")
+  {
+    // beta = 300: the change is over by a strain of 0.02; the first window
+    // is at a strain of 0.1.
+    std::mt19937_64                  rng(4);
+    std::normal_distribution<double> normal(0.0, 1.0);
+    TransientData                    w;
+    for (int k = 1; k <= 40; ++k)
+      w.t.push_back(0.1 * k), w.gamma_dot.push_back(1.0);
+    w.a = evolution_closed_form(w, {300.0, 0.35, 0.05});
+    for (auto &a : w.a)
+      a += 0.005 * normal(rng);
+    w.a_stderr.assign(w.size(), 0.005);
+    try
+      {
+        fit_evolution(w);
+        FAIL("no refusal");
+      }
+    catch (const NotIdentifiable &e)
+      {
+        CHECK(e.parameter() == "beta");
+        INFO(e.what());
+        CHECK(std::string(e.what()).find("first window (t = 0.1 s") !=
+              std::string::npos);
+      }
+  }
   SECTION("too few windows name beta")
   {
     const TransientData w =

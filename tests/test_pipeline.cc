@@ -286,6 +286,31 @@ TEST_CASE("pipeline: every stage's output exists and parses",
                          .rfind("flow", 0) == 0;
     CHECK(flow_fitted >= 1);
   }
+  // Each of the seed's six claims is a row: the statement, our measure, and
+  // whether it holds (true, false, or null with the reason).
+  {
+    int with_claims = 0;
+    for (const auto &entry : fs::directory_iterator(dir / "laws"))
+      {
+        const json law = load(entry.path());
+        if (!law.contains("claims"))
+          continue;
+        ++with_claims;
+        CHECK(law["claims"].size() == 6);
+        for (const auto &[name, claim] : law["claims"].items())
+          {
+            INFO(entry.path().filename().string() << " " << name);
+            REQUIRE(claim.contains("verdict"));
+            const json &v = claim["verdict"];
+            CHECK(!v["seed"].get<std::string>().empty());
+            CHECK(!v["measure"].get<std::string>().empty());
+            CHECK(
+              (v["holds"].is_boolean() ||
+               (v["holds"].is_null() && !v["why"].get<std::string>().empty())));
+          }
+      }
+    CHECK(with_claims >= 1);
+  }
   for (const auto &[name, m] : summary["models"].items())
     {
       INFO(name);

@@ -1,0 +1,100 @@
+// The seed's claims measured on synthetic bins with a known answer.
+#include <catch2/catch.hpp>
+
+#include <random>
+
+#include "calibration/claims.h"
+#include "calibration/selection.h"
+
+using namespace shearband;
+using namespace shearband::calibration;
+
+namespace
+{
+
+  // N bins whose sigma_rz is SHIFT standard errors plus unit normal noise (in
+  // standard errors of 2 Pa), against |tau| = 10 Pa.
+  Selection
+  sigma_rz_bins(std::size_t n, double shift, unsigned seed)
+  {
+    std::mt19937                     rng(seed);
+    std::normal_distribution<double> noise(0.0, 1.0);
+    Selection                        sel;
+    for (std::size_t i = 0; i < n; ++i)
+      {
+        Bin b;
+        b.sigma_rz_stderr = 2.0;
+        b.sigma_rz        = (shift + noise(rng)) * b.sigma_rz_stderr;
+        b.tau             = 10.0;
+        sel.bins.push_back(b);
+      }
+    return sel;
+  }
+
+} // namespace
+
+TEST_CASE("claim 6: sigma_rz against its own standard errors",
+          "[calibration][claims]")
+{
+  SECTION("sigma_rz exactly zero plus noise is consistent with zero")
+  {
+    // Each of the two criteria rejects a true zero in about 5 % of the
+    // realizations (the fraction a little less: the t threshold of 19 degrees
+    // of freedom is above the normal one): at most ~10 % together.
+    int    rejected     = 0;
+    double median_abs_z = 0, rms_z = 0;
+    for (unsigned seed = 0; seed < 200; ++seed)
+      {
+        const auto j = sigma_rz_claim(sigma_rz_bins(150, 0.0, seed), 20);
+        REQUIRE(j["status"] == "ok");
+        rejected += !j["consistent_with_zero"].get<bool>();
+        median_abs_z += j["median_abs_z"].get<double>() / 200;
+        rms_z += j["rms_z"].get<double>() / 200;
+      }
+    CHECK(rejected <= 30); // 15 %: 10 % + 3.5 binomial standard errors
+    // Means over the realizations: the half-normal median 0.674 and rms 1,
+    // each within about 4 standard errors of the mean (0.0045, 0.004).
+    CHECK(median_abs_z == Approx(0.674).margin(0.02));
+    CHECK(rms_z == Approx(1.0).margin(0.02));
+    const auto j = sigma_rz_claim(sigma_rz_bins(150, 0.0, 7), 20);
+    CHECK(j["threshold_abs_z"].get<double>() == Approx(2.093).margin(1e-3));
+    CHECK(j["tested_bins"] == 150);
+  }
+  SECTION("sigma_rz of three standard errors is not consistent with zero")
+  {
+    for (unsigned seed = 0; seed < 20; ++seed)
+      {
+        const auto j = sigma_rz_claim(sigma_rz_bins(150, 3.0, seed), 20);
+        CHECK_FALSE(j["consistent_with_zero"].get<bool>());
+        CHECK(j["fraction_beyond"].get<double>() > 0.4);
+      }
+  }
+  SECTION("a small systematic shift is found by the mean z")
+  {
+    // 0.5 standard errors in every bin: few single bins stand out, the mean
+    // over 400 does (0.5 against a range of 1.96 / 20 = 0.098).
+    const auto j = sigma_rz_claim(sigma_rz_bins(400, 0.5, 3), 20);
+    CHECK(j["mean_z"].get<double>() == Approx(0.5).margin(0.15));
+    CHECK_FALSE(j["consistent_with_zero"].get<bool>());
+  }
+  SECTION("the ratio to |tau| is the magnitude, reported beside the test")
+  {
+    const auto j = sigma_rz_claim(sigma_rz_bins(150, 0.0, 1), 20);
+    // median |N(0, 2)| / 10 = 0.674 * 2 / 10.
+    CHECK(j["ratio"].get<double>() == Approx(0.135).margin(0.03));
+  }
+  SECTION("without standard errors the claim is not tested, and says why")
+  {
+    auto j = sigma_rz_claim(sigma_rz_bins(50, 0.0, 1), 1);
+    CHECK(j["status"].get<std::string>().find("fewer than 2 blocks") !=
+          std::string::npos);
+    CHECK_FALSE(j.contains("consistent_with_zero"));
+    Selection sel = sigma_rz_bins(50, 0.0, 1);
+    for (auto &b : sel.bins)
+      b.sigma_rz_stderr = NAN;
+    j = sigma_rz_claim(sel, 20);
+    CHECK(j["status"].get<std::string>().find("sigma_rz_stderr") !=
+          std::string::npos);
+    CHECK(j.contains("ratio"));
+  }
+}
