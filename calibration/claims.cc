@@ -2,7 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
+#include <iomanip>
+#include <sstream>
 #include <string>
 
 #include "calibration/evolution.h"
@@ -445,14 +446,6 @@ namespace shearband::calibration
     }
 
     std::string
-    three_digits(double v)
-    {
-      char buf[32];
-      std::snprintf(buf, sizeof buf, "%.3g", v);
-      return buf;
-    }
-
-    std::string
     status_of(const json &claim)
     {
       return claim.value("status", std::string("not measured"));
@@ -474,19 +467,21 @@ namespace shearband::calibration
           "form chosen by AIC: " + c.value("chosen", std::string("-")));
       }
       {
-        json        &c   = claims["2_anisotropy_below_mu_macro"];
-        const double ref = c.value("reference_fraction_of_mu_above", NAN);
-        const double f   = c.value("fraction_above", NAN);
-        c["verdict"]     = verdict(
+        json              &c   = claims["2_anisotropy_below_mu_macro"];
+        const double       ref = c.value("reference_fraction_of_mu_above", NAN);
+        const double       f   = c.value("fraction_above", NAN);
+        std::ostringstream ref_text;
+        ref_text << std::setprecision(3) << ref;
+        c["verdict"] = verdict(
           "the anisotropy a = sigma_D / p is always below mu_macro",
           "fraction of bins with a above mu_macro(p), the 95 % envelope of mu",
           number(f),
           null,
           std::isfinite(f) ? json(f <= ref) : null,
           "holds when no more bins are above it than mu's own points (" +
-            three_digits(ref) +
+            ref_text.str() +
             "); sigma_D = sqrt(J_2) >= |tau| bin by bin (the seed's definition "
-                "of sigma_D is not in the text we have)");
+            "of sigma_D is not in the text we have)");
       }
       {
         json &c = claims["3_lower_envelope"];
