@@ -17,6 +17,7 @@
 #    quick scene's pair is pinned to CPU 0 and CPU 1 (taskset) and each rate is printed:
 #    a 2-thread run with a fixed split of the rows goes at the slower core's pace, so
 #    twice the slower rate bounds its speed-up.
+# 5. bench/run_poly_bench.sh: the dense polydisperse packing against LAMMPS.
 # The runs go in REPEAT rounds (default 5): LAMMPS, then shearband's 1-thread and
 # 2-thread runs of a scene one after the other. Every rate is the best of its REPEAT
 # runs (a slow run only says that something else ran); each ratio is given of the
@@ -145,3 +146,7 @@ print("| %s (%d thread(s), %s) | %.3f | %.3f | %s | %s | %s | %s |" % (
     col("integrate"), col("pair_force"), col("wait"), col("remote")))
 PY
 done
+
+# The dense, still-compacting polydisperse packing against LAMMPS (bench/run_poly_bench.sh).
+echo
+bash "$here/run_poly_bench.sh" "$build"
