@@ -438,6 +438,7 @@ namespace shearband::calibration
         bins.data.I.push_back(b.I);
         bins.mu.push_back(b.mu);
         bins.a.push_back(b.a);
+        bins.a_mohr.push_back(b.a_mohr);
         bins.w.push_back(sel.mu_stderr ? 1 / (b.mu_stderr * b.mu_stderr) : 1.0);
       }
     bins.weights =

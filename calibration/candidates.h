@@ -24,7 +24,8 @@ namespace shearband::calibration
   {
     FitData             data;     // strain rate, pressure, I per bin
     std::vector<double> mu, a, w; // stress ratio, anisotropy, mu weight
-    std::string         weights;  // how w was chosen, in words
+    std::vector<double> a_mohr;  // the anisotropy as the Mohr-circle radius / p
+    std::string         weights; // how w was chosen, in words
     double              rest = 0; // strain rate at or below which a bin rests
     bool rate_data = false; // the moving bins span a range of strain rates
     std::size_t

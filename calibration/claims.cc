@@ -167,30 +167,6 @@ namespace shearband::calibration
       return j;
     }
 
-    // 2: the anisotropy below mu_macro(p), the upper envelope of mu against p.
-    json
-    anisotropy_below_mu_macro_claim(const CalibrationBins    &bins,
-                                    const CalibrationOptions &o)
-    {
-      const std::size_t n = bins.size();
-      const Envelope    mu_env =
-        upper_envelope(bins.data, bins.mu, o.tau_upper, 0);
-      const std::vector<double> mu_macro =
-        evaluate_spec(mu_env.spec, mu_env.fit.theta, n);
-      std::size_t above = 0;
-      for (std::size_t i = 0; i < n; ++i)
-        above += bins.a[i] > mu_macro[i];
-      return {
-        {"mu_macro",
-         "the upper envelope (quantile tau = " + std::to_string(o.tau_upper) +
-           ") of mu = |tau| / p against p, form " + mu_env.form},
-        {"mu_macro_parameters", parameters_json(mu_env.fit)},
-        {"bins_above", above},
-        {"n", n},
-        {"fraction_above", double(above) / n},
-        {"reference_fraction_of_mu_above", 1 - mu_env.fit.fraction_below}};
-    }
-
     // 3: the lower envelope of a against the strain rate, beside the rate
     // scale of the stretched-exponential mu law. GAMMA_DOT_0 receives the
     // envelope's rate scale.
@@ -354,6 +330,44 @@ namespace shearband::calibration
 
   } // namespace
 
+  // 2: the anisotropy below mu_macro(p), the upper envelope of mu against p.
+  json
+  anisotropy_below_mu_macro_claim(const CalibrationBins    &bins,
+                                  const CalibrationOptions &o)
+  {
+    const std::size_t n   = bins.size();
+    const Envelope mu_env = upper_envelope(bins.data, bins.mu, o.tau_upper, 0);
+    const std::vector<double> mu_macro =
+      evaluate_spec(mu_env.spec, mu_env.fit.theta, n);
+    std::size_t above = 0, above_mohr = 0, mohr = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      {
+        above += bins.a[i] > mu_macro[i];
+        if (i < bins.a_mohr.size() && std::isfinite(bins.a_mohr[i]))
+          ++mohr, above_mohr += bins.a_mohr[i] > mu_macro[i];
+      }
+    json readings =
+      json::array({{{"sigma_D", "sqrt(J_2) (ours: simple shear gives |tau|)"},
+                    {"fraction_above", double(above) / n}}});
+    if (mohr > 0)
+      readings.push_back(
+        {{"sigma_D",
+          "(sigma_max - sigma_min) / 2, the Mohr-circle radius (the maximal "
+          "shear stress)"},
+         {"fraction_above", double(above_mohr) / mohr},
+         {"n", mohr}});
+    return {{"readings", readings},
+            {"mu_macro",
+             "the upper envelope (quantile tau = " +
+               std::to_string(o.tau_upper) +
+               ") of mu = |tau| / p against p, form " + mu_env.form},
+            {"mu_macro_parameters", parameters_json(mu_env.fit)},
+            {"bins_above", above},
+            {"n", n},
+            {"fraction_above", double(above) / n},
+            {"reference_fraction_of_mu_above", 1 - mu_env.fit.fraction_below}};
+  }
+
   json
   sigma_rz_claim(const Selection &sel, double blocks)
   {
@@ -472,6 +486,14 @@ namespace shearband::calibration
         const double       f   = c.value("fraction_above", NAN);
         std::ostringstream ref_text;
         ref_text << std::setprecision(3) << ref;
+        std::string mohr_text;
+        if (c.contains("readings") && c["readings"].size() > 1)
+          {
+            std::ostringstream m;
+            m << std::setprecision(3)
+              << c["readings"][1]["fraction_above"].get<double>();
+            mohr_text = "; with sigma_D the Mohr-circle radius: " + m.str();
+          }
         c["verdict"] = verdict(
           "the anisotropy a = sigma_D / p is always below mu_macro",
           "fraction of bins with a above mu_macro(p), the 95 % envelope of mu",
@@ -479,9 +501,9 @@ namespace shearband::calibration
           null,
           std::isfinite(f) ? json(f <= ref) : null,
           "holds when no more bins are above it than mu's own points (" +
-            ref_text.str() +
-            "); sigma_D = sqrt(J_2) >= |tau| bin by bin (the seed's definition "
-            "of sigma_D is not in the text we have)");
+            ref_text.str() + ")" + mohr_text +
+            "; both sigma_D are >= |tau| bin by bin; the seed's text we have "
+            "does not define sigma_D");
       }
       {
         json &c = claims["3_lower_envelope"];

@@ -24,6 +24,12 @@ namespace shearband::calibration
     bool           evolution_fitted = false;
   };
 
+  // 2, on its own for the tests: the bins' anisotropy (ours, and with sigma_D
+  // the Mohr-circle radius) against mu_macro(p), the upper envelope of mu.
+  nlohmann::json
+  anisotropy_below_mu_macro_claim(const CalibrationBins    &bins,
+                                  const CalibrationOptions &o);
+
   // 6, on its own for the tests: sigma_rz against its standard errors; BLOCKS
   // is the fields file's number of blocks (the standard errors' degrees of
   // freedom + 1).

@@ -67,6 +67,7 @@ namespace shearband::calibration
     const auto *s_rz = field("sigma_rz"), *s_rphi = field("sigma_rphi"),
                *s_phiz  = field("sigma_phiz"),
                *s_rz_se = field("sigma_rz_stderr");
+    const auto *s_max = field("sigma_max"), *s_min = field("sigma_min");
 
     Selection sel;
     sel.options = o;
@@ -124,6 +125,8 @@ namespace shearband::calibration
             }
           if (s_rz_se)
             bin.sigma_rz_stderr = (*s_rz_se)[b];
+          if (s_max && s_min)
+            bin.a_mohr = ((*s_max)[b] - (*s_min)[b]) / (2 * p[b]);
           candidates.push_back(bin);
         }
     double pmax = 0;

@@ -42,6 +42,9 @@ namespace shearband::calibration
     // For the sigma_rz claim (NaN when not in the file): sigma_rz, its
     // standard error, and |tau| = sqrt(sigma_rphi^2 + sigma_phiz^2).
     double sigma_rz = NAN, sigma_rz_stderr = NAN, tau = NAN;
+    // The anisotropy with sigma_D read as the Mohr-circle radius, (sigma_max -
+    // sigma_min) / 2p, beside ours (a = sqrt(J_2) / p): claim 2 under both.
+    double a_mohr = NAN;
   };
 
   struct Selection

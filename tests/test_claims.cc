@@ -98,3 +98,34 @@ TEST_CASE("claim 6: sigma_rz against its own standard errors",
     CHECK(j.contains("ratio"));
   }
 }
+
+TEST_CASE("claim 2: the anisotropy against mu_macro under both readings of "
+          "sigma_D",
+          "[calibration][claims]")
+{
+  // mu = 0.3 + noise 0.01 at pressures 50-150 Pa; the anisotropy 0.05 below mu
+  // with our sigma_D and 0.05 above it with the Mohr-circle radius: the 95 %
+  // envelope of mu (about 0.3 + 1.64 x 0.01) lies between the two.
+  std::mt19937                     rng(11);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  CalibrationBins                  bins;
+  for (int i = 0; i < 400; ++i)
+    {
+      const double p = 50 + 0.25 * i, mu = 0.3 + noise(rng);
+      bins.data.p.push_back(p);
+      bins.data.gamma_dot.push_back(1.0);
+      bins.data.I.push_back(1e-3);
+      bins.mu.push_back(mu);
+      bins.a.push_back(mu - 0.05);
+      bins.a_mohr.push_back(mu + 0.05);
+    }
+  bins.data.d = 2e-3, bins.data.rho_p = 2000;
+  const CalibrationOptions o;
+  const auto               j = anisotropy_below_mu_macro_claim(bins, o);
+  REQUIRE(j["readings"].size() == 2);
+  CHECK(j["fraction_above"].get<double>() < 0.01);
+  CHECK(j["readings"][0]["fraction_above"] == j["fraction_above"]);
+  CHECK(j["readings"][1]["fraction_above"].get<double>() > 0.99);
+  CHECK(j["reference_fraction_of_mu_above"].get<double>() ==
+        Approx(0.05).margin(0.02));
+}
