@@ -67,19 +67,22 @@ namespace shearband::pipeline
         book.force(req.force);
       }
 
+      // The stages in order, each a step that runs one or more StageSpecs
+      // through `stages`; a step's non-zero status stops the run with it.
       int
       run()
       {
-        if (const int status = dem())
-          return status;
-        if (const int status = calibrate())
-          return status;
-        predict();
-        if (const int status = transfers())
-          return status;
-        convergence_study();
-        size_study();
-        compare_and_report();
+        using Step                = int (Pipeline::*)();
+        static const Step steps[] = {&Pipeline::dem,
+                                     &Pipeline::calibrate,
+                                     &Pipeline::predict,
+                                     &Pipeline::transfers,
+                                     &Pipeline::convergence_study,
+                                     &Pipeline::size_study,
+                                     &Pipeline::compare_and_report};
+        for (const Step step : steps)
+          if (const int status = (this->*step)())
+            return status;
         return 0;
       }
 
@@ -378,7 +381,7 @@ namespace shearband::pipeline
       }
 
       // Every calibrated law on this scene: predictions/MODEL.
-      void
+      int
       predict()
       {
         // A family not calibrated in this run (no longer identifiable on new
@@ -398,6 +401,7 @@ namespace shearband::pipeline
             (fs::path(dir) / "laws" / (model + ".json")).string(),
             (fs::path(dir) / "predictions" / model).string(),
             fields);
+        return 0;
       }
 
       int
@@ -448,7 +452,7 @@ namespace shearband::pipeline
         return 0;
       }
 
-      void
+      int
       convergence_study()
       {
         // --- Continuum cost against discretisation error: the best model (or
@@ -537,9 +541,10 @@ namespace shearband::pipeline
                 return {"done", convergence_model};
               });
           }
+        return 0;
       }
 
-      void
+      int
       size_study()
       {
         // --- DEM size study: the same physics at other sector angles (more or
@@ -575,9 +580,10 @@ namespace shearband::pipeline
               }
             size_dirs.push_back(sdir);
           }
+        return 0;
       }
 
-      void
+      int
       compare_and_report()
       {
         // --- Compare and report.
@@ -617,6 +623,7 @@ namespace shearband::pipeline
         }
         out << "[run] done: " << summary << ", "
             << (fs::path(dir) / "report" / "index.html").string() << "\n";
+        return 0;
       }
     };
 
