@@ -599,8 +599,8 @@ namespace shearband::averaging
       names[c] = "sigma_" + axis[tensor_a[c]] + axis[tensor_b[c]];
     for (const auto &name : names)
       d.add(name);
-    // The standard error of sigma_rz (sigma_xz): whether it is consistent with
-    // zero is one of the seed's claims.
+    // The standard error of sigma_rz (sigma_xz in the box): whether sigma_rz
+    // is consistent with zero is one of the seed's claims.
     const std::string rz_stderr = names[2] + "_stderr";
     d.add(rz_stderr);
     for (const char *name : {"pressure",

@@ -49,7 +49,6 @@ namespace shearband::calibration
                    const std::string        &file);
 
   // One fitted candidate law.
-  // One fitted candidate law.
   struct Candidate
   {
     std::string    model, form, status = "ok";

@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <iomanip>
-#include <sstream>
 #include <string>
 
 #include "calibration/evolution.h"
@@ -11,6 +9,7 @@
 #include "calibration/fit_json.h"
 #include "calibration/least_squares.h"
 #include "common/errors.h"
+#include "common/parameter_table.h"
 
 namespace shearband::calibration
 {
@@ -376,9 +375,10 @@ namespace shearband::calibration
       {"definition",
        "z = sigma_rz / its standard error (the spread of the block means) in each selected bin; "
        "sigma_rz is consistent with zero when the fraction of bins with |z| above the Student t "
-       "97.5 % quantile (blocks - 1 degrees of freedom) lies in the binomial 95 % range of 5 %, "
-       "and the mean z in mean +- 1.96 / sqrt(n) (both as for independent bins; neighbouring bins "
-       "are correlated, which widens both)"},
+       "97.5 % quantile (nu = blocks - 1 degrees of freedom) is at most the binomial 95 % upper "
+       "bound of 5 %, and the mean z within 0 +- 1.96 sqrt(nu / (nu - 2) / n) (the spread of a t "
+       "variable; not tested for nu <= 2, where it has none); both as for independent bins: "
+       "neighbouring bins are correlated, which widens both"},
       {"magnitude",
        "ratio: median |sigma_rz| / median sqrt(sigma_rphi^2 + sigma_phiz^2), the size against the "
        "shear stresses, not a test"}};
@@ -404,7 +404,7 @@ namespace shearband::calibration
           std::string(
             !(blocks >= 2) ?
               "fewer than 2 blocks in the fields file (no standard errors)" :
-              "no bin has sigma_rz_stderr > 0 (fields from an older shearband?)");
+              "fewer than 2 bins have sigma_rz_stderr > 0 (fields from an older shearband?)");
         return j;
       }
     const double        t      = student_t_quantile(0.975, blocks - 1);
@@ -420,9 +420,13 @@ namespace shearband::calibration
       }
     const double fraction = double(beyond) / n,
                  half     = 1.96 * std::sqrt(0.05 * 0.95 / n);
-    const double mean_z = sum / n, mean_band = 1.96 / std::sqrt(double(n));
-    const bool   consistent =
-      fraction <= 0.05 + half && std::abs(mean_z) <= mean_band;
+    // A t variable of nu degrees of freedom has the variance nu / (nu - 2).
+    const double nu     = blocks - 1;
+    const double mean_z = sum / n,
+                 mean_band =
+                   nu > 2 ? 1.96 * std::sqrt(nu / (nu - 2) / double(n)) : NAN;
+    const bool consistent =
+      fraction <= 0.05 + half && !(std::abs(mean_z) > mean_band);
     j["blocks"]               = blocks;
     j["tested_bins"]          = n;
     j["threshold_abs_z"]      = t;
@@ -430,7 +434,7 @@ namespace shearband::calibration
     j["expected_fraction"]    = 0.05;
     j["expected_range"]       = {std::max(0.0, 0.05 - half), 0.05 + half};
     j["mean_z"]               = mean_z;
-    j["mean_z_range"]         = {-mean_band, mean_band};
+    j["mean_z_range"]         = {number(-mean_band), number(mean_band)};
     j["rms_z"]                = std::sqrt(sum2 / n);
     j["median_abs_z"]         = median(abs_z);
     j["consistent_with_zero"] = consistent;
@@ -481,19 +485,14 @@ namespace shearband::calibration
           "form chosen by AIC: " + c.value("chosen", std::string("-")));
       }
       {
-        json              &c   = claims["2_anisotropy_below_mu_macro"];
-        const double       ref = c.value("reference_fraction_of_mu_above", NAN);
-        const double       f   = c.value("fraction_above", NAN);
-        std::ostringstream ref_text;
-        ref_text << std::setprecision(3) << ref;
-        std::string mohr_text;
+        json        &c   = claims["2_anisotropy_below_mu_macro"];
+        const double ref = c.value("reference_fraction_of_mu_above", NAN);
+        const double f   = c.value("fraction_above", NAN);
+        std::string  mohr_text;
         if (c.contains("readings") && c["readings"].size() > 1)
-          {
-            std::ostringstream m;
-            m << std::setprecision(3)
-              << c["readings"][1]["fraction_above"].get<double>();
-            mohr_text = "; with sigma_D the Mohr-circle radius: " + m.str();
-          }
+          mohr_text =
+            "; with sigma_D the Mohr-circle radius: " +
+            approx_text(c["readings"][1]["fraction_above"].get<double>());
         c["verdict"] = verdict(
           "the anisotropy a = sigma_D / p is always below mu_macro",
           "fraction of bins with a above mu_macro(p), the 95 % envelope of mu",
@@ -501,9 +500,11 @@ namespace shearband::calibration
           null,
           std::isfinite(f) ? json(f <= ref) : null,
           "holds when no more bins are above it than mu's own points (" +
-            ref_text.str() + ")" + mohr_text +
-            "; both sigma_D are >= |tau| bin by bin; the seed's text we have "
-            "does not define sigma_D");
+            approx_text(ref) + ")" + mohr_text +
+            ". Both sigma_D are >= |tau| in every bin, so a >= mu bin by bin "
+            "and the fraction is at least mu's own: with mu_macro the envelope "
+            "of mu the claim cannot hold; the seed's mu_macro (and sigma_D) "
+            "are not defined in the text we have");
       }
       {
         json &c = claims["3_lower_envelope"];

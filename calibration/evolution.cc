@@ -80,8 +80,9 @@ namespace shearband::calibration
 
     // The law in the strain Gamma as the independent variable, da/dGamma =
     // beta (a_ss - a): constant coefficients, whatever the rate history. In
-    // the time, da/dt = gamma_dot(t) beta (a_ss - a), the coefficient jumps
-    // with the windows' rates, and a large beta made CVODES fail.
+    // the time, da/dt = gamma_dot(t) beta (a_ss - a), the coefficient follows
+    // the windows' rates (kinks at every window), and a large beta made CVODES
+    // fail.
     struct OdeData
     {
       EvolutionParameters p;
@@ -316,10 +317,15 @@ namespace shearband::calibration
                             const std::vector<std::size_t> &idx,
                             Eigen::VectorXd                &f,
                             Eigen::MatrixXd                &J) {
+      // A trial step that overflows is not a failure: a non-finite model
+      // value has an infinite cost, and the line search halves the step.
       if (!std::isfinite(theta[0]) || !std::isfinite(theta[1]) ||
           !std::isfinite(theta[2]))
-        throw FitFailed("the fit ran beta to " + std::to_string(theta[0]),
-                        theta);
+        {
+          f.setConstant(NAN);
+          J.setZero();
+          return;
+        }
       const EvolutionSolution sol =
         integrate_evolution(data, {theta[0], theta[1], theta[2]}, true);
       for (std::size_t k = 0; k < idx.size(); ++k)
@@ -342,16 +348,16 @@ namespace shearband::calibration
     double chi2_steady = 0;
     for (std::size_t k = 0; k < n; ++k)
       chi2_steady += problem.weight[k] * std::pow(data.a[k] - swa / sw, 2);
+    // The strain, not the time: windows given by their strain have no time.
     std::ostringstream first;
-    first << "the first window (t = " << data.t[0] << " s, strain " << gamma[0]
-          << ")";
-    auto steady_message = [&](const std::string &what) {
-      std::ostringstream m;
-      m << what << ": a constant anisotropy " << swa / sw
-        << " fits the windows as well (chi^2 " << chi2_steady
-        << "), so the start-up is not resolved: it is over by " << first.str()
-        << ", or the windows are too noisy to show it";
-      return m.str();
+    first << "the first window (at a strain of " << gamma[0] << ")";
+    std::ostringstream steady;
+    steady << "a constant anisotropy " << swa / sw << " has chi^2 "
+           << chi2_steady << " over the " << n << " windows";
+    auto failed_message = [&](const std::string &what) {
+      return what + "; for comparison, " + steady.str() +
+             ": the start-up may be over by " + first.str() +
+             ", or the windows too noisy to show it";
     };
 
     FitResult r;
@@ -362,14 +368,14 @@ namespace shearband::calibration
     catch (const NotIdentifiable &e)
       {
         throw NotIdentifiable("beta",
-                              steady_message(std::string("the fit of ") +
+                              failed_message(std::string("the fit of ") +
                                              e.parameter() + " failed (" +
                                              e.why() + ")"));
       }
     catch (const FitFailed &e)
       {
         throw NotIdentifiable("beta",
-                              steady_message(std::string("the fit failed (") +
+                              failed_message(std::string("the fit failed (") +
                                              e.what() + ")"));
       }
     // Chi^2 difference with 2 degrees of freedom, in units of the variance:
@@ -383,8 +389,12 @@ namespace shearband::calibration
         std::ostringstream m;
         m << "the fitted transient (beta " << r.theta[0]
           << ") lowers chi^2 by only " << delta
-          << " against none (5.99 is the 95 % level for 2 parameters)";
-        throw NotIdentifiable("beta", steady_message(m.str()));
+          << " against none (5.99 is the 95 % level for 2 parameters): "
+          << steady.str()
+          << " and fits them as well, so the start-up is not resolved: it is "
+             "over by "
+          << first.str() << ", or the windows are too noisy to show it";
+        throw NotIdentifiable("beta", m.str());
       }
     // Resolved means within a decade: a shear path 1 / beta known only to a
     // factor of more than 10 is no measurement of it.
@@ -393,9 +403,9 @@ namespace shearband::calibration
         std::ostringstream m;
         m << "beta = " << r.theta[0] << " has the 95 % interval [" << r.lower[0]
           << ", " << r.upper[0]
-          << "], more than a factor 10 wide: the windows bound the strain "
-             "scale of the start-up but do not resolve it (it is over within "
-          << "a few windows after " << first.str() << ")";
+          << "], more than a factor 10 wide: the windows do not resolve the "
+             "strain scale of the start-up (from "
+          << first.str() << " on)";
         throw NotIdentifiable("beta", m.str());
       }
     return r;

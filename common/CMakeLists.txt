@@ -14,5 +14,7 @@ add_dependencies(shearband_common shearband_code_version)
 target_include_directories(shearband_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(shearband_common PRIVATE ${PROJECT_BINARY_DIR}/generated)
 target_compile_features(shearband_common PUBLIC cxx_std_17)
-target_link_libraries(shearband_common PUBLIC shearband_hdf5 nlohmann_json::nlohmann_json PRIVATE ZLIB::ZLIB)
+# Boost's property tree reads JSON scene files (parameters.cc); header-only.
+find_package(Boost REQUIRED)
+target_link_libraries(shearband_common PUBLIC shearband_hdf5 nlohmann_json::nlohmann_json PRIVATE ZLIB::ZLIB Boost::headers)
 target_compile_options(shearband_common PRIVATE ${SHEARBAND_WARNINGS})

@@ -47,19 +47,28 @@ namespace shearband::pipeline
     // (e.g. from other tools) take the default.
     double
     block_interval(const ParameterTable &scene_parameters,
-                   const FieldsData     &dem)
+                   const FieldsData     &dem,
+                   std::ostream         &out)
     {
-      if (!dem.scene.empty())
-        try
-          {
-            return read_scene_from_string(scene_parameters,
-                                          dem.scene,
-                                          "fields.h5")
-              .averaging.block_interval;
-          }
-        catch (const std::exception &)
-          {}
-      return Scene{}.averaging.block_interval;
+      const double fallback = Scene{}.averaging.block_interval;
+      if (dem.scene.empty())
+        return fallback;
+      try
+        {
+          return read_scene_from_string(scene_parameters,
+                                        dem.scene,
+                                        "fields.h5")
+            .averaging.block_interval;
+        }
+      catch (const std::exception &e)
+        {
+          out << "shearband compare: the scene stored in fields.h5 does not "
+                 "read here ("
+              << e.what()
+              << "); the steadiness uses the default block interval "
+              << fallback << " s\n";
+        }
+      return fallback;
     }
 
   } // namespace
@@ -118,7 +127,7 @@ namespace shearband::pipeline
       s["references"]["models"][model] = law::model_references(model);
     s["dem"]["band"] = band_json(dem);
     s["dem"]["steadiness"] =
-      steadiness_json(dem, block_interval(scene_parameters, dem));
+      steadiness_json(dem, block_interval(scene_parameters, dem, out));
     const auto dem_summary = fs::path(dir) / "dem_summary.json";
     if (fs::exists(dem_summary))
       s["dem"]["run"] = read_json_file(dem_summary.string());

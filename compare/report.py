@@ -491,7 +491,8 @@ def fig_sigma_rz(page, dem, claims):
     title = "sigma_rz against its standard errors"
     F = dem.fields
     if "sigma_rz" not in F or "sigma_rz_stderr" not in F:
-        page.missing(title, "not available: fields.h5 has no sigma_rz_stderr (made by an older shearband)")
+        page.missing(title, "not available: fields.h5 has no sigma_rz and sigma_rz_stderr (a box, or fields "
+                     "made by an older shearband)")
         return
     se = np.asarray(F["sigma_rz_stderr"], dtype=float)
     z = np.asarray(F["sigma_rz"], dtype=float)[se > 0] / se[se > 0]
@@ -525,8 +526,10 @@ def fig_sigma_rz(page, dem, claims):
     verdict = c6.get("verdict", {})
     page.figure(fig, "sigma_rz.png", "Claim 6: sigma_rz in every bin of the DEM fields over its standard error "
                 "(the spread of the block means), clipped to +-12; a zero sigma_rz gives the curve (dotted: the "
-                f"threshold of law.json). Selected bins in law.json: fraction beyond {fmt(c6.get('fraction_beyond'))} "
-                f"(expected {interval(c6.get('expected_range'))}), mean z {fmt(c6.get('mean_z'))}: "
+                f"threshold of law.json). Selected bins in law.json: fraction beyond "
+                f"{text_number(c6.get('fraction_beyond'), 3)} (expected at most "
+                f"{text_number((c6.get('expected_range') or [None, None])[1], 3)}), "
+                f"mean z {text_number(c6.get('mean_z'), 3)}: "
                 f"{ {True: 'consistent with zero', False: 'not consistent with zero'}.get(verdict.get('holds'), 'not tested')}.")
 
 

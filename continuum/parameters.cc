@@ -148,11 +148,8 @@ namespace shearband::continuum
     check_fallback_order(const Scene &s, const CheckFailure &fail)
     {
       std::vector<std::string> seen;
-      if (trimmed(s.continuum.fallback_order).empty())
-        return;
-      for (const auto &part : split_at(s.continuum.fallback_order, ','))
+      for (const auto &name : list_elements(s.continuum.fallback_order))
         {
-          const std::string name = trimmed(part);
           if (std::find(seen.begin(), seen.end(), name) != seen.end())
             fail(
               "continuum/fallback order",

@@ -49,7 +49,7 @@ def violations(root):
                     if m and m.group(1) in ALLOWED and m.group(1) != folder and m.group(1) not in allowed:
                         found.append(f"{rel}:{number}: {folder}/ includes {m.group(1)}/ "
                                      f"(allowed: {', '.join(sorted(allowed)) or 'none'})")
-                    if DEAL_II.match(line) and folder not in DEAL_II_ALLOWED and rel not in DEAL_II_ALLOWED:
+                    if DEAL_II.match(line) and folder not in DEAL_II_ALLOWED:
                         found.append(f"{rel}:{number}: a deal.II header outside continuum/")
     return found
 

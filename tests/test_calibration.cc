@@ -485,7 +485,7 @@ TEST_CASE("calibration: the evolution law with CVODES and its sensitivities",
       {
         CHECK(e.parameter() == "beta");
         INFO(e.what());
-        CHECK(std::string(e.what()).find("first window (t = 0.1 s") !=
+        CHECK(std::string(e.what()).find("first window (at a strain of 0.1)") !=
               std::string::npos);
       }
   }

@@ -129,3 +129,28 @@ TEST_CASE("claim 2: the anisotropy against mu_macro under both readings of "
   CHECK(j["reference_fraction_of_mu_above"].get<double>() ==
         Approx(0.05).margin(0.02));
 }
+
+TEST_CASE("claim 6: with few blocks, a zero sigma_rz is still consistent",
+          "[calibration][claims]")
+{
+  // z of a zero sigma_rz over a standard error of 4 blocks is Student t with
+  // 3 degrees of freedom (variance 3): the mean-z range must widen with it.
+  std::mt19937                          rng(21);
+  std::normal_distribution<double>      normal(0.0, 1.0);
+  std::chi_squared_distribution<double> chi2(3.0);
+  int                                   rejected = 0;
+  for (int trial = 0; trial < 200; ++trial)
+    {
+      Selection sel;
+      for (int i = 0; i < 150; ++i)
+        {
+          Bin b;
+          b.sigma_rz_stderr = 2.0;
+          b.sigma_rz        = 2.0 * normal(rng) / std::sqrt(chi2(rng) / 3.0);
+          b.tau             = 10.0;
+          sel.bins.push_back(b);
+        }
+      rejected += !sigma_rz_claim(sel, 4)["consistent_with_zero"].get<bool>();
+    }
+  CHECK(rejected <= 30); // two 5 % tests: about 10 %, + 3.5 standard errors
+}
