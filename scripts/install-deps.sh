@@ -10,6 +10,8 @@ packages=(
   # libraries (deal.II pulls its OpenMPI HDF5, Trilinos, p4est, SUNDIALS)
   libdeal.ii-dev libeigen3-dev libsundials-dev libhdf5-openmpi-dev catch2
   nlohmann-json3-dev
+  # JSON scene files (common/parameters.cc: Boost's property tree, header-only)
+  libboost-dev
   # gzip-compressed LAMMPS dumps (interop/)
   zlib1g-dev
   openmpi-bin
