@@ -36,7 +36,7 @@ mkdir -p "$work/lammps"
 [ -x "$bin" ] || { echo "no $bin: build first (bash scripts/build.sh)"; exit 2; }
 command -v lmp >/dev/null || { echo "lmp not found: apt-get install lammps (scripts/install-deps.sh)"; exit 2; }
 repeat="${REPEAT:-5}"
-best() { sort -g | tail -1; }  # the largest of the rates on stdin
+source "$here/rates.sh"
 
 cd "$work/lammps"
 cp "$lammps_inputs"/in.settle "$lammps_inputs"/in.bench .
@@ -46,10 +46,9 @@ if [ ! -f settled.dump ] || [ ! -f settled.restart ]; then
 fi
 lmp_run() {
   lmp -in in.bench -log bench.log >/dev/null
-  awk '/^Loop time of/ {printf "%.4g\n", $12 * $9 / $4}' bench.log
+  lmp_rate_of bench.log
 }
 
-rate_of() { sed -n 's/.* \([0-9.e+-]*\) particle-steps\/s.*/\1/p' "$1" | tail -1; }
 
 box_rate() {  # threads [load balance]
   "$bin" dem "$root/inputs/box.prm" -o "$work/box_t$1" --threads "$1" --set "dem/load balance=${2:-fixed}" \
@@ -64,7 +63,6 @@ for k in $(seq "$repeat"); do
 done
 lmp_atoms=$(awk '/^Loop time of/ {print $12}' "$work/lammps/bench.log")
 lmp_steps=$(awk '/^Loop time of/ {print $9}' "$work/lammps/bench.log")
-best_of() { printf '%s\n' "$@" | best; }
 lmp_rate=$(best_of "${lmp_all[@]}"); box1=$(best_of "${box1_all[@]}")
 box2=$(best_of "${box2_all[@]}"); box2a=$(best_of "${box2a_all[@]}")
 # The machine's own ceiling for two threads: two independent 1-thread runs at once.
@@ -108,11 +106,6 @@ quick_slow=$(awk -v a="$quick_a" -v b="$quick_b" 'BEGIN {printf "%.3g", 2 * (a <
 quick_n=$(sed -n 's/.* \([0-9]*\) mobile.*/\1/p' "$work/quick_t1.log" | head -1)
 
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN {printf "%.2f", a / b}'; }
-# The ratios of the rounds' runs, "NUM1 NUM2 ..." over "DEN1 DEN2 ...": median (lowest-highest).
-per_round() {
-  paste <(tr ' ' '\n' <<<"$1") <(tr ' ' '\n' <<<"$2") | awk '{print $1 / $2}' | sort -g |
-    awk '{v[NR] = $1} END {m = NR % 2 ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2; printf "%.2f (%.2f-%.2f)", m, v[1], v[NR]}'
-}
 echo
 echo "Rates: the best of $repeat runs. Ratios: of the bests, and per round (the runs of one round"
 echo "follow each other within seconds): median (lowest-highest) of the $repeat rounds."

@@ -20,6 +20,7 @@ build="$(cd "${1:-$root/build}" && pwd)"
 bin="$build/shearband"
 work="$build/bench"
 repeat="${REPEAT:-5}"
+source "$here/rates.sh"
 [ -x "$bin" ] || { echo "no $bin: build first (bash scripts/build.sh)"; exit 2; }
 command -v lmp >/dev/null || { echo "lmp not found: apt-get install lammps (scripts/install-deps.sh)"; exit 2; }
 mkdir -p "$work/lammps"
@@ -31,24 +32,22 @@ if [ ! -f settled_poly.dump ] || [ ! -f settled_poly.restart ]; then
 fi
 lmp_run() {
   lmp -in in.bench_poly -log bench_poly.log >/dev/null
-  awk '/^Loop time of/ {printf "%.4g\n", $12 * $9 / $4}' bench_poly.log
+  lmp_rate_of bench_poly.log
 }
 ours_run() {
   rm -rf "$work/poly_t1"
   "$bin" dem "$root/inputs/box.prm" -o "$work/poly_t1" --threads 1 --set "particles/initial file=$work/lammps/settled_poly.dump" \
     --set "particles/radius min=0.0008" --set "particles/radius max=0.001" --set "particles/mean radius=0.0009" \
     --set "contact/normal damping=0.0061" --set "dem/overlap limit=0.3" --set "dem/end time=0.1" > "$work/poly_t1.log" 2>&1
-  sed -n 's/.* \([0-9.e+-]*\) particle-steps\/s.*/\1/p' "$work/poly_t1.log" | tail -1
+  rate_of "$work/poly_t1.log"
 }
 lmp_all=(); ours_all=()
 for k in $(seq "$repeat"); do
   lmp_all+=("$(lmp_run)"); ours_all+=("$(ours_run)")
 done
-best() { printf '%s\n' "$@" | sort -g | tail -1; }
-ratios=$(paste <(printf '%s\n' "${ours_all[@]}") <(printf '%s\n' "${lmp_all[@]}") | awk '{print $1 / $2}' | sort -g |
-  awk '{v[NR] = $1} END {m = NR % 2 ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2; printf "%.2f (%.2f-%.2f)", m, v[1], v[NR]}')
+ratios=$(per_round "${ours_all[*]}" "${lmp_all[*]}")
 echo
 echo "| system | code | threads | particle-steps/s (best of $repeat) | shearband / LAMMPS per round |"
 echo "|---|---|---|---|---|"
-echo "| polydisperse box, 10,469 spheres, still compacting | LAMMPS gran/hooke | 1 | $(best "${lmp_all[@]}") | |"
-echo "| polydisperse box | shearband | 1 | $(best "${ours_all[@]}") | $ratios |"
+echo "| polydisperse box, 10,469 spheres, still compacting | LAMMPS gran/hooke | 1 | $(best_of "${lmp_all[@]}") | |"
+echo "| polydisperse box | shearband | 1 | $(best_of "${ours_all[@]}") | $ratios |"
