@@ -166,6 +166,86 @@ namespace shearband::calibration
       return j;
     }
 
+    // The strain rates the moving bins span and, in log-spaced rate classes
+    // of at least 5 bins, the lowest anisotropy (quantile TAU) of each: what a
+    // lower envelope is fitted to, so that a refusal shows its shape and
+    // whether the rate scale could lie inside the data.
+    json
+    strain_rate_span(const CalibrationBins &bins, double tau)
+    {
+      std::vector<double> g;
+      for (std::size_t i = 0; i < bins.size(); ++i)
+        if (bins.data.gamma_dot[i] > bins.rest)
+          g.push_back(bins.data.gamma_dot[i]);
+      json j = {{"moving_bins", g.size()}};
+      if (g.size() < 2)
+        return j;
+      std::sort(g.begin(), g.end());
+      const double lo = g.front(), hi = g.back();
+      j["min"]          = lo;
+      j["max"]          = hi;
+      j["decades"]      = std::log10(hi / lo);
+      const int classes = std::clamp(static_cast<int>(g.size() / 10), 1, 8);
+      // Class of each moving bin from log(rate / lo), the top rate in the last.
+      std::vector<std::vector<double>> a(classes);
+      for (std::size_t i = 0; i < bins.size(); ++i)
+        {
+          const double r = bins.data.gamma_dot[i];
+          if (r <= bins.rest)
+            continue;
+          const int c =
+            hi > lo ?
+              static_cast<int>(classes * std::log(r / lo) / std::log(hi / lo)) :
+              0;
+          a[std::clamp(c, 0, classes - 1)].push_back(bins.a[i]);
+        }
+      json shape = json::array();
+      for (int c = 0; c < classes; ++c)
+        {
+          if (a[c].size() < 5) // too few for a lowest value to mean anything
+            continue;
+          std::sort(a[c].begin(), a[c].end());
+          // The tau-quantile as the k-th smallest, k = ceil(tau n).
+          const std::size_t n = a[c].size();
+          const std::size_t k = std::clamp<std::size_t>(
+            static_cast<std::size_t>(std::ceil(tau * n)), 1, n);
+          shape.push_back(
+            {{"gamma_dot", lo * std::pow(hi / lo, (c + 0.5) / classes)},
+             {"a_lower", a[c][k - 1]},
+             {"bins", n}});
+        }
+      j["envelope_shape"] = shape;
+      return j;
+    }
+
+    // The strain rates spanned, in words.
+    std::string
+    span_text(const json &span)
+    {
+      if (!span.contains("min"))
+        return "fewer than two moving bins";
+      return "the moving bins span " + approx_text(span["min"].get<double>()) +
+             " to " + approx_text(span["max"].get<double>()) + " 1/s (" +
+             approx_text(span["decades"].get<double>()) + " decades)";
+    }
+
+    // Where a rate scale lies against the strain rates spanned, in words.
+    std::string
+    rate_scale_position(const json &span, const char *name, double g0)
+    {
+      if (!span.contains("min") || !std::isfinite(g0))
+        return "";
+      const double lo   = span["min"].get<double>(),
+                   hi   = span["max"].get<double>();
+      std::string where = g0 < lo ? "below the lowest" :
+                          g0 > hi ? "above the highest" :
+                                    "inside the range of";
+      return std::string(name) + " = " + approx_text(g0) + " 1/s lies " +
+             where + " strain rates of the moving bins (" + approx_text(lo) +
+             " to " + approx_text(hi) + " 1/s, " +
+             approx_text(span["decades"].get<double>()) + " decades)";
+    }
+
     // 3: the lower envelope of a against the strain rate, beside the rate
     // scale of the stretched-exponential mu law. GAMMA_DOT_0 receives the
     // envelope's rate scale.
@@ -185,7 +265,8 @@ namespace shearband::calibration
                       "a_lb = a_max [1 - exp(-(gamma_dot / gamma_dot_0)^alpha)]"},
                      {"method",
                       "quantile regression (IRLS on the check loss), tau = " +
-                        std::to_string(o.tau_lower)}};
+                        std::to_string(o.tau_lower)},
+                     {"strain_rate_span", strain_rate_span(bins, o.tau_lower)}};
       if (bins.rate_data)
         {
           try
@@ -205,6 +286,10 @@ namespace shearband::calibration
                 mean_amax += v / n;
               j["a_max_over_mean_yield_surface"] = r.theta[0] / mean_amax;
               gamma_dot_0 = {r.theta[1], r.lower[1], r.upper[1]};
+              j["gamma_dot_0_position"] =
+                rate_scale_position(j["strain_rate_span"],
+                                    "gamma_dot_0",
+                                    r.theta[1]);
             }
           catch (const std::exception &e)
             {
@@ -219,13 +304,26 @@ namespace shearband::calibration
         {
           const auto       &f = stretched->fit;
           const std::size_t k = f.names.size();
-          j["mu_law"]         = {
-                    {"gamma_dot_0",
-                     interval_json(f.theta[k - 2], f.lower[k - 2], f.upper[k - 2])},
-                    {"alpha",
-                     interval_json(f.theta[k - 1], f.lower[k - 1], f.upper[k - 1])},
-                    {"alpha_below_1", f.upper[k - 1] < 1}};
+          if (j.contains("status"))
+            {
+              const std::string where =
+                rate_scale_position(j["strain_rate_span"],
+                                    "the mu law's gamma_dot_0",
+                                    f.theta[k - 2]);
+              j["status"] =
+                j["status"].get<std::string>() + "; " +
+                (where.empty() ? span_text(j["strain_rate_span"]) : where);
+            }
+          j["mu_law"] = {
+            {"gamma_dot_0",
+             interval_json(f.theta[k - 2], f.lower[k - 2], f.upper[k - 2])},
+            {"alpha",
+             interval_json(f.theta[k - 1], f.lower[k - 1], f.upper[k - 1])},
+            {"alpha_below_1", f.upper[k - 1] < 1}};
         }
+      else if (j.contains("status"))
+        j["status"] = j["status"].get<std::string>() + "; " +
+                      span_text(j["strain_rate_span"]);
       return j;
     }
 

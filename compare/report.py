@@ -486,6 +486,52 @@ def fig_evolution(page, claims):
                 + evolution_text(evo))
 
 
+def fig_lower_envelope(page, claims):
+    """Claims 3 and 4: the lowest anisotropy against the strain rate, with the rate scales against the span."""
+    title = "Lower envelope of the anisotropy against the strain rate"
+    c3 = claims.get("3_lower_envelope", {})
+    span = c3.get("strain_rate_span", {})
+    shape = span.get("envelope_shape") or []
+    if "min" not in span:
+        page.missing(title, "not available: law.json has no claims.3_lower_envelope.strain_rate_span with a "
+                     "range (fewer than two moving bins, or a law.json from an older shearband calibrate)")
+        return
+    if not shape:
+        page.missing(title, f"not available: no rate class holds 5 or more of the {span.get('moving_bins')} "
+                     "moving bins")
+        return
+    g = np.array([s["gamma_dot"] for s in shape], dtype=float)
+    a = np.array([s["a_lower"] for s in shape], dtype=float)
+    fig, axes = subplots(1, 1, (5.6, 3.4))
+    ax = axes[0][0]
+    ax.axvspan(span["min"], span["max"], color="0.92", label="strain rates of the moving bins")
+    tau = re.search(r"tau = ([0-9.]+)", str(c3.get("method", "")))
+    ax.plot(g, a, "C0o", ms=4,
+            label="lowest anisotropy per rate class" + (f" (quantile {float(tau.group(1)):.2g})" if tau else ""))
+    q = c3.get("parameters") or {}
+    mu = (c3.get("mu_law") or {}).get("gamma_dot_0") or {}
+    scales = [v for v in (q.get("gamma_dot_0"), mu.get("value")) if isinstance(v, (int, float)) and v > 0]
+    lo, hi = min([span["min"]] + scales) / 100, max([span["max"]] + scales) * 100
+    x = np.logspace(np.log10(lo), np.log10(hi), 300)
+    if all(isinstance(q.get(k), (int, float)) for k in ("a_max", "gamma_dot_0", "alpha")) and q["gamma_dot_0"] > 0:
+        ax.plot(x, q["a_max"] * (1 - np.exp(-(x / q["gamma_dot_0"]) ** q["alpha"])), "C0-", lw=1,
+                label="fitted lower envelope")
+        ax.axvline(q["gamma_dot_0"], color="C0", ls="--", lw=0.8, label="gamma_dot_0, lower envelope")
+    if isinstance(mu.get("value"), (int, float)) and mu["value"] > 0:
+        ax.axvline(mu["value"], color="C3", ls=":", lw=1, label="gamma_dot_0, stretched-exponential mu law")
+    ax.set_xscale("log")
+    ax.set_xlim(lo, hi)
+    ax.set_xlabel("strain rate [1/s]")
+    ax.set_ylabel("anisotropy sigma_D/p [1]")
+    ax.legend(fontsize=6)
+    status = c3.get("status") or c3.get("gamma_dot_0_position") or "fitted"
+    page.figure(fig, "lower_envelope.png", "Claims 3 and 4: the lowest anisotropy of the calibration bins in "
+                f"log-spaced classes of the strain rate (the moving bins span {text_number(span['min'], 3)} to "
+                f"{text_number(span['max'], 3)} 1/s, {text_number(span.get('decades'), 3)} decades; grey), with "
+                "the fitted envelope and the rate scales where they exist. A rate scale can be identified only "
+                "where the envelope bends inside the grey span. Lower envelope: " + str(status) + ".")
+
+
 def fig_sigma_rz(page, dem, claims):
     """Claim 6: sigma_rz over its standard error in every bin with samples, against a zero sigma_rz."""
     title = "sigma_rz against its standard errors"
@@ -910,6 +956,7 @@ def draw_figures(page, run, models, claims):
     fig_band(page, dem, preds, summary)
     bins = fig_calibration(page, dem, laws, claims)
     fig_inertial(page, dem, laws, bins)
+    fig_lower_envelope(page, claims)
     fig_evolution(page, claims)
     fig_sigma_rz(page, dem, claims)
     rows = {"cost": fig_dem_cost(page, summary), "convergence": fig_continuum_cost(page, summary),

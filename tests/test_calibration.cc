@@ -705,6 +705,23 @@ TEST_CASE(
                   Approx(o.a_alpha).epsilon(0.15));
             CHECK(lb["fraction_below"].get<double>() ==
                   Approx(options.tau_lower).margin(0.01));
+            // The span the envelope was fitted over holds its rate scale, and
+            // the lowest anisotropy per rate class rises with the rate, as the
+            // generator's envelope does.
+            const auto &span = lb["strain_rate_span"];
+            CHECK(span["min"].get<double>() < o.a_gamma_dot_0);
+            CHECK(o.a_gamma_dot_0 < span["max"].get<double>());
+            // Every moving bin falls in a class (none has fewer than 5 here).
+            std::size_t in_classes = 0;
+            for (const auto &c : span["envelope_shape"])
+              in_classes += c["bins"].get<std::size_t>();
+            CHECK(in_classes == span["moving_bins"].get<std::size_t>());
+            CHECK(contains(lb["gamma_dot_0_position"].get<std::string>(),
+                           "inside the range"));
+            const auto &shape = span["envelope_shape"];
+            REQUIRE(shape.size() >= 3);
+            CHECK(shape.back()["a_lower"].get<double>() >
+                  shape.front()["a_lower"].get<double>() + 0.05);
             // s_0 / d = gamma_dot_0 T
             CHECK(doc["claims"]["4_shear_path"]["from_lower_envelope"]["value"]
                     .get<double>() ==
@@ -877,6 +894,52 @@ TEST_CASE(
     INFO(doc["claims"]["3_lower_envelope"].dump());
     CHECK(contains(doc["claims"]["3_lower_envelope"].value("status", ""),
                    "not fitted"));
+    // The refusal shows why: the strain rates spanned, and a flat shape (the
+    // anisotropy lies in [0.30, 0.36] by construction).
+    const auto &span = doc["claims"]["3_lower_envelope"]["strain_rate_span"];
+    CHECK(contains(doc["claims"]["3_lower_envelope"].value("status", ""),
+                   "decades"));
+    REQUIRE(span["envelope_shape"].size() >= 2);
+    for (const auto &c : span["envelope_shape"])
+      {
+        CHECK(c["a_lower"].get<double>() >= 0.3 - 1e-12);
+        CHECK(c["a_lower"].get<double>() <= 0.36 + 1e-12);
+      }
+  }
+  SECTION("the envelope's shape: an anisotropy rising with the strain rate")
+  {
+    // a = 0.3 + 0.02 ln(gamma_dot / 1 /s) in every bin: the lowest anisotropy
+    // of a rate class lies between the values at the class's edges, which
+    // split [min, max] in equal steps of log(rate).
+    law::RateIndependent ri;
+    ri.mu_max.mu_max = 0.3;
+    FieldsData  f    = synthetic_fields(ri, o);
+    const auto &rate = f.fields["strain_rate"];
+    auto       &a    = f.fields["anisotropy"];
+    for (std::size_t b = 0; b < a.size(); ++b)
+      if (std::isfinite(a[b]) && rate[b] > 0)
+        a[b] = 0.3 + 0.02 * std::log(rate[b]);
+    const std::string path = dir / "rising_a.h5";
+    write_fields(path, f);
+    std::ostringstream log;
+    const auto         doc = calibrate(
+      read_fields(path), TransientInput{}, CalibrationOptions{}, path, log);
+    const auto &span = doc["claims"]["3_lower_envelope"]["strain_rate_span"];
+    INFO(span.dump());
+    const double lo = span["min"].get<double>(), hi = span["max"].get<double>();
+    const auto  &shape = span["envelope_shape"];
+    REQUIRE(shape.size() >= 3);
+    const double step = std::log(hi / lo) / 8; // 8 classes: > 80 moving bins
+    REQUIRE(span["moving_bins"].get<std::size_t>() >= 80);
+    for (const auto &c : shape)
+      {
+        const double centre = std::log(c["gamma_dot"].get<double>());
+        const double a_low  = c["a_lower"].get<double>();
+        CHECK(a_low >= 0.3 + 0.02 * (centre - step / 2) - 1e-9);
+        CHECK(a_low <= 0.3 + 0.02 * (centre + step / 2) + 1e-9);
+      }
+    CHECK(shape.back()["a_lower"].get<double>() >
+          shape.front()["a_lower"].get<double>());
   }
   SECTION("too few bins")
   {
