@@ -1,0 +1,97 @@
+#!/usr/bin/env bash
+# The modelling shortcuts of the ring scenes, measured (issue #19): the rotation rate, the time
+# step and the settling of a fast run against a reference run of the same scene, compared field by
+# field and on the band within their standard errors (bench/shortcut_compare.py).
+#   bash bench/run_shortcut_bench.sh [SCENE.prm] [WORK_DIR]
+# SCENE defaults to inputs/split_bottom_quick.prm, WORK_DIR to build/bench/shortcuts. Runs, each
+# with 2 threads, one after the other (VARIANTS="ref f02 ..." picks some):
+#   ref       the seed's f_o = 0.01 /s, time step t_c/50, settle energy fraction 1e-4;
+#   replica   ref with another dem/seed (another packing): the spread between two realizations,
+#             which the block standard errors of one run do not hold (a resting packing keeps its
+#             structure, so its blocks agree to within much less than two packings do);
+#   f02, f04  f_o = 0.02 and 0.04 /s;
+#   dt25      f_o = 0.01 /s, time step t_c/25;
+#   f04_dt25  f_o = 0.04 /s and t_c/25;
+#   all       f04_dt25 with settling ended at 1e-3 instead of 1e-4 of m g d per particle: every
+#             shortcut at once, the candidate fast scene.
+# Every time of the scene (end, averaging start, snapshot, sample, block, window and checkpoint
+# intervals) is scaled by f_scene / f_o from the scene's own values at its own rotation rate
+# f_scene, so each run turns the ring by the same angle and averages over the same strain, with
+# the same number of snapshots, samples and blocks. The runs at t_c/50 other than ref take
+# another dem/seed than ref and replica (the runs at t_c/25 settle to other packings anyway), so
+# that no run shares the reference's packing. Prints each run's wall time and then the comparison tables.
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+bin=${BUILD:-$here/build}/shearband
+scene=${1:-$here/inputs/split_bottom_quick.prm}
+work=${2:-$here/build/bench/shortcuts}
+variants=${VARIANTS:-"ref replica f02 f04 dt25 f04_dt25 all"}
+mkdir -p "$work"
+
+# The scene's values, as shearband reads them (defaults included).
+param() { "$bin" params "$scene" | awk -v sec="$1" -v key="$2" '
+  /^subsection / {path = path "/" $2; next}
+  /^end/ {sub(/\/[^\/]*$/, "", path); next}
+  $1 == "set" {
+    line = $0; sub(/^ *set +/, "", line); split(line, kv, " *= *"); v = kv[2]; sub(/ *#.*/, "", v)
+    if (path == "/" sec && kv[1] == key && !found) {print v; found = 1}
+  }'; }
+f0=$(param drive "rotation rate")
+end0=$(param dem "end time")
+start0=$(param averaging "start time")
+snap0=$(param dem "snapshot interval")
+block0=$(param averaging "block interval")
+window0=$(param averaging "window interval")
+sample0=$(param averaging "sample interval")
+ckpt0=$(param dem "checkpoint interval")
+k=$(param contact "normal stiffness")
+g=$(param contact "normal damping")
+a=$(param particles "mean radius")
+rho=$(param particles "density")
+# t_c of two mean particles (DESIGN.md §2), as the engine's default time step uses it.
+tc=$(awk -v k="$k" -v g="$g" -v a="$a" -v rho="$rho" 'BEGIN {
+  m = 4 / 3 * 3.14159265358979 * a^3 * rho; mr = m / 2
+  printf "%.6e", 3.14159265358979 / sqrt(k / mr - (g / (2 * mr))^2) }')
+echo "scene $scene: f_o $f0 /s, end $end0 s, averaging from $start0 s, t_c $tc s"
+
+run_variant() {  # name f_o time-step-divisor settle-fraction [seed]
+  local name=$1 f=$2 div=$3 settle=$4 seed=${5:-} s
+  s=$(awk -v f0="$f0" -v f="$f" 'BEGIN {printf "%.10g", f0 / f}')
+  scaled() { awk -v v="$1" -v s="$s" 'BEGIN {printf "%.10g", v * s}'; }
+  local out=$work/$name t0 t1
+  rm -rf "$out"
+  t0=$(date +%s.%N)
+  "$bin" dem "$scene" -o "$out" --threads 2 --quiet \
+    --set "drive/rotation rate=$f" \
+    --set "dem/time step=$(awk -v tc="$tc" -v d="$div" 'BEGIN {printf "%.6e", tc / d}')" \
+    --set "particles/settle energy fraction=$settle" \
+    --set "dem/end time=$(scaled "$end0")" \
+    --set "averaging/start time=$(scaled "$start0")" \
+    --set "dem/snapshot interval=$(scaled "$snap0")" \
+    --set "averaging/block interval=$(scaled "$block0")" \
+    --set "averaging/window interval=$(scaled "$window0")" \
+    --set "averaging/sample interval=$(scaled "$sample0")" \
+    --set "dem/checkpoint interval=$(scaled "$ckpt0")" \
+    --set "dem/vtu interval=0" ${seed:+--set "dem/seed=$seed"} > "$out.log" 2>&1 || { echo "$name failed:"; tail -3 "$out.log"; return 1; }
+  t1=$(date +%s.%N)
+  printf '| %s | %s | t_c/%s | %s | %.0f |\n' "$name" "$f" "$div" "$settle" "$(echo "$t1 - $t0" | bc -l)"
+}
+
+echo "| run | f_o [1/s] | time step | settle fraction | wall [s] |"
+echo "|---|---|---|---|---|"
+for v in $variants; do
+  case $v in
+    ref) run_variant ref 0.01 50 1e-4 ;;
+    replica) run_variant replica 0.01 50 1e-4 "$(( $(param dem seed) + 1 ))" ;;
+    f02) run_variant f02 0.02 50 1e-4 "$(( $(param dem seed) + 2 ))" ;;
+    f04) run_variant f04 0.04 50 1e-4 "$(( $(param dem seed) + 2 ))" ;;
+    dt25) run_variant dt25 0.01 25 1e-4 ;;
+    f04_dt25) run_variant f04_dt25 0.04 25 1e-4 ;;
+    all) run_variant all 0.04 25 1e-3 ;;
+    *) echo "unknown variant $v" >&2; exit 2 ;;
+  esac
+done
+echo
+fast=()
+for v in $variants; do [ "$v" = ref ] || [ "$v" = replica ] || fast+=("$work/$v"); done
+/usr/bin/python3 "$here/bench/shortcut_compare.py" "$work/ref" "$work/replica" "${fast[@]}"

@@ -1,0 +1,121 @@
+#!/usr/bin/python3
+"""The fields and the band of fast runs against a reference run, measured against a replica.
+
+    shortcut_compare.py REF_DIR REPLICA_DIR FAST_DIR [FAST_DIR]...
+
+Each DIR holds the fields.h5 of shearband dem on the same geometry and bins; REPLICA is the
+reference's settings with another packing (another dem/seed). Per quantity, bin by bin,
+z = (Q_run - Q_ref) / sqrt(se_run^2 + se_ref^2), with se the block standard errors, over the bins
+where both runs have a value and se > 0. Velocities are compared as omega/Omega, so that runs at
+different rotation rates compare as dimensionless fields.
+
+The block standard errors hold the fluctuations in time of one run, not the spread between two
+packings: where the packing rests, its structure and its stresses stay as they were made and the
+blocks agree far better than two packings do (the replica's rms z says how much: about 1-2 in the
+band, 5 and more at rest). So the replica is the yardstick, on the differences themselves: a fast
+run is "within" on a quantity when its rms differences from the reference and from the replica
+are both at most the replica's rms difference from the reference times sqrt(F),
+F = exp(1.645 sqrt(4 / n_eff)), the one-sided 95 % bound of a ratio of two variances with n_eff
+degrees of freedom each, n_eff = bins / 4 (neighbouring bins are correlated: a particle spans about
+one bin). A shift of the whole field counts in the rms. The mean differences (fast run and replica,
+each minus the reference) are printed beside it, not tested: a shift of the band moves all its bins
+at once, so one replica cannot say how far a mean may stray.
+A fast run must not share the reference's packing (its seed), or it is favoured where the
+packing rests. Quantities: the fields on all bins and on the band's bins (0.05 < omega/Omega <
+0.95 in the reference), and R_c, W of the band fit per height (n_eff = heights / 2).
+"""
+import math
+import sys
+
+import h5py
+import numpy as np
+
+FIELDS = ["density", "omega_over_Omega", "pressure", "mu", "anisotropy"]
+
+
+def load(d):
+    f = h5py.File(f"{d}/fields.h5", "r")
+    q = {k: f["fields"][k][()] for k in f["fields"]}
+    for k in ("R_c", "W"):
+        if "band" in f and k in f["band"]:
+            q["band " + k] = f["band"][k][()]
+            q["band " + k + "_stderr"] = f["band"][k + "_stderr"][()]
+    return {"dir": d, "attrs": dict(f.attrs), "q": q}
+
+
+def pair(ref, run, name, region):
+    """Differences and z of RUN against REF on one quantity and region, or None."""
+    a, b = ref["q"].get(name), run["q"].get(name)
+    sa, sb = ref["q"].get(name + "_stderr"), run["q"].get(name + "_stderr")
+    if any(x is None for x in (a, b, sa, sb)) or a.shape != b.shape:
+        return None
+    m = np.isfinite(a) & np.isfinite(b) & np.isfinite(sa) & np.isfinite(sb) & (sa > 0) & (sb > 0)
+    if region is not None and a.ndim == 2:
+        m &= region
+    diff = b[m] - a[m]
+    return {"n": int(m.sum()), "diff": diff, "z": diff / np.sqrt(sa[m] ** 2 + sb[m] ** 2),
+            "scale": float(np.median(np.abs(a[m]))) if m.any() else float("nan")}
+
+
+def rms(x):
+    return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
+
+
+def quantities(ref):
+    w = ref["q"]["omega_over_Omega"]
+    band = np.isfinite(w) & (w > 0.05) & (w < 0.95)
+    rows = [(f, "all bins", None) for f in FIELDS] + [(f, "band bins", band) for f in FIELDS]
+    return rows + [("band R_c", "heights", None), ("band W", "heights", None)]
+
+
+def band_inertial(run):
+    """Median and 90th percentile of the inertial number where 0.1 < omega/Omega < 0.9."""
+    w, i = run["q"].get("omega_over_Omega"), run["q"].get("inertial_number")
+    m = np.isfinite(w) & np.isfinite(i) & (w > 0.1) & (w < 0.9)
+    return (float(np.median(i[m])), float(np.percentile(i[m], 90))) if m.any() else (float("nan"),) * 2
+
+
+def describe(run):
+    i50, i90 = band_inertial(run)
+    return (f"{run['dir']}: Omega {run['attrs']['Omega']:.4g} rad/s, {int(run['attrs'].get('blocks', 0))} blocks, "
+            f"inertial number in the band: median {i50:.2e}, 90th percentile {i90:.2e}")
+
+
+def main(argv):
+    if len(argv) < 4:
+        sys.exit(__doc__)
+    ref, replica = load(argv[1]), load(argv[2])
+    runs = [load(d) for d in argv[3:]]
+    for r in [ref, replica] + runs:
+        print(describe(r))
+    names = [r["dir"].rstrip("/").split("/")[-1] for r in runs]
+    print("\nPer quantity: bins n; the replica's rms z and rms difference from the reference; the bound on "
+          "the ratios; the replica's mean difference over its rms difference; per fast run: its rms "
+          "differences from the reference and from the replica over the replica's, its mean difference "
+          "from the reference over the same, within.\n")
+    print("| quantity | region | n | replica rms z | replica rms diff | bound | replica mean | " +
+          " | ".join(f"{n}" for n in names) + " |")
+    print("|---|---|---|---|---|---|---|" + "---|" * len(names))
+    for name, label, region in quantities(ref):
+        rep = pair(ref, replica, name, region)
+        if rep is None or rep["n"] < 4:
+            print(f"| {name} | {label} | - | missing | | | | " + " | ".join("" for _ in names) + " |")
+            continue
+        n_eff = rep["n"] / (2 if name.startswith("band ") else 4)
+        bound = math.sqrt(math.exp(1.645 * math.sqrt(4 / n_eff)))
+        rep_d = rms(rep["diff"])
+        cells = []
+        for run in runs:
+            p, q = pair(ref, run, name, region), pair(replica, run, name, region)
+            if p is None or q is None or p["n"] < 4:
+                cells.append("missing")
+                continue
+            r1, r2 = rms(p["diff"]) / rep_d, rms(q["diff"]) / rep_d
+            ok = max(r1, r2) <= bound
+            cells.append(f"{r1:.2f}, {r2:.2f}, {float(np.mean(p['diff'])) / rep_d:+.2f}, "
+                         f"{'yes' if ok else '**no**'}")
+        print(f"| {name} | {label} | {rep['n']} | {rms(rep['z']):.3g} | {rep_d:.3g} | {bound:.2f} | "
+              f"{float(np.mean(rep['diff'])) / rep_d:+.2f} | " + " | ".join(cells) + " |")
+
+if __name__ == "__main__":
+    main(sys.argv)
