@@ -9,6 +9,8 @@
 #   replica   ref with another dem/seed (another packing): the spread between two realizations,
 #             which the block standard errors of one run do not hold (a resting packing keeps its
 #             structure, so its blocks agree to within much less than two packings do);
+#   replica2  a third packing (not run by default): judged as a fast run against ref and replica,
+#             it shows how often the test calls two realizations different;
 #   f02, f04  f_o = 0.02 and 0.04 /s;
 #   dt25      f_o = 0.01 /s, time step t_c/25;
 #   f04_dt25  f_o = 0.04 /s and t_c/25;
@@ -83,6 +85,7 @@ for v in $variants; do
   case $v in
     ref) run_variant ref 0.01 50 1e-4 ;;
     replica) run_variant replica 0.01 50 1e-4 "$(( $(param dem seed) + 1 ))" ;;
+    replica2) run_variant replica2 0.01 50 1e-4 "$(( $(param dem seed) + 3 ))" ;;
     f02) run_variant f02 0.02 50 1e-4 "$(( $(param dem seed) + 2 ))" ;;
     f04) run_variant f04 0.04 50 1e-4 "$(( $(param dem seed) + 2 ))" ;;
     dt25) run_variant dt25 0.01 25 1e-4 ;;

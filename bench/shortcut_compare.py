@@ -20,6 +20,10 @@ degrees of freedom each, n_eff = bins / 4 (neighbouring bins are correlated: a p
 one bin). A shift of the whole field counts in the rms. The mean differences (fast run and replica,
 each minus the reference) are printed beside it, not tested: a shift of the band moves all its bins
 at once, so one replica cannot say how far a mean may stray.
+Measured on the quick cell (bench/notes/2026-12-21-modelling-shortcuts.md): judged this way
+against a second replica, the first replica fails 4 of 12 rows, because the rms difference between
+two realizations varies a lot from pair to pair. So a "no" near its bound is not evidence; a row
+far beyond it, or a shift of a band mean beyond the spread of several realizations, is.
 A fast run must not share the reference's packing (its seed), or it is favoured where the
 packing rests. Quantities: the fields on all bins and on the band's bins (0.05 < omega/Omega <
 0.95 in the reference), and R_c, W of the band fit per height (n_eff = heights / 2).
