@@ -9,8 +9,9 @@
 #   replica   ref with another dem/seed (another packing): the spread between two realizations,
 #             which the block standard errors of one run do not hold (a resting packing keeps its
 #             structure, so its blocks agree to within much less than two packings do);
-#   replica2  a third packing (not run by default): judged as a fast run against ref and replica,
-#             it shows how often the test calls two realizations different;
+#   replica2  a third packing: with ref and replica, the spread of the band means between
+#             realizations (the firmer measure; the row test against one replica calls two
+#             realizations different too often);
 #   f02, f04  f_o = 0.02 and 0.04 /s;
 #   dt25      f_o = 0.01 /s, time step t_c/25;
 #   f04_dt25  f_o = 0.04 /s and t_c/25;
@@ -27,7 +28,7 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 bin=${BUILD:-$here/build}/shearband
 scene=${1:-$here/inputs/split_bottom_quick.prm}
 work=${2:-$here/build/bench/shortcuts}
-variants=${VARIANTS:-"ref replica f02 f04 dt25 f04_dt25 all"}
+variants=${VARIANTS:-"ref replica replica2 f02 f04 dt25 f04_dt25 all"}
 mkdir -p "$work"
 
 # The scene's values, as shearband reads them (defaults included).
@@ -96,5 +97,7 @@ for v in $variants; do
 done
 echo
 fast=()
-for v in $variants; do [ "$v" = ref ] || [ "$v" = replica ] || fast+=("$work/$v"); done
-/usr/bin/python3 "$here/bench/shortcut_compare.py" "$work/ref" "$work/replica" "${fast[@]}"
+for v in $variants; do case $v in ref | replica | replica2) ;; *) fast+=("$work/$v") ;; esac; done
+realizations=()
+[ -f "$work/replica2/fields.h5" ] && realizations+=("--realizations=$work/replica2")
+/usr/bin/python3 "$here/bench/shortcut_compare.py" "$work/ref" "$work/replica" "${fast[@]}" "${realizations[@]}"

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The fields and the band of fast runs against a reference run, measured against a replica.
 
-    shortcut_compare.py REF_DIR REPLICA_DIR FAST_DIR [FAST_DIR]...
+    shortcut_compare.py REF_DIR REPLICA_DIR FAST_DIR [FAST_DIR]... [--realizations=DIR,DIR...]
 
 Each DIR holds the fields.h5 of shearband dem on the same geometry and bins; REPLICA is the
 reference's settings with another packing (another dem/seed). Per quantity, bin by bin,
@@ -85,11 +85,41 @@ def describe(run):
             f"inertial number in the band: median {i50:.2e}, 90th percentile {i90:.2e}")
 
 
+def band_means(ref, realizations, runs):
+    """The band's mean mu and anisotropy (the reference's band bins) of each run, against the mean and
+    the standard deviation over the realizations at the reference's settings."""
+    w = ref["q"]["omega_over_Omega"]
+    band = np.isfinite(w) & (w > 0.05) & (w < 0.95)
+
+    def means(run):
+        out = []
+        for name in ("mu", "anisotropy"):
+            q = run["q"][name][band]
+            out.append(float(np.mean(q[np.isfinite(q)])))
+        return out
+
+    real = np.array([means(r) for r in realizations])
+    centre, sd = real.mean(axis=0), real.std(axis=0, ddof=1)
+    print(f"\nBand means over the reference's {int(band.sum())} band bins; {len(realizations)} realizations at the "
+          f"reference's settings: mu {centre[0]:.4f} (sd {sd[0]:.4f}), anisotropy {centre[1]:.4f} (sd {sd[1]:.4f}); "
+          f"the sd of {len(realizations)} values is a t variable of {len(realizations) - 1} degrees of freedom.\n")
+    print("| run | mean mu | against the realizations | mean anisotropy | against the realizations |")
+    print("|---|---|---|---|---|")
+    for r in realizations + runs:
+        m = means(r)
+        cells = [f"{m[k]:.4f} | {100 * (m[k] / centre[k] - 1):+.1f} % ({(m[k] - centre[k]) / sd[k]:+.1f} sd)"
+                 for k in range(2)]
+        print(f"| {r['dir'].rstrip('/').split('/')[-1]} | " + " | ".join(cells) + " |")
+
+
 def main(argv):
+    extra = [a.split("=", 1)[1] for a in argv if a.startswith("--realizations=")]
+    argv = [a for a in argv if not a.startswith("--realizations=")]
     if len(argv) < 4:
         sys.exit(__doc__)
     ref, replica = load(argv[1]), load(argv[2])
     runs = [load(d) for d in argv[3:]]
+    realizations = [ref, replica] + [load(d) for e in extra for d in e.split(",") if d]
     for r in [ref, replica] + runs:
         print(describe(r))
     names = [r["dir"].rstrip("/").split("/")[-1] for r in runs]
@@ -120,6 +150,8 @@ def main(argv):
                          f"{'yes' if ok else '**no**'}")
         print(f"| {name} | {label} | {rep['n']} | {rms(rep['z']):.3g} | {rep_d:.3g} | {bound:.2f} | "
               f"{float(np.mean(rep['diff'])) / rep_d:+.2f} | " + " | ".join(cells) + " |")
+    if len(realizations) >= 3:
+        band_means(ref, realizations, runs)
 
 if __name__ == "__main__":
     main(sys.argv)
