@@ -23,7 +23,7 @@ at once, so one replica cannot say how far a mean may stray.
 Measured on the quick cell (bench/notes/2026-12-21-modelling-shortcuts.md): judged this way
 against a second replica, the first replica fails 4 of 12 rows, because the rms difference between
 two realizations varies a lot from pair to pair. So a "no" near its bound is not evidence; a row
-far beyond it, or a shift of a band mean beyond the spread of several realizations, is.
+far beyond it, or a shift of the band's stress ratio beyond the spread of several realizations, is.
 A fast run must not share the reference's packing (its seed), or it is favoured where the
 packing rests. Quantities: the fields on all bins and on the band's bins (0.05 < omega/Omega <
 0.95 in the reference), and R_c, W of the band fit per height (n_eff = heights / 2).
@@ -86,24 +86,29 @@ def describe(run):
 
 
 def band_means(ref, realizations, runs):
-    """The band's mean mu and anisotropy (the reference's band bins) of each run, against the mean and
-    the standard deviation over the realizations at the reference's settings."""
+    """The band's stress ratios sum |tau| / sum p and sum sigma_D / sum p over the reference's band bins
+    (pressure-weighted: a plain mean of mu over the bins is ruled by the few bins at the free surface,
+    where p is near 0 and mu is noise) of each run, against the mean and the standard deviation over
+    the realizations at the reference's settings."""
     w = ref["q"]["omega_over_Omega"]
     band = np.isfinite(w) & (w > 0.05) & (w < 0.95)
 
     def means(run):
         out = []
-        for name in ("mu", "anisotropy"):
+        p = run["q"]["pressure"][band]
+        for name in ("shear_stress", "deviator"):
             q = run["q"][name][band]
-            out.append(float(np.mean(q[np.isfinite(q)])))
+            ok = np.isfinite(q) & np.isfinite(p)
+            out.append(float(np.sum(q[ok]) / np.sum(p[ok])))
         return out
 
     real = np.array([means(r) for r in realizations])
     centre, sd = real.mean(axis=0), real.std(axis=0, ddof=1)
-    print(f"\nBand means over the reference's {int(band.sum())} band bins; {len(realizations)} realizations at the "
-          f"reference's settings: mu {centre[0]:.4f} (sd {sd[0]:.4f}), anisotropy {centre[1]:.4f} (sd {sd[1]:.4f}); "
+    print(f"\nThe band's stress ratios over the reference's {int(band.sum())} band bins; {len(realizations)} "
+          f"realizations at the reference's settings: sum |tau| / sum p {centre[0]:.4f} (sd {sd[0]:.4f}), "
+          f"sum sigma_D / sum p {centre[1]:.4f} (sd {sd[1]:.4f}); "
           f"the sd of {len(realizations)} values is a t variable of {len(realizations) - 1} degrees of freedom.\n")
-    print("| run | mean mu | against the realizations | mean anisotropy | against the realizations |")
+    print("| run | sum abs tau / sum p | against the realizations | sum sigma_D / sum p | against the realizations |")
     print("|---|---|---|---|---|")
     for r in realizations + runs:
         m = means(r)
