@@ -31,14 +31,15 @@ work=${2:-$here/build/bench/shortcuts}
 variants=${VARIANTS:-"ref replica replica2 f02 f04 dt25 f04_dt25 all"}
 mkdir -p "$work"
 
-# The scene's values, as shearband reads them (defaults included).
-param() { "$bin" params "$scene" | awk -v sec="$1" -v key="$2" '
+# The scene's values, as shearband reads them (defaults included), read once.
+params=$("$bin" params "$scene")
+param() { awk -v sec="$1" -v key="$2" '
   /^subsection / {path = path "/" $2; next}
   /^end/ {sub(/\/[^\/]*$/, "", path); next}
   $1 == "set" {
     line = $0; sub(/^ *set +/, "", line); split(line, kv, " *= *"); v = kv[2]; sub(/ *#.*/, "", v)
     if (path == "/" sec && kv[1] == key && !found) {print v; found = 1}
-  }'; }
+  }' <<<"$params"; }
 f0=$(param drive "rotation rate")
 end0=$(param dem "end time")
 start0=$(param averaging "start time")

@@ -224,26 +224,25 @@ namespace shearband::calibration
     {
       if (!span.contains("min"))
         return "fewer than two moving bins";
-      return "the moving bins span " + approx_text(span["min"].get<double>()) +
-             " to " + approx_text(span["max"].get<double>()) + " 1/s (" +
-             approx_text(span["decades"].get<double>()) + " decades)";
+      return approx_text(span["min"].get<double>()) + " to " +
+             approx_text(span["max"].get<double>()) + " 1/s, " +
+             approx_text(span["decades"].get<double>()) + " decades";
     }
 
-    // Where a rate scale lies against the strain rates spanned, in words.
+    // Where a rate scale lies against the strain rates spanned, in words;
+    // without a finite scale, the span alone.
     std::string
     rate_scale_position(const json &span, const char *name, double g0)
     {
       if (!span.contains("min") || !std::isfinite(g0))
-        return "";
-      const double lo   = span["min"].get<double>(),
-                   hi   = span["max"].get<double>();
-      std::string where = g0 < lo ? "below the lowest" :
-                          g0 > hi ? "above the highest" :
-                                    "inside the range of";
+        return "the moving bins span " + span_text(span);
+      const std::string where =
+        g0 < span["min"].get<double>() ? "below the lowest" :
+        g0 > span["max"].get<double>() ? "above the highest" :
+                                         "inside the range of";
       return std::string(name) + " = " + approx_text(g0) + " 1/s lies " +
-             where + " strain rates of the moving bins (" + approx_text(lo) +
-             " to " + approx_text(hi) + " 1/s, " +
-             approx_text(span["decades"].get<double>()) + " decades)";
+             where + " strain rates of the moving bins (" + span_text(span) +
+             ")";
     }
 
     // 3: the lower envelope of a against the strain rate, beside the rate
@@ -304,26 +303,21 @@ namespace shearband::calibration
         {
           const auto       &f = stretched->fit;
           const std::size_t k = f.names.size();
-          if (j.contains("status"))
-            {
-              const std::string where =
-                rate_scale_position(j["strain_rate_span"],
-                                    "the mu law's gamma_dot_0",
-                                    f.theta[k - 2]);
-              j["status"] =
-                j["status"].get<std::string>() + "; " +
-                (where.empty() ? span_text(j["strain_rate_span"]) : where);
-            }
-          j["mu_law"] = {
-            {"gamma_dot_0",
-             interval_json(f.theta[k - 2], f.lower[k - 2], f.upper[k - 2])},
-            {"alpha",
-             interval_json(f.theta[k - 1], f.lower[k - 1], f.upper[k - 1])},
-            {"alpha_below_1", f.upper[k - 1] < 1}};
+          j["mu_law"]         = {
+                    {"gamma_dot_0",
+                     interval_json(f.theta[k - 2], f.lower[k - 2], f.upper[k - 2])},
+                    {"alpha",
+                     interval_json(f.theta[k - 1], f.lower[k - 1], f.upper[k - 1])},
+                    {"alpha_below_1", f.upper[k - 1] < 1}};
         }
-      else if (j.contains("status"))
-        j["status"] = j["status"].get<std::string>() + "; " +
-                      span_text(j["strain_rate_span"]);
+      if (j.contains("status"))
+        j["status"] =
+          j["status"].get<std::string>() + "; " +
+          rate_scale_position(
+            j["strain_rate_span"],
+            "the mu law's gamma_dot_0",
+            stretched ? stretched->fit.theta[stretched->fit.names.size() - 2] :
+                        NAN);
       return j;
     }
 
