@@ -53,11 +53,11 @@ namespace shearband::dem
     find_ghosts(p, geometry, cutoff, list);
     attach_ghost_metadata(p, list);
     refresh_ghosts(p, list, images, 0, list.ghost_source.size());
+    rank_pairs();
     search_.bin_particles(p, cutoff, cell_axes_);
     search_.rows.resize(
       std::max<std::size_t>(search_.rows.size(),
                             std::size_t(std::max(1, threads))));
-    rank_pairs();
   }
 
   // Which row takes a pair: the one of the particle with the smaller key. Glued

@@ -151,6 +151,21 @@ namespace shearband::dem
     ny = grid.n[1];
     nz = grid.n[2];
     bin(grid, p, p.n_total, cell, start, order);
+    const std::size_t n = order.size();
+    cell_x.resize(n);
+    cell_y.resize(n);
+    cell_z.resize(n);
+    cell_radius.resize(n);
+    cell_key.resize(n);
+    for (std::size_t s = 0; s < n; ++s)
+      {
+        const std::uint32_t j = order[s];
+        cell_x[s]             = p.x[j];
+        cell_y[s]             = p.y[j];
+        cell_z[s]             = p.z[j];
+        cell_radius[s]        = p.radius[j];
+        cell_key[s]           = key[j];
+      }
   }
 
   void
@@ -168,39 +183,53 @@ namespace shearband::dem
     const std::uint32_t *first   = start.data();
     const std::uint32_t *sorted  = order.data();
     const double        *X = p.x.data(), *Y = p.y.data(), *Z = p.z.data(),
-                 *A       = p.radius.data();
-    const std::int64_t *K = key.data();
+                 *A  = p.radius.data();
+    const double *CX = cell_x.data(), *CY = cell_y.data(), *CZ = cell_z.data(),
+                 *CA          = cell_radius.data();
+    const std::int64_t *CK    = cell_key.data();
+    const std::int64_t *K     = key.data();
+    auto               &found = out.candidates;
     for (std::size_t i = begin; i < end; ++i)
       {
-        const std::size_t row_begin = out.partner.size();
-        const int         ci        = cell_of[i];
+        const int    ci = cell_of[i];
         const int    cx = ci % nx, cy = (ci / nx) % ny, cz = ci / (nx * ny);
         const double xi = X[i], yi = Y[i], zi = Z[i], reach = A[i] + skin;
         const std::int64_t key_i = K[i];
+        // The 3 x 3 runs of cells; the three cells along the grid's fastest
+        // axis are contiguous in `order`.
+        std::uint32_t run_begin[9], run_end[9];
+        int           runs       = 0;
+        std::size_t   candidates = 0;
         for (int z = std::max(0, cz - 1); z <= std::min(nz - 1, cz + 1); ++z)
           for (int y = std::max(0, cy - 1); y <= std::min(ny - 1, cy + 1); ++y)
             {
-              // The three cells along the grid's fastest axis are contiguous
-              // in `order`.
-              const int           row = (z * ny + y) * nx;
-              const std::uint32_t s0  = first[row + std::max(0, cx - 1)],
-                                  s1 =
-                                    first[row + std::min(nx - 1, cx + 1) + 1];
-              for (std::uint32_t s = s0; s < s1; ++s)
-                {
-                  const std::uint32_t j = sorted[s];
-                  // each pair once, in the smaller key's row (j = i too)
-                  if (K[j] <= key_i)
-                    continue;
-                  const double rx = xi - X[j], ry = yi - Y[j], rz = zi - Z[j];
-                  const double range = reach + A[j];
-                  if (rx * rx + ry * ry + rz * rz < range * range)
-                    out.partner.push_back(j);
-                }
+              const int row   = (z * ny + y) * nx;
+              run_begin[runs] = first[row + std::max(0, cx - 1)];
+              run_end[runs]   = first[row + std::min(nx - 1, cx + 1) + 1];
+              candidates += run_end[runs] - run_begin[runs];
+              ++runs;
+            }
+        if (found.size() < candidates)
+          found.resize(2 * candidates);
+        // Branch-free: the key test is a coin toss in cell order, so a branch
+        // on it is mispredicted every other candidate.
+        std::uint32_t *hit = found.data();
+        std::size_t    n   = 0;
+        for (int q = 0; q < runs; ++q)
+          for (std::uint32_t s = run_begin[q]; s < run_end[q]; ++s)
+            {
+              // each pair once, in the smaller key's row (j = i too)
+              const double rx = xi - CX[s], ry = yi - CY[s], rz = zi - CZ[s];
+              const double range = reach + CA[s];
+              const bool   keep =
+                (CK[s] > key_i) & (rx * rx + ry * ry + rz * rz < range * range);
+              hit[n] = sorted[s];
+              n += keep;
             }
         // Sorted partners: the force sum order does not depend on the cells.
-        std::sort(out.partner.begin() + row_begin, out.partner.end());
-        out.count[i - begin] = std::uint32_t(out.partner.size() - row_begin);
+        std::sort(hit, hit + n);
+        out.partner.insert(out.partner.end(), hit, hit + n);
+        out.count[i - begin] = std::uint32_t(n);
       }
   }
 

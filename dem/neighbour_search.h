@@ -41,15 +41,21 @@ namespace shearband::dem
     std::vector<std::uint32_t> start, order;
     // per particle: which of a pair's rows takes it (the smaller key's)
     std::vector<std::int64_t> key;
+    // Positions, radii and keys in cell order (order[s]'s at s): the search
+    // reads its candidates from contiguous memory.
+    std::vector<double>       cell_x, cell_y, cell_z, cell_radius;
+    std::vector<std::int64_t> cell_key;
     struct alignas(64) Rows
     {
       std::size_t first  = 0; // first row
       std::size_t offset = 0; // where its partners go in the list
       std::vector<std::uint32_t> count, partner;
+      std::vector<std::uint32_t> candidates; // one row's, the search's scratch
     };
     std::vector<Rows> rows;
 
-    // Bins every particle (ghosts included) into cells of `cell_size`.
+    // Bins every particle (ghosts included) into cells of `cell_size`; `key`
+    // must be set.
     void
     bin_particles(const Particles          &p,
                   double                    cell_size,

@@ -1,0 +1,142 @@
+// The neighbour list against a brute-force search: right after a build, every
+// pair within the sum of the radii plus the skin is listed exactly once, and
+// nothing else is, in a periodic sector with glued walls and ghost images.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <tuple>
+#include <vector>
+
+#include "dem/preparation.h"
+#include "dem_fixtures.h"
+
+using namespace shearband;
+
+namespace
+{
+
+  // A pair by what it is physically: the two real particles (ghosts by their
+  // source) and whether it reaches across the periodic plane.
+  using Pair = std::tuple<std::int64_t, std::int64_t, bool>;
+
+  std::size_t
+  source_of(const dem::System &sys, std::size_t j)
+  {
+    const auto &p = sys.particles;
+    return j < p.n_real ? j : sys.list.ghost_source[j - p.n_real];
+  }
+
+  Pair
+  pair_of(const dem::System &sys, std::size_t i, std::size_t j)
+  {
+    const auto        &p = sys.particles;
+    const std::int64_t a = p.id[i], b = p.id[source_of(sys, j)];
+    return {std::min(a, b), std::max(a, b), j >= p.n_real};
+  }
+
+  void
+  run_for(dem::System &sys, double seconds)
+  {
+    const auto fault = sys.advance((long long)(seconds / sys.dt));
+    INFO(fault.message);
+    REQUIRE_FALSE(fault);
+  }
+
+  std::vector<Pair>
+  listed_pairs(const dem::System &sys)
+  {
+    std::vector<Pair> pairs;
+    for (std::size_t i = 0; i < sys.particles.n_mobile; ++i)
+      for (auto k = sys.list.row_start[i]; k < sys.list.row_start[i + 1]; ++k)
+        pairs.push_back(pair_of(sys, i, sys.list.partner[k]));
+    std::sort(pairs.begin(), pairs.end());
+    return pairs;
+  }
+
+  // Every pair of a mobile particle with any other particle or image within
+  // reach, once.
+  std::vector<Pair>
+  pairs_within_reach(const dem::System &sys)
+  {
+    const auto       &p = sys.particles;
+    std::vector<Pair> pairs;
+    for (std::size_t i = 0; i < p.n_mobile; ++i)
+      for (std::size_t j = 0; j < p.n_total; ++j)
+        {
+          if (source_of(sys, j) == i)
+            continue;
+          const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j],
+                       dz    = p.z[i] - p.z[j];
+          const double reach = p.radius[i] + p.radius[j] + sys.skin;
+          if (dx * dx + dy * dy + dz * dz < reach * reach)
+            pairs.push_back(pair_of(sys, i, j));
+        }
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+    return pairs;
+  }
+
+} // namespace
+
+TEST_CASE("neighbour list: every pair within reach once, nothing else",
+          "[dem][list]")
+{
+  for (const int threads : {1, 2})
+    {
+      Scene s                 = test::free_space_scene();
+      s.geometry.type         = GeometryType::split_bottom;
+      s.geometry.sector_angle = 30;
+      s.geometry.fill_height  = 0.01;
+      s.particles.number      = 400;
+      s.particles.radius_min  = 0.7e-3; // a radius ratio of 2, as the seed's
+      s.particles.radius_max  = 1.4e-3;
+      s.particles.mean_radius = 1e-3;
+      s.dem.gravity           = 9.81;
+      s.drive.rotation_rate   = 0.1;
+      s.particles.settle_energy_fraction = 1e-2;
+      dem::System     sys(s, dem::Geometry::from_scene(s));
+      std::mt19937_64 rng(11);
+      dem::populate(sys, s, rng);
+      sys.threads       = threads;
+      sys.overlap_limit = 0.5; // the glued bumps hit hard; only geometry counts
+      sys.initialise();
+      // Poured loosely: settle into contact first.
+      sys.speed_limit = dem::settling_speed_limit(s);
+      run_for(sys, 0.1);
+      sys.speed_limit = 0;
+      sys.start_shearing();
+      // Poured with a margin to the periodic planes: sheared across them.
+      run_for(sys, 0.06);
+      // Step until the list is rebuilt, so that it is checked at the
+      // positions it was built from, after particles moved and were resorted.
+      int checked = 0;
+      for (int step = 0; step < 4000 && checked < 3; ++step)
+        {
+          const long long builds = sys.list.builds;
+          const auto      fault  = sys.advance(1);
+          INFO(fault.message);
+          REQUIRE_FALSE(fault);
+          if (sys.list.builds == builds)
+            continue;
+          const auto &p = sys.particles;
+          for (std::size_t i = 0; i < p.n_mobile; ++i)
+            REQUIRE(p.x[i] == sys.list.x_built[i]);
+          INFO(threads << " threads, build " << sys.list.builds << ", "
+                       << p.n_mobile << " mobile, " << p.n_total - p.n_real
+                       << " ghosts, time " << sys.time());
+          const auto listed = listed_pairs(sys);
+          const auto within = pairs_within_reach(sys);
+          REQUIRE(std::adjacent_find(listed.begin(), listed.end()) ==
+                  listed.end()); // no pair twice
+          CHECK(listed == within);
+          CHECK(within.size() > 2 * p.n_mobile);
+          CHECK(std::count_if(within.begin(), within.end(), [](const Pair &q) {
+                  return std::get<2>(q);
+                }) > 10); // across the periodic plane
+          ++checked;
+        }
+      CHECK(checked == 3);
+    }
+}
