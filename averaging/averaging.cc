@@ -74,6 +74,9 @@ namespace shearband::averaging
     wall_lo_     = box_ ? -INFINITY : g.inner_radius;
     wall_hi_     = box_ ? INFINITY : g.outer_radius;
     period_      = box_ ? g.box_lx : 0;
+    inv_cell_volume_.resize(r_.size());
+    for (std::size_t ir = 0; ir < r_.size(); ++ir)
+      inv_cell_volume_[ir] = 1.0 / cell_volume(ir);
   }
 
   double
@@ -100,6 +103,17 @@ namespace shearband::averaging
     return n;
   }
 
+  long
+  Averager::bin_of(double c1, double c2) const
+  {
+    const long nc = long(r_.size()), nz = long(z_.size());
+    const long ic = long(std::floor((c1 - c0_) / dc_)),
+               iz = long(std::floor(c2 / dz_));
+    if (ic < 0 || ic >= nc || iz < 0 || iz >= nz)
+      return -1;
+    return iz * nc + ic;
+  }
+
   // Calls visit(grid index, kernel weight [1/m^3]) for every grid point the
   // point (c1, z) contributes to.
   template <class Visit>
@@ -109,11 +123,9 @@ namespace shearband::averaging
     const long nc = long(r_.size()), nz = long(z_.size());
     if (!gaussian_)
       {
-        const long ic = long(std::floor((c1 - c0_) / dc_)),
-                   iz = long(std::floor(c2 / dz_));
-        if (ic < 0 || ic >= nc || iz < 0 || iz >= nz)
-          return;
-        visit(std::size_t(iz * nc + ic), 1.0 / cell_volume(std::size_t(ic)));
+        const long b = bin_of(c1, c2);
+        if (b >= 0)
+          visit(std::size_t(b), inv_cell_volume_[std::size_t(b % nc)]);
         return;
       }
     const double w = width_, reach = kernel_cutoff * w;
@@ -162,9 +174,28 @@ namespace shearband::averaging
                 const std::vector<ContactSegment> &contacts,
                 double                             time)
   {
-    stress_                = stress_ || !contacts.empty();
-    coordination_          = coordination_ || s.contacts != nullptr;
-    fabric_                = fabric_ || s.fabric != nullptr;
+    add(on_grid(s, contacts), time);
+  }
+
+  bool
+  Averager::same_grid(const Averager &o) const
+  {
+    return box_ == o.box_ && gaussian_ == o.gaussian_ && r_ == o.r_ &&
+           z_ == o.z_ && c0_ == o.c0_ && dc_ == o.dc_ && dz_ == o.dz_ &&
+           extent_ == o.extent_ && sector_ == o.sector_ && width_ == o.width_ &&
+           wall_lo_ == o.wall_lo_ && wall_hi_ == o.wall_hi_ &&
+           period_ == o.period_ &&
+           scene_.particles.density == o.scene_.particles.density;
+  }
+
+  GridSample
+  Averager::on_grid(const ParticleSample              &s,
+                    const std::vector<ContactSegment> &contacts) const
+  {
+    GridSample out;
+    out.stress             = !contacts.empty();
+    out.coordination       = s.contacts != nullptr;
+    out.fabric             = s.fabric != nullptr;
     const std::size_t   nc = r_.size(), nz = z_.size();
     std::vector<double> acc(quantities * nc * nz, 0.0);
     const double        rho = scene_.particles.density;
@@ -235,47 +266,18 @@ namespace shearband::averaging
         for (int c = 0; c < 6; ++c)
           a[kin + c] -= a[mass] * U[tensor_a[c]] * U[tensor_b[c]];
       }
-    // Contact stress: -f (x) l spread along the branch by a midpoint rule, each
-    // piece in the local frame at its own position (for bins the integral over
-    // the bins is exact).
-    for (const auto &c : contacts)
-      {
-        for (int k = 0; k < segment_points; ++k)
-          {
-            const double t  = (k + 0.5) / segment_points;
-            const double px = c.start[0] + t * c.branch[0],
-                         py = c.start[1] + t * c.branch[1],
-                         pz = c.start[2] + t * c.branch[2];
-            const double r  = box_ ? 1.0 : std::hypot(px, py);
-            if (r == 0)
-              continue;
-            const double ex = box_ ? 1.0 : px / r, ey = box_ ? 0.0 : py / r;
-            const double e[3][3] = {{ex, ey, 0}, {-ey, ex, 0}, {0, 0, 1}};
-            double       f[3], l[3];
-            for (int q = 0; q < 3; ++q)
-              {
-                f[q] = e[q][0] * c.force[0] + e[q][1] * c.force[1] +
-                       e[q][2] * c.force[2];
-                l[q] = e[q][0] * c.branch[0] + e[q][1] * c.branch[1] +
-                       e[q][2] * c.branch[2];
-              }
-            double piece[6]; // symmetrised: f (x) l is symmetric only on
-                             // average (torques balance)
-            for (int q = 0; q < 6; ++q)
-              piece[q] = -0.5 *
-                         (f[tensor_a[q]] * l[tensor_b[q]] +
-                          f[tensor_b[q]] * l[tensor_a[q]]) /
-                         segment_points;
-            double c1 = box_ ? px : r;
-            if (box_)
-              c1 -= period_ * std::floor(c1 / period_);
-            deposit(c1, pz, [&](std::size_t b, double w) {
-              double *a = &acc[quantities * b];
-              for (int q = 0; q < 6; ++q)
-                a[con + q] += w * piece[q];
-            });
-          }
-      }
+    add_contact_stress(contacts, acc);
+    out.sums = std::move(acc);
+    return out;
+  }
+
+  void
+  Averager::add(const GridSample &sample, double time)
+  {
+    stress_         = stress_ || sample.stress;
+    coordination_   = coordination_ || sample.coordination;
+    fabric_         = fabric_ || sample.fabric;
+    const auto &acc = sample.sums;
     // Blocks are fixed intervals of averaging/block interval from
     // averaging/start time; a sample within 1 % of an interval's end belongs to
     // the next one (sample times fall on whole time steps, not exactly on
@@ -295,6 +297,88 @@ namespace shearband::averaging
     current.last_time =
       current.samples == 0 ? time : std::max(current.last_time, time);
     ++current.samples;
+  }
+
+  // Contact stress: -f (x) l spread along the branch by a midpoint rule, each
+  // piece in the local frame at its own position (for bins the integral over
+  // the bins is exact). The pieces are E T E^T of one Cartesian tensor T, E the
+  // local frame's rotation about z; with bins, consecutive pieces in the same
+  // bin are summed before they are added (most branches lie in one bin).
+  void
+  Averager::add_contact_stress(const std::vector<ContactSegment> &contacts,
+                               std::vector<double>               &acc) const
+  {
+    const std::size_t nc = r_.size();
+    for (const auto &c : contacts)
+      {
+        // Symmetrised: f (x) l is symmetric only on average (torques
+        // balance). Components xx xy xz yy yz zz.
+        const double *f = c.force, *l = c.branch;
+        double        T[6];
+        for (int q = 0; q < 6; ++q)
+          T[q] = -0.5 *
+                 (f[tensor_a[q]] * l[tensor_b[q]] +
+                  f[tensor_b[q]] * l[tensor_a[q]]) /
+                 segment_points;
+        long   open   = -1; // the bin of the summed pieces
+        double sum[6] = {};
+        auto   flush  = [&] {
+          if (open < 0)
+            return;
+          double      *a = &acc[quantities * std::size_t(open)];
+          const double w = inv_cell_volume_[std::size_t(open) % nc];
+          for (int q = 0; q < 6; ++q)
+            a[con + q] += w * sum[q];
+        };
+        for (int k = 0; k < segment_points; ++k)
+          {
+            const double t  = (k + 0.5) / segment_points;
+            const double px = c.start[0] + t * l[0], py = c.start[1] + t * l[1],
+                         pz = c.start[2] + t * l[2];
+            double ex = 1, ey = 0, c1 = px;
+            if (box_)
+              c1 -= period_ * std::floor(c1 / period_);
+            else
+              {
+                const double r = std::sqrt(px * px + py * py);
+                if (r == 0)
+                  continue;
+                const double inv_r = 1 / r;
+                ex                 = px * inv_r;
+                ey                 = py * inv_r;
+                c1                 = r;
+              }
+            // E T E^T with E's rows e_r = (ex, ey, 0), e_phi = (-ey, ex, 0),
+            // e_z: rr, rphi, rz, phiphi, phiz, zz.
+            const double xx = T[0], xy = T[1], xz = T[2], yy = T[3], yz = T[4];
+            const double piece[6] = {
+              ex * (ex * xx + ey * xy) + ey * (ex * xy + ey * yy),
+              -ey * (ex * xx + ey * xy) + ex * (ex * xy + ey * yy),
+              ex * xz + ey * yz,
+              -ey * (-ey * xx + ex * xy) + ex * (-ey * xy + ex * yy),
+              -ey * xz + ex * yz,
+              T[5]};
+            if (gaussian_)
+              {
+                deposit(c1, pz, [&](std::size_t b, double w) {
+                  double *a = &acc[quantities * b];
+                  for (int q = 0; q < 6; ++q)
+                    a[con + q] += w * piece[q];
+                });
+                continue;
+              }
+            const long b = bin_of(c1, pz);
+            if (b != open)
+              {
+                flush();
+                open = b;
+                std::fill(sum, sum + 6, 0.0);
+              }
+            for (int q = 0; q < 6; ++q)
+              sum[q] += piece[q];
+          }
+        flush();
+      }
   }
 
   namespace

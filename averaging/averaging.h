@@ -62,6 +62,14 @@ namespace shearband::averaging
     double start[3], branch[3], force[3];
   };
 
+  // One sample on an averager's grid: what Averager::add sums into the
+  // sample's block.
+  struct GridSample
+  {
+    std::vector<double> sums;
+    bool                stress = false, coordination = false, fabric = false;
+  };
+
   class Averager
   {
   public:
@@ -71,6 +79,16 @@ namespace shearband::averaging
     add(const ParticleSample              &sample,
         const std::vector<ContactSegment> &contacts = {},
         double                             time     = 0);
+    // The same in two steps, so that averagers of one grid (the fields and
+    // the time windows) share a sample's deposit.
+    GridSample
+    on_grid(const ParticleSample              &sample,
+            const std::vector<ContactSegment> &contacts) const;
+    void
+    add(const GridSample &sample, double time);
+    // True if on_grid gives the same for both.
+    bool
+    same_grid(const Averager &other) const;
     std::size_t
     samples() const;
     std::size_t
@@ -119,6 +137,12 @@ namespace shearband::averaging
     template <class Visit>
     void
     deposit(double c1, double c2, Visit &&visit) const;
+    // bins kernel: the bin of the point (c1, z), or -1 outside the grid
+    long
+    bin_of(double c1, double c2) const;
+    void
+    add_contact_stress(const std::vector<ContactSegment> &contacts,
+                       std::vector<double>               &acc) const;
     FieldsData
     finish_blocks(std::size_t first,
                   std::size_t last,
@@ -135,6 +159,7 @@ namespace shearband::averaging
     double c0_, dc_, dz_, extent_, sector_, omega_drive_, width_, wall_lo_,
       wall_hi_, period_;
     std::vector<double> r_, z_;
+    std::vector<double> inv_cell_volume_; // per grid column
     bool                coordination_ = false, stress_ = false, fabric_ = false;
     std::vector<Block>  blocks_;
   };
@@ -148,6 +173,11 @@ namespace shearband::averaging
   // flow, contact counts, fabric). `where` names the source in error messages.
   void
   add_frame(Averager &averager, const Frame &frame, const std::string &where);
+  // The same frame to several averagers, each grid's deposit computed once.
+  void
+  add_frame(const std::vector<Averager *> &averagers,
+            const Frame                   &frame,
+            const std::string             &where);
 
   // Averages the snapshots DIR/snapshots/snapshot_*.h5 with time >=
   // averaging/start time. Throws InputError when there are none (naming the

@@ -19,6 +19,14 @@ namespace shearband::averaging
   void
   add_frame(Averager &avg, const Frame &fr, const std::string &where)
   {
+    add_frame(std::vector<Averager *>{&avg}, fr, where);
+  }
+
+  void
+  add_frame(const std::vector<Averager *> &averagers,
+            const Frame                   &fr,
+            const std::string             &where)
+  {
     const std::size_t n = fr.motion.size(), m = fr.pair.size() / 2;
     if (fr.id.size() != n || fr.radius.size() != n ||
         fr.position.size() != 3 * n || fr.velocity.size() != 3 * n)
@@ -108,7 +116,17 @@ namespace shearband::averaging
                           x.size()};
     sample.contacts = bonds.data();
     sample.fabric   = fab.data();
-    avg.add(sample, contacts, fr.time);
+    std::vector<std::pair<const Averager *, GridSample>> grids;
+    for (Averager *avg : averagers)
+      {
+        auto same = std::find_if(grids.begin(), grids.end(), [&](auto &g) {
+          return g.first->same_grid(*avg);
+        });
+        if (same == grids.end())
+          same =
+            grids.insert(grids.end(), {avg, avg->on_grid(sample, contacts)});
+        avg->add(same->second, fr.time);
+      }
   }
 
   namespace

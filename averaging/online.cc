@@ -48,12 +48,14 @@ namespace shearband::averaging
     const bool for_fields = system.time() >= start_time_ - 0.5 * system.dt;
     if (!for_fields && !windows_)
       return;
-    const auto  t0    = std::chrono::steady_clock::now();
-    const Frame frame = dem::capture_frame(system);
+    const auto              t0    = std::chrono::steady_clock::now();
+    const Frame             frame = dem::capture_frame(system);
+    std::vector<Averager *> to;
     if (for_fields)
-      add_frame(fields_, frame, run_directory);
+      to.push_back(&fields_);
     if (windows_)
-      add_frame(*windows_, frame, run_directory);
+      to.push_back(windows_.get());
+    add_frame(to, frame, run_directory);
     seconds_ +=
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
         .count();

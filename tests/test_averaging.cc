@@ -491,3 +491,125 @@ TEST_CASE(
   CHECK(f.at("sigma_max", 0, ir) ==
         Approx(f.at("sigma_zz", 0, ir)).epsilon(1e-9));
 }
+
+TEST_CASE("averaging: a contact's stress in the local frame of its position",
+          "[averaging][stress]")
+{
+  // A short oblique branch at phi0: every sub-point's frame is within 4e-5
+  // rad of phi0's, so the bins' integral of sigma is -sym(f (x) l) rotated
+  // into (e_r, e_phi, e_z) at phi0 to that relative accuracy; the trace does
+  // not depend on the frame and is exact.
+  const Scene         scene = cell();
+  averaging::Averager avg(scene);
+  const double        r0 = 0.05, phi0 = 0.3, z0 = 0.01, len = 2e-6;
+  Cloud               c;
+  c.add(r0, phi0, z0, 1e-3, 0);
+  const double dir[3] = {0.6, -0.48, 0.64}; // a unit vector
+  const double l[3]   = {len * dir[0], len * dir[1], len * dir[2]};
+  const double f[3]   = {1.0, -2.0, 0.5};
+  avg.add(c.sample(),
+          {{{c.x[0], c.y[0], c.z[0]}, {l[0], l[1], l[2]}, {f[0], f[1], f[2]}}});
+  const FieldsData F           = avg.finish();
+  const double     e[3][3]     = {{std::cos(phi0), std::sin(phi0), 0},
+                                  {-std::sin(phi0), std::cos(phi0), 0},
+                                  {0, 0, 1}};
+  const char      *names[3][3] = {{"sigma_rr", "sigma_rphi", "sigma_rz"},
+                                  {"sigma_rphi", "sigma_phiphi", "sigma_phiz"},
+                                  {"sigma_rz", "sigma_phiz", "sigma_zz"}};
+  const double scale = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) * len;
+  double       trace = 0;
+  for (int a = 0; a < 3; ++a)
+    for (int b = a; b < 3; ++b)
+      {
+        double integral = 0;
+        for (std::size_t iz = 0; iz < F.n_z(); ++iz)
+          for (std::size_t ir = 0; ir < F.n_r(); ++ir)
+            {
+              const double s = F.at(names[a][b], iz, ir);
+              if (std::isfinite(s))
+                integral += s * avg.cell_volume(ir);
+            }
+        double fa = 0, fb = 0, la = 0, lb = 0;
+        for (int q = 0; q < 3; ++q)
+          {
+            fa += e[a][q] * f[q];
+            fb += e[b][q] * f[q];
+            la += e[a][q] * l[q];
+            lb += e[b][q] * l[q];
+          }
+        const double expected = -0.5 * (fa * lb + fb * la);
+        INFO(names[a][b] << ": " << integral << " against " << expected);
+        CHECK(integral == Approx(expected).margin(1e-4 * scale));
+        if (a == b)
+          trace += integral;
+      }
+  CHECK(trace ==
+        Approx(-(f[0] * l[0] + f[1] * l[1] + f[2] * l[2])).epsilon(1e-12));
+}
+
+TEST_CASE("averaging: averagers of one grid share a frame's deposit",
+          "[averaging]")
+{
+  // The fields and the time windows: one frame added to both at once gives
+  // what two separate adds give, bit for bit.
+  Scene scene                      = cell();
+  scene.averaging.block_interval   = 0.5;
+  Scene windows                    = scene;
+  windows.averaging.start_time     = 0;
+  windows.averaging.block_interval = 0.1;
+  Frame                                  fr;
+  std::mt19937_64                        rng(4);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int i = 0; i < 200; ++i)
+    {
+      const double r = 0.02 + 0.08 * u(rng), phi = 0.5 * u(rng);
+      fr.id.push_back(i);
+      fr.motion.push_back(i % 17 == 0); // some glued
+      fr.radius.push_back(1e-3);
+      for (double v : {r * std::cos(phi), r * std::sin(phi), 0.02 * u(rng)})
+        fr.position.push_back(v);
+      for (int q = 0; q < 3; ++q)
+        fr.velocity.push_back(u(rng) - 0.5);
+    }
+  for (int k = 0; k + 1 < 200; k += 2)
+    {
+      fr.pair.push_back(k);
+      fr.pair.push_back(k % 10 == 0 ? -1 : k + 1);
+      for (int q = 0; q < 3; ++q)
+        {
+          fr.force.push_back(u(rng) - 0.5);
+          fr.branch.push_back(1e-3 * (u(rng) - 0.5));
+        }
+    }
+  averaging::Averager together_f(scene), together_w(windows), apart_f(scene),
+    apart_w(windows);
+  REQUIRE(together_f.same_grid(together_w));
+  for (double t : {20.0, 20.3, 20.6})
+    {
+      fr.time = t;
+      averaging::add_frame({&together_f, &together_w}, fr, "test");
+      averaging::add_frame(apart_f, fr, "test");
+      averaging::add_frame(apart_w, fr, "test");
+    }
+  const FieldsData a = together_f.finish(), b = apart_f.finish();
+  FieldsData       wa, wb;
+  together_w.add_windows(wa);
+  apart_w.add_windows(wb);
+  std::size_t compared = 0;
+  for (const auto &[x, y] :
+       {std::pair<const FieldsData *, const FieldsData *>{&a, &b}, {&wa, &wb}})
+    for (const auto &[name, values] : x->fields)
+      {
+        REQUIRE(y->fields.count(name) == 1);
+        const auto &other = y->fields.at(name);
+        REQUIRE(values.size() == other.size());
+        for (std::size_t k = 0; k < values.size(); ++k)
+          if (!(std::isnan(values[k]) && std::isnan(other[k])))
+            {
+              INFO(name << "[" << k << "]");
+              REQUIRE(values[k] == other[k]);
+              ++compared;
+            }
+      }
+  CHECK(compared > 1000);
+}
