@@ -60,6 +60,7 @@ namespace shearband::dem
       f.write_attribute("list_builds", std::int64_t(s.list.builds));
       f.write_attribute("steps_since_sort",
                         std::int64_t(s.list.steps_since_sort));
+      f.write_attribute("list_skin", s.list.skin);
       std::ostringstream r;
       r << rng;
       f.write_attribute("rng", r.str());
@@ -138,6 +139,10 @@ namespace shearband::dem
     s.shearing              = f.read_attribute_int64("shearing") != 0;
     s.list.builds           = f.read_attribute_int64("list_builds");
     s.list.steps_since_sort = f.read_attribute_int64("steps_since_sort");
+    // Without the list's skin (older checkpoints) the list is rebuilt at the
+    // first step: a skin of 0 makes any displacement too far.
+    s.list.skin =
+      f.has_attribute("list_skin") ? f.read_attribute_double("list_skin") : 0.0;
     std::istringstream r(f.read_attribute_string("rng"));
     r >> rng;
 

@@ -9,7 +9,7 @@ namespace shearband::dem
 {
 
   // Every thread of the team calls this. The list is the same for any thread
-  // count of the search: rows hold their partners sorted.
+  // count of the search: a row's partners are ordered by the positions alone.
   void
   System::rebuild_list(int thread, TeamBarrier &team)
   {
@@ -187,6 +187,7 @@ namespace shearband::dem
               p.z.begin() + p.n_real,
               list.z_built.begin() + p.n_mobile);
     ++list.builds;
+    list.skin = skin;
     prepare_force_buffers();
   }
 

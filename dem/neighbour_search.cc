@@ -226,9 +226,26 @@ namespace shearband::dem
               hit[n] = sorted[s];
               n += keep;
             }
-        // Sorted partners: the force sum order does not depend on the cells.
+        // The partners touching at the build first, then the others, each
+        // part sorted: the force pass's contact test is then nearly always
+        // true, then nearly always false, in each row, instead of a coin toss
+        // per pair; and the sum order does not depend on the cells.
         std::sort(hit, hit + n);
-        out.partner.insert(out.partner.end(), hit, hit + n);
+        const std::size_t row_begin = out.partner.size();
+        out.partner.resize(row_begin + n);
+        std::uint32_t *touching = out.partner.data() + row_begin,
+                      *apart    = touching + n;
+        for (std::size_t k = n; k-- > 0;)
+          {
+            const std::uint32_t j  = hit[k];
+            const double        rx = xi - X[j], ry = yi - Y[j], rz = zi - Z[j];
+            const double        contact = A[i] + A[j];
+            if (rx * rx + ry * ry + rz * rz < contact * contact)
+              *touching++ = j;
+            else
+              *--apart = j;
+          }
+        std::reverse(out.partner.data() + row_begin, touching);
         out.count[i - begin] = std::uint32_t(n);
       }
   }

@@ -1,8 +1,9 @@
 // The neighbour list and its cell search: a half list in compressed rows, one
 // row per mobile particle, holding every partner within the sum of the radii
 // plus the skin. Which row of a pair takes it is decided by a key per particle
-// (the caller's: System::rank_pairs); partners are sorted, so the list does not
-// depend on the cell layout.
+// (the caller's: System::rank_pairs). A row holds the partners touching at the
+// build first, then the others, each part sorted: the list depends on the
+// positions alone, not on the cell layout.
 #pragma once
 
 #include <array>
@@ -23,8 +24,11 @@ namespace shearband::dem
     std::vector<std::uint8_t>  ghost_image;  // per ghost: its image transform
     // real positions at the last build
     std::vector<double> x_built, y_built, z_built;
-    long long           builds           = 0;
-    long long           steps_since_sort = 0;
+    // the skin of the last build, which the rebuild criterion must use (a run
+    // resumed with another dem/skin keeps the checkpoint's list until then)
+    double    skin             = 0;
+    long long builds           = 0;
+    long long steps_since_sort = 0;
   };
 
   // Mobile particles reordered by cell (every per-particle array and the
@@ -60,7 +64,8 @@ namespace shearband::dem
     bin_particles(const Particles          &p,
                   double                    cell_size,
                   const std::array<int, 3> &axes);
-    // The partners of rows [begin, end), sorted, into `out`; `key` must be set.
+    // The partners of rows [begin, end), in the list's order, into `out`;
+    // `key` must be set.
     void
     search_rows(const Particles &p,
                 double           skin,

@@ -176,7 +176,7 @@ namespace shearband::dem
     const auto       &p = particles;
     const std::size_t k = glue_farthest_;
     const double dx = p.x[k] - list.x_built[k], dy = p.y[k] - list.y_built[k];
-    return !(dx * dx + dy * dy <= 0.25 * skin * skin);
+    return !(dx * dx + dy * dy <= 0.25 * list.skin * list.skin);
   }
 
   void
@@ -276,7 +276,7 @@ namespace shearband::dem
   VerletStep
   System::verlet_step() const
   {
-    return {dt, gravity, skin, speed_limit};
+    return {dt, gravity, list.skin, speed_limit};
   }
 
   BuiltPositions
