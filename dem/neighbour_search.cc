@@ -157,6 +157,10 @@ namespace shearband::dem
     cell_z.resize(n);
     cell_radius.resize(n);
     cell_key.resize(n);
+    cell_key_max.assign(start.size() - 1, -1);
+    for (std::size_t c = 0; c + 1 < start.size(); ++c)
+      for (std::uint32_t s = start[c]; s < start[c + 1]; ++s)
+        cell_key_max[c] = std::max(cell_key_max[c], key[order[s]]);
     for (std::size_t s = 0; s < n; ++s)
       {
         const std::uint32_t j = order[s];
@@ -188,6 +192,7 @@ namespace shearband::dem
                  *CA          = cell_radius.data();
     const std::int64_t *CK    = cell_key.data();
     const std::int64_t *K     = key.data();
+    const std::int64_t *KM    = cell_key_max.data();
     auto               &found = out.candidates;
     for (std::size_t i = begin; i < end; ++i)
       {
@@ -195,17 +200,24 @@ namespace shearband::dem
         const int    cx = ci % nx, cy = (ci / nx) % ny, cz = ci / (nx * ny);
         const double xi = X[i], yi = Y[i], zi = Z[i], reach = A[i] + skin;
         const std::int64_t key_i = K[i];
-        // The 3 x 3 runs of cells; the three cells along the grid's fastest
-        // axis are contiguous in `order`.
+        // The 3 x 3 runs of cells (the three cells along the grid's fastest
+        // axis are contiguous in `order`), but those whose keys are all below
+        // the row's.
         std::uint32_t run_begin[9], run_end[9];
         int           runs       = 0;
         std::size_t   candidates = 0;
         for (int z = std::max(0, cz - 1); z <= std::min(nz - 1, cz + 1); ++z)
           for (int y = std::max(0, cy - 1); y <= std::min(ny - 1, cy + 1); ++y)
             {
-              const int row   = (z * ny + y) * nx;
-              run_begin[runs] = first[row + std::max(0, cx - 1)];
-              run_end[runs]   = first[row + std::min(nx - 1, cx + 1) + 1];
+              const int row = (z * ny + y) * nx, lo = row + std::max(0, cx - 1),
+                        hi     = row + std::min(nx - 1, cx + 1);
+              std::int64_t top = -1;
+              for (int c = lo; c <= hi; ++c)
+                top = std::max(top, KM[c]);
+              if (top <= key_i)
+                continue;
+              run_begin[runs] = first[lo];
+              run_end[runs]   = first[hi + 1];
               candidates += run_end[runs] - run_begin[runs];
               ++runs;
             }

@@ -49,6 +49,7 @@ namespace shearband::dem
     // reads its candidates from contiguous memory.
     std::vector<double>       cell_x, cell_y, cell_z, cell_radius;
     std::vector<std::int64_t> cell_key;
+    std::vector<std::int64_t> cell_key_max; // per cell (-1 if empty)
     struct alignas(64) Rows
     {
       std::size_t first  = 0; // first row
