@@ -63,37 +63,29 @@ namespace shearband::dem
   // Which row takes a pair: the one of the particle with the smaller key. Glued
   // particles have no row, so they rank after every mobile one; a ghost image
   // ranks as its source (a particle's own image has its key: never a pair).
-  // Frictionless, the key is (thread, index) under the last row split: a pair
-  // across two threads' blocks goes to the lower thread's row, so a thread
-  // reads only the particles of the threads after it and only those are read
-  // by another thread (classify_rows: late). With the id alone, about every
+  // Frictionless, the key is the index: the threads' blocks of rows are
+  // contiguous, so a pair across two blocks goes to the lower thread's row and
+  // a thread reads only the particles of the threads after it, and only those
+  // are read by another thread (classify_rows: late). With the id, about every
   // particle near a block boundary was read across it in both directions, and
   // each of those is cache lines moved between the cores every step
-  // (bench/notes/2026-12-17-dem-threads.md measures the difference). With
-  // friction the key is the id alone: the tangential springs live in the row
-  // of the pair, and a pair must not move to another row when the split or
-  // the sort moves. The index follows the cell order (of the last sort), so
-  // that the search can skip whole runs of cells whose keys are all below a
-  // row's (CellSearch::search_rows).
-  // Depends on the positions at the builds only: the same list in every run of
-  // a thread count.
+  // (bench/notes/2026-12-17-dem-threads.md measures the difference). The index
+  // also follows the cell order (of the last sort), so that the search can
+  // skip whole runs of cells whose keys are all below a row's
+  // (CellSearch::search_rows). With friction the key is the id: the tangential
+  // springs live in the row of the pair, and a pair must not move to another
+  // row when the particles are sorted. Depends on the positions at the builds
+  // only: the same list for any thread count.
   void
   System::rank_pairs()
   {
-    const auto &p    = particles;
-    const int   team = std::max(1, threads);
-    auto       &key  = search_.key;
+    const auto &p   = particles;
+    auto       &key = search_.key;
     key.resize(p.n_total);
     constexpr int id_bits = 48;
-    for (int t = 0; t < team; ++t)
-      {
-        const std::int64_t owner = p.rotations ? 0 : t;
-        for (std::size_t i = search_row(t, team); i < search_row(t + 1, team);
-             ++i)
-          key[i] =
-            (owner << id_bits) + (p.rotations ? p.id[i] : std::int64_t(i));
-      }
-    const std::int64_t glued = std::int64_t(team) << id_bits;
+    for (std::size_t i = 0; i < p.n_mobile; ++i)
+      key[i] = p.rotations ? p.id[i] : std::int64_t(i);
+    const std::int64_t glued = std::int64_t(1) << id_bits;
     for (std::size_t k = p.n_mobile; k < p.n_real; ++k)
       key[k] = glued + p.id[k];
     for (std::size_t g = 0; g < list.ghost_source.size(); ++g)

@@ -6,8 +6,8 @@
 //                            neighbour list, refreshed every step from their
 //                            source)
 // Ids are stable labels, mobile ids below every glued id. The half neighbour
-// list keeps a pair in one row, by (thread, id) with glued particles last
-// (System::rank_pairs): it never needs a glued row.
+// list keeps a pair in one row, by index (frictionless) or id (frictional),
+// glued particles last (System::rank_pairs): it never needs a glued row.
 #pragma once
 
 #include <cstdint>

@@ -584,6 +584,13 @@ TEST_CASE("averaging: averagers of one grid share a frame's deposit",
   averaging::Averager together_f(scene), together_w(windows), apart_f(scene),
     apart_w(windows);
   REQUIRE(together_f.same_grid(together_w));
+  // What the deposit depends on tells two grids apart.
+  Scene finer = scene, gauss = scene;
+  finer.averaging.dz *= 0.5;
+  gauss.averaging.kernel = AveragingKernel::gaussian;
+  gauss.averaging.width  = 1e-3;
+  CHECK_FALSE(together_f.same_grid(averaging::Averager(finer)));
+  CHECK_FALSE(together_f.same_grid(averaging::Averager(gauss)));
   for (double t : {20.0, 20.3, 20.6})
     {
       fr.time = t;
@@ -612,4 +619,45 @@ TEST_CASE("averaging: averagers of one grid share a frame's deposit",
             }
       }
   CHECK(compared > 1000);
+}
+
+TEST_CASE("averaging: a radial branch across ring columns, column by column",
+          "[averaging][stress]")
+{
+  // Along a radial line the local frame does not turn: each of the 16
+  // sub-points carries 1/16 of -f_r l_r into the column it lies in, and the
+  // column's integral of sigma_rr is that share times the sub-points in it.
+  const Scene         scene = cell();
+  averaging::Averager avg(scene);
+  const double        phi0 = 0.2, z0 = 0.01, r0 = 0.0401, len = 0.0077;
+  Cloud               c;
+  c.add(r0, phi0, z0, 1e-3, 0);
+  for (double r : avg.r_centres()) // resting, so that every column has mass
+    c.add(r, phi0, z0, 1e-3, 0);
+  const double ex = std::cos(phi0), ey = std::sin(phi0);
+  const double fr = -3.0, fz = 0.4; // force: radial and vertical parts
+  avg.add(c.sample(),
+          {{{c.x[0], c.y[0], c.z[0]},
+            {len * ex, len * ey, 0},
+            {fr * ex, fr * ey, fz}}});
+  const FieldsData F  = avg.finish();
+  const double     dr = F.r[1] - F.r[0], r_lo = F.r[0] - 0.5 * dr;
+  std::vector<int> points(F.n_r(), 0);
+  for (int k = 0; k < 16; ++k)
+    ++points[std::size_t((r0 + (k + 0.5) / 16 * len - r_lo) / dr)];
+  const std::size_t iz      = std::size_t(z0 / scene.averaging.dz);
+  int               columns = 0;
+  for (std::size_t ir = 0; ir < F.n_r(); ++ir)
+    {
+      const double srr = F.at("sigma_rr", iz, ir),
+                   srz = F.at("sigma_rz", iz, ir);
+      const double v   = avg.cell_volume(ir);
+      const double rr  = std::isfinite(srr) ? srr * v : 0,
+                   rz  = std::isfinite(srz) ? srz * v : 0;
+      INFO("column " << ir << ": " << points[ir] << " sub-points");
+      CHECK(rr == Approx(-points[ir] / 16.0 * fr * len).margin(1e-15));
+      CHECK(rz == Approx(-0.5 * points[ir] / 16.0 * fz * len).margin(1e-15));
+      columns += points[ir] > 0;
+    }
+  CHECK(columns >= 3);
 }

@@ -9,6 +9,7 @@
 #include <tuple>
 #include <vector>
 
+#include "dem/checkpoint.h"
 #include "dem/preparation.h"
 #include "dem_fixtures.h"
 
@@ -166,57 +167,89 @@ TEST_CASE("neighbour list: every touching pair is listed at every step, also "
   // A run resumed with a larger dem/skin keeps the checkpoint's list, built
   // with the smaller one, until its criterion calls for a rebuild: that
   // criterion must be the list's skin, not the new one.
-  Scene s                            = test::free_space_scene();
-  s.geometry.type                    = GeometryType::split_bottom;
-  s.geometry.sector_angle            = 30;
-  s.geometry.fill_height             = 0.01;
-  s.particles.number                 = 400;
-  s.particles.radius_min             = 0.7e-3;
-  s.particles.radius_max             = 1.4e-3;
-  s.particles.mean_radius            = 1e-3;
-  s.dem.gravity                      = 9.81;
-  s.drive.rotation_rate              = 0.1;
-  s.particles.settle_energy_fraction = 1e-2;
-  s.dem.skin                         = 2e-5; // rebuilt every few steps
-  dem::System     sys(s, dem::Geometry::from_scene(s));
-  std::mt19937_64 rng(12);
-  dem::populate(sys, s, rng);
-  sys.overlap_limit = 0.5;
-  sys.initialise();
-  sys.speed_limit = dem::settling_speed_limit(s);
-  run_for(sys, 0.05);
-  sys.speed_limit = 0;
-  sys.start_shearing();
-  run_for(sys, 0.01);
-  const long long builds_before = sys.list.builds;
-  sys.skin                      = 10 * s.dem.skin;
-  std::size_t touching          = 0;
-  for (int step = 0; step < 300; ++step)
+  for (const int threads : {1, 2})
     {
-      const auto fault = sys.advance(1);
-      INFO(fault.message);
-      REQUIRE_FALSE(fault);
-      const auto &p      = sys.particles;
-      const auto  listed = listed_pairs(sys);
-      for (std::size_t i = 0; i < p.n_mobile; ++i)
-        for (std::size_t j = 0; j < p.n_total; ++j)
-          {
-            if (source_of(sys, j) == i)
-              continue;
-            const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j],
-                         dz      = p.z[i] - p.z[j];
-            const double contact = p.radius[i] + p.radius[j];
-            if (!(dx * dx + dy * dy + dz * dz < contact * contact))
-              continue;
-            ++touching;
-            INFO("step " << step << ": particles " << p.id[i] << " and "
-                         << p.id[source_of(sys, j)]);
-            REQUIRE(std::binary_search(listed.begin(),
-                                       listed.end(),
-                                       pair_of(sys, i, j)));
-          }
+      Scene s                            = test::free_space_scene();
+      s.geometry.type                    = GeometryType::split_bottom;
+      s.geometry.sector_angle            = 30;
+      s.geometry.fill_height             = 0.01;
+      s.particles.number                 = 400;
+      s.particles.radius_min             = 0.7e-3;
+      s.particles.radius_max             = 1.4e-3;
+      s.particles.mean_radius            = 1e-3;
+      s.dem.gravity                      = 9.81;
+      s.drive.rotation_rate              = 0.1;
+      s.particles.settle_energy_fraction = 1e-2;
+      s.dem.skin                         = 2e-5; // rebuilt every few steps
+      dem::System     sys(s, dem::Geometry::from_scene(s));
+      std::mt19937_64 rng(12);
+      dem::populate(sys, s, rng);
+      sys.threads       = threads;
+      sys.overlap_limit = 0.5;
+      sys.initialise();
+      sys.speed_limit = dem::settling_speed_limit(s);
+      run_for(sys, 0.05);
+      sys.speed_limit = 0;
+      sys.start_shearing();
+      run_for(sys, 0.01);
+      const long long builds_before = sys.list.builds;
+      sys.skin                      = 10 * s.dem.skin;
+      std::size_t touching          = 0;
+      for (int step = 0; step < 300; ++step)
+        {
+          const auto fault = sys.advance(1);
+          INFO(fault.message);
+          REQUIRE_FALSE(fault);
+          const auto &p      = sys.particles;
+          const auto  listed = listed_pairs(sys);
+          for (std::size_t i = 0; i < p.n_mobile; ++i)
+            for (std::size_t j = 0; j < p.n_total; ++j)
+              {
+                if (source_of(sys, j) == i)
+                  continue;
+                const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j],
+                             dz      = p.z[i] - p.z[j];
+                const double contact = p.radius[i] + p.radius[j];
+                if (!(dx * dx + dy * dy + dz * dz < contact * contact))
+                  continue;
+                ++touching;
+                INFO(threads << " threads, step " << step << ": particles "
+                             << p.id[i] << " and " << p.id[source_of(sys, j)]);
+                REQUIRE(std::binary_search(listed.begin(),
+                                           listed.end(),
+                                           pair_of(sys, i, j)));
+              }
+        }
+      CHECK(touching > 300 * 50);             // contacts to check at every step
+      CHECK(sys.list.builds > builds_before); // rebuilt with the new skin
+      CHECK(sys.list.skin == sys.skin);
     }
-  CHECK(touching > 300 * 50);             // contacts to check at every step
-  CHECK(sys.list.builds > builds_before); // rebuilt with the new skin
-  CHECK(sys.list.skin == sys.skin);
+}
+
+TEST_CASE("neighbour list: a checkpoint keeps the skin its list was built with",
+          "[dem][list][resume]")
+{
+  Scene s                 = test::free_space_scene();
+  s.geometry.type         = GeometryType::split_bottom;
+  s.geometry.sector_angle = 30;
+  s.geometry.fill_height  = 0.005;
+  s.particles.number      = 100;
+  s.dem.skin              = 1e-4;
+  dem::System     sys(s, dem::Geometry::from_scene(s));
+  std::mt19937_64 rng(5);
+  dem::populate(sys, s, rng);
+  sys.initialise();
+  REQUIRE(sys.list.skin == 1e-4);
+  const std::string path = test::temp_dir("list_skin") + "/checkpoint.h5";
+  dem::write_checkpoint(path, sys, dem::RunClock{}, rng, "test");
+  // Resumed with a larger skin: the list, and the criterion, keep the old one.
+  Scene larger    = s;
+  larger.dem.skin = 3e-4;
+  dem::System     resumed(larger, dem::Geometry::from_scene(larger));
+  dem::RunClock   clock;
+  std::mt19937_64 rng2;
+  dem::read_checkpoint(path, resumed, clock, rng2);
+  CHECK(resumed.skin == 3e-4);
+  CHECK(resumed.list.skin == 1e-4);
+  CHECK(resumed.list.partner == sys.list.partner);
 }
