@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+#  include <immintrin.h>
+#endif
 
 namespace shearband::dem
 {
@@ -221,23 +224,56 @@ namespace shearband::dem
               candidates += run_end[runs] - run_begin[runs];
               ++runs;
             }
-        if (found.size() < candidates)
-          found.resize(2 * candidates);
+        if (found.size() < candidates + 8)
+          found.resize(2 * candidates + 8);
         // Branch-free: the key test is a coin toss in cell order, so a branch
         // on it is mispredicted every other candidate.
         std::uint32_t *hit = found.data();
         std::size_t    n   = 0;
         for (int q = 0; q < runs; ++q)
-          for (std::uint32_t s = run_begin[q]; s < run_end[q]; ++s)
-            {
-              // each pair once, in the smaller key's row (j = i too)
-              const double rx = xi - CX[s], ry = yi - CY[s], rz = zi - CZ[s];
-              const double range = reach + CA[s];
-              const bool   keep =
-                (CK[s] > key_i) & (rx * rx + ry * ry + rz * rz < range * range);
-              hit[n] = sorted[s];
-              n += keep;
-            }
+          {
+            std::uint32_t s = run_begin[q];
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+            // Eight candidates at a time, the same arithmetic in the same
+            // order as the scalar loop, the kept indices packed in a register
+            // (a compressing store to memory is slow on some CPUs).
+            const __m512d xv = _mm512_set1_pd(xi), yv = _mm512_set1_pd(yi),
+                          zv = _mm512_set1_pd(zi), rv = _mm512_set1_pd(reach);
+            const __m512i kv = _mm512_set1_epi64(key_i);
+            for (; s + 8 <= run_end[q]; s += 8)
+              {
+                const __m512d rx = _mm512_sub_pd(xv, _mm512_loadu_pd(CX + s)),
+                              ry = _mm512_sub_pd(yv, _mm512_loadu_pd(CY + s)),
+                              rz = _mm512_sub_pd(zv, _mm512_loadu_pd(CZ + s));
+                const __m512d d2 =
+                  _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(rx, rx),
+                                              _mm512_mul_pd(ry, ry)),
+                                _mm512_mul_pd(rz, rz));
+                const __m512d range =
+                  _mm512_add_pd(rv, _mm512_loadu_pd(CA + s));
+                const __mmask8 keep =
+                  _mm512_cmpgt_epi64_mask(_mm512_loadu_si512(CK + s), kv) &
+                  _mm512_cmp_pd_mask(d2,
+                                     _mm512_mul_pd(range, range),
+                                     _CMP_LT_OQ);
+                const __m256i index = _mm256_loadu_si256(
+                  reinterpret_cast<const __m256i *>(sorted + s));
+                _mm256_storeu_si256(reinterpret_cast<__m256i *>(hit + n),
+                                    _mm256_maskz_compress_epi32(keep, index));
+                n += std::size_t(__builtin_popcount(keep));
+              }
+#endif
+            for (; s < run_end[q]; ++s)
+              {
+                // each pair once, in the smaller key's row (j = i too)
+                const double rx = xi - CX[s], ry = yi - CY[s], rz = zi - CZ[s];
+                const double range = reach + CA[s];
+                const bool   keep  = (CK[s] > key_i) &
+                                  (rx * rx + ry * ry + rz * rz < range * range);
+                hit[n] = sorted[s];
+                n += keep;
+              }
+          }
         // The partners touching at the build first, then the others, each
         // part sorted: the force pass's contact test is then nearly always
         // true, then nearly always false, in each row, instead of a coin toss
