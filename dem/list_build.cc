@@ -68,8 +68,7 @@ namespace shearband::dem
   // a thread reads only the particles of the threads after it, and only those
   // are read by another thread (classify_rows: late). With the id, about every
   // particle near a block boundary was read across it in both directions, and
-  // each of those is cache lines moved between the cores every step
-  // (bench/notes/2026-12-17-dem-threads.md measures the difference). The index
+  // each of those is cache lines moved between the cores every step. The index
   // also follows the cell order (of the last sort), so that the search can
   // skip whole runs of cells whose keys are all below a row's
   // (CellSearch::search_rows). With friction the key is the id: the tangential

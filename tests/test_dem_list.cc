@@ -79,6 +79,25 @@ namespace
     return pairs;
   }
 
+  // 400 spheres of radius ratio 2 (as the seed's) in a 30 degree sector of
+  // the ring, under gravity, for the shear drive.
+  Scene
+  sector_scene()
+  {
+    Scene s                            = test::free_space_scene();
+    s.geometry.type                    = GeometryType::split_bottom;
+    s.geometry.sector_angle            = 30;
+    s.geometry.fill_height             = 0.01;
+    s.particles.number                 = 400;
+    s.particles.radius_min             = 0.7e-3;
+    s.particles.radius_max             = 1.4e-3;
+    s.particles.mean_radius            = 1e-3;
+    s.dem.gravity                      = 9.81;
+    s.drive.rotation_rate              = 0.1;
+    s.particles.settle_energy_fraction = 1e-2;
+    return s;
+  }
+
 } // namespace
 
 TEST_CASE("neighbour list: every pair within reach once, nothing else",
@@ -86,17 +105,7 @@ TEST_CASE("neighbour list: every pair within reach once, nothing else",
 {
   for (const int threads : {1, 2})
     {
-      Scene s                 = test::free_space_scene();
-      s.geometry.type         = GeometryType::split_bottom;
-      s.geometry.sector_angle = 30;
-      s.geometry.fill_height  = 0.01;
-      s.particles.number      = 400;
-      s.particles.radius_min  = 0.7e-3; // a radius ratio of 2, as the seed's
-      s.particles.radius_max  = 1.4e-3;
-      s.particles.mean_radius = 1e-3;
-      s.dem.gravity           = 9.81;
-      s.drive.rotation_rate   = 0.1;
-      s.particles.settle_energy_fraction = 1e-2;
+      const Scene     s = sector_scene();
       dem::System     sys(s, dem::Geometry::from_scene(s));
       std::mt19937_64 rng(11);
       dem::populate(sys, s, rng);
@@ -169,18 +178,8 @@ TEST_CASE("neighbour list: every touching pair is listed at every step, also "
   // criterion must be the list's skin, not the new one.
   for (const int threads : {1, 2})
     {
-      Scene s                            = test::free_space_scene();
-      s.geometry.type                    = GeometryType::split_bottom;
-      s.geometry.sector_angle            = 30;
-      s.geometry.fill_height             = 0.01;
-      s.particles.number                 = 400;
-      s.particles.radius_min             = 0.7e-3;
-      s.particles.radius_max             = 1.4e-3;
-      s.particles.mean_radius            = 1e-3;
-      s.dem.gravity                      = 9.81;
-      s.drive.rotation_rate              = 0.1;
-      s.particles.settle_energy_fraction = 1e-2;
-      s.dem.skin                         = 2e-5; // rebuilt every few steps
+      Scene s    = sector_scene();
+      s.dem.skin = 2e-5; // rebuilt every few steps
       dem::System     sys(s, dem::Geometry::from_scene(s));
       std::mt19937_64 rng(12);
       dem::populate(sys, s, rng);
