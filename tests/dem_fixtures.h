@@ -55,6 +55,16 @@ namespace shearband::test
     p.id[i]          = std::int64_t(i);
   }
 
+  // Runs `seconds` of simulated time; a fault fails the test, with its message.
+  // (Catch2's macros: include catch.hpp before this header.)
+  inline void
+  run_for(dem::System &sys, double seconds)
+  {
+    const auto fault = sys.advance((long long)(seconds / sys.dt));
+    INFO(fault.message);
+    REQUIRE_FALSE(fault);
+  }
+
   inline void
   finish(dem::System &sys)
   {

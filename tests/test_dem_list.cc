@@ -37,13 +37,6 @@ namespace
     return {std::min(a, b), std::max(a, b), j >= p.n_real};
   }
 
-  void
-  run_for(dem::System &sys, double seconds)
-  {
-    const auto fault = sys.advance((long long)(seconds / sys.dt));
-    INFO(fault.message);
-    REQUIRE_FALSE(fault);
-  }
 
   std::vector<Pair>
   listed_pairs(const dem::System &sys)
@@ -114,11 +107,11 @@ TEST_CASE("neighbour list: every pair within reach once, nothing else",
       sys.initialise();
       // Poured loosely: settle into contact first.
       sys.speed_limit = dem::settling_speed_limit(s);
-      run_for(sys, 0.1);
+      test::run_for(sys, 0.1);
       sys.speed_limit = 0;
       sys.start_shearing();
       // Poured with a margin to the periodic planes: sheared across them.
-      run_for(sys, 0.06);
+      test::run_for(sys, 0.06);
       // Step until the list is rebuilt, so that it is checked at the
       // positions it was built from, after particles moved and were resorted.
       int checked = 0;
@@ -187,10 +180,10 @@ TEST_CASE("neighbour list: every touching pair is listed at every step, also "
       sys.overlap_limit = 0.5;
       sys.initialise();
       sys.speed_limit = dem::settling_speed_limit(s);
-      run_for(sys, 0.05);
+      test::run_for(sys, 0.05);
       sys.speed_limit = 0;
       sys.start_shearing();
-      run_for(sys, 0.01);
+      test::run_for(sys, 0.01);
       const long long builds_before = sys.list.builds;
       sys.skin                      = 10 * s.dem.skin;
       std::size_t touching          = 0;

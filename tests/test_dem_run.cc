@@ -38,13 +38,6 @@ namespace
     return s;
   }
 
-  void
-  settle(dem::System &sys, double seconds)
-  {
-    const auto fault = sys.advance((long long)(seconds / sys.dt));
-    INFO(fault.message);
-    REQUIRE_FALSE(fault);
-  }
 
 } // namespace
 
@@ -61,10 +54,10 @@ TEST_CASE(
   dem::populate(sys, scene, rng);
   sys.initialise();
   sys.speed_limit = dem::settling_speed_limit(scene);
-  settle(sys, 0.3);
+  test::run_for(sys, 0.3);
   sys.speed_limit = 0;
   sys.start_shearing();
-  settle(sys, 0.25);
+  test::run_for(sys, 0.25);
   const auto &p    = sys.particles;
   double      ring = 0, disk = 0;
   int         n_ring = 0, n_disk = 0;
@@ -239,10 +232,10 @@ TEST_CASE(
         dem::populate(sys, scene, rng);
         sys.initialise();
         sys.speed_limit = dem::settling_speed_limit(scene);
-        settle(sys, 0.02); // particles fall and collide
+        test::run_for(sys, 0.02); // particles fall and collide
         sys.speed_limit = 0;
         sys.start_shearing();
-        settle(sys, 0.005);
+        test::run_for(sys, 0.005);
         std::vector<double>      out;
         const auto              &p = sys.particles;
         std::vector<std::size_t> by_id(p.n_mobile);
