@@ -410,9 +410,16 @@ namespace shearband::pipeline
         // --- Calibrate here, predict there: each transfer scene's DEM and the
         // predictions with this scene's laws, compared in
         // DIR/transfer/NAME/summary.json.
+        // The run's --set entries under dem/ (the engine's numerics: the time
+        // step, the threads, the run's length) hold for the transfer scenes
+        // too, so that a family runs as one; the others describe this scene.
+        std::vector<std::string> numerics;
+        for (const auto &entry : req.sets)
+          if (entry.rfind("dem/", 0) == 0)
+            numerics.push_back(entry);
         for (const auto &transfer_file : req.transfer_scenes)
           {
-            const Scene other = read_scene(transfer_file, {});
+            const Scene other = read_scene(transfer_file, numerics);
             if (other.geometry.type == GeometryType::box ||
                 !other.averaging.enabled)
               throw InputError(
@@ -427,7 +434,7 @@ namespace shearband::pipeline
                   dem_stage("transfer_dem_" + other.name,
                             transfer_file,
                             dem_values(scene_parameters(), other),
-                            {},
+                            numerics,
                             tdir))
               return status;
             for (const auto &model : law::family_names())
@@ -440,7 +447,7 @@ namespace shearband::pipeline
                 transfer_file,
                 other,
                 text,
-                {},
+                numerics,
                 (fs::path(dir) / "laws" / (model + ".json")).string(),
                 (fs::path(tdir) / "predictions" / model).string(),
                 (fs::path(tdir) / "fields.h5").string());

@@ -89,6 +89,9 @@ namespace
   }
 
   const std::string size_study = "output/size study sectors=20";
+  // A dem/ entry, which the transfer scenes take too (at one thread the
+  // balance changes nothing in the physics).
+  const std::string engine_setting = "dem/load balance=adaptive";
 
   std::string
   ci_scene()
@@ -139,7 +142,9 @@ namespace
                                      "--transfer",
                                      transfer_scene().string(),
                                      "--set",
-                                     size_study};
+                                     size_study,
+                                     "--set",
+                                     engine_setting};
     args.insert(args.end(), extra.begin(), extra.end());
     return args;
   }
@@ -176,9 +181,9 @@ TEST_CASE("pipeline: shearband run on the CI scene", "[.][pipeline_run]")
       t.str(),
       std::regex("\\n[0-9]{2}:[0-9]{2}:[0-9]{2} \\[dem\\] done: t = ")));
     const Scene as_run = read_scene((dir / "scene.prm").string());
-    CHECK(
-      scene_to_prm(scene_parameters(), as_run) ==
-      scene_to_prm(scene_parameters(), read_scene(ci_scene(), {size_study})));
+    CHECK(scene_to_prm(scene_parameters(), as_run) ==
+          scene_to_prm(scene_parameters(),
+                       read_scene(ci_scene(), {size_study, engine_setting})));
   }
   // What the later cases compare against.
   fs::create_directories(first_run());
@@ -329,6 +334,11 @@ TEST_CASE("pipeline: every stage's output exists and parses",
   CHECK(t["dem_omega_over_Omega_rms_vs_this_scene"].get<double>() >=
         0); // same grid: the collapse measure
   CHECK(fs::exists(dir / "transfer" / "ci_f04" / "fields.h5"));
+  // The run's dem/ entries hold there too; its other entries do not (the
+  // transfer scene keeps its own rotation rate, above).
+  CHECK(load(dir / "transfer" / "ci_f04" /
+             "dem_summary.json")["load_balance"] == "adaptive");
+  CHECK(load(dir / "dem_summary.json")["load_balance"] == "adaptive");
 
   // The size study: the same physics on 4/3 of the sector, in the summary and
   // the report.
