@@ -1,7 +1,7 @@
 # continuum/: the deal.II finite-element solver for omega(r, z) (DESIGN.md §5).
-# continuum.h is free of deal.II; solver.cc and output.cc (with the internal problem.h)
-# are the deal.II translation units.
-add_library(shearband_continuum STATIC solver.cc nonlocal.cc sensitivity.cc output.cc gmsh_check.cc gmsh_check.h continuum.h problem.h
+# continuum.h is free of deal.II; the .cc files but parameters.cc (with the internal
+# problem.h) are the deal.II translation units.
+add_library(shearband_continuum STATIC solver.cc nonlinear_solve.cc nonlocal.cc sensitivity.cc output.cc gmsh_check.cc gmsh_check.h continuum.h problem.h
                                parameters.cc parameters.h)
 target_include_directories(shearband_continuum PUBLIC ${PROJECT_SOURCE_DIR})
 # deal_ii_setup_target() uses the plain target_link_libraries signature, so this target must too.

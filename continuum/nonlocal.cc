@@ -67,14 +67,6 @@ namespace shearband::continuum
   namespace
   {
 
-    std::string
-    fmt(double x)
-    {
-      std::ostringstream s;
-      s << std::setprecision(3) << x;
-      return s.str();
-    }
-
     // delta of the smoothed |mu - mu_s| (see fluidity_source).
     constexpr double kink_smoothing = 1e-3;
 

@@ -16,8 +16,11 @@
 #include <deal.II/lac/trilinos_vector.h>
 #include <deal.II/lac/vector.h>
 
+#include <iomanip>
 #include <map>
 #include <optional>
+#include <sstream>
+#include <string>
 
 #include "continuum/continuum.h"
 
@@ -25,6 +28,15 @@ namespace shearband::continuum
 {
 
   using namespace dealii;
+
+  // A number with three significant digits, for the solver's messages.
+  inline std::string
+  fmt(double x)
+  {
+    std::ostringstream s;
+    s << std::setprecision(3) << x;
+    return s.str();
+  }
 
   // The local-law problem runs on a parallel::distributed::Triangulation with
   // Trilinos matrices and vectors on MPI_COMM_WORLD: the same code for one rank
@@ -117,7 +129,7 @@ namespace shearband::continuum
                 VectorType       &trial) const; // t, 0 = none
     // SUNDIALS KINSOL (line search on |F|) on the same residual and Newton
     // matrix, from the current iterate; true when our own check passes (see
-    // solver.cc).
+    // nonlinear_solve.cc).
     bool
     kinsol_iterate(const std::string &stage);
     // The strategies of run(): each appends what it did to `path` and returns

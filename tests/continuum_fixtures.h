@@ -5,6 +5,7 @@
 #include <fstream>
 #include <string>
 
+#include "calibration/laws.h"
 #include "continuum/continuum.h"
 
 namespace shearband::test
@@ -28,6 +29,14 @@ namespace shearband::test
     return d;
   }
 
+  // A stretched exponential near the seed's (mu_s = 0.35, alpha = 0.5).
+  inline law::Law
+  seed_law()
+  {
+    return law::StretchedExponential{
+      {law::YieldSurface::Form::constant, 0.35, 0, 0, 1}, 0.5, 0.45, 10};
+  }
+
   // The Couette cell R_i = 50 mm, R_o = 100 mm, traction-free bottom, constant
   // p = 100 Pa: omega depends on r only, so one coarse cell of size H in z (R_o
   // - R_i = 50 mm across).
@@ -47,6 +56,26 @@ namespace shearband::test
     d.degree           = degree;
     d.refinements      = refinements;
     return d;
+  }
+
+  // The Couette cell with a power law, for its exact solution: radius ratio 2
+  // (for n = 0.2 the profile (r/R_i)^(-10) still spans 3 decades), 4 x 1
+  // coarse cells, a regularisation far below the smallest rate (~1e-3 1/s).
+  inline continuum::ProblemData
+  couette_power_law_cell(int degree, int refinements)
+  {
+    continuum::ProblemData d = couette_cell(degree, refinements, 0.0125);
+    d.regularisation         = 1e-12;
+    return d;
+  }
+
+  // Its exact omega(r) for mu = mu_0 (gamma_dot)^n at constant p:
+  // omega/Omega = (1 - (r/R_i)^(-2/n)) / (1 - (R_o/R_i)^(-2/n)).
+  inline double
+  exact_couette_omega(const continuum::ProblemData &d, double n, double r)
+  {
+    return d.Omega * (1 - std::pow(r / d.R_i, -2 / n)) /
+           (1 - std::pow(d.R_o / d.R_i, -2 / n));
   }
 
   // A Gmsh 2.2 mesh of the Couette test rectangle: 4 x 1 quads, lines tagged
