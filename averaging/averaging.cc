@@ -302,13 +302,18 @@ namespace shearband::averaging
   // Contact stress: -f (x) l spread along the branch by a midpoint rule, each
   // piece in the local frame at its own position (for bins the integral over
   // the bins is exact). The pieces are E T E^T of one Cartesian tensor T, E the
-  // local frame's rotation about z; with bins, consecutive pieces in the same
-  // bin are summed before they are added (most branches lie in one bin).
+  // local frame's rotation about z (rows e_r = (ex, ey, 0), e_phi = (-ey, ex,
+  // 0), e_z). With bins, the sub-points' frames and bins are computed first
+  // (a loop the compiler vectorises), and a run of consecutive sub-points in
+  // one bin adds sum E T E^T, which needs only the sums of ex^2, ex ey, ey^2,
+  // ex and ey over the run (most branches lie in one bin).
   void
   Averager::add_contact_stress(const std::vector<ContactSegment> &contacts,
                                std::vector<double>               &acc) const
   {
-    const std::size_t nc = r_.size();
+    constexpr int     S   = segment_points;
+    const std::size_t nc  = r_.size();
+    const long        n_c = long(nc), n_z = long(z_.size());
     for (const auto &c : contacts)
       {
         // Symmetrised: f (x) l is symmetric only on average (torques
@@ -319,65 +324,87 @@ namespace shearband::averaging
           T[q] = -0.5 *
                  (f[tensor_a[q]] * l[tensor_b[q]] +
                   f[tensor_b[q]] * l[tensor_a[q]]) /
-                 segment_points;
-        long   open   = -1; // the bin of the summed pieces
-        double sum[6] = {};
-        auto   flush  = [&] {
-          if (open < 0)
-            return;
-          double      *a = &acc[quantities * std::size_t(open)];
-          const double w = inv_cell_volume_[std::size_t(open) % nc];
-          for (int q = 0; q < 6; ++q)
-            a[con + q] += w * sum[q];
-        };
-        for (int k = 0; k < segment_points; ++k)
+                 S;
+        double       ex[S], ey[S], c1[S], pz[S];
+        const double x0 = c.start[0], y0 = c.start[1], z0 = c.start[2];
+        for (int k = 0; k < S; ++k)
+          pz[k] = z0 + (k + 0.5) / S * l[2];
+        if (box_)
+          for (int k = 0; k < S; ++k)
+            {
+              const double px = x0 + (k + 0.5) / S * l[0];
+              ex[k]           = 1;
+              ey[k]           = 0;
+              c1[k]           = px - period_ * std::floor(px / period_);
+            }
+        else
+          for (int k = 0; k < S; ++k)
+            {
+              const double t  = (k + 0.5) / S;
+              const double px = x0 + t * l[0], py = y0 + t * l[1];
+              const double r = std::sqrt(px * px + py * py);
+              ex[k]          = px / r; // r = 0: NaN, and no bin (below)
+              ey[k]          = py / r;
+              c1[k]          = r;
+            }
+        if (gaussian_)
           {
-            const double t  = (k + 0.5) / segment_points;
-            const double px = c.start[0] + t * l[0], py = c.start[1] + t * l[1],
-                         pz = c.start[2] + t * l[2];
-            double ex = 1, ey = 0, c1 = px;
-            if (box_)
-              c1 -= period_ * std::floor(c1 / period_);
-            else
+            for (int k = 0; k < S; ++k)
               {
-                const double r = std::sqrt(px * px + py * py);
-                if (r == 0)
+                if (!box_ && c1[k] == 0)
                   continue;
-                const double inv_r = 1 / r;
-                ex                 = px * inv_r;
-                ey                 = py * inv_r;
-                c1                 = r;
-              }
-            // E T E^T with E's rows e_r = (ex, ey, 0), e_phi = (-ey, ex, 0),
-            // e_z: rr, rphi, rz, phiphi, phiz, zz.
-            const double xx = T[0], xy = T[1], xz = T[2], yy = T[3], yz = T[4];
-            const double piece[6] = {
-              ex * (ex * xx + ey * xy) + ey * (ex * xy + ey * yy),
-              -ey * (ex * xx + ey * xy) + ex * (ex * xy + ey * yy),
-              ex * xz + ey * yz,
-              -ey * (-ey * xx + ex * xy) + ex * (-ey * xy + ex * yy),
-              -ey * xz + ex * yz,
-              T[5]};
-            if (gaussian_)
-              {
-                deposit(c1, pz, [&](std::size_t b, double w) {
+                const double piece[6] = {
+                  ex[k] * (ex[k] * T[0] + ey[k] * T[1]) +
+                    ey[k] * (ex[k] * T[1] + ey[k] * T[3]),
+                  -ey[k] * (ex[k] * T[0] + ey[k] * T[1]) +
+                    ex[k] * (ex[k] * T[1] + ey[k] * T[3]),
+                  ex[k] * T[2] + ey[k] * T[4],
+                  -ey[k] * (-ey[k] * T[0] + ex[k] * T[1]) +
+                    ex[k] * (-ey[k] * T[1] + ex[k] * T[3]),
+                  -ey[k] * T[2] + ex[k] * T[4],
+                  T[5]};
+                deposit(c1[k], pz[k], [&](std::size_t b, double w) {
                   double *a = &acc[quantities * b];
                   for (int q = 0; q < 6; ++q)
                     a[con + q] += w * piece[q];
                 });
-                continue;
               }
-            const long b = bin_of(c1, pz);
-            if (b != open)
-              {
-                flush();
-                open = b;
-                std::fill(sum, sum + 6, 0.0);
-              }
-            for (int q = 0; q < 6; ++q)
-              sum[q] += piece[q];
+            continue;
           }
-        flush();
+        long bin[S];
+        for (int k = 0; k < S; ++k)
+          {
+            const long ic = long(std::floor((c1[k] - c0_) / dc_)),
+                       iz = long(std::floor(pz[k] / dz_));
+            const bool inside =
+              ic >= 0 && ic < n_c && iz >= 0 && iz < n_z && (box_ || c1[k] > 0);
+            bin[k] = inside ? iz * n_c + ic : -1;
+          }
+        for (int k = 0; k < S;)
+          {
+            const long b   = bin[k];
+            double     sxx = 0, sxy = 0, syy = 0, sx = 0, sy = 0;
+            int        m = 0;
+            for (; k < S && bin[k] == b; ++k, ++m)
+              {
+                sxx += ex[k] * ex[k];
+                sxy += ex[k] * ey[k];
+                syy += ey[k] * ey[k];
+                sx += ex[k];
+                sy += ey[k];
+              }
+            if (b < 0)
+              continue;
+            const double xx = T[0], xy = T[1], xz = T[2], yy = T[3], yz = T[4];
+            double      *a = &acc[quantities * std::size_t(b)];
+            const double w = inv_cell_volume_[std::size_t(b) % nc];
+            a[con + 0] += w * (xx * sxx + 2 * xy * sxy + yy * syy);
+            a[con + 1] += w * ((yy - xx) * sxy + xy * (sxx - syy));
+            a[con + 2] += w * (xz * sx + yz * sy);
+            a[con + 3] += w * (xx * syy - 2 * xy * sxy + yy * sxx);
+            a[con + 4] += w * (yz * sx - xz * sy);
+            a[con + 5] += w * (T[5] * m);
+          }
       }
   }
 

@@ -34,18 +34,40 @@ namespace shearband::averaging
     if (fr.pair.size() != 2 * m || fr.force.size() != 3 * m ||
         fr.branch.size() != 3 * m)
       throw InputError(where, "", "contact datasets of different lengths");
-    std::unordered_map<std::int64_t, std::size_t> index;
-    index.reserve(2 * n);
+    // Particle ids to indices: a table when the ids are dense (the engine's
+    // are 0 .. n - 1), else a hash map (files from other tools).
+    constexpr std::size_t none   = std::size_t(-1);
+    std::int64_t          id_min = 0, id_max = -1;
+    if (n > 0)
+      {
+        const auto [lo, hi] = std::minmax_element(fr.id.begin(), fr.id.end());
+        id_min              = *lo;
+        id_max              = *hi;
+      }
+    const bool dense = id_min >= 0 && id_max < std::int64_t(4 * n + 1024);
+    std::vector<std::size_t>                      table;
+    std::unordered_map<std::int64_t, std::size_t> map;
+    if (dense)
+      table.assign(std::size_t(id_max + 1), none);
+    else
+      map.reserve(2 * n);
     for (std::size_t i = 0; i < n; ++i)
-      index[fr.id[i]] = i;
+      (dense ? table[std::size_t(fr.id[i])] : map[fr.id[i]]) = i;
     auto lookup = [&](std::int64_t id) {
-      const auto it = index.find(id);
-      if (it == index.end())
+      std::size_t i = none;
+      if (dense)
+        {
+          if (id >= 0 && id <= id_max)
+            i = table[std::size_t(id)];
+        }
+      else if (const auto it = map.find(id); it != map.end())
+        i = it->second;
+      if (i == none)
         throw InputError(where,
                          "",
                          "a contact names particle " + std::to_string(id) +
                            ", which is not in the snapshot");
-      return it->second;
+      return i;
     };
     // Per particle: contact count and sum of n (x) n over its contacts (walls
     // included).
