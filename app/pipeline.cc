@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -41,6 +42,20 @@ namespace shearband::pipeline
 
   namespace
   {
+
+    // A transfer scene as it runs: its file with the run's engine settings;
+    // a ring cell with averaged fields.
+    Scene
+    read_transfer_scene(const std::string &file, const RunRequest &req)
+    {
+      const Scene other = read_scene(file, engine_settings(req.sets));
+      if (other.geometry.type == GeometryType::box || !other.averaging.enabled)
+        throw InputError(
+          file,
+          "geometry/type",
+          "a transfer scene must be a ring cell with averaging/enabled");
+      return other;
+    }
 
     // One `shearband run` after its checks: the stages in order, each a
     // method; run() reads like the pipeline. What one stage leaves for the
@@ -410,22 +425,11 @@ namespace shearband::pipeline
         // --- Calibrate here, predict there: each transfer scene's DEM and the
         // predictions with this scene's laws, compared in
         // DIR/transfer/NAME/summary.json.
-        // The run's --set entries under dem/ (the engine's numerics: the time
-        // step, the threads, the run's length) hold for the transfer scenes
-        // too, so that a family runs as one; the others describe this scene.
-        std::vector<std::string> numerics;
-        for (const auto &entry : req.sets)
-          if (entry.rfind("dem/", 0) == 0)
-            numerics.push_back(entry);
+        // A family runs with one engine setting (engine_settings).
+        const std::vector<std::string> numerics = engine_settings(req.sets);
         for (const auto &transfer_file : req.transfer_scenes)
           {
-            const Scene other = read_scene(transfer_file, numerics);
-            if (other.geometry.type == GeometryType::box ||
-                !other.averaging.enabled)
-              throw InputError(
-                transfer_file,
-                "geometry/type",
-                "a transfer scene must be a ring cell with averaging/enabled");
+            const Scene       other = read_transfer_scene(transfer_file, req);
             const std::string tdir =
               (fs::path(dir) / "transfer" / other.name).string();
             fs::create_directories(tdir);
@@ -636,6 +640,32 @@ namespace shearband::pipeline
 
   } // namespace
 
+  std::vector<std::string>
+  engine_settings(const std::vector<std::string> &sets)
+  {
+    static const char       *shared[] = {"dem/timestep",
+                                         "dem/threads",
+                                         "dem/loadbalance",
+                                         "dem/skin",
+                                         "dem/sortinterval",
+                                         "dem/progressinterval",
+                                         "dem/checkpointinterval",
+                                         "dem/snapshotinterval",
+                                         "dem/vtuinterval"};
+    std::vector<std::string> out;
+    for (const auto &entry : sets)
+      {
+        std::string path;
+        for (const char c : entry.substr(0, entry.find('=')))
+          if (!std::isspace(static_cast<unsigned char>(c)))
+            path += c;
+        for (const char *name : shared)
+          if (path == name)
+            out.push_back(entry);
+      }
+    return out;
+  }
+
   int
   run(const RunRequest &req, std::ostream &console, std::ostream &console_err)
   {
@@ -662,6 +692,8 @@ namespace shearband::pipeline
         sets.push_back(set);
         read_scene(req.scene_file, sets);
       }
+    for (const auto &file : req.transfer_scenes) // before hours of DEM
+      read_transfer_scene(file, req);
     const DirectoryLock lock(dir); // the stages, called in-process, share it
     // What the console shows also goes to DIR/run.log, each line with its time;
     // the scene as run (with the --set values) to DIR/scene.prm.

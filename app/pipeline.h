@@ -38,6 +38,15 @@ namespace shearband::pipeline
     std::vector<std::string> force;
   };
 
+  // The --set entries of a run that its transfer scenes take too: the
+  // engine's numerics and outputs (dem/ time step, threads, load balance,
+  // skin, sort interval, and the progress, checkpoint, snapshot and VTU
+  // intervals), which say how a scene is run. What a scene is (every other
+  // entry, dem/ end time, gravity, seed and overlap limit among them) stays
+  // the transfer file's own.
+  std::vector<std::string>
+  engine_settings(const std::vector<std::string> &sets);
+
   // Runs every stage that is not up to date; returns the exit status.
   int
   run(const RunRequest &request, std::ostream &out, std::ostream &err);

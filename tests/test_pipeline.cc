@@ -602,3 +602,34 @@ TEST_CASE("pipeline: a run killed in the DEM resumes to the same summary",
           std::string::npos);
   }
 }
+
+TEST_CASE("pipeline: the transfer scenes take the run's engine settings only",
+          "[pipeline]")
+{
+  // How a scene runs is shared by the family; what it is stays its own.
+  const std::vector<std::string> sets = {"dem/time step=1e-5",
+                                         "dem/end time=4",
+                                         "dem/seed=3",
+                                         "dem/gravity=1",
+                                         "dem/overlap limit=0.3",
+                                         "drive/rotation rate=0.04",
+                                         " dem / threads = 2",
+                                         "dem/load balance=fixed",
+                                         "dem/vtu interval=0"};
+  CHECK(pipeline::engine_settings(sets) ==
+        std::vector<std::string>{"dem/time step=1e-5",
+                                 " dem / threads = 2",
+                                 "dem/load balance=fixed",
+                                 "dem/vtu interval=0"});
+  // A transfer scene that cannot run is refused before the DEM starts.
+  const fs::path dir = test::temp_dir("pipeline_bad_transfer");
+  std::string    text;
+  CHECK(run_shearband({"run",
+                       ci_scene(),
+                       "-o",
+                       dir.string(),
+                       "--transfer",
+                       std::string(SHEARBAND_SOURCE_DIR) + "/inputs/box.prm"},
+                      &text) == 2);
+  CHECK_FALSE(fs::exists(dir / "checkpoint.h5"));
+}
