@@ -77,7 +77,7 @@ namespace shearband::pipeline
         , book(this->dir)
         , stages(book, out)
         , code(code_digest())
-        , canonical(scene_to_prm(scene_parameters(), scene))
+        , canonical(model_values(scene_parameters(), scene))
       {
         book.force(req.force);
       }
@@ -433,7 +433,7 @@ namespace shearband::pipeline
             const std::string tdir =
               (fs::path(dir) / "transfer" / other.name).string();
             fs::create_directories(tdir);
-            const std::string text = scene_to_prm(scene_parameters(), other);
+            const std::string text = model_values(scene_parameters(), other);
             if (const int status =
                   dem_stage("transfer_dem_" + other.name,
                             transfer_file,

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "calibration/candidates.h"
 #include "calibration/fit_models.h"
 #include "calibration/selection.h"
 #include "calibration/synthetic.h"
@@ -60,24 +61,14 @@ main(int argc, char **argv)
       for (int s = 1; s <= seeds; ++s)
         {
           SyntheticOptions o;
-          o.seed              = 1000 + s;
-          const Selection sel = select_bins(synthetic_fields(c.law, o),
+          o.seed                  = 1000 + s;
+          const Selection     sel = select_bins(synthetic_fields(c.law, o),
                                             SelectionOptions{},
                                             "synthetic");
-          FitData         d;
-          d.d     = o.d_mean;
-          d.rho_p = o.rho_p;
           std::vector<double> mu, w;
-          for (const auto &b : sel.bins)
-            {
-              d.gamma_dot.push_back(b.gamma_dot);
-              d.p.push_back(b.p);
-              d.I.push_back(b.I);
-              mu.push_back(b.mu);
-              w.push_back(1 / (b.mu_stderr * b.mu_stderr));
-            }
-          const std::string model = law::model_name(c.law);
-          ModelSpec         spec;
+          const FitData       d     = fit_data(sel, o.d_mean, o.rho_p, mu, w);
+          const std::string   model = law::model_name(c.law);
+          ModelSpec           spec;
           if (const auto *l = std::get_if<law::StretchedExponential>(&c.law))
             spec = stretched_exponential_model(
               d,

@@ -390,6 +390,29 @@ namespace shearband::calibration
                                                                 "mu_max";
   }
 
+  FitData
+  fit_data(const Selection     &sel,
+           double               d_mean,
+           double               rho_p,
+           std::vector<double> &mu,
+           std::vector<double> &w)
+  {
+    FitData d;
+    d.d     = d_mean;
+    d.rho_p = rho_p;
+    mu.clear();
+    w.clear();
+    for (const auto &b : sel.bins)
+      {
+        d.gamma_dot.push_back(b.gamma_dot);
+        d.p.push_back(b.p);
+        d.I.push_back(b.I);
+        mu.push_back(b.mu);
+        w.push_back(sel.mu_stderr ? 1 / (b.mu_stderr * b.mu_stderr) : 1.0);
+      }
+    return d;
+  }
+
   CalibrationBins
   calibration_bins(const FieldsData         &fields,
                    const Selection          &sel,
@@ -428,18 +451,12 @@ namespace shearband::calibration
           << " 1/s): the rate exponent cannot be identified";
         throw InputError(file, "parameters/alpha", s.str());
       }
-    bins.rate_data  = moving > 0 && gmax - gmin > 1e-6 * gmax;
-    bins.data.d     = fields.d_mean;
-    bins.data.rho_p = fields.rho_p;
+    bins.rate_data = moving > 0 && gmax - gmin > 1e-6 * gmax;
+    bins.data = fit_data(sel, fields.d_mean, fields.rho_p, bins.mu, bins.w);
     for (const auto &b : sel.bins)
       {
-        bins.data.gamma_dot.push_back(b.gamma_dot);
-        bins.data.p.push_back(b.p);
-        bins.data.I.push_back(b.I);
-        bins.mu.push_back(b.mu);
         bins.a.push_back(b.a);
         bins.a_mohr.push_back(b.a_mohr);
-        bins.w.push_back(sel.mu_stderr ? 1 / (b.mu_stderr * b.mu_stderr) : 1.0);
       }
     bins.weights =
       sel.mu_stderr ?

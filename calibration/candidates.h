@@ -35,6 +35,16 @@ namespace shearband::calibration
     }
   };
 
+  // The fit inputs of SEL's bins (strain rate, pressure, I, with particles of
+  // diameter D_MEAN and density RHO_P), their mu into MU and its weights into
+  // W: 1 / mu_stderr^2, or 1 when the selection has no mu_stderr.
+  FitData
+  fit_data(const Selection     &sel,
+           double               d_mean,
+           double               rho_p,
+           std::vector<double> &mu,
+           std::vector<double> &w);
+
   // The first parameter of MODEL's law, named in refusals.
   std::string
   first_parameter(const std::string &model);

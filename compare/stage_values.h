@@ -19,8 +19,15 @@ namespace shearband::pipeline
                const std::vector<std::string> &prefixes,
                bool                            exclude = false);
 
+  // Every entry of the scene but those that say only how the engine runs
+  // (dem/ threads, load balance, skin, sort interval, progress and checkpoint
+  // intervals): what a stage that reads the whole scene depends on.
+  std::string
+  model_values(const ParameterTable &table, const Scene &scene);
+
   // The DEM (and its online averaging) does not read the calibration,
-  // continuum or output entries: changing those must not redo a DEM run.
+  // continuum or output entries, nor the engine-only ones: changing those
+  // must not redo a DEM run.
   std::string
   dem_values(const ParameterTable &table, const Scene &scene);
 

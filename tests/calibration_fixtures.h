@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "app/cli.h"
+#include "calibration/candidates.h"
 #include "calibration/fit_models.h"
 #include "calibration/selection.h"
 
@@ -98,30 +99,6 @@ namespace shearband::test
     // The values are the laws' own.
     const law::Law l = spec.to_law(theta);
     (void)l;
-  }
-
-  // The fit inputs of selected bins, mu and its weights 1 / stderr^2.
-  inline calibration::FitData
-  fit_data(const calibration::Selection &sel,
-           double                        d_mean,
-           double                        rho_p,
-           std::vector<double>          &mu,
-           std::vector<double>          &w)
-  {
-    calibration::FitData d;
-    d.d     = d_mean;
-    d.rho_p = rho_p;
-    mu.clear();
-    w.clear();
-    for (const auto &b : sel.bins)
-      {
-        d.gamma_dot.push_back(b.gamma_dot);
-        d.p.push_back(b.p);
-        d.I.push_back(b.I);
-        mu.push_back(b.mu);
-        w.push_back(1 / (b.mu_stderr * b.mu_stderr));
-      }
-    return d;
   }
 
 } // namespace shearband::test

@@ -450,6 +450,30 @@ TEST_CASE(
   CHECK(redone == 1); // only the final "[run] done" line
   CHECK(load(dir / "stages.json") == stages);
 
+  // Entries that say only how the engine runs redo nothing either: not the
+  // DEM, not the predictions that read the whole scene.
+  REQUIRE(run_shearband(run_args(dir,
+                                 {"--threads",
+                                  "2",
+                                  "--set",
+                                  "dem/load balance=fixed",
+                                  "--set",
+                                  "dem/progress interval=7",
+                                  "--set",
+                                  "dem/checkpoint interval=0.5",
+                                  "--set",
+                                  "dem/sort interval=50"}),
+                        &text) == 0);
+  {
+    INFO(text);
+    CHECK(
+      std::count(text.begin(), text.end(), '\n') ==
+      std::distance(std::sregex_iterator(text.begin(), text.end(), up_to_date),
+                    std::sregex_iterator()) +
+        1);
+    CHECK(load(dir / "stages.json") == stages);
+  }
+
   // A prediction left from an earlier run for a family this run did not
   // calibrate is removed, not compared against these fields.
   std::string absent;
