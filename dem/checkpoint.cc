@@ -102,6 +102,7 @@ namespace shearband::dem
       f.write("/list/x_built", s.list.x_built);
       f.write("/list/y_built", s.list.y_built);
       f.write("/list/z_built", s.list.z_built);
+      f.write("/list/half_skin", head(p.half_skin, n));
       if (observer)
         observer->save(f);
     }
@@ -199,6 +200,18 @@ namespace shearband::dem
     s.list.x_built      = f.read_double("/list/x_built");
     s.list.y_built      = f.read_double("/list/y_built");
     s.list.z_built      = f.read_double("/list/z_built");
+    // Older checkpoints: every particle's half skin was half the list's skin.
+    if (f.exists("/list/half_skin"))
+      {
+        const auto h = f.read_double("/list/half_skin");
+        if (h.size() != p.n_real)
+          throw InputError(path,
+                           "",
+                           "dataset /list/half_skin has the wrong length");
+        std::copy(h.begin(), h.end(), p.half_skin.begin());
+      }
+    else
+      std::fill(p.half_skin.begin(), p.half_skin.end(), 0.5 * s.list.skin);
     if (s.list.row_start.size() != p.n_mobile + 1)
       throw InputError(path,
                        "",

@@ -15,7 +15,6 @@ namespace shearband::dem
               std::size_t e,
               double      dt,
               double      g,
-              double      limit,
               const Cap  &cap,
               const double *__restrict fx,
               const double *__restrict fy,
@@ -29,7 +28,8 @@ namespace shearband::dem
               double *__restrict z,
               const double *__restrict xb,
               const double *__restrict yb,
-              const double *__restrict zb)
+              const double *__restrict zb,
+              const double *__restrict half_skin)
     {
       const double half = 0.5 * dt;
       int          far  = 0;
@@ -63,7 +63,8 @@ namespace shearband::dem
               y[i]            = yi;
               z[i]            = zi;
               const double dx = xi - xb[i], dy = yi - yb[i], dz = zi - zb[i];
-              far |= !(dx * dx + dy * dy + dz * dz <= limit); // also for NaN
+              const double h = half_skin[i];
+              far |= !(dx * dx + dy * dy + dz * dz <= h * h); // also for NaN
             }
         }
       return far;
@@ -112,12 +113,10 @@ namespace shearband::dem
            const BuiltPositions &built,
            const Cap            &cap)
     {
-      const double limit = 0.25 * step.skin * step.skin;
-      const int    far   = translate<Pending, Drift>(b,
+      const int far = translate<Pending, Drift>(b,
                                                 e,
                                                 step.dt,
                                                 step.gravity,
-                                                limit,
                                                 cap,
                                                 p.fx.data(),
                                                 p.fy.data(),
@@ -131,7 +130,8 @@ namespace shearband::dem
                                                 p.z.data(),
                                                 built.x,
                                                 built.y,
-                                                built.z);
+                                                built.z,
+                                                built.half_skin);
       if (p.rotations)
         spin<Pending, Drift>(b,
                              e,

@@ -36,23 +36,23 @@ namespace shearband::dem
     {}
   };
 
-  // Reference positions of the skin criterion (the last list build's).
+  // The skin criterion: the positions of the last list build and how far
+  // each particle may move from there (Particles::half_skin).
   struct BuiltPositions
   {
-    const double *x, *y, *z;
+    const double *x, *y, *z, *half_skin;
   };
 
   struct VerletStep
   {
     double dt          = 0;
     double gravity     = 0;
-    double skin        = 0;
     double speed_limit = 0; // > 0: the settling cap
   };
 
   // The previous step's second half kick of [begin, end) (if `pending`), then
   // this step's first half kick and drift, in one pass over the particles.
-  // Returns true if a particle moved beyond half the skin from `built` (or is
+  // Returns true if a particle moved beyond its half skin from `built` (or is
   // NaN): the list must be rebuilt.
   bool
   kick_drift(Particles            &p,

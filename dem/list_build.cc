@@ -1,6 +1,7 @@
 // The neighbour-list build as the team runs it: the serial set-up and the final
 // concatenation on thread 0, the pair search split over the threads by rows.
 #include <algorithm>
+#include <cmath>
 
 #include "dem/periodic_images.h"
 #include "dem/system.h"
@@ -17,7 +18,6 @@ namespace shearband::dem
       prepare_list_build();
     team.wait();
     search_.search_rows(particles,
-                        skin,
                         search_row(thread, team.size()),
                         search_row(thread + 1, team.size()),
                         search_.rows[thread]);
@@ -43,6 +43,7 @@ namespace shearband::dem
   System::prepare_list_build()
   {
     auto &p = particles;
+    set_half_skins(); // from the displacements since the last build
     wrap_periodic();
     const double cutoff = 2 * radius_max + skin;
     if (list.builds == 0 || list.steps_since_sort >= sort_interval)
@@ -58,6 +59,37 @@ namespace shearband::dem
     search_.rows.resize(
       std::max<std::size_t>(search_.rows.size(),
                             std::size_t(std::max(1, threads))));
+  }
+
+  // Each particle's half skin for the next list: skin / 2, or for one that
+  // moved farther than skin / 6 since the last build, three times that
+  // distance. A few fast particles (squeezed out between the bumps at a
+  // split, rattlers) would otherwise set how often the list is rebuilt for
+  // all. Capped so that a pair's cut-off a_i + h_i + a_j + h_j stays within
+  // the cells' 2 a_max + skin, which the search and the ghosts cover.
+  void
+  System::set_half_skins()
+  {
+    auto        &p       = particles;
+    const double base    = 0.5 * skin;
+    const bool   history = list.builds > 0 && list.x_built.size() == p.n_real &&
+                         p.half_skin.size() >= p.n_real;
+    constexpr double growth = 3;
+    for (std::size_t i = 0; i < p.n_mobile; ++i)
+      {
+        double h = base;
+        if (history)
+          {
+            const double dx = p.x[i] - list.x_built[i],
+                         dy = p.y[i] - list.y_built[i],
+                         dz = p.z[i] - list.z_built[i];
+            h = std::max(base, growth * std::sqrt(dx * dx + dy * dy + dz * dz));
+          }
+        p.half_skin[i] = std::min(h, radius_max + base - p.radius[i]);
+      }
+    std::fill(p.half_skin.begin() + p.n_mobile,
+              p.half_skin.begin() + p.n_real,
+              base);
   }
 
   // Which row takes a pair: the one of the particle with the smaller key. Glued

@@ -129,7 +129,8 @@ namespace shearband::dem
                     &p.fz,
                     &p.radius,
                     &p.inv_mass,
-                    &p.inv_inertia})
+                    &p.inv_inertia,
+                    &p.half_skin})
       permute(*v, order, n);
     if (p.rotations)
       {
@@ -170,14 +171,13 @@ namespace shearband::dem
         cell_x[s]             = p.x[j];
         cell_y[s]             = p.y[j];
         cell_z[s]             = p.z[j];
-        cell_radius[s]        = p.radius[j];
+        cell_radius[s]        = p.radius[j] + p.half_skin[j];
         cell_key[s]           = key[j];
       }
   }
 
   void
   CellSearch::search_rows(const Particles &p,
-                          double           skin,
                           std::size_t      begin,
                           std::size_t      end,
                           Rows            &out) const
@@ -201,7 +201,8 @@ namespace shearband::dem
       {
         const int    ci = cell_of[i];
         const int    cx = ci % nx, cy = (ci / nx) % ny, cz = ci / (nx * ny);
-        const double xi = X[i], yi = Y[i], zi = Z[i], reach = A[i] + skin;
+        const double xi = X[i], yi = Y[i], zi = Z[i],
+                     reach       = A[i] + p.half_skin[i];
         const std::int64_t key_i = K[i];
         // The 3 x 3 runs of cells (the three cells along the grid's fastest
         // axis are contiguous in `order`), but those whose keys are all below

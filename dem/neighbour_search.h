@@ -1,9 +1,10 @@
 // The neighbour list and its cell search: a half list in compressed rows, one
 // row per mobile particle, holding every partner within the sum of the radii
-// plus the skin. Which row of a pair takes it is decided by a key per particle
-// (the caller's: System::rank_pairs). A row holds the partners touching at the
-// build first, then the others, each part sorted: the list depends on the
-// positions alone, not on the cell layout.
+// plus the two particles' half skins (Particles::half_skin). Which row of a
+// pair takes it is decided by a key per particle (the caller's:
+// System::rank_pairs). A row holds the partners touching at the build first,
+// then the others, each part sorted: the list depends on the positions alone,
+// not on the cell layout.
 #pragma once
 
 #include <array>
@@ -69,7 +70,6 @@ namespace shearband::dem
     // `key` must be set.
     void
     search_rows(const Particles &p,
-                double           skin,
                 std::size_t      begin,
                 std::size_t      end,
                 Rows            &out) const;

@@ -18,7 +18,8 @@ namespace shearband::dem
                     &fz,
                     &radius,
                     &inv_mass,
-                    &inv_inertia})
+                    &inv_inertia,
+                    &half_skin})
       v->resize(total, 0.0);
     if (rotations)
       for (auto *v : {&wx, &wy, &wz, &tx, &ty, &tz})

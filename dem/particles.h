@@ -31,14 +31,17 @@ namespace shearband::dem
     bool        rotations =
       false; // angular velocities and torques exist (friction > 0)
 
-    std::vector<double>       x, y, z;
-    std::vector<double>       vx, vy, vz;
-    std::vector<double>       fx, fy, fz;
-    std::vector<double>       wx, wy, wz; // angular velocity (rotations only)
-    std::vector<double>       tx, ty, tz; // torque (rotations only)
-    std::vector<double>       radius;
-    std::vector<double>       inv_mass;    // 0 for glued particles
-    std::vector<double>       inv_inertia; // 0 for glued particles
+    std::vector<double> x, y, z;
+    std::vector<double> vx, vy, vz;
+    std::vector<double> fx, fy, fz;
+    std::vector<double> wx, wy, wz; // angular velocity (rotations only)
+    std::vector<double> tx, ty, tz; // torque (rotations only)
+    std::vector<double> radius;
+    std::vector<double> inv_mass;    // 0 for glued particles
+    std::vector<double> inv_inertia; // 0 for glued particles
+    // How far the particle may move before the list must be rebuilt: its
+    // share of the pair cut-off a_i + a_j + h_i + h_j of the last build.
+    std::vector<double>       half_skin;
     std::vector<std::int64_t> id;
     std::vector<Motion>       motion;
 

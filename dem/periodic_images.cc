@@ -122,6 +122,7 @@ namespace shearband::dem
         p.radius[k]      = p.radius[src];
         p.inv_mass[k]    = p.inv_mass[src];
         p.inv_inertia[k] = p.inv_inertia[src];
+        p.half_skin[k]   = p.half_skin[src];
         p.id[k]          = p.id[src];
         p.motion[k]      = p.motion[src];
       }

@@ -276,13 +276,16 @@ namespace shearband::dem
   VerletStep
   System::verlet_step() const
   {
-    return {dt, gravity, list.skin, speed_limit};
+    return {dt, gravity, speed_limit};
   }
 
   BuiltPositions
   System::built_positions() const
   {
-    return {list.x_built.data(), list.y_built.data(), list.z_built.data()};
+    return {list.x_built.data(),
+            list.y_built.data(),
+            list.z_built.data(),
+            particles.half_skin.data()};
   }
 
   void

@@ -127,7 +127,8 @@ namespace shearband::dem
     // glued positions/velocities at time()
     void
     set_glued_kinematics();
-    // a glued particle beyond half the skin since the list build
+    // a glued particle beyond half the skin (its half skin) since the list
+    // build
     bool
     glued_moved_far() const;
     // the last row split's, per thread
@@ -180,6 +181,8 @@ namespace shearband::dem
     rebuild_list(int thread, TeamBarrier &team);
     void
     prepare_list_build();
+    void
+    set_half_skins();
     void
     rank_pairs();
     std::size_t

@@ -96,7 +96,7 @@ namespace shearband::dem
     {}
     Fault             fault;
     bool              stop = false, glued_moved = false;
-    std::vector<char> moved; // per thread: a row moved beyond half the skin
+    std::vector<char> moved; // per thread: a row moved beyond its half skin
     TeamBarrier       team;
     long long         steps;
   };
@@ -487,7 +487,7 @@ namespace shearband::dem
   }
 
   // Kick-drift of these rows, refresh of these ghost images, the rows' forces
-  // to zero; true if a particle moved beyond half the skin.
+  // to zero; true if a particle moved beyond its half skin.
   bool
   System::integrate_runs(const Runs &rows, const Runs &ghosts, bool pending)
   {

@@ -1,6 +1,7 @@
 // The neighbour list against a brute-force search: right after a build, every
-// pair within the sum of the radii plus the skin is listed exactly once, and
-// nothing else is, in a periodic sector with glued walls and ghost images.
+// pair within the sum of the radii plus the two half skins is listed exactly
+// once, and nothing else is, in a periodic sector with glued walls and ghost
+// images; and between builds no touching pair is missing.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -50,7 +51,7 @@ namespace
   }
 
   // Every pair of a mobile particle with any other particle or image within
-  // reach, once.
+  // reach (the radii and the half skins of the last build), once.
   std::vector<Pair>
   pairs_within_reach(const dem::System &sys)
   {
@@ -62,8 +63,9 @@ namespace
           if (source_of(sys, j) == i)
             continue;
           const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j],
-                       dz    = p.z[i] - p.z[j];
-          const double reach = p.radius[i] + p.radius[j] + sys.skin;
+                       dz = p.z[i] - p.z[j];
+          const double reach =
+            (p.radius[i] + p.half_skin[i]) + (p.radius[j] + p.half_skin[j]);
           if (dx * dx + dy * dy + dz * dz < reach * reach)
             pairs.push_back(pair_of(sys, i, j));
         }
@@ -114,7 +116,8 @@ TEST_CASE("neighbour list: every pair within reach once, nothing else",
       test::run_for(sys, 0.06);
       // Step until the list is rebuilt, so that it is checked at the
       // positions it was built from, after particles moved and were resorted.
-      int checked = 0;
+      int         checked  = 0;
+      std::size_t enlarged = 0; // particles with more than twice skin / 2
       for (int step = 0; step < 4000 && checked < 3; ++step)
         {
           const long long builds = sys.list.builds;
@@ -147,6 +150,19 @@ TEST_CASE("neighbour list: every pair within reach once, nothing else",
                 }
               REQUIRE(std::is_sorted(row.begin(), row.end()));
             }
+          // Each half skin: skin / 2, or more for a particle that moved
+          // far, within what the cells (2 radius_max + skin) cover.
+          const double radius_max = sys.radius_max;
+          for (std::size_t i = 0; i < p.n_total; ++i)
+            {
+              INFO("particle " << i);
+              REQUIRE(p.half_skin[i] >= 0.5 * sys.skin);
+              REQUIRE(p.radius[i] + p.half_skin[i] <=
+                      radius_max + 0.5 * sys.skin * (1 + 1e-12));
+            }
+          enlarged += std::count_if(p.half_skin.begin(),
+                                    p.half_skin.begin() + p.n_mobile,
+                                    [&](double h) { return h > sys.skin; });
           const auto listed = listed_pairs(sys);
           const auto within = pairs_within_reach(sys);
           REQUIRE(std::adjacent_find(listed.begin(), listed.end()) ==
@@ -159,6 +175,7 @@ TEST_CASE("neighbour list: every pair within reach once, nothing else",
           ++checked;
         }
       CHECK(checked == 3);
+      CHECK(enlarged > 0); // the fast particles' skins grew
     }
 }
 
@@ -244,4 +261,6 @@ TEST_CASE("neighbour list: a checkpoint keeps the skin its list was built with",
   CHECK(resumed.skin == 3e-4);
   CHECK(resumed.list.skin == 1e-4);
   CHECK(resumed.list.partner == sys.list.partner);
+  for (std::size_t i = 0; i < sys.particles.n_total; ++i)
+    CHECK(resumed.particles.half_skin[i] == sys.particles.half_skin[i]);
 }
