@@ -28,6 +28,7 @@
 #include "calibration/calibrate.h"
 #include "calibration/laws.h"
 #include "common/code_version.h"
+#include "common/contact_law.h"
 #include "common/directory_lock.h"
 #include "common/errors.h"
 #include "common/fields_file.h"
@@ -93,7 +94,8 @@ namespace shearband::cli
       "      that stage and those named STAGE_... (e.g. dem, calibrate, predict, transfer)\n"
       "  params [SCENE.prm] [--set PATH=VALUE]... [--format prm|json]\n"
       "      every parameter with its default, range and documentation (with the\n"
-      "      scene's values if given); the output is itself a scene file\n"
+      "      scene's values if given, and what the engine derives from them: t_c, the\n"
+      "      time step, the skin); the output is itself a scene file\n"
       "\n"
       "Options:\n"
       "  -o, --output DIR     output directory (default: output/directory of the scene,\n"
@@ -496,6 +498,32 @@ namespace shearband::cli
       return pipeline::run(request, out(), *err_stream);
     }
 
+    // What the engine derives from a scene (the closed forms of
+    // common/contact_law.h), as comments, so that the output stays a scene
+    // file and scripts need no copy of the formulas.
+    void
+    print_derived(const Scene &s, std::ostream &o)
+    {
+      const double t_c = scene_contact_duration(s.contact.normal_stiffness,
+                                                s.contact.normal_damping,
+                                                s.particles.mean_radius,
+                                                s.particles.density);
+      const double dt  = scene_time_step(s);
+      char         text[400];
+      std::snprintf(
+        text,
+        sizeof text,
+        "# Derived from the scene (not parameters):\n"
+        "#   contact duration t_c = %.10g s (two spheres of the mean radius)\n"
+        "#   time step = %.10g s (t_c / %.6g)\n"
+        "#   skin = %.10g m\n",
+        t_c,
+        dt,
+        t_c / dt,
+        scene_skin(s));
+      o << text;
+    }
+
     int
     cmd_params(const std::vector<std::string> &args)
     {
@@ -516,6 +544,8 @@ namespace shearband::cli
           print_parameters(scene_parameters(),
                            out(),
                            scene ? &*scene : nullptr);
+          if (scene)
+            print_derived(*scene, out());
           return 0;
         }
       // JSON: every parameter with its documentation, the values allowed, the

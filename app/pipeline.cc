@@ -121,17 +121,21 @@ namespace shearband::pipeline
       }
 
       // --- DEM, with the fields accumulated online (a stage, in DEM_DIR; 0 on
-      // success): the scene file with the entries SETS ("path=value").
+      // success): the scene file with the entries SETS ("path=value"), read
+      // as SC.
       int
       dem_stage(const std::string              &stage,
                 const std::string              &scene_file,
-                const std::string              &text,
+                const Scene                    &sc,
                 const std::vector<std::string> &sets,
                 const std::string              &dem_dir)
       {
         const std::string f    = (fs::path(dem_dir) / "fields.h5").string();
-        const std::string hash = Hash().add(SHEARBAND_VERSION).add(text).hex();
-        const StageSpec   spec{
+        const std::string hash = dem_hash(sc);
+        // A DEM recorded by a code that hashed the engine-only entries too is
+        // the same DEM.
+        book.rehash(stage, dem_hash(sc, true), hash);
+        const StageSpec spec{
           stage,
           hash,
           {f, (fs::path(dem_dir) / "dem_summary.json").string()},
@@ -258,11 +262,8 @@ namespace shearband::pipeline
       dem()
       {
         fields = (fs::path(dir) / "fields.h5").string();
-        if (const int status = dem_stage("dem",
-                                         req.scene_file,
-                                         dem_values(scene_parameters(), scene),
-                                         req.sets,
-                                         dir))
+        if (const int status =
+              dem_stage("dem", req.scene_file, scene, req.sets, dir))
           return status;
         // The calibration reads its entries from this scene (not from the one
         // stored in fields.h5), so that a change of calibration/ redoes the
@@ -434,12 +435,11 @@ namespace shearband::pipeline
               (fs::path(dir) / "transfer" / other.name).string();
             fs::create_directories(tdir);
             const std::string text = model_values(scene_parameters(), other);
-            if (const int status =
-                  dem_stage("transfer_dem_" + other.name,
-                            transfer_file,
-                            dem_values(scene_parameters(), other),
-                            numerics,
-                            tdir))
+            if (const int status = dem_stage("transfer_dem_" + other.name,
+                                             transfer_file,
+                                             other,
+                                             numerics,
+                                             tdir))
               return status;
             for (const auto &model : law::family_names())
               if (std::find(calibrated.begin(), calibrated.end(), model) ==
@@ -577,12 +577,11 @@ namespace shearband::pipeline
             // A size-study run that fails (e.g. its overlap guard) costs the
             // report one curve, not the run: it is recorded in stages.json and
             // the run goes on.
-            if (const int status =
-                  dem_stage("size_dem_" + std::string(name),
-                            req.scene_file,
-                            dem_values(scene_parameters(), other),
-                            sets,
-                            sdir))
+            if (const int status = dem_stage("size_dem_" + std::string(name),
+                                             req.scene_file,
+                                             other,
+                                             sets,
+                                             sdir))
               {
                 note("size_dem_" + std::string(name),
                      "failed (exit " + std::to_string(status) +
@@ -639,6 +638,16 @@ namespace shearband::pipeline
     };
 
   } // namespace
+
+  std::string
+  dem_hash(const Scene &scene, bool legacy)
+  {
+    return Hash()
+      .add(SHEARBAND_VERSION)
+      .add(legacy ? legacy_dem_values(scene_parameters(), scene) :
+                    dem_values(scene_parameters(), scene))
+      .hex();
+  }
 
   std::vector<std::string>
   engine_settings(const std::vector<std::string> &sets)

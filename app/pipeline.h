@@ -47,6 +47,12 @@ namespace shearband::pipeline
   std::vector<std::string>
   engine_settings(const std::vector<std::string> &sets);
 
+  // The DEM stage's input hash for SCENE (the project version and
+  // dem_values); LEGACY: as the codes before 2026-12-21 computed it, whose
+  // DEM runs a run recognises.
+  std::string
+  dem_hash(const Scene &scene, bool legacy = false);
+
   // Runs every stage that is not up to date; returns the exit status.
   int
   run(const RunRequest &request, std::ostream &out, std::ostream &err);

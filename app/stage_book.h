@@ -170,6 +170,25 @@ namespace shearband::pipeline
           return false;
       return true;
     }
+    // A stage recorded under the hash FROM (inputs an older code hashed
+    // differently) is recorded under TO, done or started as it was.
+    void
+    rehash(const std::string &stage,
+           const std::string &from,
+           const std::string &to)
+    {
+      if (!book_.contains(stage) || from == to)
+        return;
+      bool changed = false;
+      for (const char *key : {"hash", "started_hash"})
+        if (book_[stage].value(key, "") == from)
+          {
+            book_[stage][key] = to;
+            changed           = true;
+          }
+      if (changed)
+        save();
+    }
     bool
     started_with(const std::string &stage, const std::string &hash) const
     {

@@ -48,14 +48,9 @@ block0=$(param averaging "block interval")
 window0=$(param averaging "window interval")
 sample0=$(param averaging "sample interval")
 ckpt0=$(param dem "checkpoint interval")
-k=$(param contact "normal stiffness")
-g=$(param contact "normal damping")
-a=$(param particles "mean radius")
-rho=$(param particles "density")
-# t_c of two mean particles (DESIGN.md §2), as the engine's default time step uses it.
-tc=$(awk -v k="$k" -v g="$g" -v a="$a" -v rho="$rho" 'BEGIN {
-  m = 4 / 3 * 3.14159265358979 * a^3 * rho; mr = m / 2
-  printf "%.6e", 3.14159265358979 / sqrt(k / mr - (g / (2 * mr))^2) }')
+# t_c of two mean particles, as the engine derives it (`params` prints it).
+tc=$(awk '/^#   contact duration t_c = / {print $6}' <<<"$params")
+[ -n "$tc" ] || { echo "no t_c in the output of shearband params" >&2; exit 2; }
 echo "scene $scene: f_o $f0 /s, end $end0 s, averaging from $start0 s, t_c $tc s"
 
 run_variant() {  # name f_o time-step-divisor settle-fraction [seed]

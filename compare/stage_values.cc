@@ -87,6 +87,15 @@ namespace shearband::pipeline
   }
 
   std::string
+  legacy_dem_values(const ParameterTable &table, const Scene &scene)
+  {
+    return scene_values(table,
+                        scene,
+                        {"calibration/", "continuum/", "output/"},
+                        true);
+  }
+
+  std::string
   now_utc()
   {
     const std::time_t t = std::time(nullptr);

@@ -31,6 +31,11 @@ namespace shearband::pipeline
   std::string
   dem_values(const ParameterTable &table, const Scene &scene);
 
+  // dem_values as the codes before 2026-12-21 hashed it (the engine-only
+  // entries included), so that their DEM runs are recognised.
+  std::string
+  legacy_dem_values(const ParameterTable &table, const Scene &scene);
+
   // The current time in UTC, as YYYY-MM-DDTHH:MM:SSZ.
   std::string
   now_utc();

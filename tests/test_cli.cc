@@ -297,6 +297,21 @@ TEST_CASE("cli: params, stages not built yet, usage", "[cli]")
     CHECK(r.status == 0);
     CHECK(contains(r.out, "set split radius = 0.09"));
     CHECK(contains(r.out, "set seed = 7"));
+    // What the engine derives: t_c of two mean spheres of the default law
+    // (k = 100 N/m, gamma_n = 0.002 kg/s, a = 1.1 mm, 2000 kg/m^3), the
+    // closed form of a damped oscillator of the reduced mass.
+    {
+      const double m   = 4.0 / 3.0 * M_PI * std::pow(1.1e-3, 3) * 2000,
+                   m_r = m / 2;
+      const double omega =
+        std::sqrt(100 / m_r - std::pow(0.002 / (2 * m_r), 2));
+      const std::string key = "#   contact duration t_c = ";
+      const auto        at  = r.out.find(key);
+      REQUIRE(at != std::string::npos);
+      const double t_c = std::stod(r.out.substr(at + key.size()));
+      CHECK(t_c == Approx(M_PI / omega).epsilon(1e-9));
+      CHECK(contains(r.out, "(t_c / 50)"));
+    }
     wd.write("bad.prm", "subsection geometry\n set split radius = x\nend\n");
     r = cli({"params", "bad.prm"});
     CHECK(r.status == 2);

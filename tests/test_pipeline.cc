@@ -25,6 +25,7 @@
 #include "app/scene_parameters.h"
 #include "calibration/laws.h"
 #include "common/fields_file.h"
+#include "common/json_file.h"
 #include "dem_fixtures.h"
 #include "flowfit/flow_calibration.h"
 
@@ -472,6 +473,21 @@ TEST_CASE(
                     std::sregex_iterator()) +
         1);
     CHECK(load(dir / "stages.json") == stages);
+  }
+  // A DEM recorded by an older code, which hashed those entries too, is
+  // recognised and recorded under the new hash, not redone.
+  {
+    const Scene run_scene = read_scene(scene, {size_study, engine_setting});
+    REQUIRE(stages["dem"]["hash"] == pipeline::dem_hash(run_scene));
+    json old           = stages;
+    old["dem"]["hash"] = old["dem"]["started_hash"] =
+      pipeline::dem_hash(run_scene, true);
+    REQUIRE(old["dem"]["hash"] != stages["dem"]["hash"]);
+    write_json_file((dir / "stages.json").string(), old);
+    REQUIRE(run_shearband(run_args(dir), &text) == 0);
+    INFO(text);
+    CHECK(text.find("[run] dem: up to date") != std::string::npos);
+    CHECK(load(dir / "stages.json")["dem"]["hash"] == stages["dem"]["hash"]);
   }
 
   // A prediction left from an earlier run for a family this run did not
