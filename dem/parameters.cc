@@ -221,7 +221,9 @@ namespace shearband::dem
         real("dem/skin",
              SCENE_FIELD(dem.skin),
              non_negative(),
-             "Verlet skin of the neighbour lists; 0 = 0.1 mean diameter [m]"));
+             "Verlet skin of the neighbour lists: each particle's half skin is "
+             "half of it, or more for one that moved far since the last build; "
+             "0 = 0.1 mean diameter [m]"));
       t.add(real(
         "dem/overlap limit",
         SCENE_FIELD(dem.overlap_limit),
