@@ -77,7 +77,7 @@ namespace shearband::pipeline
         , book(this->dir)
         , stages(book, out)
         , code(code_digest())
-        , canonical(model_values(scene_parameters(), scene))
+        , scene_model(model_values(scene_parameters(), scene))
       {
         book.force(req.force);
       }
@@ -108,7 +108,8 @@ namespace shearband::pipeline
       std::ostream     &out, &err;
       StageBook         book;
       StageRunner       stages;
-      const std::string code, canonical;
+      // scene_model: what the stages that read the whole scene depend on
+      const std::string code, scene_model;
       std::string       fields, fields_hash, calibration_values, flow_values;
       std::vector<std::string> flow, calibrated;
       std::string              best_law, convergence, summary;
@@ -412,7 +413,7 @@ namespace shearband::pipeline
             "predict_" + model,
             req.scene_file,
             scene,
-            canonical,
+            scene_model,
             req.sets,
             (fs::path(dir) / "laws" / (model + ".json")).string(),
             (fs::path(dir) / "predictions" / model).string(),
@@ -488,7 +489,7 @@ namespace shearband::pipeline
             const std::string law =
               (fs::path(dir) / "laws" / (convergence_model + ".json")).string();
             const std::string hash =
-              Hash().add(code).add(canonical).add_file(law).hex();
+              Hash().add(code).add(scene_model).add_file(law).hex();
             stages.run(
               {"convergence", hash, {convergence}, ""}, [&]() -> StageOutcome {
                 json rows = json::array();
@@ -652,24 +653,25 @@ namespace shearband::pipeline
   std::vector<std::string>
   engine_settings(const std::vector<std::string> &sets)
   {
-    static const char       *shared[] = {"dem/timestep",
-                                         "dem/threads",
-                                         "dem/loadbalance",
-                                         "dem/skin",
-                                         "dem/sortinterval",
-                                         "dem/progressinterval",
-                                         "dem/checkpointinterval",
-                                         "dem/snapshotinterval",
-                                         "dem/vtuinterval"};
+    // How a scene runs: the engine-only entries, and the time step and the
+    // outputs, which a family shares although they change what it produces.
+    std::vector<std::string> shared = engine_only_entries();
+    for (const char *path :
+         {"dem/time step", "dem/snapshot interval", "dem/vtu interval"})
+      shared.push_back(path);
+    const auto squeezed = [](const std::string &path) {
+      std::string s;
+      for (const char c : path)
+        if (!std::isspace(static_cast<unsigned char>(c)))
+          s += c;
+      return s;
+    };
     std::vector<std::string> out;
     for (const auto &entry : sets)
       {
-        std::string path;
-        for (const char c : entry.substr(0, entry.find('=')))
-          if (!std::isspace(static_cast<unsigned char>(c)))
-            path += c;
-        for (const char *name : shared)
-          if (path == name)
+        const std::string path = squeezed(entry.substr(0, entry.find('=')));
+        for (const auto &name : shared)
+          if (path == squeezed(name))
             out.push_back(entry);
       }
     return out;

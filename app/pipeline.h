@@ -48,8 +48,8 @@ namespace shearband::pipeline
   engine_settings(const std::vector<std::string> &sets);
 
   // The DEM stage's input hash for SCENE (the project version and
-  // dem_values); LEGACY: as the codes before 2026-12-21 computed it, whose
-  // DEM runs a run recognises.
+  // dem_values); LEGACY: with legacy_dem_values, the hash older codes
+  // recorded, so that their DEM runs are recognised.
   std::string
   dem_hash(const Scene &scene, bool legacy = false);
 

@@ -1,5 +1,6 @@
 #include "compare/stage_values.h"
 
+#include <algorithm>
 #include <ctime>
 
 #include "common/parameters.h"
@@ -9,25 +10,6 @@ namespace shearband::pipeline
 
   namespace
   {
-    // Entries that say how the engine runs, not what it runs: another value
-    // changes a trajectory at round-off level only (threads, load balance,
-    // skin, sort interval) or not at all (progress lines, checkpoints). A run
-    // that differs from another only in these reuses its stages.
-    bool
-    engine_only(const std::string &path)
-    {
-      static const char *entries[] = {"dem/threads",
-                                      "dem/load balance",
-                                      "dem/skin",
-                                      "dem/sort interval",
-                                      "dem/progress interval",
-                                      "dem/checkpoint interval"};
-      for (const char *entry : entries)
-        if (path == entry)
-          return true;
-      return false;
-    }
-
     bool
     under(const std::string &path, const std::vector<std::string> &prefixes)
     {
@@ -37,62 +19,80 @@ namespace shearband::pipeline
       return false;
     }
 
-    std::string
-    line(const ParameterTable &table,
-         const Scene          &scene,
-         const std::string    &path)
+    bool
+    engine_only(const std::string &path)
     {
-      return path + " = " + parameter_value(table, scene, path) + "\n";
+      const auto &entries = engine_only_entries();
+      return std::find(entries.begin(), entries.end(), path) != entries.end();
+    }
+
+    // The DEM (and its online averaging) does not read these.
+    const std::vector<std::string> unread_by_dem = {"calibration/",
+                                                    "continuum/",
+                                                    "output/"};
+
+    // "path = value" lines of the entries for which KEEP(path) holds.
+    template <class Keep>
+    std::string
+    lines_where(const ParameterTable &table, const Scene &scene, Keep keep)
+    {
+      std::string text;
+      for (const auto &path : parameter_paths(table))
+        if (keep(path))
+          text += path + " = " + parameter_value(table, scene, path) + "\n";
+      return text;
     }
   } // namespace
 
-  // "path = value" lines of the scene's entries under PREFIXES (or, with
-  // EXCLUDE, of all the others): what one stage depends on, for its hash.
+  // Entries that say how the engine runs, not what it runs: another value
+  // changes a trajectory at round-off level only (threads, load balance,
+  // skin, sort interval) or not at all (progress lines, checkpoints). A run
+  // that differs from another only in these reuses its stages.
+  const std::vector<std::string> &
+  engine_only_entries()
+  {
+    static const std::vector<std::string> entries = {"dem/threads",
+                                                     "dem/load balance",
+                                                     "dem/skin",
+                                                     "dem/sort interval",
+                                                     "dem/progress interval",
+                                                     "dem/checkpoint interval"};
+    return entries;
+  }
+
   std::string
   scene_values(const ParameterTable           &table,
                const Scene                    &scene,
                const std::vector<std::string> &prefixes,
                bool                            exclude)
   {
-    std::string text;
-    for (const auto &path : parameter_paths(table))
-      if (under(path, prefixes) != exclude)
-        text += line(table, scene, path);
-    return text;
+    return lines_where(table, scene, [&](const std::string &path) {
+      return under(path, prefixes) != exclude;
+    });
   }
 
   std::string
   model_values(const ParameterTable &table, const Scene &scene)
   {
-    std::string text;
-    for (const auto &path : parameter_paths(table))
-      if (!engine_only(path))
-        text += line(table, scene, path);
-    return text;
+    return lines_where(table, scene, [](const std::string &path) {
+      return !engine_only(path);
+    });
   }
 
-  // The DEM (and its online averaging) does not read the calibration,
-  // continuum or output entries: changing those must not redo a DEM run.
   std::string
   dem_values(const ParameterTable &table, const Scene &scene)
   {
-    static const std::vector<std::string> unread = {"calibration/",
-                                                    "continuum/",
-                                                    "output/"};
-    std::string                           text;
-    for (const auto &path : parameter_paths(table))
-      if (!engine_only(path) && !under(path, unread))
-        text += line(table, scene, path);
-    return text;
+    return lines_where(table, scene, [](const std::string &path) {
+      return !engine_only(path) && !under(path, unread_by_dem);
+    });
   }
 
   std::string
   legacy_dem_values(const ParameterTable &table, const Scene &scene)
   {
-    return scene_values(table,
-                        scene,
-                        {"calibration/", "continuum/", "output/"},
-                        true);
+    return lines_where(table, scene, [](const std::string &path) {
+      return !under(path, unread_by_dem);
+    });
   }
 
   std::string

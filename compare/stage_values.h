@@ -19,6 +19,10 @@ namespace shearband::pipeline
                const std::vector<std::string> &prefixes,
                bool                            exclude = false);
 
+  // The entries that say only how the engine runs (paths as declared).
+  const std::vector<std::string> &
+  engine_only_entries();
+
   // Every entry of the scene but those that say only how the engine runs
   // (dem/ threads, load balance, skin, sort interval, progress and checkpoint
   // intervals): what a stage that reads the whole scene depends on.
@@ -31,8 +35,8 @@ namespace shearband::pipeline
   std::string
   dem_values(const ParameterTable &table, const Scene &scene);
 
-  // dem_values as the codes before 2026-12-21 hashed it (the engine-only
-  // entries included), so that their DEM runs are recognised.
+  // dem_values with the engine-only entries, as older codes hashed a DEM: so
+  // that a run recognises their DEM runs.
   std::string
   legacy_dem_values(const ParameterTable &table, const Scene &scene);
 
