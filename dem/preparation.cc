@@ -6,9 +6,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <unordered_map>
 
 #include "common/contact_law.h"
 #include "common/errors.h"
@@ -28,16 +30,20 @@ namespace shearband::dem
 
     // Glued particles: random sequential adsorption of spheres centred on the
     // wall surfaces until `coverage` of the area is covered (or the surface
-    // jams).
+    // jams). The bumps placed (and in a periodic sector their images at +-Phi)
+    // sit in a hash grid of cells of 2 a_max, so a trial is compared with its
+    // neighbours only: a wall then costs the trials, not trials x bumps.
     class WallRoughness
     {
     public:
       WallRoughness(const Geometry           &geo,
                     const RadiusDistribution &radii,
+                    double                    a_max,
                     std::mt19937_64          &rng)
         : geo_(geo)
         , radii_(radii)
         , rng_(rng)
+        , cell_(2 * a_max)
       {}
 
       template <class Sample>
@@ -51,7 +57,7 @@ namespace shearband::dem
             Glued g = sample();
             if (fits(g))
               {
-                placed.push_back(g);
+                place(g);
                 covered += pi * g.a * g.a;
                 misses = 0;
               }
@@ -72,31 +78,75 @@ namespace shearband::dem
       }
 
     private:
+      struct Sphere
+      {
+        double x, y, z, a;
+      };
+
+      long
+      cell_of(double c) const
+      {
+        return long(std::floor(c / cell_));
+      }
+      static std::uint64_t
+      key(long ix, long iy, long iz)
+      {
+        constexpr long bias = 1L << 20, mask = (1L << 21) - 1;
+        return (std::uint64_t((ix + bias) & mask) << 42) |
+               (std::uint64_t((iy + bias) & mask) << 21) |
+               std::uint64_t((iz + bias) & mask);
+      }
+
+      // The bump and its images at +-Phi, each in the cell of its centre.
+      void
+      place(const Glued &g)
+      {
+        placed.push_back(g);
+        a_max_placed_ = std::max(a_max_placed_, g.a);
+        for (int image = 0; image < (geo_.periodic_sector ? 3 : 1); ++image)
+          {
+            double ox = g.x, oy = g.y;
+            if (image > 0)
+              {
+                const double ang = image == 1 ? geo_.sector : -geo_.sector;
+                ox               = std::cos(ang) * g.x - std::sin(ang) * g.y;
+                oy               = std::sin(ang) * g.x + std::cos(ang) * g.y;
+              }
+            grid_[key(cell_of(ox), cell_of(oy), cell_of(g.z))].push_back(
+              {ox, oy, g.z, g.a});
+          }
+      }
+
       bool
       fits(const Glued &g) const
       {
-        for (const auto &o : placed)
-          {
-            double ox = o.x, oy = o.y;
-            for (int image = 0; image < (geo_.periodic_sector ? 3 : 1); ++image)
+        // Cells within g.a + the largest radius placed (2 a_max: one cell).
+        const long reach =
+          std::max(1L, long(std::ceil((g.a + a_max_placed_) / cell_)));
+        const long ix = cell_of(g.x), iy = cell_of(g.y), iz = cell_of(g.z);
+        for (long i = ix - reach; i <= ix + reach; ++i)
+          for (long j = iy - reach; j <= iy + reach; ++j)
+            for (long k = iz - reach; k <= iz + reach; ++k)
               {
-                if (image > 0)
-                  { // compare with the neighbour's images at +-Phi as well
-                    const double ang = image == 1 ? geo_.sector : -geo_.sector;
-                    ox = std::cos(ang) * o.x - std::sin(ang) * o.y;
-                    oy = std::sin(ang) * o.x + std::cos(ang) * o.y;
+                const auto cell = grid_.find(key(i, j, k));
+                if (cell == grid_.end())
+                  continue;
+                for (const Sphere &o : cell->second)
+                  {
+                    const double dx = g.x - o.x, dy = g.y - o.y, dz = g.z - o.z,
+                                 s = g.a + o.a;
+                    if (dx * dx + dy * dy + dz * dz < s * s)
+                      return false;
                   }
-                const double dx = g.x - ox, dy = g.y - oy, dz = g.z - o.z,
-                             s = g.a + o.a;
-                if (dx * dx + dy * dy + dz * dz < s * s)
-                  return false;
               }
-          }
         return true;
       }
-      const Geometry           &geo_;
-      const RadiusDistribution &radii_;
-      std::mt19937_64          &rng_;
+      const Geometry                                        &geo_;
+      const RadiusDistribution                              &radii_;
+      std::mt19937_64                                       &rng_;
+      const double                                           cell_;
+      double                                                 a_max_placed_ = 0;
+      std::unordered_map<std::uint64_t, std::vector<Sphere>> grid_;
     };
 
     std::vector<Glued>
@@ -105,7 +155,7 @@ namespace shearband::dem
                const RadiusDistribution &radii,
                std::mt19937_64          &rng)
     {
-      WallRoughness wall(geo, radii, rng);
+      WallRoughness wall(geo, radii, scene.particles.radius_max, rng);
       if (!geo.ring())
         return {};
       const double cover = scene.geometry.wall_coverage;

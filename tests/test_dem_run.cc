@@ -42,6 +42,45 @@ namespace
 } // namespace
 
 TEST_CASE(
+  "wall roughness: the glued bumps cover the walls as asked, none overlapping another or its periodic images",
+  "[dem][walls]")
+{
+  Scene scene                  = small_cell(50, 0.01);
+  scene.geometry.wall_coverage = 0.4;
+  scene.geometry.sector_angle  = 40;
+  const dem::Geometry geo      = dem::Geometry::from_scene(scene);
+  dem::System         sys(scene, geo);
+  std::mt19937_64     rng(5);
+  dem::populate(sys, scene, rng);
+  const auto &p = sys.particles;
+  REQUIRE(p.n_real > p.n_mobile + 100);
+  // The bumps on the bottom, z = 0: their area fraction is the coverage asked
+  // for, up to the last bump placed.
+  const double a_max = scene.particles.radius_max;
+  const double area =
+    0.5 * geo.sector * (geo.r_out * geo.r_out - geo.r_in * geo.r_in);
+  double on_bottom = 0;
+  for (std::size_t k = p.n_mobile; k < p.n_real; ++k)
+    if (p.z[k] == 0)
+      on_bottom += 3.14159265358979 * p.radius[k] * p.radius[k];
+  CHECK(on_bottom / area >= 0.4);
+  CHECK(on_bottom / area < 0.4 + 3.14159265358979 * a_max * a_max / area);
+  // Every pair of bumps, each against the other and its images at +-Phi.
+  std::size_t overlapping = 0;
+  for (std::size_t i = p.n_mobile; i < p.n_real; ++i)
+    for (std::size_t j = i + 1; j < p.n_real; ++j)
+      for (const double ang : {0.0, geo.sector, -geo.sector})
+        {
+          const double xj = std::cos(ang) * p.x[j] - std::sin(ang) * p.y[j],
+                       yj = std::sin(ang) * p.x[j] + std::cos(ang) * p.y[j];
+          const double dx = p.x[i] - xj, dy = p.y[i] - yj, dz = p.z[i] - p.z[j],
+                       s = p.radius[i] + p.radius[j];
+          overlapping += dx * dx + dy * dy + dz * dz < s * s * (1 - 1e-12);
+        }
+  CHECK(overlapping == 0);
+}
+
+TEST_CASE(
   "particles on the rotating ring are carried at Omega r, on the inner disk they stay",
   "[dem][walls]")
 {
