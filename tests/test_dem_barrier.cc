@@ -1,6 +1,7 @@
 // The DEM's team barrier (dem/team_barrier.h): every write before wait() is
 // seen after it, on the spinning path and on the sleeping (futex) path, also
-// when the wait is split into arrive() and wait(ticket).
+// when the wait is split into arrive() and wait(ticket) and when the spin
+// adapts; and how the spin adapts.
 #include <catch2/catch.hpp>
 #include <omp.h>
 
@@ -22,9 +23,12 @@ namespace
   stale_reads(int                      team,
               std::chrono::nanoseconds spin,
               int                      rounds,
-              bool                     split = false)
+              bool                     split    = false,
+              bool                     adaptive = false)
   {
-    TeamBarrier       barrier(team, spin);
+    TeamBarrier       barrier(team,
+                        spin,
+                        adaptive ? std::chrono::microseconds(1000) : spin);
     std::vector<long> slot(team * 16, -1),
       own(team * 16, 0); // 16 apart: no two threads on one line
     long stale = 0;
@@ -73,9 +77,34 @@ TEST_CASE(
   CHECK(stale_reads(2, std::chrono::microseconds(50), 20000, true) == 0);
   CHECK(stale_reads(2, std::chrono::nanoseconds(0), 5000, true) == 0);
   CHECK(stale_reads(4, std::chrono::microseconds(5), 2000, true) == 0);
+  // The spin adapting (from none: the first waits sleep), plain and split.
+  CHECK(stale_reads(2, std::chrono::nanoseconds(0), 5000, false, true) == 0);
+  CHECK(stale_reads(4, std::chrono::nanoseconds(0), 2000, true, true) == 0);
   // A team of one never waits.
   TeamBarrier solo(1);
   solo.wait();
   solo.wait(solo.arrive());
   CHECK(solo.size() == 1);
+}
+
+TEST_CASE(
+  "DEM team barrier: the spin grows to catch a thread that came soon, shrinks for one that was away",
+  "[dem][threads]")
+{
+  const long long us = 1000, lo = 50 * us, hi = 1000 * us;
+  // Slept although the last thread came 200 us later: spin 250 us next time.
+  CHECK(TeamBarrier::next_spin(lo, 200 * us, lo, hi) == 250 * us);
+  // Never shorter than it is for a thread that comes sooner.
+  CHECK(TeamBarrier::next_spin(400 * us, 100 * us, lo, hi) == 400 * us);
+  // Capped at the maximum.
+  CHECK(TeamBarrier::next_spin(lo, 900 * us, lo, hi) == hi);
+  // Away longer than the maximum (descheduled): halved, down to the minimum.
+  CHECK(TeamBarrier::next_spin(hi, 5000 * us, lo, hi) == hi / 2);
+  CHECK(TeamBarrier::next_spin(60 * us, 5000 * us, lo, hi) == lo);
+  // A barrier starts at its minimum; a fixed one (minimum = maximum) stays.
+  CHECK(TeamBarrier(2).spin() == std::chrono::microseconds(50));
+  TeamBarrier fixed(2,
+                    std::chrono::microseconds(0),
+                    std::chrono::microseconds(0));
+  CHECK(fixed.spin() == std::chrono::nanoseconds(0));
 }
