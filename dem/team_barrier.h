@@ -83,14 +83,13 @@ namespace shearband::dem
     {
       if (team_ <= 1)
         return 0;
-      const unsigned gen      = generation_.load(std::memory_order_acquire);
-      const bool     adaptive = max_spin_ > min_spin_;
-      if (adaptive)
+      const unsigned gen = generation_.load(std::memory_order_acquire);
+      if (adaptive())
         watch_run_queue();
       if (arrived_.fetch_add(1, std::memory_order_acq_rel) == team_ - 1)
         {
           arrived_.store(0, std::memory_order_relaxed);
-          if (adaptive)
+          if (adaptive())
             released_.store(now_ns(), std::memory_order_relaxed);
           generation_.fetch_add(1, std::memory_order_seq_cst);
           if (sleepers_.load(std::memory_order_seq_cst) > 0)
@@ -126,7 +125,7 @@ namespace shearband::dem
       sleepers_.fetch_sub(1, std::memory_order_relaxed);
       // released_ holds this release until this thread arrives again: the
       // next one needs it.
-      if (max_spin_ > min_spin_ && !crowded)
+      if (adaptive() && !crowded)
         spin_.store(next_spin(spin,
                               released_.load(std::memory_order_relaxed) - start,
                               min_spin_,
@@ -135,12 +134,16 @@ namespace shearband::dem
     }
 
   private:
+    bool
+    adaptive() const
+    {
+      return max_spin_ > min_spin_;
+    }
     // Every 20 ms, each thread reads how long it waited in the kernel's run
-    // queue since its last look. Above 10 % of the time the cores count as
+    // queue since its last look. Above 10 % of that time the cores count as
     // crowded for the next 60 ms: alone, our threads queue only briefly on
-    // wake-ups; with another busy process, for a large part of the time
-    // (bench/notes/2026-12-21-adaptive-barrier-spin.md). Without the file,
-    // always.
+    // wake-ups; next to another busy process, for a large part of the time.
+    // Without the file they always count as crowded.
     static void
     watch_run_queue()
     {
@@ -152,10 +155,10 @@ namespace shearband::dem
       const long long   now = now_ns();
       if (now - last.at < 20'000'000)
         return;
-      long long on_cpu = 0, queued = -1;
+      long long queued = -1; // the file: time on a core, time queued (ns), ...
       if (std::FILE *f = std::fopen("/proc/thread-self/schedstat", "r"))
         {
-          if (std::fscanf(f, "%lld %lld", &on_cpu, &queued) != 2)
+          if (std::fscanf(f, "%*s %lld", &queued) != 1)
             queued = -1;
           std::fclose(f);
         }

@@ -92,7 +92,7 @@ TEST_CASE(
   "[dem][threads]")
 {
   const long long us = 1000, lo = 50 * us, hi = 1000 * us;
-  // Slept although the last thread came 200 us later: spin 250 us next time.
+  // After a sleep, a last thread within the maximum: 1.25 x its lateness.
   CHECK(TeamBarrier::next_spin(lo, 200 * us, lo, hi) == 250 * us);
   // Never shorter than it is for a thread that comes sooner.
   CHECK(TeamBarrier::next_spin(400 * us, 100 * us, lo, hi) == 400 * us);
