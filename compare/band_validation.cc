@@ -194,6 +194,78 @@ namespace shearband::pipeline
       v["misses_targets_by"] = why;
   }
 
+  json
+  fill_height_json(const FieldsData &dem)
+  {
+    json              out = {{"nominal_m", dem.H}};
+    const std::size_t nr = dem.n_r(), nz = dem.n_z();
+    if (!dem.fields.count("density") || nz < 2 || nr == 0 || !(dem.H > 0) ||
+        !(dem.d_mean > 0))
+      {
+        out["status"] = "not measured: no density field on a grid of 2 or "
+                        "more heights, or no H or d";
+        return out;
+      }
+    // The ring-area mean density of each height (an empty bin holds none).
+    const auto         &rho = dem.fields.at("density");
+    std::vector<double> profile(nz, 0.0);
+    for (std::size_t iz = 0; iz < nz; ++iz)
+      {
+        double sum = 0, weight = 0;
+        for (std::size_t ir = 0; ir < nr; ++ir)
+          {
+            const double v = rho[iz * nr + ir];
+            sum += (std::isfinite(v) ? v : 0.0) * dem.r[ir];
+            weight += dem.r[ir];
+          }
+        profile[iz] = weight > 0 ? sum / weight : 0.0;
+      }
+    // The bulk: the median over 0.2 H to 0.6 H, clear of the bottom's bumps
+    // and of the dilated surface.
+    std::vector<double> bulk_rows;
+    for (std::size_t iz = 0; iz < nz; ++iz)
+      if (dem.z[iz] >= 0.2 * dem.H && dem.z[iz] <= 0.6 * dem.H)
+        bulk_rows.push_back(profile[iz]);
+    if (bulk_rows.empty())
+      {
+        out["status"] = "not measured: no bin between 0.2 H and 0.6 H";
+        return out;
+      }
+    std::nth_element(bulk_rows.begin(),
+                     bulk_rows.begin() + bulk_rows.size() / 2,
+                     bulk_rows.end());
+    const double bulk = bulk_rows[bulk_rows.size() / 2];
+    if (!(bulk > 0))
+      {
+        out["status"] = "not measured: no material between 0.2 H and 0.6 H";
+        return out;
+      }
+    // A bin's density is its volume's mean: from the bottom of the last bin at
+    // 90 % of the bulk or more (counted up from 0.2 H), the surface lies as
+    // high as the filled fraction of that bin and of those above says. Exact
+    // for a flat surface over a uniform bulk.
+    const double h = dem.z[1] - dem.z[0];
+    std::size_t  k = 0;
+    while (k + 1 < nz && dem.z[k] < 0.2 * dem.H)
+      ++k;
+    while (k + 1 < nz && profile[k + 1] >= 0.9 * bulk)
+      ++k;
+    double surface = dem.z[k] - 0.5 * h;
+    for (std::size_t iz = k; iz < nz; ++iz)
+      surface += h * std::min(1.0, profile[iz] / bulk);
+    const double difference     = (surface - dem.H) / dem.d_mean;
+    out["measured_m"]           = surface;
+    out["difference_diameters"] = difference;
+    out["bulk_density"]         = bulk;
+    out["matches"]              = std::abs(difference) <= 0.5;
+    out["method"] =
+      "from the bottom of the last bin at 90 % or more of the bulk density (the "
+      "median of the ring-area mean density over 0.2 H to 0.6 H) up, the "
+      "filled fraction of that bin and of those above; matches: within 0.5 d of H";
+    out["status"] = "ok";
+    return out;
+  }
+
   // Is the band steady over the averaging interval? The time windows (/windows)
   // inside it are split into a first and a second half; each half's band is
   // fitted to its mean omega/Omega, with standard errors from a jackknife over

@@ -35,6 +35,15 @@ namespace shearband::pipeline
   void
   targets_verdict(nlohmann::json &validation);
 
+  // The height the DEM's packing fills, from its density, against the scene's
+  // fill height H: the continuum solves a cell of height H, so a packing that
+  // fills another height (a particle number made for another volume fraction)
+  // turns a prediction into one for another cell. `matches`: within half a
+  // diameter, the validation target on R_c (near the surface, dR_c/dH of
+  // Fenistein's law is -1 at H/R_s = 0.55).
+  nlohmann::json
+  fill_height_json(const FieldsData &dem);
+
   // The drift of the DEM band between the halves of the averaging interval
   // against its standard error (from /windows, in blocks of BLOCK_INTERVAL, the
   // scene's averaging/block interval), and the band's history from the shear

@@ -128,6 +128,14 @@ namespace shearband::pipeline
     s["dem"]["band"] = band_json(dem);
     s["dem"]["steadiness"] =
       steadiness_json(dem, block_interval(scene_parameters, dem, out));
+    s["dem"]["fill_height"] = fill_height_json(dem);
+    if (!s["dem"]["fill_height"].value("matches", true))
+      out << "shearband compare: WARNING: the DEM's packing fills "
+          << 1e3 * s["dem"]["fill_height"]["measured_m"].get<double>()
+          << " mm, the scene's fill height (the continuum's cell) is "
+          << 1e3 * dem.H
+          << " mm: the predictions are for another cell than the DEM's "
+             "(set particles/number to fill H)\n";
     const auto dem_summary = fs::path(dir) / "dem_summary.json";
     if (fs::exists(dem_summary))
       s["dem"]["run"] = read_json_file(dem_summary.string());
@@ -354,10 +362,11 @@ namespace shearband::pipeline
             continue;
           const json t = read_json_file(ts.string());
           json       e;
-          e["H"]              = t["scene"]["H"];
-          e["Omega"]          = t["scene"]["Omega"];
-          e["dem_band"]       = t["dem"]["band"];
-          e["dem_steadiness"] = t["dem"].value("steadiness", json::object());
+          e["H"]               = t["scene"]["H"];
+          e["Omega"]           = t["scene"]["Omega"];
+          e["dem_band"]        = t["dem"]["band"];
+          e["dem_steadiness"]  = t["dem"].value("steadiness", json::object());
+          e["dem_fill_height"] = t["dem"].value("fill_height", json::object());
           for (auto it = t["models"].begin(); it != t["models"].end(); ++it)
             e["models"][it.key()] = {
               {"surface", it.value().value("surface", json::object())},

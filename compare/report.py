@@ -918,6 +918,21 @@ def steady_rows(summary):
     return rows
 
 
+def fill_rows(summary):
+    """Does each scene's DEM packing fill the cell the continuum solves (summary dem.fill_height)?"""
+    scenes = [(summary["scene"]["name"] + " (calibration)", summary.get("dem", {}).get("fill_height", {}))]
+    scenes += [(n, t.get("dem_fill_height", {})) for n, t in sorted(summary.get("transfer", {}).items())]
+    rows = []
+    for name, f in scenes:
+        if f.get("status") == "ok":
+            rows.append([name, fmt(1e3 * f["nominal_m"], 3), fmt(1e3 * f["measured_m"], 3),
+                         fmt(f.get("difference_diameters"), 2),
+                         "yes" if f.get("matches") else "NO: the predictions are for another cell"])
+        elif f:
+            rows.append([name, fmt(1e3 * f.get("nominal_m", float("nan")), 3), "-", "-", str(f.get("status", ""))])
+    return rows
+
+
 def references(summary, models):
     """The publications of the band measure and of the models in this report."""
     refs = summary.get("references") or {}
@@ -972,7 +987,7 @@ def head_html(run, models):
     summary, A = run.summary, run.fields.attrs
     best_model = run.law.model if run.law else "-"
     best_rule = run.law.fit.get("selected_by", "-") if run.law else "no law.json"
-    m_rows, s_rows = matrix_rows(summary), steady_rows(summary)
+    m_rows, s_rows, f_rows = matrix_rows(summary), steady_rows(summary), fill_rows(summary)
     failed = [[k, v.get("message", "")] for k, v in summary.get("stages", {}).items()
               if v.get("status") not in ("done", "")]
     name = html.escape(summary["scene"]["name"])
@@ -996,6 +1011,10 @@ the DEM's median standard errors of the band beside them.</p>
 averaging interval; drift = second - first (mean over 0.2 H &le; z &le; H - 2 d), |z| = |drift| / its standard error.</p>
 {table(s_rows, ["scene", "windows", "R_c drift [d]", "W drift [%]", "mean |z| R_c", "mean |z| W", "heights beyond 2 stderr", "steady"]) if s_rows else "<p>no time windows in fields.h5</p>"}
 <p>Steady: {html.escape(rule)}; standard errors from a jackknife over blocks of averaging/block interval.</p>
+<h3>Does the DEM fill the continuum's cell?</h3><p>The continuum solves a cell of the scene's fill height H; the DEM's
+packing fills the height its density says (from the bottom of the last bin at 90 % of the bulk density or more up, the
+filled fraction of that bin and of those above). Within 0.5 d, the validation target on R_c.</p>
+{table(f_rows, ["scene", "H [mm]", "DEM fills [mm]", "difference [d]", "matches"]) if f_rows else "<p>no density in fields.h5</p>"}
 <h2>Models against the DEM (at the highest common band height)</h2>
 {table(model_rows(models), ["model", "R_c [mm]", "dR_c [d]", "dR_c [%]", "W [mm]", "dW [d]", "dW [%]", "omega/Omega rms", "Newton its", "solve [s]"])}
 <p>Best model by the bin-wise omega/Omega error: <b>{html.escape(summary.get('best_model_by_omega_error', '-'))}</b>.</p>

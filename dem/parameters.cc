@@ -94,13 +94,15 @@ namespace shearband::dem
         closed(0, 1),
         "Area fraction of the walls covered by glued particles that roughen "
         "them [-]"));
-      t.add(
-        integer("particles/number",
-                SCENE_FIELD(particles.number),
-                0,
-                no_limit,
-                "Number of mobile particles; 0 = as many as fill geometry/fill "
-                "height [-]"));
+      t.add(integer(
+        "particles/number",
+        SCENE_FIELD(particles.number),
+        0,
+        no_limit,
+        "Number of mobile particles; 0 = a volume fraction of 0.6 of the "
+        "sector up to geometry/fill height (the frictionless spheres of the "
+        "bundled ring scenes settle denser and fill about 6 % less; compare "
+        "reports the height a run filled, summary.json dem/fill_height) [-]"));
       t.add(real(
         "particles/mean radius",
         SCENE_FIELD(particles.mean_radius),

@@ -6,6 +6,7 @@
 // width that changes with the mesh is marked as not converged.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -263,4 +264,74 @@ TEST_CASE(
   const auto empty = pipeline::cost_curve_json(none, "x", run);
   CHECK(empty["rows"].empty());
   CHECK(empty.contains("status"));
+}
+
+namespace
+{
+  // A packing of bulk density 1300 kg/m^3 filled to `surface` over a ring of
+  // the seed's radii, binned as the averaging bins it (a bin holds its
+  // volume's mean density, none above the surface), with a looser bottom row
+  // (the glued bumps) and a dilated band at the split.
+  FieldsData
+  packing(double surface, double H)
+  {
+    FieldsData f;
+    f.R_i = 0.0147, f.R_o = 0.110, f.R_s = 0.085, f.H = H, f.d_mean = 0.0022;
+    const int    n_r = 17, n_z = 20;
+    const double h = 0.0028, dr = (f.R_o - f.R_i) / n_r;
+    for (int i = 0; i < n_r; ++i)
+      f.r.push_back(f.R_i + (i + 0.5) * dr);
+    for (int k = 0; k < n_z; ++k)
+      f.z.push_back((k + 0.5) * h);
+    auto &rho = f.fields["density"];
+    rho.assign(n_r * n_z, NAN);
+    for (int k = 0; k < n_z; ++k)
+      for (int i = 0; i < n_r; ++i)
+        {
+          const double filled =
+            std::clamp((surface - k * h) / h, 0.0, 1.0); // of the bin
+          const double bulk = (k == 0 ? 0.75 : 1.0) *
+                              (std::abs(f.r[i] - f.R_s) < 0.01 ? 0.96 : 1.0) *
+                              1300.0;
+          if (filled > 0)
+            rho[k * n_r + i] = filled * bulk;
+        }
+    return f;
+  }
+} // namespace
+
+TEST_CASE("the height the DEM's packing fills is measured from its density",
+          "[compare]")
+{
+  // A flat surface inside a bin, at 36 mm nominal: found where it is.
+  const auto at_36 = pipeline::fill_height_json(packing(0.03575, 0.036));
+  REQUIRE(at_36["status"] == "ok");
+  CHECK(at_36["measured_m"].get<double>() == Approx(0.03575).epsilon(1e-12));
+  CHECK(at_36["matches"].get<bool>());
+  // A packing that fills 44.5 mm of a 48 mm cell is not the continuum's cell.
+  const auto short_fill = pipeline::fill_height_json(packing(0.0445, 0.048));
+  CHECK(short_fill["measured_m"].get<double>() ==
+        Approx(0.0445).epsilon(1e-12));
+  CHECK(short_fill["difference_diameters"].get<double>() ==
+        Approx((0.0445 - 0.048) / 0.0022).epsilon(1e-9));
+  CHECK_FALSE(short_fill["matches"].get<bool>());
+  // Half a diameter is the limit.
+  CHECK(pipeline::fill_height_json(packing(0.048 - 0.0010, 0.048))["matches"]
+          .get<bool>());
+  CHECK_FALSE(
+    pipeline::fill_height_json(packing(0.048 - 0.0012, 0.048))["matches"]
+      .get<bool>());
+  // No density, no figure.
+  FieldsData none = packing(0.036, 0.036);
+  none.fields.clear();
+  CHECK(pipeline::fill_height_json(none)["status"].get<std::string>().rfind(
+          "not measured", 0) == 0);
+}
+
+TEST_CASE("a surface bin filled to more than 90 % is still measured exactly",
+          "[compare]")
+{
+  // 47.5 mm lies 96 % up its bin [44.8, 47.6] mm.
+  const auto f = pipeline::fill_height_json(packing(0.0475, 0.048));
+  CHECK(f["measured_m"].get<double>() == Approx(0.0475).epsilon(1e-12));
 }

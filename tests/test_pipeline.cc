@@ -251,6 +251,12 @@ TEST_CASE("pipeline: every stage's output exists and parses",
   CHECK(summary["dem"]["steadiness"]
           .value("status", "")
           .find("fewer than 2 blocks") != std::string::npos);
+  // The CI scene's packing fills its 10 mm cell to within half a diameter
+  // (how the height is measured: test_band_validation.cc).
+  const json &fill = summary["dem"]["fill_height"];
+  REQUIRE(fill.value("status", "") == "ok");
+  CHECK(fill["measured_m"].get<double>() == Approx(0.010).margin(0.0011));
+  CHECK(fill["matches"].get<bool>());
   // The validation block of every model, with the mesh check of its W: each
   // prediction is repeated on the mesh refined once less.
   for (const auto &[name, m] : summary["models"].items())
