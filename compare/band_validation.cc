@@ -16,6 +16,14 @@ namespace shearband::pipeline
   namespace
   {
 
+    // The middle element (the upper one of an even count); v not empty.
+    double
+    median(std::vector<double> v)
+    {
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      return v[v.size() / 2];
+    }
+
     // The erf band of the mean omega/Omega of the time windows [from, to) of
     // `list`, with the standard errors of R_c and W from a jackknife over
     // consecutive blocks of `per_block` windows (blocks at least
@@ -117,11 +125,8 @@ namespace shearband::pipeline
           w_se.push_back(100 * dem.band_W_stderr[k] / dem.band_W[k]);
         ++n;
       }
-    auto median = [](std::vector<double> v) {
-      if (v.empty())
-        return json(nullptr);
-      std::sort(v.begin(), v.end());
-      return json(v[v.size() / 2]);
+    auto median_or_null = [](const std::vector<double> &v) {
+      return v.empty() ? json(nullptr) : json(median(v));
     };
     if (n == 0)
       return {{"heights", 0}, {"range", "0.2 H <= z <= H - 2 d"}};
@@ -129,8 +134,8 @@ namespace shearband::pipeline
             {"range", "0.2 H <= z <= H - 2 d"},
             {"R_c_rms_diameters", std::sqrt(rc2 / n)},
             {"W_rms_percent", 100 * std::sqrt(w2 / n)},
-            {"dem_R_c_stderr_median_diameters", median(rc_se)},
-            {"dem_W_stderr_median_percent", median(w_se)}};
+            {"dem_R_c_stderr_median_diameters", median_or_null(rc_se)},
+            {"dem_W_stderr_median_percent", median_or_null(w_se)}};
   }
 
   json
@@ -231,10 +236,7 @@ namespace shearband::pipeline
         out["status"] = "not measured: no bin between 0.2 H and 0.6 H";
         return out;
       }
-    std::nth_element(bulk_rows.begin(),
-                     bulk_rows.begin() + bulk_rows.size() / 2,
-                     bulk_rows.end());
-    const double bulk = bulk_rows[bulk_rows.size() / 2];
+    const double bulk = median(bulk_rows);
     if (!(bulk > 0))
       {
         out["status"] = "not measured: no material between 0.2 H and 0.6 H";

@@ -128,10 +128,11 @@ namespace shearband::pipeline
     s["dem"]["band"] = band_json(dem);
     s["dem"]["steadiness"] =
       steadiness_json(dem, block_interval(scene_parameters, dem, out));
-    s["dem"]["fill_height"] = fill_height_json(dem);
-    if (!s["dem"]["fill_height"].value("matches", true))
+    const json fill         = fill_height_json(dem);
+    s["dem"]["fill_height"] = fill;
+    if (!fill.value("matches", true))
       out << "shearband compare: WARNING: the DEM's packing fills "
-          << 1e3 * s["dem"]["fill_height"]["measured_m"].get<double>()
+          << 1e3 * fill["measured_m"].get<double>()
           << " mm, the scene's fill height (the continuum's cell) is "
           << 1e3 * dem.H
           << " mm: the predictions are for another cell than the DEM's "

@@ -102,7 +102,7 @@ namespace shearband::dem
         "Number of mobile particles; 0 = a volume fraction of 0.6 of the "
         "sector up to geometry/fill height (the frictionless spheres of the "
         "bundled ring scenes settle denser and fill about 6 % less; compare "
-        "reports the height a run filled, summary.json dem/fill_height) [-]"));
+        "reports the height a run filled, summary.json dem.fill_height) [-]"));
       t.add(real(
         "particles/mean radius",
         SCENE_FIELD(particles.mean_radius),
