@@ -143,21 +143,31 @@ namespace shearband::dem
     outer_cylinder_wall = -3
   };
 
-  // Calls f(delta, nx, ny, nz, wall) for each wall, with the overlap delta
-  // (> 0 in contact) of a sphere of radius a at (x, y, z) and the wall's unit
+  // Calls f(delta, nx, ny, nz, wall) for each wall that a sphere of radius a
+  // at (x, y, z) touches, with its overlap delta > 0 and the wall's unit
   // normal into the cell.
   template <class F>
   inline void
   for_each_wall(const Walls &w, double x, double y, double z, double a, F &&f)
   {
-    f(a - z, 0.0, 0.0, 1.0, bottom_wall);
-    if (w.ring)
-      {
-        const double rr = std::sqrt(x * x + y * y);
-        const double ex = x / rr, ey = y / rr;
-        f(a - (rr - w.r_in), ex, ey, 0.0, inner_cylinder_wall);
-        f(a - (w.r_out - rr), -ex, -ey, 0.0, outer_cylinder_wall);
-      }
+    const double bottom = a - z;
+    if (bottom > 0)
+      f(bottom, 0.0, 0.0, 1.0, bottom_wall);
+    if (!w.ring)
+      return;
+    // Most spheres are far from both cylinders: r^2 decides that without the
+    // square root and the divisions, with a margin far above their rounding,
+    // so that the spheres near a wall get the exact test below.
+    const double rr2 = x * x + y * y, inner = w.r_in + a, outer = w.r_out - a;
+    if (rr2 > inner * inner * (1 + 1e-12) && rr2 < outer * outer * (1 - 1e-12))
+      return;
+    const double rr = std::sqrt(rr2);
+    const double ex = x / rr, ey = y / rr;
+    const double d_in = a - (rr - w.r_in), d_out = a - (w.r_out - rr);
+    if (d_in > 0)
+      f(d_in, ex, ey, 0.0, inner_cylinder_wall);
+    if (d_out > 0)
+      f(d_out, -ex, -ey, 0.0, outer_cylinder_wall);
   }
 
 } // namespace shearband::dem

@@ -1,6 +1,7 @@
 // The contact law against its closed forms, and energy conservation.
 #include <catch2/catch.hpp>
 
+#include <array>
 #include <random>
 
 #include "dem_fixtures.h"
@@ -93,4 +94,59 @@ TEST_CASE("undamped elastic gas under gravity conserves energy",
   INFO("dt = " << sys.dt << " s, worst relative energy error over 1e5 steps "
                << worst);
   CHECK(worst < 1e-4);
+}
+
+TEST_CASE("ring walls: each touching wall once, with the exact overlap, "
+          "down to one ulp from contact",
+          "[dem][contact]")
+{
+  const dem::Walls                       walls{true, 0.02, 0.11};
+  const double                           a = 0.0011;
+  std::mt19937_64                        rng(7);
+  std::uniform_real_distribution<double> angle(0, 1.5);
+  // The overlaps of the plain formulas (no pre-test on r^2).
+  auto expected = [&](double x, double y, double z) {
+    const double rr = std::sqrt(x * x + y * y);
+    return std::array<double, 3>{a - z,
+                                 a - (rr - walls.r_in),
+                                 a - (walls.r_out - rr)};
+  };
+  int touching = 0, calls = 0;
+  for (const double edge : {walls.r_in + a, walls.r_out - a, 0.05})
+    for (int ulps = -3; ulps <= 3; ++ulps)
+      for (int k = 0; k < 20; ++k)
+        {
+          double r = edge;
+          for (int u = 0; u < std::abs(ulps); ++u)
+            r = std::nextafter(r, ulps < 0 ? 0.0 : 1.0);
+          const double          phi = angle(rng);
+          const double          x = r * std::cos(phi), y = r * std::sin(phi);
+          const double          z    = (k % 2 == 0) ? 0.5 * a : 0.05;
+          const auto            want = expected(x, y, z);
+          std::array<double, 3> got{0, 0, 0};
+          dem::for_each_wall(walls,
+                             x,
+                             y,
+                             z,
+                             a,
+                             [&](double       delta,
+                                 double       nx,
+                                 double       ny,
+                                 double       nz,
+                                 std::int64_t wall) {
+                               ++calls;
+                               CHECK(delta > 0);
+                               CHECK(std::abs(nx * nx + ny * ny + nz * nz - 1) <
+                                     1e-15);
+                               got[std::size_t(-1 - wall)] = delta;
+                             });
+          for (std::size_t w = 0; w < 3; ++w)
+            {
+              INFO("r = " << r << ", z = " << z << ", wall " << w);
+              CHECK(got[w] == (want[w] > 0 ? want[w] : 0.0));
+              touching += want[w] > 0;
+            }
+        }
+  CHECK(calls == touching);
+  CHECK(touching > 100); // the sweep does reach both cylinders and the floor
 }
