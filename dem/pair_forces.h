@@ -3,6 +3,8 @@
 // reaction on each partner goes to a `Reactions` policy, which is where the
 // serial and the threaded schedules differ (SerialReactions in system.cc,
 // ThreadedReactions in thread_schedule.cc). The loop itself knows no threads.
+// Two kernels: the frictionless one in blocks of rows (frictionless_forces),
+// and the frictional one, pair by pair with the tangential springs.
 #pragma once
 
 #include <algorithm>
@@ -13,6 +15,10 @@
 #include "dem/contact_force.h"
 #include "dem/neighbour_search.h"
 #include "dem/particles.h"
+
+#if defined(__AVX__)
+#  include <immintrin.h>
+#endif
 
 namespace shearband::dem
 {
@@ -48,6 +54,256 @@ namespace shearband::dem
     double            dt = 0;
   };
 
+  // The square roots and divisions of the contact normals are what bound the
+  // frictionless pass (the divider's throughput, not the memory), so a block
+  // of rows goes in three sweeps: the contact test, which lists the touching
+  // pairs; d = sqrt(d2) and 1 / d for the whole list in vector lanes; the
+  // forces, row by row in the list's order. Each value is computed by the
+  // same operations as in one sweep, so the bits do not depend on the
+  // blocking, nor on the vector width.
+  namespace block_detail
+  {
+    constexpr std::size_t block_pairs = 512, block_rows = 128;
+
+    inline void
+    distances(const double *d2, double *d, double *inv_d, std::size_t n)
+    {
+      std::size_t m = 0;
+#if defined(__AVX512F__)
+      const __m512d one = _mm512_set1_pd(1.0);
+      for (; m + 8 <= n; m += 8)
+        {
+          // (the masked form: GCC 12 warns of _mm512_sqrt_pd's undefined
+          // source operand)
+          const __m512d v =
+            _mm512_maskz_sqrt_pd(__mmask8(0xff), _mm512_loadu_pd(d2 + m));
+          _mm512_storeu_pd(d + m, v);
+          _mm512_storeu_pd(inv_d + m, _mm512_div_pd(one, v));
+        }
+#elif defined(__AVX__)
+      const __m256d one = _mm256_set1_pd(1.0);
+      for (; m + 4 <= n; m += 4)
+        {
+          const __m256d v = _mm256_sqrt_pd(_mm256_loadu_pd(d2 + m));
+          _mm256_storeu_pd(d + m, v);
+          _mm256_storeu_pd(inv_d + m, _mm256_div_pd(one, v));
+        }
+#endif
+      for (; m < n; ++m)
+        {
+          d[m]     = std::sqrt(d2[m]);
+          inv_d[m] = 1.0 / d[m];
+        }
+    }
+  } // namespace block_detail
+
+  // The normal force of row i on partner j at distance dj (1 / dj given):
+  // into the row's sums and, reversed, to j.
+  template <class Reactions>
+  [[gnu::always_inline]] inline void
+  frictionless_pair(const Particles &p,
+                    std::size_t      i,
+                    double           xi,
+                    double           yi,
+                    double           zi,
+                    double           ai,
+                    double           vxi,
+                    double           vyi,
+                    double           vzi,
+                    std::uint32_t    j,
+                    double           dj,
+                    double           inv_dj,
+                    double           kn,
+                    double           gn,
+                    double          &fxi,
+                    double          &fyi,
+                    double          &fzi,
+                    Reactions       &reactions,
+                    double          &worst,
+                    std::size_t     &worst_i,
+                    std::int64_t    &worst_j)
+  {
+    const double rx = xi - p.x[j], ry = yi - p.y[j], rz = zi - p.z[j];
+    const double nx = rx * inv_dj, ny = ry * inv_dj, nz = rz * inv_dj;
+    const double aj    = p.radius[j];
+    const double delta = (ai + aj) - dj;
+    const double ux = vxi - p.vx[j], uy = vyi - p.vy[j], uz = vzi - p.vz[j];
+    const double vn = ux * nx + uy * ny + uz * nz;
+    const double fn = normal_force(kn, gn, delta, vn);
+    const double fx = fn * nx, fy = fn * ny, fz = fn * nz;
+    const double a_small = std::min(ai, aj);
+    if (delta > worst * a_small) // rarely divides
+      {
+        worst   = delta / a_small;
+        worst_i = i;
+        worst_j = p.id[j];
+      }
+    fxi += fx;
+    fyi += fy;
+    fzi += fz;
+    reactions.add(j, fx, fy, fz, 0.0, 0.0, 0.0);
+  }
+
+  template <class Reactions>
+  void
+  frictionless_forces(Particles           &p,
+                      const NeighbourList &list,
+                      const ForceStep     &step,
+                      RowSet               rows,
+                      Reactions            reactions,
+                      WorstOverlap        &overlap)
+  {
+    using namespace block_detail;
+    double              *FX = p.fx.data(), *FY = p.fy.data(), *FZ = p.fz.data();
+    const double        *X = p.x.data(), *Y = p.y.data(), *Z = p.z.data();
+    const double        *VX = p.vx.data(), *VY = p.vy.data(), *VZ = p.vz.data();
+    const double        *A       = p.radius.data();
+    const std::uint32_t *partner = list.partner.data();
+    const std::uint32_t *start   = list.row_start.data();
+    const double         kn = step.law.kn, gn = step.law.gamma_n;
+    const Walls          walls   = step.walls;
+    double               worst   = overlap.worst;
+    std::size_t          worst_i = overlap.i;
+    std::int64_t         worst_j = overlap.j;
+    // On the stack, so that the compiler sees that no force store aliases
+    // them.
+    alignas(64) double d2[block_pairs], d[block_pairs], inv_d[block_pairs];
+    std::uint32_t      js[block_pairs];
+    std::uint32_t      ends[block_rows]; // per row of the block: its end in js
+
+    auto walls_and_sum = [&](std::size_t i,
+                             double      xi,
+                             double      yi,
+                             double      zi,
+                             double      ai,
+                             double      vxi,
+                             double      vyi,
+                             double      vzi,
+                             double      fxi,
+                             double      fyi,
+                             double      fzi) {
+      for_each_wall(
+        walls,
+        xi,
+        yi,
+        zi,
+        ai,
+        [&](double delta, double nx, double ny, double nz, std::int64_t wall) {
+          const double vn = vxi * nx + vyi * ny + vzi * nz;
+          const double fn = normal_force(kn, gn, delta, vn);
+          fxi += fn * nx;
+          fyi += fn * ny;
+          fzi += fn * nz;
+          if (delta > worst * ai)
+            {
+              worst   = delta / ai;
+              worst_i = i;
+              worst_j = wall;
+            }
+        });
+      FX[i] += fxi;
+      FY[i] += fyi;
+      FZ[i] += fzi;
+    };
+
+    for (std::size_t r0 = 0; r0 < rows.count;)
+      {
+        // A row longer than a block goes alone, pair by pair.
+        if (const std::size_t i = rows[r0];
+            start[i + 1] - start[i] > block_pairs)
+          {
+            const double xi = X[i], yi = Y[i], zi = Z[i], ai = A[i];
+            double       fxi = 0, fyi = 0, fzi = 0;
+            for (std::uint32_t k = start[i]; k < start[i + 1]; ++k)
+              {
+                const std::uint32_t j = partner[k];
+                PairGeometry        g;
+                if (touching(xi - X[j], yi - Y[j], zi - Z[j], ai + A[j], g))
+                  frictionless_pair(p,
+                                    i,
+                                    xi,
+                                    yi,
+                                    zi,
+                                    ai,
+                                    VX[i],
+                                    VY[i],
+                                    VZ[i],
+                                    j,
+                                    g.d,
+                                    1.0 / g.d,
+                                    kn,
+                                    gn,
+                                    fxi,
+                                    fyi,
+                                    fzi,
+                                    reactions,
+                                    worst,
+                                    worst_i,
+                                    worst_j);
+              }
+            walls_and_sum(
+              i, xi, yi, zi, ai, VX[i], VY[i], VZ[i], fxi, fyi, fzi);
+            ++r0;
+            continue;
+          }
+        // The block: whole rows while their partners fit.
+        std::size_t r1 = r0, n = 0, m = 0;
+        for (; r1 < rows.count && r1 - r0 < block_rows; ++r1)
+          {
+            const std::size_t i = rows[r1];
+            m += start[i + 1] - start[i];
+            if (m > block_pairs)
+              break;
+            const double xi = X[i], yi = Y[i], zi = Z[i], ai = A[i];
+            for (std::uint32_t k = start[i]; k < start[i + 1]; ++k)
+              {
+                const std::uint32_t j = partner[k];
+                const double rx = xi - X[j], ry = yi - Y[j], rz = zi - Z[j],
+                             sum = ai + A[j];
+                const double dd  = rx * rx + ry * ry + rz * rz;
+                js[n]            = j;
+                d2[n]            = dd;
+                n += !(dd >= sum * sum); // touching()
+              }
+            ends[r1 - r0] = std::uint32_t(n);
+          }
+        distances(d2, d, inv_d, n);
+
+        for (std::size_t r = r0, q = 0; r < r1; ++r)
+          {
+            const std::size_t i  = rows[r];
+            const double      xi = X[i], yi = Y[i], zi = Z[i], ai = A[i];
+            const double      vxi = VX[i], vyi = VY[i], vzi = VZ[i];
+            double            fxi = 0, fyi = 0, fzi = 0;
+            for (; q < ends[r - r0]; ++q)
+              frictionless_pair(p,
+                                i,
+                                xi,
+                                yi,
+                                zi,
+                                ai,
+                                vxi,
+                                vyi,
+                                vzi,
+                                js[q],
+                                d[q],
+                                inv_d[q],
+                                kn,
+                                gn,
+                                fxi,
+                                fyi,
+                                fzi,
+                                reactions,
+                                worst,
+                                worst_i,
+                                worst_j);
+            walls_and_sum(i, xi, yi, zi, ai, vxi, vyi, vzi, fxi, fyi, fzi);
+          }
+        r0 = r1;
+      }
+    overlap = {worst, worst_i, worst_j};
+  }
+
   // Reactions::add(j, fx, fy, fz, tx, ty, tz): the force (fx, fy, fz) of row i
   // on partner j and, with friction, the torque on j; the policy subtracts it.
   // The rows and the policy come by value, so that their members stay in
@@ -62,6 +318,12 @@ namespace shearband::dem
               Reactions            reactions,
               WorstOverlap        &overlap)
   {
+    if constexpr (!Friction)
+      {
+        frictionless_forces(p, list, step, rows, reactions, overlap);
+        return;
+      }
+    // From here on the frictional kernel.
     double *FX = p.fx.data(), *FY = p.fy.data(), *FZ = p.fz.data();
     double *TX             = Friction ? p.tx.data() : nullptr,
            *TY             = Friction ? p.ty.data() : nullptr,

@@ -1,0 +1,121 @@
+// The frictionless force pass (dem/pair_forces.h: blocks of rows, the square
+// roots in vector lanes) against the plain loop of DESIGN.md's contact law over
+// the same list, row by row in the list's order: the same bits, in rows that
+// span blocks and in a row longer than a block.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "dem_fixtures.h"
+
+using namespace shearband;
+
+namespace
+{
+
+  // One pass of the normal contact forces, pair by pair as touching() and
+  // normal_force() define them, with the reaction on j at once and the row's
+  // sum at the end of its row; and the pass's worst overlap.
+  struct Reference
+  {
+    std::vector<double> fx, fy, fz;
+    double              worst = 0;
+  };
+
+  Reference
+  reference_forces(const dem::System &sys)
+  {
+    const auto  &p = sys.particles;
+    const auto  &l = sys.list;
+    Reference    out{std::vector<double>(p.n_total, 0.0),
+                  std::vector<double>(p.n_total, 0.0),
+                  std::vector<double>(p.n_total, 0.0)};
+    const double kn = sys.contact.kn, gn = sys.contact.gamma_n;
+    for (std::size_t i = 0; i < p.n_mobile; ++i)
+      {
+        double fxi = 0, fyi = 0, fzi = 0;
+        for (auto k = l.row_start[i]; k < l.row_start[i + 1]; ++k)
+          {
+            const std::uint32_t j = l.partner[k];
+            dem::PairGeometry   g;
+            if (!dem::touching(p.x[i] - p.x[j],
+                               p.y[i] - p.y[j],
+                               p.z[i] - p.z[j],
+                               p.radius[i] + p.radius[j],
+                               g))
+              continue;
+            const double vn = (p.vx[i] - p.vx[j]) * g.nx +
+                              (p.vy[i] - p.vy[j]) * g.ny +
+                              (p.vz[i] - p.vz[j]) * g.nz;
+            const double fn = dem::normal_force(kn, gn, g.delta, vn);
+            const double fx = fn * g.nx, fy = fn * g.ny, fz = fn * g.nz;
+            fxi += fx;
+            fyi += fy;
+            fzi += fz;
+            out.fx[j] -= fx;
+            out.fy[j] -= fy;
+            out.fz[j] -= fz;
+            out.worst =
+              std::max(out.worst, g.delta / std::min(p.radius[i], p.radius[j]));
+          }
+        out.fx[i] += fxi;
+        out.fy[i] += fyi;
+        out.fz[i] += fzi;
+      }
+    return out;
+  }
+
+} // namespace
+
+TEST_CASE("frictionless force pass: the plain loop's bits, across blocks and "
+          "in a row longer than a block",
+          "[dem][contact]")
+{
+  Scene s                = test::free_space_scene();
+  s.particles.radius_max = 10e-3;
+  s.dem.overlap_limit    = 1e9; // the cluster below overlaps on purpose
+  dem::System                            sys(s, dem::Geometry::from_scene(s));
+  std::mt19937_64                        rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const double                           c = 0.5; // far from the walls
+  // A big sphere and 1,400 small ones in a shell around it, touching it or
+  // within its reach, each other too: the big one's row holds hundreds.
+  test::add_mobile(sys, c, c, c, 10e-3, 2500);
+  for (int k = 0; k < 1400; ++k)
+    {
+      double       dx = u(rng), dy = u(rng), dz = u(rng);
+      const double len = std::sqrt(dx * dx + dy * dy + dz * dz);
+      const double r   = 10.9e-3 + 0.4e-3 * (u(rng) + 1) / 2;
+      test::add_mobile(sys,
+                       c + r * dx / len,
+                       c + r * dy / len,
+                       c + r * dz / len,
+                       1e-3 * (1 + 0.2 * u(rng)),
+                       2500,
+                       0.01 * u(rng),
+                       0.01 * u(rng),
+                       0.01 * u(rng));
+    }
+  test::finish(sys); // the list, then one serial pass of the forces
+  const auto &p       = sys.particles;
+  std::size_t longest = 0, touching = 0;
+  for (std::size_t i = 0; i < p.n_mobile; ++i)
+    longest =
+      std::max<std::size_t>(longest,
+                            sys.list.row_start[i + 1] - sys.list.row_start[i]);
+  const Reference want = reference_forces(sys);
+  for (std::size_t i = 0; i < p.n_mobile; ++i)
+    touching += want.fx[i] != 0;
+  INFO("longest row " << longest << ", " << p.n_mobile << " rows");
+  REQUIRE(longest > 512); // a row longer than a block
+  REQUIRE(touching > 1000);
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < p.n_mobile; ++i)
+    differ +=
+      p.fx[i] != want.fx[i] || p.fy[i] != want.fy[i] || p.fz[i] != want.fz[i];
+  CHECK(differ == 0);
+  CHECK(sys.peak_overlap == want.worst);
+}
