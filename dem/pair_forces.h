@@ -206,6 +206,7 @@ namespace shearband::dem
       FZ[i] += fzi;
     };
 
+    bool sparse = false;
     for (std::size_t r0 = 0; r0 < rows.count;)
       {
         // A row longer than a block goes alone, pair by pair.
@@ -251,23 +252,41 @@ namespace shearband::dem
         for (; r1 < rows.count && r1 - r0 < block_rows; ++r1)
           {
             const std::size_t i = rows[r1];
-            m += start[i + 1] - start[i];
-            if (m > block_pairs)
+            const std::size_t c = start[i + 1] - start[i];
+            if (m + c > block_pairs)
               break;
+            m += c;
             const double xi = X[i], yi = Y[i], zi = Z[i], ai = A[i];
             for (std::uint32_t k = start[i]; k < start[i + 1]; ++k)
               {
                 const std::uint32_t j = partner[k];
                 const double rx = xi - X[j], ry = yi - Y[j], rz = zi - Z[j],
-                             sum = ai + A[j];
-                const double dd  = rx * rx + ry * ry + rz * rz;
-                js[n]            = j;
-                d2[n]            = dd;
-                n += !(dd >= sum * sum); // touching()
+                             sum   = ai + A[j];
+                const double dd    = rx * rx + ry * ry + rz * rz;
+                const bool   touch = !(dd >= sum * sum); // touching()
+                if (sparse)
+                  {
+                    if (touch)
+                      {
+                        js[n] = j;
+                        d2[n] = dd;
+                        ++n;
+                      }
+                  }
+                else
+                  {
+                    js[n] = j;
+                    d2[n] = dd;
+                    n += touch;
+                  }
               }
             ends[r1 - r0] = std::uint32_t(n);
           }
         distances(d2, d, inv_d, n);
+        // Where most listed pairs touch, the test's outcome is a coin toss
+        // and the list is written without a branch; where few do (a loose
+        // packing), the branch is cheaper. The next block follows this one.
+        sparse = 2 * n < m;
 
         for (std::size_t r = r0, q = 0; r < r1; ++r)
           {

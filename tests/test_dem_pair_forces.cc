@@ -1,7 +1,7 @@
 // The frictionless force pass (dem/pair_forces.h: blocks of rows, the square
 // roots in vector lanes) against the plain loop of DESIGN.md's contact law over
 // the same list, row by row in the list's order: the same bits, in rows that
-// span blocks and in a row longer than a block.
+// span blocks, in a row longer than a block, in dense and in loose packings.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -99,6 +99,21 @@ TEST_CASE("frictionless force pass: the plain loop's bits, across blocks and "
                        0.01 * u(rng),
                        0.01 * u(rng));
     }
+  // And a loose lattice beside it, spacing 2.02 a jittered by 0.02 a, where
+  // few listed pairs touch (the pass writes its list of touching pairs with a
+  // branch there).
+  for (int ix = 0; ix < 8; ++ix)
+    for (int iy = 0; iy < 8; ++iy)
+      for (int iz = 0; iz < 8; ++iz)
+        test::add_mobile(sys,
+                         0.3 + 2.02e-3 * ix + 2e-5 * u(rng),
+                         0.3 + 2.02e-3 * iy + 2e-5 * u(rng),
+                         0.3 + 2.02e-3 * iz + 2e-5 * u(rng),
+                         1e-3,
+                         2500,
+                         0.01 * u(rng),
+                         0.01 * u(rng),
+                         0.01 * u(rng));
   test::finish(sys); // the list, then one serial pass of the forces
   const auto &p       = sys.particles;
   std::size_t longest = 0, touching = 0;
@@ -112,6 +127,22 @@ TEST_CASE("frictionless force pass: the plain loop's bits, across blocks and "
   INFO("longest row " << longest << ", " << p.n_mobile << " rows");
   REQUIRE(longest > 512); // a row longer than a block
   REQUIRE(touching > 1000);
+  std::size_t loose_rows = 0, loose_pairs = 0, loose_touching = 0;
+  for (std::size_t i = 0; i < p.n_mobile; ++i)
+    if (p.x[i] < 0.4)
+      for (auto k = sys.list.row_start[i]; k < sys.list.row_start[i + 1]; ++k)
+        {
+          const auto   j  = sys.list.partner[k];
+          const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j],
+                       dz = p.z[i] - p.z[j], sum = p.radius[i] + p.radius[j];
+          loose_rows += k == sys.list.row_start[i];
+          ++loose_pairs;
+          loose_touching += dx * dx + dy * dy + dz * dz < sum * sum;
+        }
+  INFO("loose lattice: " << loose_rows << " rows, " << loose_touching << " of "
+                         << loose_pairs << " listed pairs touch");
+  REQUIRE(loose_rows > 128);                 // blocks of the gas alone
+  REQUIRE(2 * loose_touching < loose_pairs); // few touch
   std::size_t differ = 0;
   for (std::size_t i = 0; i < p.n_mobile; ++i)
     differ +=
