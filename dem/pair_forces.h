@@ -485,8 +485,6 @@ namespace shearband::dem
                           double       ny,
                           double       nz,
                           std::int64_t wall) {
-                        if (delta <= 0)
-                          return;
                         const double vn = vxi * nx + vyi * ny + vzi * nz;
                         const double fn = normal_force(kn, gn, delta, vn);
                         fxi += fn * nx;

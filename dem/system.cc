@@ -452,8 +452,6 @@ namespace shearband::dem
           ai,
           [&](
             double delta, double nx, double ny, double nz, std::int64_t wall) {
-            if (delta <= 0)
-              return;
             const double vn    = p.vx[i] * nx + p.vy[i] * ny + p.vz[i] * nz;
             const double fn    = normal_force(c.kn, c.gamma_n, delta, vn);
             const double reach = ai - delta; // centre to contact
@@ -497,8 +495,7 @@ namespace shearband::dem
                       p.z[i],
                       p.radius[i],
                       [&](double delta, double, double, double, std::int64_t) {
-                        if (delta > 0)
-                          e += 0.5 * kn * delta * delta;
+                        e += 0.5 * kn * delta * delta;
                       });
       }
     for (std::size_t q = 0; q < p.spring_partner.size(); ++q)
