@@ -144,6 +144,47 @@ namespace shearband::dem
     reactions.add(j, fx, fy, fz, 0.0, 0.0, 0.0);
   }
 
+  // The normal forces of the walls that row i touches: into the row's sums.
+  [[gnu::always_inline]] inline void
+  wall_forces(const Walls  &walls,
+              double        kn,
+              double        gn,
+              std::size_t   i,
+              double        xi,
+              double        yi,
+              double        zi,
+              double        ai,
+              double        vxi,
+              double        vyi,
+              double        vzi,
+              double       &fxi,
+              double       &fyi,
+              double       &fzi,
+              double       &worst,
+              std::size_t  &worst_i,
+              std::int64_t &worst_j)
+  {
+    for_each_wall(
+      walls,
+      xi,
+      yi,
+      zi,
+      ai,
+      [&](double delta, double nx, double ny, double nz, std::int64_t wall) {
+        const double vn = vxi * nx + vyi * ny + vzi * nz;
+        const double fn = normal_force(kn, gn, delta, vn);
+        fxi += fn * nx;
+        fyi += fn * ny;
+        fzi += fn * nz;
+        if (delta > worst * ai)
+          {
+            worst   = delta / ai;
+            worst_i = i;
+            worst_j = wall;
+          }
+      });
+  }
+
   template <class Reactions>
   void
   frictionless_forces(Particles           &p,
@@ -182,25 +223,23 @@ namespace shearband::dem
                              double      fxi,
                              double      fyi,
                              double      fzi) {
-      for_each_wall(
-        walls,
-        xi,
-        yi,
-        zi,
-        ai,
-        [&](double delta, double nx, double ny, double nz, std::int64_t wall) {
-          const double vn = vxi * nx + vyi * ny + vzi * nz;
-          const double fn = normal_force(kn, gn, delta, vn);
-          fxi += fn * nx;
-          fyi += fn * ny;
-          fzi += fn * nz;
-          if (delta > worst * ai)
-            {
-              worst   = delta / ai;
-              worst_i = i;
-              worst_j = wall;
-            }
-        });
+      wall_forces(walls,
+                  kn,
+                  gn,
+                  i,
+                  xi,
+                  yi,
+                  zi,
+                  ai,
+                  vxi,
+                  vyi,
+                  vzi,
+                  fxi,
+                  fyi,
+                  fzi,
+                  worst,
+                  worst_i,
+                  worst_j);
       FX[i] += fxi;
       FY[i] += fyi;
       FZ[i] += fzi;
@@ -323,30 +362,19 @@ namespace shearband::dem
     overlap = {worst, worst_i, worst_j};
   }
 
-  // Reactions::add(j, fx, fy, fz, tx, ty, tz): the force (fx, fy, fz) of row i
-  // on partner j and, with friction, the torque on j; the policy subtracts it.
-  // The rows and the policy come by value, so that their members stay in
-  // registers across the loop's calls (a policy keeps its state behind
-  // pointers).
-  template <bool Friction, class Reactions>
+  // The frictional kernel, pair by pair: the normal force, the tangential
+  // spring of the pair's slot, and the torques.
+  template <class Reactions>
   void
-  pair_forces(Particles           &p,
-              const NeighbourList &list,
-              const ForceStep     &step,
-              RowSet               rows,
-              Reactions            reactions,
-              WorstOverlap        &overlap)
+  frictional_forces(Particles           &p,
+                    const NeighbourList &list,
+                    const ForceStep     &step,
+                    RowSet               rows,
+                    Reactions            reactions,
+                    WorstOverlap        &overlap)
   {
-    if constexpr (!Friction)
-      {
-        frictionless_forces(p, list, step, rows, reactions, overlap);
-        return;
-      }
-    // From here on the frictional kernel.
-    double *FX = p.fx.data(), *FY = p.fy.data(), *FZ = p.fz.data();
-    double *TX             = Friction ? p.tx.data() : nullptr,
-           *TY             = Friction ? p.ty.data() : nullptr,
-           *TZ             = Friction ? p.tz.data() : nullptr;
+    double              *FX = p.fx.data(), *FY = p.fy.data(), *FZ = p.fz.data();
+    double              *TX = p.tx.data(), *TY = p.ty.data(), *TZ = p.tz.data();
     const double        *X = p.x.data(), *Y = p.y.data(), *Z = p.z.data();
     const double        *VX = p.vx.data(), *VY = p.vy.data(), *VZ = p.vz.data();
     const double        *A       = p.radius.data();
@@ -366,14 +394,8 @@ namespace shearband::dem
         const double      xi = X[i], yi = Y[i], zi = Z[i], ai = A[i];
         const double      vxi = VX[i], vyi = VY[i], vzi = VZ[i];
         double            fxi = 0, fyi = 0, fzi = 0, txi = 0, tyi = 0, tzi = 0;
-        double            wxi = 0, wyi = 0, wzi = 0;
+        const double      wxi = p.wx[i], wyi = p.wy[i], wzi = p.wz[i];
         bool              touched[S] = {};
-        if constexpr (Friction)
-          {
-            wxi = p.wx[i];
-            wyi = p.wy[i];
-            wzi = p.wz[i];
-          }
 
         for (std::uint32_t k = list.row_start[i]; k < list.row_start[i + 1];
              ++k)
@@ -384,22 +406,18 @@ namespace shearband::dem
               continue;
             const double nx = g.nx, ny = g.ny, nz = g.nz, delta = g.delta;
             double       ux = vxi - VX[j], uy = vyi - VY[j], uz = vzi - VZ[j];
-            if constexpr (Friction)
-              {
-                // Contact-point velocity of i relative to j: subtract
-                // (a_i w_i + a_j w_j) x n.
-                const double aj = A[j];
-                const double sx = ai * wxi + aj * p.wx[j],
-                             sy = ai * wyi + aj * p.wy[j],
-                             sz = ai * wzi + aj * p.wz[j];
-                ux -= sy * nz - sz * ny;
-                uy -= sz * nx - sx * nz;
-                uz -= sx * ny - sy * nx;
-              }
+            // Contact-point velocity of i relative to j: subtract
+            // (a_i w_i + a_j w_j) x n.
+            const double aj = A[j];
+            const double sx = ai * wxi + aj * p.wx[j],
+                         sy = ai * wyi + aj * p.wy[j],
+                         sz = ai * wzi + aj * p.wz[j];
+            ux -= sy * nz - sz * ny;
+            uy -= sz * nx - sx * nz;
+            uz -= sx * ny - sy * nx;
             const double vn = ux * nx + uy * ny + uz * nz;
             const double fn = normal_force(kn, gn, delta, vn);
             double       fx = fn * nx, fy = fn * ny, fz = fn * nz;
-            double       tjx = 0, tjy = 0, tjz = 0; // torque on j (friction)
             const double a_small = std::min(ai, A[j]);
             if (delta > worst * a_small) // rarely divides
               {
@@ -408,110 +426,116 @@ namespace shearband::dem
                 worst_j = p.id[j];
               }
 
-            if constexpr (Friction)
+            const double vtx = ux - vn * nx, vty = uy - vn * ny,
+                         vtz              = uz - vn * nz;
+            const std::int64_t partner_id = p.id[j];
+            int                slot = -1, free_slot = -1;
+            for (int s = 0; s < S; ++s)
               {
-                const double vtx = ux - vn * nx, vty = uy - vn * ny,
-                             vtz              = uz - vn * nz;
-                const std::int64_t partner_id = p.id[j];
-                int                slot = -1, free_slot = -1;
-                for (int s = 0; s < S; ++s)
+                const std::int64_t q = p.spring_partner[i * S + s];
+                if (q == partner_id)
                   {
-                    const std::int64_t q = p.spring_partner[i * S + s];
-                    if (q == partner_id)
-                      {
-                        slot = s;
-                        break;
-                      }
-                    if (q < 0 && free_slot < 0)
-                      free_slot = s;
+                    slot = s;
+                    break;
                   }
-                if (slot < 0)
-                  {
-                    if (free_slot < 0)
-                      {
-                        worst   = INFINITY;
-                        worst_i = i;
-                        worst_j = WorstOverlap::slot_overflow;
-                        continue;
-                      }
-                    slot                           = free_slot;
-                    p.spring_partner[i * S + slot] = partner_id;
-                    p.spring_x[i * S + slot]       = 0;
-                    p.spring_y[i * S + slot]       = 0;
-                    p.spring_z[i * S + slot]       = 0;
-                  }
-                touched[slot]      = true;
-                const Tangential t = tangential_force(kt,
-                                                      gt,
-                                                      mu,
-                                                      fn,
-                                                      h,
-                                                      nx,
-                                                      ny,
-                                                      nz,
-                                                      vtx,
-                                                      vty,
-                                                      vtz,
-                                                      p.spring_x[i * S + slot],
-                                                      p.spring_y[i * S + slot],
-                                                      p.spring_z[i * S + slot]);
-                fx += t.fx;
-                fy += t.fy;
-                fz += t.fz;
-                // Torque on each sphere: (-a n) x f_t.
-                const double cx = ny * t.fz - nz * t.fy,
-                             cy = nz * t.fx - nx * t.fz,
-                             cz = nx * t.fy - ny * t.fx;
-                txi -= ai * cx;
-                tyi -= ai * cy;
-                tzi -= ai * cz;
-                tjx = A[j] * cx;
-                tjy = A[j] * cy;
-                tjz = A[j] * cz;
+                if (q < 0 && free_slot < 0)
+                  free_slot = s;
               }
+            if (slot < 0)
+              {
+                if (free_slot < 0)
+                  {
+                    worst   = INFINITY;
+                    worst_i = i;
+                    worst_j = WorstOverlap::slot_overflow;
+                    continue;
+                  }
+                slot                           = free_slot;
+                p.spring_partner[i * S + slot] = partner_id;
+                p.spring_x[i * S + slot]       = 0;
+                p.spring_y[i * S + slot]       = 0;
+                p.spring_z[i * S + slot]       = 0;
+              }
+            touched[slot]      = true;
+            const Tangential t = tangential_force(kt,
+                                                  gt,
+                                                  mu,
+                                                  fn,
+                                                  h,
+                                                  nx,
+                                                  ny,
+                                                  nz,
+                                                  vtx,
+                                                  vty,
+                                                  vtz,
+                                                  p.spring_x[i * S + slot],
+                                                  p.spring_y[i * S + slot],
+                                                  p.spring_z[i * S + slot]);
+            fx += t.fx;
+            fy += t.fy;
+            fz += t.fz;
+            // Torque on each sphere: (-a n) x f_t.
+            const double cx = ny * t.fz - nz * t.fy, cy = nz * t.fx - nx * t.fz,
+                         cz = nx * t.fy - ny * t.fx;
+            txi -= ai * cx;
+            tyi -= ai * cy;
+            tzi -= ai * cz;
+            const double tjx = aj * cx, tjy = aj * cy, tjz = aj * cz;
             fxi += fx;
             fyi += fy;
             fzi += fz;
             reactions.add(j, fx, fy, fz, tjx, tjy, tjz);
           }
 
-        for_each_wall(walls,
-                      xi,
-                      yi,
-                      zi,
-                      ai,
-                      [&](double       delta,
-                          double       nx,
-                          double       ny,
-                          double       nz,
-                          std::int64_t wall) {
-                        const double vn = vxi * nx + vyi * ny + vzi * nz;
-                        const double fn = normal_force(kn, gn, delta, vn);
-                        fxi += fn * nx;
-                        fyi += fn * ny;
-                        fzi += fn * nz;
-                        if (delta > worst * ai)
-                          {
-                            worst   = delta / ai;
-                            worst_i = i;
-                            worst_j = wall;
-                          }
-                      });
+        wall_forces(walls,
+                    kn,
+                    gn,
+                    i,
+                    xi,
+                    yi,
+                    zi,
+                    ai,
+                    vxi,
+                    vyi,
+                    vzi,
+                    fxi,
+                    fyi,
+                    fzi,
+                    worst,
+                    worst_i,
+                    worst_j);
 
         FX[i] += fxi;
         FY[i] += fyi;
         FZ[i] += fzi;
-        if constexpr (Friction)
-          {
-            TX[i] += txi;
-            TY[i] += tyi;
-            TZ[i] += tzi;
-            for (int s = 0; s < S; ++s)
-              if (!touched[s]) // contact opened: spring gone
-                p.spring_partner[i * S + s] = -1;
-          }
+        TX[i] += txi;
+        TY[i] += tyi;
+        TZ[i] += tzi;
+        for (int s = 0; s < S; ++s)
+          if (!touched[s]) // contact opened: spring gone
+            p.spring_partner[i * S + s] = -1;
       }
     overlap = {worst, worst_i, worst_j};
+  }
+
+  // Reactions::add(j, fx, fy, fz, tx, ty, tz): the force (fx, fy, fz) of row i
+  // on partner j and, with friction, the torque on j; the policy subtracts it.
+  // The rows and the policy come by value, so that their members stay in
+  // registers across the loop's calls (a policy keeps its state behind
+  // pointers).
+  template <bool Friction, class Reactions>
+  void
+  pair_forces(Particles           &p,
+              const NeighbourList &list,
+              const ForceStep     &step,
+              RowSet               rows,
+              Reactions            reactions,
+              WorstOverlap        &overlap)
+  {
+    if constexpr (Friction)
+      frictional_forces(p, list, step, rows, reactions, overlap);
+    else
+      frictionless_forces(p, list, step, rows, reactions, overlap);
   }
 
 } // namespace shearband::dem
