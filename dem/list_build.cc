@@ -75,6 +75,9 @@ namespace shearband::dem
     const bool   history = list.builds > 0 && list.x_built.size() == p.n_real &&
                          p.half_skin.size() >= p.n_real;
     constexpr double growth = 3;
+    // Below this squared displacement growth * |dr| < base, rounding
+    // included: most particles skip the square root.
+    const double below = (base / growth) * (base / growth) * (1 - 1e-12);
     for (std::size_t i = 0; i < p.n_mobile; ++i)
       {
         double h = base;
@@ -83,7 +86,9 @@ namespace shearband::dem
             const double dx = p.x[i] - list.x_built[i],
                          dy = p.y[i] - list.y_built[i],
                          dz = p.z[i] - list.z_built[i];
-            h = std::max(base, growth * std::sqrt(dx * dx + dy * dy + dz * dz));
+            const double dd = dx * dx + dy * dy + dz * dz;
+            if (dd > below)
+              h = std::max(base, growth * std::sqrt(dd));
           }
         p.half_skin[i] = std::min(h, radius_max + base - p.radius[i]);
       }

@@ -53,9 +53,20 @@ namespace shearband::dem
         if (!geometry.periodic_sector)
           return;
         const double sector = geometry.sector;
+        // A sector of at most pi holds the points with y > 0 and
+        // x sin(Phi) - y cos(Phi) > 0. Where both exceed the margin, atan2
+        // would give 0 < phi < Phi too: only the particles within rounding of
+        // a plane pay for it.
+        const bool       half_plane = sector <= pi;
+        const double     sin_phi = std::sin(sector), cos_phi = std::cos(sector);
+        constexpr double margin = 1e-12;
         for (std::size_t i = 0; i < p.n_mobile; ++i)
           {
-            double phi = std::atan2(p.y[i], p.x[i]);
+            const double x = p.x[i], y = p.y[i];
+            const double tol = margin * (std::abs(x) + std::abs(y));
+            if (half_plane && y > tol && x * sin_phi - y * cos_phi > tol)
+              continue;
+            double phi = std::atan2(y, x);
             if (phi < 0)
               phi += 2 * pi;
             if (phi < sector)

@@ -256,9 +256,10 @@ namespace shearband::dem
     // (bench/notes/2026-12-17-dem-threads.md).
     struct alignas(64) RemoteForces
     {
-      std::vector<double> f;    // fx, fy, fz (, tx, ty, tz) blocks of n_total
+      std::vector<double> f;    // fx, fy, fz (, tx, ty, tz) blocks of `stride`
       std::vector<char>   flag; // index already in `touched`
       std::vector<std::uint32_t> touched;
+      std::size_t                stride = 0; // >= n_total
     };
     // [parity * threads + t]: steps alternate between two sets
     std::vector<RemoteForces> remote_;

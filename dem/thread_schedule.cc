@@ -23,10 +23,10 @@ namespace shearband::dem
     struct ThreadedReactions
     {
       double *fx, *fy, *fz, *tx, *ty, *tz;
-      double *remote; // blocks fx, fy, fz (, tx, ty, tz) of n_total
+      double *remote; // blocks fx, fy, fz (, tx, ty, tz) of `stride`
       char   *remote_flag;
       std::vector<std::uint32_t> *touched;
-      std::size_t                 n_total, n_mobile, n_real, row_begin, row_end;
+      std::size_t                 stride, n_mobile, n_real, row_begin, row_end;
       const std::uint32_t        *ghost_source;
       const std::uint8_t         *ghost_image;
       const ImageTransform       *images;
@@ -70,7 +70,7 @@ namespace shearband::dem
             remote_flag[jt] = 1;
             touched->push_back(std::uint32_t(jt));
           }
-        const std::size_t m = n_total;
+        const std::size_t m = stride;
         remote[jt] -= rx;
         remote[m + jt] -= ry;
         remote[2 * m + jt] -= rz;
@@ -401,7 +401,7 @@ namespace shearband::dem
                                      r.f.data(),
                                      r.flag.data(),
                                      &r.touched,
-                                     p.n_total,
+                                     r.stride,
                                      p.n_mobile,
                                      p.n_real,
                                      row_split_[thread],
@@ -426,11 +426,15 @@ namespace shearband::dem
       return;
     remote_.resize(2 * threads);
     const std::size_t width = p.rotations ? 6 : 3;
+    // Every entry is zero between uses, and the ghost count changes at each
+    // list build: the buffers keep their stride while it fits, so that a
+    // build does not rewrite megabytes of zeros on one thread.
     for (auto &r : remote_)
-      if (r.f.size() != width * p.n_total) // entries are zeroed after each use
+      if (r.stride < p.n_total || r.f.size() != width * r.stride)
         {
-          r.f.assign(width * p.n_total, 0.0);
-          r.flag.assign(p.n_total, 0);
+          r.stride = p.n_total + p.n_total / 16;
+          r.f.assign(width * r.stride, 0.0);
+          r.flag.assign(r.stride, 0);
           r.touched.clear();
         }
   }
@@ -440,9 +444,8 @@ namespace shearband::dem
   void
   System::add_remote_forces(int thread, int parity)
   {
-    auto             &p = particles;
-    const std::size_t m = p.n_total, begin = row_split_[thread],
-                      end   = row_split_[thread + 1];
+    auto             &p     = particles;
+    const std::size_t begin = row_split_[thread], end = row_split_[thread + 1];
     double           *f[6]  = {p.fx.data(),
                                p.fy.data(),
                                p.fz.data(),
@@ -452,7 +455,8 @@ namespace shearband::dem
     const std::size_t width = p.rotations ? 6 : 3;
     for (int u = 0; u < threads; ++u)
       {
-        RemoteForces &r = remote_[parity * threads + u];
+        RemoteForces     &r = remote_[parity * threads + u];
+        const std::size_t m = r.stride;
         for (const std::uint32_t j : r.touched)
           {
             if (j < begin || j >= end)
@@ -476,7 +480,7 @@ namespace shearband::dem
     auto &p = particles;
     zero_forces(row_split_[thread], row_split_[thread + 1]);
     RemoteForces     &r = remote_[parity * threads + thread];
-    const std::size_t m = p.n_total, width = p.rotations ? 6 : 3;
+    const std::size_t m = r.stride, width = p.rotations ? 6 : 3;
     for (const std::uint32_t j : r.touched)
       {
         for (std::size_t c = 0; c < width; ++c)

@@ -2,6 +2,7 @@
 // rotation of what crossed the plane.
 #include <catch2/catch.hpp>
 
+#include "dem/periodic_images.h"
 #include "dem_fixtures.h"
 
 using namespace shearband;
@@ -134,4 +135,98 @@ TEST_CASE(
   CHECK(P.fz[ia] == Approx(-P.fz[ib]).margin(1e-9 * f));
   CHECK(P.fx[ib] == Approx(R.fx[jb]).margin(1e-6 * f));
   CHECK(P.fy[ib] == Approx(R.fy[jb]).margin(1e-6 * f));
+}
+
+// wrap_mobile skips atan2 for the particles clearly inside a sector of at most
+// pi; those within rounding of a plane, and every particle of a wider sector,
+// go through it. Points a few ulps either side of both planes must land where
+// the atan2 decision alone puts them, bit for bit.
+TEST_CASE(
+  "wrap_mobile: the in-sector test decides as atan2 does, down to one ulp from either plane",
+  "[dem][periodic]")
+{
+  for (const double degrees : {30.0, 90.0, 180.0, 270.0})
+    {
+      dem::Geometry geometry;
+      geometry.type            = GeometryType::split_bottom;
+      geometry.sector          = degrees * pi / 180;
+      geometry.periodic_sector = true;
+      geometry.end_cos         = std::cos(geometry.sector);
+      geometry.end_sin         = std::sin(geometry.sector);
+      const auto images        = dem::periodic_images(geometry);
+
+      std::vector<double> xs, ys;
+      for (const double r : {0.0147, 0.06, 0.11})
+        for (const double plane : {0.0, geometry.sector})
+          {
+            // Exactly on the plane's direction, then nudged by ulps in y
+            // and in x, and by small angles.
+            const double px = r * std::cos(plane), py = r * std::sin(plane);
+            for (int k = -3; k <= 3; ++k)
+              {
+                double y = py, x = px;
+                for (int u = 0; u < std::abs(k); ++u)
+                  {
+                    y = std::nextafter(y, k > 0 ? 1.0 : -1.0);
+                    x = std::nextafter(x, k > 0 ? 1.0 : -1.0);
+                  }
+                xs.push_back(px);
+                ys.push_back(y);
+                xs.push_back(x);
+                ys.push_back(py);
+              }
+            for (const double da : {-1e-6, -1e-11, -1e-13, 1e-13, 1e-11, 1e-6})
+              {
+                xs.push_back(r * std::cos(plane + da));
+                ys.push_back(r * std::sin(plane + da));
+              }
+          }
+      xs.push_back(0.05); // well inside, and on the far side of the axis
+      ys.push_back(0.05 * std::tan(geometry.sector / 2));
+      xs.push_back(-0.05);
+      ys.push_back(-1e-300);
+
+      const std::size_t n = xs.size();
+      dem::Particles    p;
+      p.n_mobile = p.n_real = p.n_total = n;
+      for (auto *v :
+           {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.fx, &p.fy, &p.fz})
+        v->assign(n, 0.0);
+      p.x = xs;
+      p.y = ys;
+      for (std::size_t i = 0; i < n; ++i)
+        {
+          p.vx[i] = 1.0 + i;
+          p.fy[i] = -2.0 - i;
+        }
+      dem::Particles expected = p;
+      std::size_t    wrapped  = 0;
+      for (std::size_t i = 0; i < n; ++i)
+        {
+          double phi = std::atan2(expected.y[i], expected.x[i]);
+          if (phi < 0)
+            phi += 2 * pi;
+          if (phi < geometry.sector)
+            continue;
+          ++wrapped;
+          dem::transform_particle(expected,
+                                  i,
+                                  (phi - geometry.sector) < (2 * pi - phi) ?
+                                    images[1] :
+                                    images[0]);
+        }
+      dem::wrap_mobile(p, geometry, images);
+      INFO("sector " << degrees << " degrees, " << n << " points, " << wrapped
+                     << " wrapped by atan2");
+      CHECK(wrapped > 10);
+      CHECK(wrapped < n - 10);
+      for (std::size_t i = 0; i < n; ++i)
+        {
+          INFO("point " << i << " at (" << xs[i] << ", " << ys[i] << ")");
+          CHECK(p.x[i] == expected.x[i]);
+          CHECK(p.y[i] == expected.y[i]);
+          CHECK(p.vx[i] == expected.vx[i]);
+          CHECK(p.fy[i] == expected.fy[i]);
+        }
+    }
 }
