@@ -46,8 +46,10 @@ namespace shearband::calibration
     {
       Envelope        best;
       QuantileOptions q;
-      q.bootstrap = 0;
-      bool have   = false;
+      q.bootstrap                       = 0;
+      bool                         have = false;
+      FitResult                    constant, linear; // theta empty until fitted
+      std::vector<Eigen::VectorXd> best_starts;
       for (YieldForm form : yield_forms)
         {
           const ModelSpec spec =
@@ -55,11 +57,31 @@ namespace shearband::calibration
           json entry = {{"form", form_name(form)}};
           try
             {
+              q.extra_starts.clear();
+              if (form == YieldForm::exponential)
+                q.extra_starts = nested_yield_starts(constant, linear, data.p);
               const FitResult r = fit_quantile(
                 spec.problem(y, std::vector<double>(y.size(), 1.0)), tau, q);
+              if (form == YieldForm::constant)
+                constant = r;
+              if (form == YieldForm::linear)
+                linear = r;
               check_yield_surface(spec, r);
               if (form == YieldForm::exponential)
-                check_scale(r, "p_0", data.p);
+                {
+                  // mu_max + delta exp(-p / p_0) holds the constant form
+                  // (delta = 0): a check loss above the constant's is a
+                  // fit that stopped short, not a finding.
+                  if (constant.theta.size() &&
+                      r.check_loss > constant.check_loss * (1 + 1e-6))
+                    throw FitFailed(
+                      "not converged: the check loss " +
+                      std::to_string(r.check_loss) +
+                      " is above that of its special case, the constant "
+                      "form (" +
+                      std::to_string(constant.check_loss) + ")");
+                  check_scale(r, "p_0", data.p);
+                }
               entry["status"]         = "ok";
               entry["aic"]            = r.aic;
               entry["check_loss"]     = r.check_loss;
@@ -78,7 +100,7 @@ namespace shearband::calibration
               entry["parameters"] = parameters_json(r);
               if (!have || r.aic < best.fit.aic)
                 best.fit = r, best.form = form_name(form), best.spec = spec,
-                have = true;
+                best_starts = q.extra_starts, have = true;
             }
           catch (const FitFailed &e)
             {
@@ -108,7 +130,8 @@ namespace shearband::calibration
       if (!have)
         throw FitFailed(
           "upper envelope: no yield-surface form could be fitted");
-      q.bootstrap = bootstrap;
+      q.bootstrap    = bootstrap;
+      q.extra_starts = best_starts;
       best.fit =
         fit_quantile(best.spec.problem(y, std::vector<double>(y.size(), 1.0)),
                      tau,
@@ -567,14 +590,31 @@ namespace shearband::calibration
     {
       const json null;
       {
-        json &c      = claims["1_yield_surface"];
+        json       &c = claims["1_yield_surface"];
+        std::string why =
+          "form chosen by AIC: " + c.value("chosen", std::string("-"));
+        if (c.contains("forms"))
+          for (const auto &f : c["forms"])
+            if (f.value("form", std::string()) == "exponential" &&
+                !f.contains("aic"))
+              why += "; the exponential form: " + status_of(f);
+        // An AIC difference below 2 gives both forms substantial support
+        // (Burnham and Anderson): no decision either way.
+        const json difference = c.value("aic_linear_minus_exponential", null);
+        json       holds      = c.value("nonlinear", false);
+        if (difference.is_number() && std::abs(difference.get<double>()) < 2)
+          {
+            holds = null;
+            why += "; an AIC difference below 2 does not distinguish the "
+                   "forms";
+          }
         c["verdict"] = verdict(
           "the maximal stress ratio a_max(p) depends on p non-linearly",
           "AIC(linear) - AIC(exponential) of the upper envelope of a(p)",
-          c.value("aic_linear_minus_exponential", null),
+          difference,
           null,
-          c.value("nonlinear", false),
-          "form chosen by AIC: " + c.value("chosen", std::string("-")));
+          holds,
+          why);
       }
       {
         json        &c   = claims["2_anisotropy_below_mu_macro"];
@@ -684,6 +724,12 @@ namespace shearband::calibration
 
   } // namespace
 
+  void
+  add_claim_verdicts(json &claims)
+  {
+    add_verdicts(claims);
+  }
+
   SeedClaims
   seed_claims(const FieldsData             &fields,
               const Selection              &sel,
@@ -717,7 +763,7 @@ namespace shearband::calibration
         claims["5_evolution"]["shear_path_d"];
     claims["6_sigma_rz"] = sigma_rz_claim(
       sel, fields.numbers.count("blocks") ? fields.numbers.at("blocks") : NAN);
-    add_verdicts(claims);
+    add_claim_verdicts(claims);
     return out;
   }
 

@@ -36,6 +36,11 @@ namespace shearband::calibration
   nlohmann::json
   sigma_rz_claim(const Selection &sel, double blocks);
 
+  // Each claim's "verdict" row from its entry (the six entries must exist as
+  // objects); on its own for the tests.
+  void
+  add_claim_verdicts(nlohmann::json &claims);
+
   SeedClaims
   seed_claims(const FieldsData             &fields,
               const Selection              &sel,

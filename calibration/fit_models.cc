@@ -241,6 +241,32 @@ namespace shearband::calibration
     return p;
   }
 
+  std::vector<Eigen::VectorXd>
+  nested_yield_starts(const FitResult           &constant,
+                      const FitResult           &linear,
+                      const std::vector<double> &p)
+  {
+    std::vector<Eigen::VectorXd> starts;
+    if (p.empty())
+      return starts;
+    const double p_max = *std::max_element(p.begin(), p.end());
+    const double p_mid = quantile_of(p, 0.5);
+    if (constant.theta.size() == 1 && p_mid > 0)
+      for (const double sign : {-1.0, 1.0})
+        starts.push_back(Eigen::Vector3d(constant.theta[0],
+                                         sign * 1e-3 * constant.theta[0],
+                                         p_mid));
+    if (linear.theta.size() == 2 && p_max > 0)
+      for (const double reach : {3.0, 10.0})
+        {
+          const double p_0 = reach * p_max, delta = -linear.theta[1] * p_0;
+          const double mu_max = linear.theta[0] - delta;
+          if (mu_max > 0)
+            starts.push_back(Eigen::Vector3d(mu_max, delta, p_0));
+        }
+    return starts;
+  }
+
   ModelSpec
   yield_surface_model(const FitData     &data,
                       YieldForm          form,

@@ -80,6 +80,15 @@ namespace shearband::calibration
   yield_surface_model(const FitData     &data,
                       YieldForm          form,
                       const std::string &model = "rate_independent");
+  // Starts of the exponential form mu_max + delta exp(-p / p_0) at its
+  // limits, from the constant form's fit (delta -> 0) and the linear form's
+  // (p_0 far beyond the pressures P: delta exp(-p / p_0) ~ delta - delta p /
+  // p_0); a form not fitted (empty theta) gives none.
+  std::vector<Eigen::VectorXd>
+  nested_yield_starts(const FitResult           &constant,
+                      const FitResult           &linear,
+                      const std::vector<double> &p);
+
   // a_max [1 - exp(-(gamma_dot / gamma_dot_0)^alpha)], a_max constant (the
   // seed's lower bound).
   ModelSpec

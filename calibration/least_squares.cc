@@ -509,10 +509,29 @@ namespace shearband::calibration
     int                       its = 0;
     const VectorXd            start =
       minimise(problem, idx, ones, problem.start, FitOptions{}, its);
-    int            iterations = 0;
-    double         loss       = 0;
-    const VectorXd theta =
+    int      iterations = 0;
+    double   loss       = 0;
+    VectorXd theta =
       quantile_minimise(problem, tau, idx, start, options, iterations, loss);
+    for (const VectorXd &other : options.extra_starts)
+      {
+        if (other.size() != VectorXd::Index(problem.n_params()))
+          throw std::invalid_argument(
+            "fit_quantile: a start has the wrong number of parameters");
+        try
+          {
+            int            its_other  = 0;
+            double         loss_other = 0;
+            const VectorXd t          = quantile_minimise(
+              problem, tau, idx, other, options, its_other, loss_other);
+            if (loss_other < loss)
+              theta = t, loss = loss_other, iterations = its_other;
+          }
+        catch (const FitFailed &)
+          {
+            // this start did not converge; the others stand
+          }
+      }
 
     const std::size_t n = idx.size(), k = problem.n_params();
     const Evaluation  e = evaluate(problem, idx, ones, theta);

@@ -170,6 +170,11 @@ namespace shearband::calibration
     int    bootstrap =
       100; // pairs-bootstrap replicates for the intervals (0: none)
     unsigned seed = 4242;
+    // IRLS stops where a reweighting no longer lowers the check loss, which
+    // on a non-linear model can be far from the minimum. It also runs from
+    // these starts (e.g. a nested form's solution), and the lowest check loss
+    // wins.
+    std::vector<Eigen::VectorXd> extra_starts;
   };
 
   FitResult

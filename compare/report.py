@@ -822,7 +822,9 @@ def verdict_rows(claims):
         v = claim.get("verdict") if isinstance(claim, dict) else None
         if not v:
             continue
-        holds = {True: "holds", False: "does not hold"}.get(v.get("holds"), "not measured")
+        # A measured value with no decision (e.g. an AIC difference below 2) is undecided.
+        undecided = "not decided" if v.get("value") is not None else "not measured"
+        holds = {True: "holds", False: "does not hold"}.get(v.get("holds"), undecided)
         value = fmt(v.get("value")) if v.get("value") is not None else "-"
         rows.append([re.sub(r"^(\d+)_.*", r"\1", name), v.get("seed", ""), v.get("measure", ""), value,
                      interval(v.get("ci95")) if v.get("ci95") else "-", holds, v.get("why", "")])

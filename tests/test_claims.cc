@@ -154,3 +154,50 @@ TEST_CASE("claim 6: with few blocks, a zero sigma_rz is still consistent",
     }
   CHECK(rejected <= 30); // two 5 % tests: about 10 %, + 3.5 standard errors
 }
+
+TEST_CASE(
+  "claim 1: the verdict decides only on an AIC difference of 2 or more, "
+  "and names an exponential form that was not fitted",
+  "[calibration][claims]")
+{
+  auto claims_with = [](const nlohmann::json &yield) {
+    nlohmann::json claims = nlohmann::json::object();
+    for (const char *name : {"1_yield_surface",
+                             "2_anisotropy_below_mu_macro",
+                             "3_lower_envelope",
+                             "4_shear_path",
+                             "5_evolution",
+                             "6_sigma_rz"})
+      claims[name] = nlohmann::json::object();
+    claims["1_yield_surface"] = yield;
+    add_claim_verdicts(claims);
+    return claims["1_yield_surface"]["verdict"];
+  };
+  // The seed system's sixth realization: exponential by 0.15.
+  const auto close = claims_with({{"aic_linear_minus_exponential", 0.146},
+                                  {"nonlinear", true},
+                                  {"chosen", "exponential"}});
+  CHECK(close["holds"].is_null());
+  CHECK(close["value"].get<double>() == Approx(0.146));
+  CHECK(close["why"].get<std::string>().find("below 2") != std::string::npos);
+  const auto clear = claims_with({{"aic_linear_minus_exponential", 5.0},
+                                  {"nonlinear", true},
+                                  {"chosen", "exponential"}});
+  CHECK(clear["holds"] == true);
+  const auto against = claims_with({{"aic_linear_minus_exponential", -3.0},
+                                    {"nonlinear", false},
+                                    {"chosen", "linear"}});
+  CHECK(against["holds"] == false);
+  // Not fitted: no difference, and the exponential form's status is shown.
+  const auto refused = claims_with(
+    {{"nonlinear", false},
+     {"chosen", "linear"},
+     {"forms",
+      {{{"form", "linear"}, {"aic", -3399.1}, {"status", "ok"}},
+       {{"form", "exponential"},
+        {"status", "failed: p_0: the fit ran to p_0 = 14076.4"}}}}});
+  CHECK(refused["value"].is_null());
+  CHECK(refused["holds"] == false);
+  CHECK(refused["why"].get<std::string>().find("p_0 = 14076.4") !=
+        std::string::npos);
+}

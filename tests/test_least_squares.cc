@@ -223,3 +223,61 @@ TEST_CASE("calibration: least squares, quantile regression, identifiability",
       }
   }
 }
+
+// The exponential yield form holds the constant one (delta = 0), so its
+// quantile fit can never lose to it. IRLS from the least-squares start can
+// stop where a reweighting no longer descends, above the constant form's
+// check loss (the seed system's seventh realization did: 1.97 against 1.21);
+// started also from the nested forms' fits, it must not.
+TEST_CASE("quantile fit: the exponential yield form started from its nested "
+          "forms does not lose to the constant form",
+          "[calibration][least_squares]")
+{
+  // Eleven pressure levels as a column's rows of bins give, a linear envelope,
+  // noise that grows with depth.
+  std::mt19937                           rng(10);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double>       g(0.0, 1.0);
+  FitData                                d;
+  std::vector<double>                    y;
+  for (int i = 0; i < 306; ++i)
+    {
+      const double p = 67 + 32.7 * (i % 11) + 2 * u(rng);
+      d.p.push_back(p);
+      d.gamma_dot.push_back(0.01);
+      d.I.push_back(1e-3);
+      y.push_back(0.123 + 1.15e-4 * p + 0.01 * g(rng) * (1 + (i % 11)));
+    }
+  d.d                               = 0.002;
+  d.rho_p                           = 2000;
+  const double              tau     = 0.95;
+  const std::vector<double> weights = std::vector<double>(y.size(), 1.0);
+  auto                      fit     = [&](YieldForm form, QuantileOptions q) {
+    return fit_quantile(yield_surface_model(d, form).problem(y, weights),
+                        tau,
+                        q);
+  };
+  QuantileOptions q;
+  q.bootstrap              = 0;
+  const FitResult constant = fit(YieldForm::constant, q);
+  const FitResult linear   = fit(YieldForm::linear, q);
+  const FitResult plain    = fit(YieldForm::exponential, q);
+  q.extra_starts           = nested_yield_starts(constant, linear, d.p);
+  REQUIRE(q.extra_starts.size() == 4);
+  const FitResult nested = fit(YieldForm::exponential, q);
+  INFO("check loss: constant "
+       << constant.check_loss << ", linear " << linear.check_loss
+       << ", exponential " << plain.check_loss << " from its own start, "
+       << nested.check_loss << " with the nested starts");
+  // The case is hard: from its own start the fit stops above the constant.
+  CHECK(plain.check_loss > constant.check_loss);
+  CHECK(nested.check_loss <= constant.check_loss * (1 + 1e-9));
+  CHECK(nested.check_loss <= plain.check_loss);
+  // The linear form is its limit p_0 -> infinity: within 0.1 %.
+  CHECK(nested.check_loss <= linear.check_loss * (1 + 1e-3));
+  // A start of the wrong size is a usage error, not a silent skip.
+  QuantileOptions wrong;
+  wrong.bootstrap    = 0;
+  wrong.extra_starts = {Eigen::Vector2d(0.1, 0.0)};
+  CHECK_THROWS_AS(fit(YieldForm::exponential, wrong), std::invalid_argument);
+}
