@@ -23,16 +23,28 @@
 namespace shearband::dem
 {
 
-  // The rows of one pass: `listed` rows, or [first, first + count).
-  struct RowSet
+  // The rows of one pass: [first, first + count) or `listed` ones. Two types,
+  // not one with a branch in every row's index: each kernel is instantiated
+  // for both, and a range's rows cost no load.
+  struct RowRange
+  {
+    std::size_t first = 0;
+    std::size_t count = 0;
+    std::size_t
+    operator[](std::size_t r) const
+    {
+      return first + r;
+    }
+  };
+
+  struct RowList
   {
     const std::uint32_t *listed = nullptr;
-    std::size_t          first  = 0;
     std::size_t          count  = 0;
     std::size_t
     operator[](std::size_t r) const
     {
-      return listed ? listed[r] : first + r;
+      return listed[r];
     }
   };
 
@@ -185,12 +197,12 @@ namespace shearband::dem
       });
   }
 
-  template <class Reactions>
+  template <class Rows, class Reactions>
   void
   frictionless_forces(Particles           &p,
                       const NeighbourList &list,
                       const ForceStep     &step,
-                      RowSet               rows,
+                      Rows                 rows,
                       Reactions            reactions,
                       WorstOverlap        &overlap)
   {
@@ -364,12 +376,12 @@ namespace shearband::dem
 
   // The frictional kernel, pair by pair: the normal force, the tangential
   // spring of the pair's slot, and the torques.
-  template <class Reactions>
+  template <class Rows, class Reactions>
   void
   frictional_forces(Particles           &p,
                     const NeighbourList &list,
                     const ForceStep     &step,
-                    RowSet               rows,
+                    Rows                 rows,
                     Reactions            reactions,
                     WorstOverlap        &overlap)
   {
@@ -523,12 +535,12 @@ namespace shearband::dem
   // The rows and the policy come by value, so that their members stay in
   // registers across the loop's calls (a policy keeps its state behind
   // pointers).
-  template <bool Friction, class Reactions>
+  template <bool Friction, class Rows, class Reactions>
   void
   pair_forces(Particles           &p,
               const NeighbourList &list,
               const ForceStep     &step,
-              RowSet               rows,
+              Rows                 rows,
               Reactions            reactions,
               WorstOverlap        &overlap)
   {

@@ -62,7 +62,7 @@ namespace shearband::dem
                                           p.n_mobile,
                                           p.n_real};
       pair_forces<Friction>(
-        p, list, step, RowSet{nullptr, 0, p.n_mobile}, reactions, overlap);
+        p, list, step, RowRange{0, p.n_mobile}, reactions, overlap);
     }
 
   } // namespace

@@ -40,6 +40,12 @@ namespace shearband::dem
           double      qy,
           double      qz)
       {
+        // Most partners are the thread's own rows: one unsigned compare.
+        if (j - row_begin < row_end - row_begin)
+          {
+            subtract(j, rx, ry, rz, qx, qy, qz);
+            return;
+          }
         std::size_t jt = j;
         if (j >= n_real)
           {
@@ -54,15 +60,7 @@ namespace shearband::dem
           return; // glued: moved as the walls prescribe
         if (jt >= row_begin && jt < row_end)
           {
-            fx[jt] -= rx;
-            fy[jt] -= ry;
-            fz[jt] -= rz;
-            if constexpr (Friction)
-              {
-                tx[jt] -= qx;
-                ty[jt] -= qy;
-                tz[jt] -= qz;
-              }
+            subtract(jt, rx, ry, rz, qx, qy, qz);
             return;
           }
         if (!remote_flag[jt])
@@ -79,6 +77,26 @@ namespace shearband::dem
             remote[3 * m + jt] -= qx;
             remote[4 * m + jt] -= qy;
             remote[5 * m + jt] -= qz;
+          }
+      }
+
+      void
+      subtract(std::size_t j,
+               double      rx,
+               double      ry,
+               double      rz,
+               double      qx,
+               double      qy,
+               double      qz)
+      {
+        fx[j] -= rx;
+        fy[j] -= ry;
+        fz[j] -= rz;
+        if constexpr (Friction)
+          {
+            tx[j] -= qx;
+            ty[j] -= qy;
+            tz[j] -= qz;
           }
       }
     };
@@ -389,8 +407,7 @@ namespace shearband::dem
     auto         &p = particles;
     RemoteForces &r = remote_[parity * threads + thread];
     WorstOverlap  overlap;
-    const RowSet  set{rows.data(), 0, rows.size()};
-    auto          make = [&](auto friction_tag) {
+    auto          make = [&](auto friction_tag, auto row_set) {
       constexpr bool       F = decltype(friction_tag)::value;
       ThreadedReactions<F> reactions{p.fx.data(),
                                      p.fy.data(),
@@ -409,12 +426,16 @@ namespace shearband::dem
                                      list.ghost_source.data(),
                                      list.ghost_image.data(),
                                      images.data()};
-      pair_forces<F>(p, list, force_step(), set, reactions, overlap);
+      pair_forces<F>(p, list, force_step(), row_set, reactions, overlap);
     };
+    // A thread's rows are often one run (no boundary rows): then as a range.
+    const bool one_run = rows.back() - rows.front() + 1 == rows.size();
     if (p.rotations)
-      make(std::true_type{});
+      one_run ? make(std::true_type{}, RowRange{rows.front(), rows.size()}) :
+                make(std::true_type{}, RowList{rows.data(), rows.size()});
     else
-      make(std::false_type{});
+      one_run ? make(std::false_type{}, RowRange{rows.front(), rows.size()}) :
+                make(std::false_type{}, RowList{rows.data(), rows.size()});
     note_overlap(overlap);
   }
 
