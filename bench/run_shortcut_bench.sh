@@ -16,7 +16,12 @@
 #   dt25      f_o = 0.01 /s, time step t_c/25;
 #   f04_dt25  f_o = 0.04 /s and t_c/25;
 #   all       f04_dt25 with settling ended at 1e-3 instead of 1e-4 of m g d per particle: every
-#             shortcut at once, the candidate fast scene.
+#             shortcut at once, the candidate fast scene;
+#   tc50:N, tc25:N  f_o = 0.01 /s at t_c/50 or t_c/25 with dem/seed N (runs tc50_sN and
+#             tc25_sN): realizations of both time steps, the t_c/25 ones pooled against the
+#             t_c/50 ones (Welch); VARIANTS=" " only compares what WORK_DIR holds.
+# SHORTCUT_SET="PATH=VALUE" adds one --set to every run (e.g. "dem/overlap limit=0.25": a guard,
+# not physics, so a run that a rare pinch would stop can go on).
 # Every time of the scene (end, averaging start, snapshot, sample, block, window and checkpoint
 # intervals) is scaled by f_scene / f_o from the scene's own values at its own rotation rate
 # f_scene, so each run turns the ring by the same angle and averages over the same strain, with
@@ -71,7 +76,8 @@ run_variant() {  # name f_o time-step-divisor settle-fraction [seed]
     --set "averaging/window interval=$(scaled "$window0")" \
     --set "averaging/sample interval=$(scaled "$sample0")" \
     --set "dem/checkpoint interval=$(scaled "$ckpt0")" \
-    --set "dem/vtu interval=0" ${seed:+--set "dem/seed=$seed"} > "$out.log" 2>&1 || { echo "$name failed:"; tail -3 "$out.log"; return 1; }
+    --set "dem/vtu interval=0" ${seed:+--set "dem/seed=$seed"} \
+    ${SHORTCUT_SET:+--set "$SHORTCUT_SET"} > "$out.log" 2>&1 || { echo "$name failed:"; tail -3 "$out.log"; return 1; }
   t1=$(date +%s.%N)
   printf '| %s | %s | t_c/%s | %s | %.0f |\n' "$name" "$f" "$div" "$settle" "$(echo "$t1 - $t0" | bc -l)"
 }
@@ -88,12 +94,27 @@ for v in $variants; do
     dt25) run_variant dt25 0.01 25 1e-4 ;;
     f04_dt25) run_variant f04_dt25 0.04 25 1e-4 ;;
     all) run_variant all 0.04 25 1e-3 ;;
+    tc50:* | tc25:*) run_variant "${v%%:*}_s${v#*:}" 0.01 "${v:2:2}" 1e-4 "${v#*:}" ;;
     *) echo "unknown variant $v" >&2; exit 2 ;;
   esac
 done
 echo
+# Realizations of both time steps (tc50:N, tc25:N): the t_c/25 runs pooled against the t_c/50 ones.
+tc50=() tc25=()
+for d in "$work"/tc50_s*/; do [ -f "$d/fields.h5" ] && tc50+=("${d%/}"); done
+for d in "$work"/tc25_s*/; do [ -f "$d/fields.h5" ] && tc25+=("${d%/}"); done
+if [ ! -f "$work/ref/fields.h5" ]; then
+  if [ ${#tc50[@]} -ge 3 ] && [ ${#tc25[@]} -ge 2 ]; then
+    rest=$(IFS=,; echo "${tc50[*]:2}")
+    /usr/bin/python3 "$here/bench/shortcut_compare.py" "${tc50[0]}" "${tc50[1]}" "${tc25[@]}" \
+      "--realizations=$rest" --pooled
+  else
+    echo "no reference run (ref) and fewer than 3 tc50 / 2 tc25 realizations in $work: nothing to compare" >&2
+  fi
+  exit 0
+fi
 fast=()
-for v in $variants; do case $v in ref | replica | replica2) ;; *) fast+=("$work/$v") ;; esac; done
+for v in $variants; do case $v in ref | replica | replica2 | *:*) ;; *) fast+=("$work/$v") ;; esac; done
 realizations=()
 [ -f "$work/replica2/fields.h5" ] && realizations+=("--realizations=$work/replica2")
 /usr/bin/python3 "$here/bench/shortcut_compare.py" "$work/ref" "$work/replica" "${fast[@]}" "${realizations[@]}"

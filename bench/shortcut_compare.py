@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The fields and the band of fast runs against a reference run, measured against a replica.
 
-    shortcut_compare.py REF_DIR REPLICA_DIR FAST_DIR [FAST_DIR]... [--realizations=DIR,DIR...]
+    shortcut_compare.py REF_DIR REPLICA_DIR FAST_DIR [FAST_DIR]... [--realizations=DIR,DIR...] [--pooled]
 
 Each DIR holds the fields.h5 of shearband dem on the same geometry and bins; REPLICA is the
 reference's settings with another packing (another dem/seed). Per quantity, bin by bin,
@@ -27,6 +27,9 @@ far beyond it, or a shift of the band's stress ratio beyond the spread of severa
 A fast run must not share the reference's packing (its seed), or it is favoured where the
 packing rests. Quantities: the fields on all bins and on the band's bins (0.05 < omega/Omega <
 0.95 in the reference), and R_c, W of the band fit per height (n_eff = heights / 2).
+With --pooled the fast runs are realizations of one shortcut (other packings, the same settings):
+their mean band stress ratios against the realizations' mean, with Welch's standard error, t and
+degrees of freedom.
 """
 import math
 import sys
@@ -85,7 +88,7 @@ def describe(run):
             f"inertial number in the band: median {i50:.2e}, 90th percentile {i90:.2e}")
 
 
-def band_means(ref, realizations, runs):
+def band_means(ref, realizations, runs, pooled=False):
     """The band's stress ratios sum |tau| / sum p and sum sigma_D / sum p over the reference's band bins
     (pressure-weighted: a plain mean of mu over the bins is ruled by the few bins at the free surface,
     where p is near 0 and mu is noise) of each run, against the mean and the standard deviation over
@@ -115,11 +118,34 @@ def band_means(ref, realizations, runs):
         cells = [f"{m[k]:.4f} | {100 * (m[k] / centre[k] - 1):+.1f} % ({(m[k] - centre[k]) / sd[k]:+.1f} sd)"
                  for k in range(2)]
         print(f"| {r['dir'].rstrip('/').split('/')[-1]} | " + " | ".join(cells) + " |")
+    if pooled and len(runs) >= 2:
+        fast = np.array([means(r) for r in runs])
+        print(f"\nPooled: the {len(runs)} fast runs against the {len(realizations)} realizations (Welch).\n")
+        print("| ratio | fast mean (sd) | realizations' mean (sd) | difference | standard error | t | degrees of freedom |")
+        print("|---|---|---|---|---|---|---|")
+        # The band's centre and width, each run's mean over the heights where every run has them.
+        every = realizations + runs
+        for name in ("band R_c", "band W"):
+            ok = np.logical_and.reduce([np.isfinite(r["q"].get(name, np.array([np.nan]))) for r in every])
+            col = lambda rs: [float(np.mean(r["q"][name][ok])) if ok.any() else float("nan") for r in rs]
+            fast = np.column_stack([fast, col(runs)])
+            real = np.column_stack([real, col(realizations)])
+        labels = ("sum abs tau / sum p", "sum sigma_D / sum p", "band R_c, mean over heights [m]",
+                  "band W, mean over heights [m]")
+        for k, label in enumerate(labels):
+            a, b = fast[:, k], real[:, k]
+            va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
+            se = math.sqrt(va + vb)
+            dof = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1))
+            d = a.mean() - b.mean()
+            print(f"| {label} | {a.mean():.5g} ({a.std(ddof=1):.2g}) | {b.mean():.5g} ({b.std(ddof=1):.2g}) | "
+                  f"{100 * d / b.mean():+.2f} % | {100 * se / b.mean():.2f} % | {d / se:+.2f} | {dof:.1f} |")
 
 
 def main(argv):
     extra = [a.split("=", 1)[1] for a in argv if a.startswith("--realizations=")]
-    argv = [a for a in argv if not a.startswith("--realizations=")]
+    pooled = "--pooled" in argv
+    argv = [a for a in argv if not a.startswith("--realizations=") and a != "--pooled"]
     if len(argv) < 4:
         sys.exit(__doc__)
     ref, replica = load(argv[1]), load(argv[2])
@@ -156,7 +182,7 @@ def main(argv):
         print(f"| {name} | {label} | {rep['n']} | {rms(rep['z']):.3g} | {rep_d:.3g} | {bound:.2f} | "
               f"{float(np.mean(rep['diff'])) / rep_d:+.2f} | " + " | ".join(cells) + " |")
     if len(realizations) >= 3:
-        band_means(ref, realizations, runs)
+        band_means(ref, realizations, runs, pooled)
 
 if __name__ == "__main__":
     main(sys.argv)
