@@ -8,7 +8,9 @@
 # that wrote the checkpoint set, since --resume refuses other physics; averaging stays as the
 # checkpoint's run had it. Per round: 1 thread, 2 threads adaptive, 2 threads fixed; then the
 # pinned pair. Prints the rates, the ratios per round (median (lowest-highest)) and the
-# per-thread breakdown of the last runs (dem_summary.json).
+# per-thread breakdown of the last runs (dem_summary.json), and the cache-line round trip between
+# CPU 0 and CPU 1 before and after (bench/core_round_trip.cc): on the project VM it moves between
+# about 85 and 350 ns for minutes at a time, and the 2-thread ratio with it.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 bin=${BUILD:-$here/build}/shearband
@@ -29,6 +31,11 @@ one_run() {  # name threads balance [cpu]
     > "$d.log" 2>&1 || { echo "$1 failed: $(tail -1 "$d.log")" >&2; return 1; }
 }
 
+round_trip() {
+  local rt=${BUILD:-$here/build}/bench/core_round_trip
+  if [ -x "$rt" ]; then "$rt" 0 1 2>/dev/null || echo "unknown"; else echo "not built"; fi
+}
+rt_before=$(round_trip)
 t1=(); t2a=(); t2f=()
 for k in $(seq "$repeat"); do
   one_run t1 1 fixed; t1+=("$(rate_of "$work/t1.log")")
@@ -43,6 +50,7 @@ best1=$(best_of "${t1[@]}")
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN {printf "%.2f", a / b}'; }
 n=$(sed -n 's/.* \([0-9]*\) mobile.*/\1/p' "$work/t1.log" | head -1)
 echo "$scene, $n mobile particles, resumed to $end s; $repeat rounds"
+echo "cache-line round trip CPU 0 <-> CPU 1: $rt_before ns before, $(round_trip) ns after"
 echo
 echo "| run | particle-steps/s (best) | ratio per round against 1 thread |"
 echo "|---|---|---|"
